@@ -1,0 +1,289 @@
+"""YAML → frozen dataclasses: the robot, the gait problem, the optimiser stages, the simulation.
+
+Every key is checked: unknown or missing keys, wrong types and non-physical values raise
+`ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+CONFIG_DIR = Path(__file__).parent / "configs"
+FORMULATIONS = ("exact", "paper")
+METHODS = ("differential_evolution", "trust-constr", "slsqp")
+CLOCKS = ("phase", "time")
+
+
+class ConfigError(ValueError):
+    """A config that cannot describe a physical, periodic walking problem."""
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid segment. `com`: distance of its centre of mass from the knee (tibia) or the hip
+    (femur, trunk), as the paper's Table 1 measures it [m]."""
+
+    mass: float  # kg
+    inertia: float  # kg·m², about the centre of mass
+    length: float  # m
+    com: float  # m
+
+    def check(self, where: str) -> None:
+        for key in ("mass", "inertia", "length"):
+            if getattr(self, key) <= 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        if not 0 <= self.com <= self.length:
+            raise ConfigError(
+                f"{where}.com = {self.com!r}: the centre of mass must lie on the link, "
+                f"0 ≤ com ≤ length = {self.length}")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The planar 5-link biped: two identical legs (tibia, femur) and a trunk."""
+
+    tibia: Link
+    femur: Link
+    trunk: Link
+    gravity: float  # m/s²
+
+    def check(self, where: str) -> None:
+        for name in ("tibia", "femur", "trunk"):
+            getattr(self, name).check(f"{where}.{name}")
+        if self.gravity <= 0:
+            raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be positive")
+
+    @property
+    def links(self) -> tuple[Link, ...]:
+        """Links 1…5: stance tibia, stance femur, trunk, swing femur, swing tibia."""
+        return (self.tibia, self.femur, self.trunk, self.femur, self.tibia)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The gait problem of the paper's Tables 3–4 and constraints 1–8."""
+
+    step_length: float  # m
+    speed: float  # m/s; step time T = step_length / speed
+    q_initial: tuple[float, ...]  # rad, relative angles q1…q5 at t = 0 (Table 4)
+    q_final: tuple[float, ...]  # rad, at t = T
+    tau_max: float  # N·m
+    dq_max: float  # rad/s
+    mu: float  # floor friction coefficient
+    friction_margin: float  # the optimiser's cone is mu·(1 − margin)
+    knee_max: float  # rad, upper bound on q2 and q5
+    clearance: float  # m, swing foot height ≥ clearance·4s(1 − s)
+    zero_dynamics_tol: float  # N·m, |row-1 residual| bound of the `paper` formulation
+
+    @property
+    def T(self) -> float:
+        """Step duration [s]."""
+        return self.step_length / self.speed
+
+    @property
+    def mu_opt(self) -> float:
+        """Friction coefficient the optimiser may use."""
+        return self.mu * (1.0 - self.friction_margin)
+
+    def check(self, where: str) -> None:
+        for key in ("step_length", "speed", "tau_max", "dq_max", "mu", "knee_max"):
+            if getattr(self, key) <= 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        for key in ("clearance", "zero_dynamics_tol"):
+            if getattr(self, key) < 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
+        if not 0 <= self.friction_margin < 1:
+            raise ConfigError(
+                f"{where}.friction_margin = {self.friction_margin!r}: must be in [0, 1)")
+        for key in ("q_initial", "q_final"):
+            if len(getattr(self, key)) != 5:
+                raise ConfigError(f"{where}.{key} = {list(getattr(self, key))!r}: needs 5 angles")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One optimiser stage (the paper's Fig. 3 levels), run from the previous stage's best."""
+
+    method: str
+    # differential_evolution (level 1, Table 2)
+    population: int = 300
+    init_range: tuple[float, ...] = (-12.0, 12.0)
+    recombination: float = 0.8  # Table 2's crossover fraction
+    mutation: tuple[float, ...] = (0.5, 1.0)
+    stall_generations: int = 50
+    max_evaluations: int = 10401
+    penalty: float = 1.0e4  # r in F(x, r) = J + r·Σ violation²
+    # trust-constr / slsqp (level 2)
+    tol: float = 0.01
+    maxiter: int = 200
+
+    def check(self, where: str) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"{where}.method = {self.method!r}: must be one of {list(METHODS)}")
+        for key in ("population", "stall_generations", "max_evaluations", "maxiter"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 1")
+        for key in ("penalty", "tol"):
+            if getattr(self, key) <= 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        lo, hi = (self.init_range + (0.0, 0.0))[:2]
+        if len(self.init_range) != 2 or not lo < hi:
+            raise ConfigError(f"{where}.init_range = {list(self.init_range)!r}: must be [low, high]")
+        if not 0 <= self.recombination <= 1:
+            raise ConfigError(f"{where}.recombination = {self.recombination!r}: must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class Optimiser:
+    formulation: str  # "exact" (q1 from the zero-dynamics ODE) or "paper" (all polynomial)
+    degree: int  # polynomial degree in t
+    grid: int  # time nodes on which constraints and the cost are evaluated
+    seed: int
+    stages: tuple[Stage, ...]
+
+    def check(self, where: str) -> None:
+        if self.formulation not in FORMULATIONS:
+            raise ConfigError(
+                f"{where}.formulation = {self.formulation!r}: must be one of {list(FORMULATIONS)}")
+        if self.degree < 3:
+            raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≥ 3 (the paper uses 4)")
+        if self.grid < 11:
+            raise ConfigError(f"{where}.grid = {self.grid!r}: must be ≥ 11 nodes")
+        if not self.stages:
+            raise ConfigError(f"{where}.stages: at least one stage is needed")
+        for i, stage in enumerate(self.stages):
+            stage.check(f"{where}.stages[{i}]")
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """MuJoCo validation: contact, controller and the verdict's thresholds."""
+
+    timestep: float  # s
+    steps: int  # heel strikes to simulate
+    clock: str  # "phase" (hip over the stance foot) or "time" (since the last heel strike)
+    kp: float  # 1/s², PD on q2…q5 (as a desired acceleration)
+    kd: float  # 1/s
+    perturb: float  # relative change of the initial joint rates for --perturb
+    foot_radius: float  # m
+    impratio: float
+    solref: tuple[float, ...]  # (timeconst s, dampratio)
+    log_every: float  # s between logged samples
+    max_step_error: float  # verdict: mean step-to-step error of the last 5 steps
+    max_friction_ratio: float  # verdict: peak |Fx/Fz| as a fraction of mu
+    max_slip: float  # m, stance-foot sliding per step
+    min_hip_height: float  # m, below it the walker has fallen
+
+    def check(self, where: str) -> None:
+        for key in ("timestep", "kp", "kd", "foot_radius", "impratio", "log_every",
+                    "max_step_error", "max_friction_ratio", "max_slip", "min_hip_height"):
+            if getattr(self, key) <= 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        if self.timestep > 1e-3:
+            raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be ≤ 0.001 s")
+        if self.steps < 1:
+            raise ConfigError(f"{where}.steps = {self.steps!r}: must be ≥ 1")
+        if self.clock not in CLOCKS:
+            raise ConfigError(f"{where}.clock = {self.clock!r}: must be one of {list(CLOCKS)}")
+        if len(self.solref) != 2 or min(self.solref) <= 0:
+            raise ConfigError(f"{where}.solref = {list(self.solref)!r}: must be [timeconst, dampratio] > 0")
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str
+    robot: Robot
+    problem: Problem
+    optimiser: Optimiser
+    simulation: Simulation
+
+    def check(self) -> None:
+        self.robot.check("robot")
+        self.problem.check("problem")
+        self.optimiser.check("optimiser")
+        self.simulation.check("simulation")
+
+
+def _build(cls, data, where: str):
+    """Build dataclass `cls` from a mapping, strictly: every field typed, no key unknown."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
+    values = {}
+    for name, field in fields.items():
+        key = f"{where}.{name}" if where else name
+        if name not in data:
+            if field.default is dataclasses.MISSING:
+                raise ConfigError(f"{key}: missing key")
+            continue
+        values[name] = _coerce(hints[name], data[name], key)
+    return cls(**values)
+
+
+def _coerce(hint, value, key: str):
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, key)
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        (item, _) = typing.get_args(hint)
+        if not isinstance(value, list):
+            raise ConfigError(f"{key} = {value!r}: expected a list")
+        return tuple(_coerce(item, v, f"{key}[{i}]") for i, v in enumerate(value))
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint in (int, str) and type(value) is hint:
+        return value
+    raise ConfigError(f"{key} = {value!r}: expected {getattr(hint, '__name__', hint)}")
+
+
+def from_dict(data: dict) -> Config:
+    """A checked Config from a parsed YAML mapping."""
+    config = _build(Config, data, "")
+    config.check()
+    from mjgait.boundary import check_periodic  # kinematics is needed for the periodicity check
+
+    check_periodic(config)
+    return config
+
+
+def load(path: str | Path) -> Config:
+    """Load a YAML file, or a built-in config by name (`rabbit`, `rabbit-hardware`)."""
+    path = Path(path)
+    if not path.suffix and (CONFIG_DIR / f"{path.name}.yaml").exists():
+        path = CONFIG_DIR / f"{path.name}.yaml"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f"cannot read config {str(path)!r}: {err.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    return from_dict(data)
+
+
+def builtin_names() -> list[str]:
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+
+
+def to_dict(config: Config) -> dict:
+    """The config as plain YAML-ready data (tuples as lists)."""
+    return _plain(dataclasses.asdict(config))
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+

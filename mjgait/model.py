@@ -1,0 +1,189 @@
+"""Single-support dynamics of the planar 5-link biped with a passive point-foot ankle (Lagrange).
+
+Naming (used everywhere in mjgait):
+  links 1…5   stance tibia, stance femur, trunk, swing femur, swing tibia
+  theta_k     absolute angle of link k from the vertical, positive toward the walking direction
+              (+x). Each leg link's angle is that of the vector pointing up the leg (foot→knee,
+              knee→hip); the trunk's that of hip→head.
+  q           relative angles (the paper's Table 4): theta1 = q1, theta2 = theta1 − q2,
+              theta3 = theta2 − q3, theta4 = theta3 − q4, theta5 = theta4 + q5; q2, q5 are knees.
+  e_k         (sin theta_k, cos theta_k), the unit vector of link k; x forward, y up, stance foot
+              at the origin.
+  M, C, G     M(q) q̈ + C(q, q̇) q̇ + G(q) = (0, τ1…τ4)  (paper Eq. 3); row 1 is the zero dynamics
+              (Eq. 5), the angular-momentum balance about the stance foot.
+
+With every point a constant combination p = Σ_j a_j e_j, the absolute-angle Lagrangian gives
+  M_θ[i,j] = B_ij cos(θ_i − θ_j) + δ_ij I_i,  C_θ[i,j] = B_ij sin(θ_i − θ_j) θ̇_j,
+  G_θ[j] = −g w_j sin θ_j,  B_ij = Σ_k m_k a_ki a_kj,  w_j = Σ_k m_k a_kj,
+and, θ = A q being linear, M = Aᵀ M_θ A, C = Aᵀ C_θ A, G = Aᵀ G_θ. All functions take a batch of
+states (..., 5) and are plain numpy; nothing of any particular robot is hard-coded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjgait.config import Robot
+
+# θ = A q (the coordinates above)
+A = np.array([[1, 0, 0, 0, 0],
+              [1, -1, 0, 0, 0],
+              [1, -1, -1, 0, 0],
+              [1, -1, -1, -1, 0],
+              [1, -1, -1, -1, 1]], dtype=float)
+
+POINTS = ("stance_foot", "stance_knee", "hip", "head", "swing_knee", "swing_foot")
+
+
+@dataclass(frozen=True)
+class Model:
+    """Constants of the closed-form dynamics, built once from a Robot by `build`."""
+
+    m: np.ndarray  # (5,) link masses
+    inertia: np.ndarray  # (5,) about the centres of mass
+    length: np.ndarray  # (5,)
+    gravity: float
+    com_coef: np.ndarray  # (5, 5): centre of mass k = Σ_j com_coef[k, j] e_j
+    point_coef: np.ndarray  # (6, 5): POINTS, same form
+    B: np.ndarray  # (5, 5)
+    w: np.ndarray  # (5,)
+    K_M: np.ndarray  # (25, 25): vec(Aᵀ X A) = K_M vec(X) for X = B ∘ (anything)
+    M_const: np.ndarray  # (25,): vec(Aᵀ diag(I) A)
+
+    @property
+    def total_mass(self) -> float:
+        return float(self.m.sum())
+
+
+def build(robot: Robot) -> Model:
+    """Model constants for `robot` (link order 1…5 as in the naming header)."""
+    links = robot.links
+    m = np.array([k.mass for k in links])
+    inertia = np.array([k.inertia for k in links])
+    length = np.array([k.length for k in links])
+    l1, l2, l3, l4, l5 = length
+    d1, d2, d3, d4, d5 = (k.com for k in links)
+    hip = np.array([l1, l2, 0, 0, 0])
+    com_coef = np.array([
+        [l1 - d1, 0, 0, 0, 0],  # stance tibia: d1 below the knee
+        [l1, l2 - d2, 0, 0, 0],  # stance femur: d2 below the hip
+        hip + [0, 0, d3, 0, 0],  # trunk: d3 above the hip
+        hip - [0, 0, 0, d4, 0],  # swing femur
+        hip - [0, 0, 0, l4, d5],  # swing tibia: d5 below the swing knee
+    ])
+    point_coef = np.array([
+        np.zeros(5),
+        [l1, 0, 0, 0, 0],
+        hip,
+        hip + [0, 0, l3, 0, 0],
+        hip - [0, 0, 0, l4, 0],
+        hip - [0, 0, 0, l4, l5],
+    ])
+    B = np.einsum("k,ki,kj->ij", m, com_coef, com_coef)
+    w = m @ com_coef
+    K = np.kron(A.T, A.T)  # vec(Aᵀ X A) = (Aᵀ ⊗ Aᵀ) vec(X), row-major vec
+    return Model(m=m, inertia=inertia, length=length, gravity=robot.gravity,
+                 com_coef=com_coef, point_coef=point_coef, B=B, w=w,
+                 K_M=K * B.reshape(1, 25), M_const=K @ np.diag(inertia).reshape(25))
+
+
+def theta(q: np.ndarray) -> np.ndarray:
+    """Absolute link angles θ = A q."""
+    return q @ A.T
+
+
+def _pairwise(th: np.ndarray) -> np.ndarray:
+    """θ_i − θ_j, flattened row-major: (..., 25)."""
+    return (th[..., :, None] - th[..., None, :]).reshape(*th.shape[:-1], 25)
+
+
+def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
+    """M(q), (..., 5, 5), symmetric positive definite."""
+    vec = np.cos(_pairwise(theta(q))) @ model.K_M.T + model.M_const
+    return vec.reshape(*q.shape[:-1], 5, 5)
+
+
+def coriolis(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """C(q, q̇) with Ṁ − 2C skew-symmetric, (..., 5, 5)."""
+    dth_j = np.tile(theta(dq), 5)  # θ̇_j at row-major index 5i + j
+    return (np.sin(_pairwise(theta(q))) * dth_j @ model.K_M.T).reshape(*q.shape[:-1], 5, 5)
+
+
+def gravity(model: Model, q: np.ndarray) -> np.ndarray:
+    """G(q) = ∂V/∂q, (..., 5)."""
+    return (-model.gravity * model.w * np.sin(theta(q))) @ A
+
+
+def bias(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """C(q, q̇) q̇ + G(q), (..., 5): the bias forces, MuJoCo's qfrc_bias for the pinned chain."""
+    th, dth = theta(q), theta(dq)
+    diff = th[..., :, None] - th[..., None, :]
+    c_theta = np.einsum("ij,...ij,...j->...i", model.B, np.sin(diff), dth**2)
+    return (c_theta - model.gravity * model.w * np.sin(th)) @ A
+
+
+def inverse_dynamics(model: Model, q, dq, ddq) -> np.ndarray:
+    """M q̈ + C q̇ + G, (..., 5): entry 0 is the zero-dynamics residual [N·m], 1…4 are τ1…τ4."""
+    return np.einsum("...ij,...j->...i", mass_matrix(model, q), ddq) + bias(model, q, dq)
+
+
+def forward_dynamics(model: Model, q, dq, tau) -> np.ndarray:
+    """q̈ = M⁻¹((0, τ) − C q̇ − G) for torques τ (..., 4) on q2…q5."""
+    u = np.concatenate([np.zeros_like(tau[..., :1]), tau], axis=-1)
+    return np.linalg.solve(mass_matrix(model, q), (u - bias(model, q, dq))[..., None])[..., 0]
+
+
+def energy(model: Model, q, dq) -> np.ndarray:
+    """Kinetic plus potential energy [J], (...)."""
+    kinetic = 0.5 * np.einsum("...i,...ij,...j->...", dq, mass_matrix(model, q), dq)
+    return kinetic + model.gravity * np.cos(theta(q)) @ model.w
+
+
+def _unit(th):
+    return np.stack([np.sin(th), np.cos(th)], axis=-1)
+
+
+def points(model: Model, q: np.ndarray) -> np.ndarray:
+    """Positions of POINTS relative to the stance foot, (..., 6, 2)."""
+    return np.einsum("pj,...jc->...pc", model.point_coef, _unit(theta(q)))
+
+
+def com_positions(model: Model, q: np.ndarray) -> np.ndarray:
+    """Link centres of mass, (..., 5, 2)."""
+    return np.einsum("kj,...jc->...kc", model.com_coef, _unit(theta(q)))
+
+
+def point_jacobian(coef: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """∂p/∂q for p = Σ_j coef_j e_j, (..., 2, 5)."""
+    th = theta(q)
+    J_theta = np.stack([coef * np.cos(th), -coef * np.sin(th)], axis=-2)
+    return J_theta @ A
+
+
+def swing_foot(model: Model, q, dq) -> tuple[np.ndarray, np.ndarray]:
+    """Swing-foot position and velocity relative to the stance foot, (..., 2) each."""
+    coef = model.point_coef[POINTS.index("swing_foot")]
+    pos = np.einsum("j,...jc->...c", coef, _unit(theta(q)))
+    vel = np.einsum("...cj,...j->...c", point_jacobian(coef, q), dq)
+    return pos, vel
+
+
+def ground_reaction(model: Model, q, dq, ddq) -> np.ndarray:
+    """Stance-foot reaction (Fx, Fy) [N] = m p̈_com + (0, m g), (..., 2)."""
+    th, dth, ddth = theta(q), theta(dq), theta(ddq)
+    s, c = np.sin(th), np.cos(th)
+    fx = (ddth * c - dth**2 * s) @ model.w
+    fy = (-ddth * s - dth**2 * c) @ model.w + model.total_mass * model.gravity
+    return np.stack([fx, fy], axis=-1)
+
+
+def extended_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
+    """M_e for (q, x_foot, y_foot): the chain with its stance foot free, (..., 7, 7)."""
+    M = mass_matrix(model, q)
+    coupling = point_jacobian(model.w, q)  # Σ_k m_k ∂p_Gk/∂q, (..., 2, 5)
+    top = np.concatenate([M, np.swapaxes(coupling, -1, -2)], axis=-1)
+    mI = np.broadcast_to(model.total_mass * np.eye(2), (*q.shape[:-1], 2, 2))
+    bottom = np.concatenate([coupling, mI], axis=-1)
+    return np.concatenate([top, bottom], axis=-2)
