@@ -112,7 +112,8 @@ class Stage:
     method: str
     # differential_evolution (level 1, Table 2)
     population: int = 300
-    init_range: tuple[float, ...] = (-12.0, 12.0)
+    knot_range: float = 0.8  # rad, search box for the knot deviations (trajectory.py)
+    rate_range: float = 5.0  # rad/s, search box for q̇1(0) of `exact`
     recombination: float = 0.8  # Table 2's crossover fraction
     mutation: tuple[float, ...] = (0.5, 1.0)
     stall_generations: int = 50
@@ -121,19 +122,17 @@ class Stage:
     # trust-constr / slsqp (level 2)
     tol: float = 0.01
     maxiter: int = 200
+    starts: int = 1  # level 2 is run from this many of level 1's best candidates
 
     def check(self, where: str) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"{where}.method = {self.method!r}: must be one of {list(METHODS)}")
-        for key in ("population", "stall_generations", "max_evaluations", "maxiter"):
+        for key in ("population", "stall_generations", "max_evaluations", "maxiter", "starts"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 1")
-        for key in ("penalty", "tol"):
+        for key in ("penalty", "tol", "knot_range", "rate_range"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
-        lo, hi = (self.init_range + (0.0, 0.0))[:2]
-        if len(self.init_range) != 2 or not lo < hi:
-            raise ConfigError(f"{where}.init_range = {list(self.init_range)!r}: must be [low, high]")
         if not 0 <= self.recombination <= 1:
             raise ConfigError(f"{where}.recombination = {self.recombination!r}: must be in [0, 1]")
 

@@ -27,15 +27,17 @@ optimiser:
   stages:
     - method: differential_evolution # level 1: global search on F(x, r), Table 2
       population: 300
-      init_range: [-12.0, 12.0]
+      knot_range: 0.8                # rad: box of the knot deviations (replaces [-12, 12] on α)
+      rate_range: 5.0                # rad/s: box of q̇1(0)
       recombination: 0.8             # Table 2's crossover fraction
       mutation: [0.5, 1.0]
       stall_generations: 50
       max_evaluations: 10401
       penalty: 10000.0
-    - method: trust-constr           # level 2: interior point, constraints as constraints
+    - method: slsqp                  # level 2: gradient-based, constraints as constraints
       tol: 0.01
       maxiter: 200
+      starts: 4                      # from level 1's 4 best candidates
 simulation:
   timestep: 0.0005                   # s
   steps: 20

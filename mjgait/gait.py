@@ -1,0 +1,65 @@
+"""Gait: the optimised single-support trajectory, sampled uniformly and evaluable at any time.
+
+Arrays are in the paper's coordinates (see model.py): t (N,), q, dq, ddq (N, 5), tau (N, 4) on
+q2…q5. Between samples q and q̇ are cubic Hermite interpolants (of (q, q̇) and (q̇, q̈)), so the
+reference is C¹ and exact at the samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import runio
+
+
+@dataclass(frozen=True)
+class Gait:
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+
+    def __post_init__(self):
+        n = len(self.t)
+        shapes = {"q": (n, 5), "dq": (n, 5), "ddq": (n, 5), "tau": (n, 4)}
+        for key, shape in shapes.items():
+            if getattr(self, key).shape != shape:
+                raise ValueError(f"gait.{key} has shape {getattr(self, key).shape}, not {shape}")
+        if n < 2 or np.any(np.diff(self.t) <= 0) or self.t[0] != 0:
+            raise ValueError("gait.t must start at 0 and increase")
+
+    @property
+    def T(self) -> float:
+        return float(self.t[-1])
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q̇, q̈) at times t (clipped to [0, T]); shapes (..., 5)."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.T)
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2)
+        h = self.t[i + 1] - self.t[i]
+        s = ((t - self.t[i]) / h)[..., None]
+        h = h[..., None]
+        q = _hermite(self.q[i], self.dq[i], self.q[i + 1], self.dq[i + 1], s, h)
+        dq = _hermite(self.dq[i], self.ddq[i], self.dq[i + 1], self.ddq[i + 1], s, h)
+        ddq = (1 - s) * self.ddq[i] + s * self.ddq[i + 1]
+        return q, dq, ddq
+
+    def save(self, folder: str | Path) -> None:
+        runio.write_npz(Path(folder) / runio.GAIT_NPZ, t=self.t, q=self.q, dq=self.dq,
+                        ddq=self.ddq, tau=self.tau)
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "Gait":
+        data = runio.read_npz(Path(folder) / runio.GAIT_NPZ)
+        return cls(**{key: data[key] for key in ("t", "q", "dq", "ddq", "tau")})
+
+
+def _hermite(p0, m0, p1, m1, s, h):
+    """Cubic Hermite on one interval of length h, s ∈ [0, 1]."""
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * m0
+            + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * h * m1)

@@ -1,0 +1,204 @@
+"""Robot → MJCF: the planar walker MuJoCo validates gaits on, and the maps to the paper's coordinates.
+
+The walker (like dm_control's): the trunk is the root body, its origin at the hip, with joints slide
+`rootx`, slide `rootz`, hinge `rooty` (qpos[2] = θ3: a positive rotation about +y turns the up
+vector toward +x, the model's θ convention). Two identical legs `a`, `b`: femur_X (hinge hip_X) →
+tibia_X (hinge knee_X) → foot sphere foot_X centred on the foot point. Every body frame is that of
+its link at zero joint angle, +z pointing up the link, so θ_femur = θ3 + hip, θ_tibia = θ_femur + knee:
+    stance leg  hip = q3,  knee = q2        swing leg  hip = −q4,  knee = q5
+and the motor torques follow by virtual work (`torques_to_ctrl`). World z is the model's y; the floor
+is lowered by the foot radius, so a foot point at z = 0 touches it.
+
+`pinned_xml` is the same chain hinged to the world at the stance foot: the tests' oracle for M and
+C q̇ + G, whose qpos is a constant signed copy of q (no root velocities to map).
+
+Regenerate the committed model with `python -m mjgait.mjcf` (writes mjcf/rabbit.xml).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import model as md
+from mjgait.config import Config, Link, Robot, Simulation, load
+
+JOINTS = ("rootx", "rootz", "rooty", "hip_a", "knee_a", "hip_b", "knee_b")  # qpos/qvel order
+MOTORS = ("hip_a", "knee_a", "hip_b", "knee_b")  # ctrl order
+STANCES = ("a", "b")
+XML_PATH = Path(__file__).parents[1] / "mjcf" / "rabbit.xml"
+
+_LINK_RADIUS = 0.02  # m, drawn link capsules (massless; they touch the floor only in a fall)
+_SHIN_GAP = 0.06  # m, the tibia capsule stops this far above the foot point: clear of the floor
+#                   while the tibia is within 72° of vertical (cos θ > (0.02 − r_foot) / 0.06)
+_AXIAL = 0.01  # inertia about a link's own (z) axis, as a fraction of I; x gets I. Motion is about
+#                y only, so neither enters the dynamics; they satisfy the triangle inequality.
+_HIP = md.POINTS.index("hip")
+
+# (θ3, hip_a, knee_a, hip_b, knee_b) = X q, from θ3 = q1 − q2 − q3 and the leg map above
+_FROM_Q = {
+    "a": np.array([[1, -1, -1, 0, 0],
+                   [0, 0, 1, 0, 0],
+                   [0, 1, 0, 0, 0],
+                   [0, 0, 0, -1, 0],
+                   [0, 0, 0, 0, 1]], dtype=float),
+    "b": np.array([[1, -1, -1, 0, 0],
+                   [0, 0, 0, -1, 0],
+                   [0, 0, 0, 0, 1],
+                   [0, 0, 1, 0, 0],
+                   [0, 1, 0, 0, 0]], dtype=float),
+}
+_TO_Q = {s: np.linalg.inv(X) for s, X in _FROM_Q.items()}  # exact: X is a signed unimodular matrix
+# Virtual work: motor angles j = J (q2…q5) ⇒ τ = Jᵀ ctrl ⇒ ctrl = J⁻ᵀ τ.
+_CTRL = {s: np.linalg.inv(X[1:, 1:]).T for s, X in _FROM_Q.items()}
+
+
+def to_paper(qpos: np.ndarray, qvel: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
+    """Walker state (..., 7) → the paper's (q, q̇) (..., 5) with leg `stance` on the ground."""
+    T = _TO_Q[stance]
+    return qpos[..., 2:] @ T.T, qvel[..., 2:] @ T.T
+
+
+def from_paper(model: md.Model, q: np.ndarray, dq: np.ndarray, stance: str,
+               foot_xy) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's (q, q̇) (..., 5) → walker (qpos, qvel) (..., 7), the stance foot at rest at
+    foot_xy = (x, z): hip = foot + p_hip(q), hip velocity = J_hip(q) q̇."""
+    X = _FROM_Q[stance]
+    hip = np.asarray(foot_xy) + md.points(model, q)[..., _HIP, :]
+    hip_vel = np.einsum("...cj,...j->...c", md.point_jacobian(model.point_coef[_HIP], q), dq)
+    return (np.concatenate([hip, q @ X.T], axis=-1),
+            np.concatenate([hip_vel, dq @ X.T], axis=-1))
+
+
+def torques_to_ctrl(tau: np.ndarray, stance: str) -> np.ndarray:
+    """The paper's τ1…τ4 (on q2…q5), (..., 4) → motor commands in MOTORS order. With leg a on the
+    ground: (hip_a, knee_a, hip_b, knee_b) = (τ2, τ1, −τ3, τ4)."""
+    return tau @ _CTRL[stance].T
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+def _vec(*xs: float) -> str:
+    return " ".join(_f(x) for x in xs)
+
+
+def _inertial(link: Link, z: float) -> str:
+    """Explicit inertial: centre of mass at (0, 0, z) on the link's axis, I about y."""
+    i = link.inertia
+    return (f'<inertial pos="0 0 {_f(z)}" mass="{_f(link.mass)}" '
+            f'diaginertia="{_vec(i, i, round(_AXIAL * i, 9))}"/>')
+
+
+def _leg(side: str, robot: Robot) -> str:
+    femur, tibia = robot.femur, robot.tibia
+    shin_end = _f(round(_SHIN_GAP - tibia.length, 9))
+    return f"""
+      <body name="femur_{side}">
+        <joint name="hip_{side}"/>
+        {_inertial(femur, -femur.com)}
+        <geom name="femur_{side}" class="link_{side}" fromto="0 0 0 0 0 {_f(-femur.length)}"/>
+        <body name="tibia_{side}" pos="0 0 {_f(-femur.length)}">
+          <joint name="knee_{side}"/>
+          {_inertial(tibia, -tibia.com)}
+          <geom name="tibia_{side}" class="link_{side}" fromto="0 0 0 0 0 {shin_end}"/>
+          <geom name="foot_{side}" class="foot" pos="0 0 {_f(-tibia.length)}"/>
+        </body>
+      </body>"""
+
+
+def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
+               name: str = "custom") -> str:
+    """The floating planar walker: motors ±tau_max [N·m], floor friction mu, from config `name`."""
+    trunk, r_foot = robot.trunk, sim.foot_radius
+    motors = "\n".join(f'    <motor name="{j}" joint="{j}" gear="1" ctrllimited="true" '
+                       f'ctrlrange="{_vec(-tau_max, tau_max)}"/>' for j in MOTORS)
+    return f"""<!-- generated by mjgait.mjcf from config {name}; do not edit -->
+<mujoco model="{name}">
+  <compiler angle="radian" inertiafromgeom="false"/>
+  <!-- Heel strike: stiff, nearly plastic, non-slipping. The foot geoms have priority, so the
+       foot/floor contact takes their solref = (time constant s, damping ratio) = {_vec(*sim.solref)}:
+       critically damped, no bounce, a stiff spring (MuJoCo wants the time constant ≥ 2 timesteps);
+       solimp is MuJoCo's default.
+       Elliptic cones with impratio {_f(sim.impratio)} make friction hard relative to the normal force,
+       so a foot inside the cone does not creep; Newton converges these stiff contacts in few
+       iterations; implicitfast is MuJoCo's recommended integrator (stable if damping is added). -->
+  <option timestep="{_f(sim.timestep)}" gravity="0 0 {_f(-robot.gravity)}" integrator="implicitfast"
+          cone="elliptic" solver="Newton" impratio="{_f(sim.impratio)}"/>
+  <default>
+    <joint type="hinge" axis="0 1 0" damping="0" armature="0"/>
+    <!-- links collide with the floor (contype 1) but not with each other (contype 0) -->
+    <geom contype="0" conaffinity="1" condim="3" friction="{_f(mu)} 0.005 0.0001"/>
+    <default class="link_a"><geom type="capsule" size="{_f(_LINK_RADIUS)}" rgba="0.8 0.4 0.2 1"/></default>
+    <default class="link_b"><geom type="capsule" size="{_f(_LINK_RADIUS)}" rgba="0.2 0.4 0.8 1"/></default>
+    <default class="foot">
+      <geom type="sphere" size="{_f(r_foot)}" priority="1" solref="{_vec(*sim.solref)}" rgba="0 0 0 1"/>
+    </default>
+  </default>
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1" directional="true"/>
+    <!-- a foot point at z = 0 touches the floor -->
+    <geom name="floor" type="plane" pos="0 0 {_f(-r_foot)}" size="0 0 0.1" contype="1"
+          rgba="0.6 0.6 0.6 1"/>
+    <body name="trunk">
+      <joint name="rootx" type="slide" axis="1 0 0"/>
+      <joint name="rootz" type="slide" axis="0 0 1"/>
+      <joint name="rooty"/>
+      {_inertial(trunk, trunk.com)}
+      <geom name="trunk" type="capsule" size="{_f(_LINK_RADIUS)}" fromto="0 0 0 0 0 {_f(trunk.length)}"
+            rgba="0.5 0.5 0.5 1"/>
+      <site name="hip" size="0.03"/>
+      <camera name="side" mode="trackcom" pos="0 -3 0" xyaxes="1 0 0 0 0 1"/>{_leg("a", robot)}{_leg("b", robot)}
+    </body>
+  </worldbody>
+  <actuator>
+{motors}
+  </actuator>
+</mujoco>
+"""
+
+
+def pinned_xml(robot: Robot) -> str:
+    """The chain of the model's single-support phase, its stance foot hinged to the world: the
+    dynamics oracle of the tests. qpos = (θ1, θ2 − θ1, …, θ5 − θ4) = (q1, −q2, −q3, −q4, q5)."""
+    tibia, femur, trunk = robot.tibia, robot.femur, robot.trunk
+    return f"""<mujoco model="pinned">
+  <option gravity="0 0 {_f(-robot.gravity)}"/>
+  <default><joint type="hinge" axis="0 1 0"/></default>
+  <worldbody>
+    <body name="stance_tibia">
+      <joint name="ankle"/>
+      {_inertial(tibia, tibia.length - tibia.com)}
+      <body name="stance_femur" pos="0 0 {_f(tibia.length)}">
+        <joint name="stance_knee"/>
+        {_inertial(femur, femur.length - femur.com)}
+        <body name="trunk" pos="0 0 {_f(femur.length)}">
+          <joint name="stance_hip"/>
+          {_inertial(trunk, trunk.com)}
+          <body name="swing_femur">
+            <joint name="swing_hip"/>
+            {_inertial(femur, -femur.com)}
+            <body name="swing_tibia" pos="0 0 {_f(-femur.length)}">
+              <joint name="swing_knee"/>
+              {_inertial(tibia, -tibia.com)}
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def config_xml(config: Config) -> str:
+    """walker_xml for a loaded config."""
+    return walker_xml(config.robot, config.simulation, config.problem.mu, config.problem.tau_max,
+                      config.name)
+
+
+if __name__ == "__main__":
+    XML_PATH.write_text(config_xml(load("rabbit")))
+    print(f"wrote {XML_PATH}")

@@ -1,0 +1,164 @@
+"""The MJCF walker against the model: mass properties, kinematics, the coordinate maps, contacts."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjgait import mjcf
+from mjgait import model as md
+
+FOOT = np.array([0.3, 0.0])  # stance foot point (x, z) [m]
+
+
+@pytest.fixture(scope="session")
+def walker(robot, rabbit):
+    xml = mjcf.walker_xml(robot, rabbit.simulation, rabbit.problem.mu, rabbit.problem.tau_max)
+    m = mujoco.MjModel.from_xml_string(xml)
+    return m, mujoco.MjData(m)
+
+
+def _id(m, kind, name):
+    return mujoco.mj_name2id(m, kind, name)
+
+
+def test_compiled_mass_properties(robot, walker):
+    m, _ = walker
+    links = {"trunk": (robot.trunk, robot.trunk.com)}
+    for side in mjcf.STANCES:
+        links[f"femur_{side}"] = (robot.femur, -robot.femur.com)
+        links[f"tibia_{side}"] = (robot.tibia, -robot.tibia.com)
+    assert m.nbody == 1 + len(links), f"bodies: {[m.body(i).name for i in range(m.nbody)]}"
+    for name, (link, z) in links.items():
+        b = m.body(name)
+        got = (b.mass[0], b.inertia[1], *b.ipos)
+        want = (link.mass, link.inertia, 0.0, 0.0, z)
+        assert got == want, f"{name}: (mass, I_y, ipos) = {got}, the robot's {want}"
+        assert np.array_equal(b.iquat, [1, 0, 0, 0]), f"{name}: inertia frame rotated, {b.iquat}"
+        I = b.inertia
+        assert I[0] + I[2] >= I[1] and I.min() > 0, f"{name}: inertia {I} breaks the triangle rule"
+
+
+def test_joint_and_motor_order(rabbit, walker):
+    m, _ = walker
+    joints = tuple(m.joint(i).name for i in np.argsort(m.jnt_qposadr))
+    assert joints == mjcf.JOINTS, f"qpos order {joints}, expected {mjcf.JOINTS}"
+    motors = tuple(m.actuator(i).name for i in range(m.nu))
+    assert motors == mjcf.MOTORS, f"ctrl order {motors}"
+    for i, name in enumerate(mjcf.MOTORS):
+        assert m.actuator_trnid[i, 0] == _id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+    assert np.all(m.actuator_gear[:, 0] == 1)
+    tau = rabbit.problem.tau_max
+    assert np.all(m.actuator_ctrlrange == [-tau, tau]), f"ctrlrange {m.actuator_ctrlrange}"
+    assert np.all(m.actuator_ctrllimited == 1)
+
+
+def test_committed_xml_is_generated(rabbit):
+    committed = mjcf.XML_PATH.read_text()
+    assert committed == mjcf.config_xml(rabbit), \
+        f"{mjcf.XML_PATH} is stale: regenerate it with `python -m mjgait.mjcf`"
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_round_trip(model, states, stance):
+    q, dq = states
+    qpos, qvel = mjcf.from_paper(model, q, dq, stance, FOOT)
+    q_back, dq_back = mjcf.to_paper(qpos, qvel, stance)
+    assert np.allclose(q_back, q, atol=1e-14) and np.allclose(dq_back, dq, atol=1e-14), \
+        f"to_paper(from_paper) changed q by {np.abs(q_back - q).max()}, q̇ by {np.abs(dq_back - dq).max()}"
+    assert np.allclose(qpos[:, 2], md.theta(q)[:, 2], atol=1e-15), "qpos[2] is not θ3"
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_kinematics_match_model(model, walker, states, stance):
+    """MuJoCo's foot, knee and hip positions and link centres of mass are the model's, the stance
+    foot at FOOT; the stance foot is at rest and the swing foot moves as model.swing_foot says."""
+    m, d = walker
+    swing = "b" if stance == "a" else "a"
+    geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY
+    jacp = np.zeros((3, m.nv))
+    for q, dq in zip(*(s[:10] for s in states)):
+        d.qpos, d.qvel = mjcf.from_paper(model, q, dq, stance, FOOT)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)  # for the Jacobians
+        xz = lambda p: p[[0, 2]]  # noqa: E731
+        points = FOOT + md.points(model, q)
+        got = {"stance_foot": d.geom_xpos[_id(m, geom, f"foot_{stance}")],
+               "stance_knee": d.xpos[_id(m, body, f"tibia_{stance}")],
+               "hip": d.site_xpos[_id(m, mujoco.mjtObj.mjOBJ_SITE, "hip")],
+               "swing_knee": d.xpos[_id(m, body, f"tibia_{swing}")],
+               "swing_foot": d.geom_xpos[_id(m, geom, f"foot_{swing}")]}
+        for name, pos in got.items():
+            want = points[md.POINTS.index(name)]
+            assert np.allclose(xz(pos), want, atol=1e-12) and abs(pos[1]) < 1e-15, \
+                f"{name} (stance {stance}) at {pos} in MuJoCo, {want} in the model, q = {q}"
+        bodies = (f"tibia_{stance}", f"femur_{stance}", "trunk", f"femur_{swing}", f"tibia_{swing}")
+        coms = FOOT + md.com_positions(model, q)
+        for k, name in enumerate(bodies):
+            assert np.allclose(xz(d.xipos[_id(m, body, name)]), coms[k], atol=1e-12), \
+                f"centre of mass of {name} at {d.xipos[_id(m, body, name)]}, model {coms[k]}"
+
+        velocity = {}
+        for side in mjcf.STANCES:
+            mujoco.mj_jacGeom(m, d, jacp, None, _id(m, geom, f"foot_{side}"))
+            velocity[side] = xz(jacp @ d.qvel)
+        assert np.allclose(velocity[stance], 0, atol=1e-12), \
+            f"stance foot moves at {velocity[stance]} m/s after from_paper"
+        want = md.swing_foot(model, q, dq)[1]
+        assert np.allclose(velocity[swing], want, atol=1e-12), \
+            f"swing foot velocity {velocity[swing]} in MuJoCo, {want} in the model"
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_torques_to_ctrl_does_the_same_work(model, states, stance):
+    """Virtual power: ctrl · (motor joint rates) = τ · (q̇2…q̇5) for any τ and q̇."""
+    tau = np.random.default_rng(4).uniform(-100, 100, (len(states[1]), 4))
+    _, qvel = mjcf.from_paper(model, *states, stance, FOOT)
+    motor_power = np.sum(mjcf.torques_to_ctrl(tau, stance) * qvel[:, 3:], axis=-1)
+    paper_power = np.sum(tau * states[1][:, 1:], axis=-1)
+    assert np.allclose(motor_power, paper_power, rtol=1e-12, atol=1e-9), \
+        f"motor power {motor_power[:3]} ≠ paper power {paper_power[:3]}"
+
+
+def _contacts(m, d):
+    """{(geom, geom): contact} for the active contacts, names sorted."""
+    return {tuple(sorted((m.geom(c.geom1).name, m.geom(c.geom2).name))): c
+            for c in d.contact[:d.ncon]}
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_feet_touch_the_floor(model, rabbit, walker, stance):
+    """At Table 4's start both feet touch the floor (signed distance ≈ 0); pressed 1 µm in, the
+    stance foot's contact has the configured stiffness and friction, and nothing else touches: the
+    links, which overlap at the hip, ignore each other, and the shin capsules clear the floor."""
+    m, d = walker
+    sim, q0 = rabbit.simulation, np.array(rabbit.problem.q_initial)
+    floor = _id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    d.qpos, d.qvel = mjcf.from_paper(model, q0, np.zeros(5), stance, FOOT)
+    mujoco.mj_kinematics(m, d)
+    for side, tol in ((stance, 1e-12), ("b" if stance == "a" else "a", 1e-3)):  # Table 4: 4 digits
+        dist = mujoco.mj_geomDistance(m, d, _id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{side}"),
+                                      floor, 1.0, None)
+        assert abs(dist) < tol, f"foot_{side} is {dist} m from the floor at Table 4's start"
+
+    d.qpos, d.qvel = mjcf.from_paper(model, q0, np.zeros(5), stance, FOOT - [0, 1e-6])
+    mujoco.mj_forward(m, d)
+    contacts = _contacts(m, d)
+    assert set(contacts) <= {("floor", "foot_a"), ("floor", "foot_b")}, f"contacts: {list(contacts)}"
+    contact = contacts.get(("floor", f"foot_{stance}"))
+    assert contact is not None, "the stance foot pressed 1 µm into the floor makes no contact"
+    assert np.isclose(contact.dist, -1e-6, rtol=1e-6), f"contact distance {contact.dist}"
+    assert np.array_equal(contact.solref, sim.solref), f"solref {contact.solref}, config {sim.solref}"
+    assert contact.friction[0] == rabbit.problem.mu, f"friction {contact.friction}"
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio == sim.impratio
+    assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON and m.opt.timestep == sim.timestep
+
+
+def test_a_fall_is_a_link_contact(model, walker):
+    """The trunk lying on the floor makes a trunk/floor contact."""
+    m, d = walker
+    d.qpos = 0
+    d.qpos[1], d.qpos[2] = 0.01, np.pi / 2  # hip 1 cm up, trunk horizontal
+    mujoco.mj_forward(m, d)
+    assert ("floor", "trunk") in _contacts(m, d), f"contacts: {list(_contacts(m, d))}"

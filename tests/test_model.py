@@ -1,0 +1,210 @@
+"""The closed-form dynamics (model.py) and the heel strike (impact.py) against independent oracles:
+MuJoCo (pinned chain and floating walker), energy, momentum, and the paper's Table 4."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from mjgait import mjcf
+from mjgait import model as md
+from mjgait.impact import R, heel_strike, relabel
+
+# qpos of mjcf.pinned_xml = S q: (θ1, θ2 − θ1, θ3 − θ2, θ4 − θ3, θ5 − θ4) = (q1, −q2, −q3, −q4, q5)
+S_PINNED = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])
+SWING_FOOT = md.POINTS.index("swing_foot")
+
+
+def _worst(a, b) -> str:
+    i = np.unravel_index(np.argmax(np.abs(a - b)), np.shape(a))
+    return f"worst at {tuple(int(k) for k in i)}: {np.asarray(a)[i]!r} vs {np.asarray(b)[i]!r}"
+
+
+# --- M, C, G ------------------------------------------------------------------------------------
+
+def test_mass_matrix_symmetric_positive_definite(model, states):
+    q, dq = states
+    M = md.mass_matrix(model, q)
+    assert np.allclose(M, np.swapaxes(M, -1, -2), rtol=0, atol=1e-12), "M not symmetric"
+    lowest = np.linalg.eigvalsh(M).min(axis=-1)
+    assert lowest.min() > 0, f"M not positive definite: eigenvalue {lowest.min()} at {q[lowest.argmin()]}"
+    for i in range(5):
+        for name, batched, single in (
+                ("M", M[i], md.mass_matrix(model, q[i])),
+                ("C", md.coriolis(model, q, dq)[i], md.coriolis(model, q[i], dq[i])),
+                ("G", md.gravity(model, q)[i], md.gravity(model, q[i])),
+                ("bias", md.bias(model, q, dq)[i], md.bias(model, q[i], dq[i]))):
+            assert np.allclose(batched, single, rtol=1e-13, atol=1e-12), \
+                f"batched {name} differs from state {i}'s own: {_worst(batched, single)}"
+
+
+def test_matches_mujoco_pinned_chain(robot, model, states):
+    """M = Sᵀ M_mj S and C q̇ + G = Sᵀ qfrc_bias for MuJoCo's chain hinged at the stance foot."""
+    m = mujoco.MjModel.from_xml_string(mjcf.pinned_xml(robot))
+    d = mujoco.MjData(m)
+    M_mj = np.zeros((5, 5))
+    for q, dq in zip(*states):
+        d.qpos, d.qvel = S_PINNED @ q, S_PINNED @ dq
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M_mj)
+        M, b = md.mass_matrix(model, q), md.bias(model, q, dq)
+        assert np.allclose(M, S_PINNED @ M_mj @ S_PINNED, rtol=1e-10, atol=1e-10), \
+            f"M differs from MuJoCo's at q = {q}: {_worst(M, S_PINNED @ M_mj @ S_PINNED)}"
+        assert np.allclose(b, S_PINNED @ d.qfrc_bias, rtol=1e-10, atol=1e-9), \
+            f"C q̇ + G differs from qfrc_bias at q = {q}, q̇ = {dq}: {_worst(b, S_PINNED @ d.qfrc_bias)}"
+
+
+def test_coriolis_skew_and_bias(model, states):
+    """Ṁ − 2C skew-symmetric (Ṁ by central differences along q̇); C q̇ + G = bias."""
+    q, dq = states
+    h = 1e-6
+    M_dot = (md.mass_matrix(model, q + h * dq) - md.mass_matrix(model, q - h * dq)) / (2 * h)
+    N = M_dot - 2 * md.coriolis(model, q, dq)
+    scale = np.abs(M_dot).max()
+    assert np.allclose(N + np.swapaxes(N, -1, -2), 0, atol=1e-7 * scale), \
+        f"Ṁ − 2C not skew-symmetric: {_worst(N, -np.swapaxes(N, -1, -2))}"
+    from_parts = np.einsum("...ij,...j->...i", md.coriolis(model, q, dq), dq) + md.gravity(model, q)
+    assert np.allclose(from_parts, md.bias(model, q, dq), rtol=1e-12, atol=1e-10), \
+        f"C q̇ + G ≠ bias: {_worst(from_parts, md.bias(model, q, dq))}"
+
+
+def test_energy_conserved_without_torque(model, states):
+    q0, dq0 = states[0][0], states[1][0]
+
+    def rhs(_, x):
+        return np.concatenate([x[5:], md.forward_dynamics(model, x[:5], x[5:], np.zeros(4))])
+
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q0, dq0]), method="DOP853",
+                    rtol=1e-10, atol=1e-10, dense_output=False)
+    assert sol.success, sol.message
+    E = md.energy(model, sol.y[:5].T, sol.y[5:].T)
+    kinetic0 = 0.5 * dq0 @ md.mass_matrix(model, q0) @ dq0
+    drift = np.abs(E - E[0]).max() / kinetic0
+    assert drift < 1e-7, f"energy drifted by {drift:.2e} of the initial kinetic energy {kinetic0:.1f} J"
+
+
+# --- the floating walker's inverse dynamics -----------------------------------------------------
+
+def _walker(robot, rabbit):
+    xml = mjcf.walker_xml(robot, rabbit.simulation, rabbit.problem.mu, rabbit.problem.tau_max)
+    m = mujoco.MjModel.from_xml_string(xml)
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the ground force is the unknown
+    return m
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
+    """Stance foot fixed, zero ankle torque: mj_inverse's root slide forces are the ground reaction
+    and its hinge forces, less the ground force's Jᵀ F, are the motors' torques_to_ctrl(τ)."""
+    m = _walker(robot, rabbit)
+    d = mujoco.MjData(m)
+    foot_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{stance}")
+    rng = np.random.default_rng(1)
+    jacp = np.zeros((3, m.nv))
+    for _ in range(10):
+        q, dq, ddq = rng.uniform(-1, 1, 5), rng.uniform(-3, 3, 5), rng.uniform(-10, 10, 5)
+        row0 = md.mass_matrix(model, q)[0]
+        ddq[0] = -(row0[1:] @ ddq[1:] + md.bias(model, q, dq)[0]) / row0[0]  # zero ankle torque
+        out = md.inverse_dynamics(model, q, dq, ddq)
+        assert abs(out[0]) < 1e-9
+        tau, F = out[1:], md.ground_reaction(model, q, dq, ddq)
+
+        foot = np.array([0.3, 0.0])
+        d.qpos, d.qvel = mjcf.from_paper(model, q, dq, stance, foot)
+        h = 1e-5  # qacc: central difference of from_paper's qvel along q(t) = q + q̇t + q̈t²/2
+        qvel_plus = mjcf.from_paper(model, q + h * dq + h * h / 2 * ddq, dq + h * ddq, stance, foot)[1]
+        qvel_minus = mjcf.from_paper(model, q - h * dq + h * h / 2 * ddq, dq - h * ddq, stance, foot)[1]
+        d.qacc = (qvel_plus - qvel_minus) / (2 * h)
+        mujoco.mj_inverse(m, d)
+        mujoco.mj_jacGeom(m, d, jacp, None, foot_id)
+        ground = jacp[[0, 2]].T @ F  # generalised force of the ground reaction (Fx, Fz) at the foot
+
+        assert np.allclose(d.qfrc_inverse[:2], F, rtol=1e-7, atol=1e-6), \
+            f"root slide forces {d.qfrc_inverse[:2]} ≠ ground reaction {F} at q = {q}"
+        motors = d.qfrc_inverse[2:] - ground[2:]
+        expected = np.concatenate([[0.0], mjcf.torques_to_ctrl(tau, stance)])
+        assert np.allclose(motors, expected, rtol=1e-7, atol=1e-6), \
+            f"(rooty, motors) {motors} ≠ (0, torques_to_ctrl(τ)) {expected} at q = {q}"
+
+
+# --- heel strike --------------------------------------------------------------------------------
+
+def _links(robot, q):
+    """Independent of model.py (DEVELOPERS.md's angles, chained from the stance foot at the origin):
+    absolute angles (5,), link centres of mass (5, 2), swing foot (2,)."""
+    th1 = q[0]
+    th2 = th1 - q[1]
+    th3 = th2 - q[2]
+    th4 = th3 - q[3]
+    th5 = th4 + q[4]
+    th = np.array([th1, th2, th3, th4, th5])
+    e = np.stack([np.sin(th), np.cos(th)], axis=-1)
+    tib, fem, tr = robot.tibia, robot.femur, robot.trunk
+    knee = tib.length * e[0]
+    hip = knee + fem.length * e[1]
+    swing_knee = hip - fem.length * e[3]
+    coms = np.array([knee - tib.com * e[0], hip - fem.com * e[1], hip + tr.com * e[2],
+                     hip - fem.com * e[3], swing_knee - tib.com * e[4]])
+    return th, coms, swing_knee - tib.length * e[4]
+
+
+def _rates(robot, q, dq, h=1e-6):
+    """Time derivatives of _links along q̇ (central differences)."""
+    ahead, behind = _links(robot, q + h * dq), _links(robot, q - h * dq)
+    return tuple((a - b) / (2 * h) for a, b in zip(ahead, behind))
+
+
+def _momenta(robot, q, dq, foot_vel, point):
+    """Linear momentum (2,) and angular momentum about `point` (counter-clockwise; θ grows
+    clockwise, toward +x), from link masses, inertias, centres of mass and their velocities."""
+    mass = np.array([k.mass for k in robot.links])
+    inertia = np.array([k.inertia for k in robot.links])
+    _, coms, _ = _links(robot, q)
+    dth, vcom, _ = _rates(robot, q, dq)
+    v = vcom + foot_vel
+    r = coms - point
+    angular = np.sum(mass * (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0])) - inertia @ dth
+    return mass @ v, angular
+
+
+def _impact_states(rabbit):
+    rng = np.random.default_rng(2)
+    q = np.vstack([rabbit.problem.q_final, rng.uniform(-1, 1, (4, 5))])
+    return q, rng.uniform(-3, 3, (5, 5))
+
+
+def test_heel_strike_conserves_momentum_and_stops_the_foot(robot, model, rabbit):
+    qs, dqs = _impact_states(rabbit)
+    hit = heel_strike(model, qs, dqs)
+    for q, dq_minus, dq_plus, impulse, lift in zip(qs, dqs, hit.dq_plus, hit.impulse,
+                                                   hit.lift_velocity):
+        _, _, foot = _links(robot, q)
+        foot_vel = _rates(robot, q, dq_plus)[2] + lift
+        assert np.allclose(foot_vel, 0, atol=1e-7), \
+            f"new stance foot moves at {foot_vel} m/s after the impact at q = {q}"
+        p_minus, h_minus = _momenta(robot, q, dq_minus, np.zeros(2), foot)
+        p_plus, h_plus = _momenta(robot, q, dq_plus, lift, foot)
+        assert np.isclose(h_plus, h_minus, rtol=1e-7, atol=1e-7), \
+            f"angular momentum about the impact point {h_minus} → {h_plus} at q = {q}"
+        assert np.allclose(p_plus - p_minus, impulse, rtol=1e-7, atol=1e-6), \
+            f"momentum change {p_plus - p_minus} ≠ impulse {impulse} at q = {q}"
+
+
+def test_relabelling_swaps_the_legs(rabbit):
+    assert np.array_equal(R @ R, np.eye(5)), f"R @ R = {R @ R}"
+    q = np.random.default_rng(3).uniform(-1, 1, 5)
+    th, th_swapped = _links(rabbit.robot, q)[0], _links(rabbit.robot, relabel(q))[0]
+    assert np.allclose(th_swapped, th[::-1], atol=1e-15), \
+        f"relabelled absolute angles {th_swapped} are not the old ones reversed {th[::-1]}"
+
+
+def test_table4_is_a_step_on_the_ground(rabbit):
+    p, model = rabbit.problem, md.build(rabbit.robot)
+    start = md.points(model, np.array(p.q_initial))[SWING_FOOT]
+    end = md.points(model, np.array(p.q_final))[SWING_FOOT]
+    assert np.allclose(start, [-p.step_length, 0], atol=1e-3), f"swing foot at t = 0: {start}"
+    assert np.allclose(end, [p.step_length, 0], atol=1e-3), f"swing foot at t = T: {end}"
+    gap = relabel(np.array(p.q_final)) - p.q_initial
+    assert np.abs(gap).max() < 1e-3, f"relabel(q_final) − q_initial = {gap}"
