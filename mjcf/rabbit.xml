@@ -5,8 +5,8 @@
        foot/floor contact takes their solref = (time constant s, damping ratio) = 0.002 1.0:
        critically damped, no bounce, a stiff spring (MuJoCo wants the time constant ≥ 2 timesteps);
        solimp is MuJoCo's default.
-       Elliptic cones with impratio 10.0 make friction hard relative to the normal force,
-       so a foot inside the cone does not creep; Newton converges these stiff contacts in few
+       Elliptic cones with impratio 10.0 make friction hard relative to the normal
+       force, so a foot inside the cone does not creep; Newton converges these stiff contacts in few
        iterations; implicitfast is MuJoCo's recommended integrator (stable if damping is added). -->
   <option timestep="0.0005" gravity="0 0 -9.81" integrator="implicitfast"
           cone="elliptic" solver="Newton" impratio="10.0"/>

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mjgait import model as md
 from mjgait import runio
 
 
@@ -63,3 +64,12 @@ def _hermite(p0, m0, p1, m1, s, h):
     s2, s3 = s * s, s * s * s
     return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * h * m0
             + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * h * m1)
+
+
+def from_solution(model, lay, problem, x, samples: int = 1001) -> "Gait":
+    """The gait of decision vector x, sampled densely (`exact`: q1 by an adaptive integrator)."""
+    from mjgait import trajectory as tj
+
+    t, q, dq, ddq = tj.dense_motion(model, lay, problem, x, samples)
+    tau = md.inverse_dynamics(model, q, dq, ddq)[:, 1:]
+    return Gait(t=t, q=q, dq=dq, ddq=ddq, tau=tau)

@@ -19,6 +19,11 @@ def walker(robot, rabbit):
     return m, mujoco.MjData(m)
 
 
+def _xz(p):
+    """World (x, z): the model's (x, y)."""
+    return p[[0, 2]]
+
+
 def _id(m, kind, name):
     return mujoco.mj_name2id(m, kind, name)
 
@@ -65,8 +70,8 @@ def test_round_trip(model, states, stance):
     q, dq = states
     qpos, qvel = mjcf.from_paper(model, q, dq, stance, FOOT)
     q_back, dq_back = mjcf.to_paper(qpos, qvel, stance)
-    assert np.allclose(q_back, q, atol=1e-14) and np.allclose(dq_back, dq, atol=1e-14), \
-        f"to_paper(from_paper) changed q by {np.abs(q_back - q).max()}, q̇ by {np.abs(dq_back - dq).max()}"
+    assert np.allclose(q_back, q, atol=1e-14), f"q changed by {np.abs(q_back - q).max()}"
+    assert np.allclose(dq_back, dq, atol=1e-14), f"q̇ changed by {np.abs(dq_back - dq).max()}"
     assert np.allclose(qpos[:, 2], md.theta(q)[:, 2], atol=1e-15), "qpos[2] is not θ3"
 
 
@@ -82,7 +87,6 @@ def test_kinematics_match_model(model, walker, states, stance):
         d.qpos, d.qvel = mjcf.from_paper(model, q, dq, stance, FOOT)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)  # for the Jacobians
-        xz = lambda p: p[[0, 2]]  # noqa: E731
         points = FOOT + md.points(model, q)
         got = {"stance_foot": d.geom_xpos[_id(m, geom, f"foot_{stance}")],
                "stance_knee": d.xpos[_id(m, body, f"tibia_{stance}")],
@@ -91,18 +95,18 @@ def test_kinematics_match_model(model, walker, states, stance):
                "swing_foot": d.geom_xpos[_id(m, geom, f"foot_{swing}")]}
         for name, pos in got.items():
             want = points[md.POINTS.index(name)]
-            assert np.allclose(xz(pos), want, atol=1e-12) and abs(pos[1]) < 1e-15, \
+            assert np.allclose(_xz(pos), want, atol=1e-12) and abs(pos[1]) < 1e-15, \
                 f"{name} (stance {stance}) at {pos} in MuJoCo, {want} in the model, q = {q}"
         bodies = (f"tibia_{stance}", f"femur_{stance}", "trunk", f"femur_{swing}", f"tibia_{swing}")
         coms = FOOT + md.com_positions(model, q)
         for k, name in enumerate(bodies):
-            assert np.allclose(xz(d.xipos[_id(m, body, name)]), coms[k], atol=1e-12), \
+            assert np.allclose(_xz(d.xipos[_id(m, body, name)]), coms[k], atol=1e-12), \
                 f"centre of mass of {name} at {d.xipos[_id(m, body, name)]}, model {coms[k]}"
 
         velocity = {}
         for side in mjcf.STANCES:
             mujoco.mj_jacGeom(m, d, jacp, None, _id(m, geom, f"foot_{side}"))
-            velocity[side] = xz(jacp @ d.qvel)
+            velocity[side] = _xz(jacp @ d.qvel)
         assert np.allclose(velocity[stance], 0, atol=1e-12), \
             f"stance foot moves at {velocity[stance]} m/s after from_paper"
         want = md.swing_foot(model, q, dq)[1]
@@ -145,11 +149,13 @@ def test_feet_touch_the_floor(model, rabbit, walker, stance):
     d.qpos, d.qvel = mjcf.from_paper(model, q0, np.zeros(5), stance, FOOT - [0, 1e-6])
     mujoco.mj_forward(m, d)
     contacts = _contacts(m, d)
-    assert set(contacts) <= {("floor", "foot_a"), ("floor", "foot_b")}, f"contacts: {list(contacts)}"
+    assert set(contacts) <= {("floor", "foot_a"), ("floor", "foot_b")}, \
+        f"contacts: {list(contacts)}"
     contact = contacts.get(("floor", f"foot_{stance}"))
     assert contact is not None, "the stance foot pressed 1 µm into the floor makes no contact"
     assert np.isclose(contact.dist, -1e-6, rtol=1e-6), f"contact distance {contact.dist}"
-    assert np.array_equal(contact.solref, sim.solref), f"solref {contact.solref}, config {sim.solref}"
+    assert np.array_equal(contact.solref, sim.solref), \
+        f"solref {contact.solref}, config {sim.solref}"
     assert contact.friction[0] == rabbit.problem.mu, f"friction {contact.friction}"
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio == sim.impratio
     assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON and m.opt.timestep == sim.timestep

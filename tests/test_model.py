@@ -29,7 +29,8 @@ def test_mass_matrix_symmetric_positive_definite(model, states):
     M = md.mass_matrix(model, q)
     assert np.allclose(M, np.swapaxes(M, -1, -2), rtol=0, atol=1e-12), "M not symmetric"
     lowest = np.linalg.eigvalsh(M).min(axis=-1)
-    assert lowest.min() > 0, f"M not positive definite: eigenvalue {lowest.min()} at {q[lowest.argmin()]}"
+    assert lowest.min() > 0, \
+        f"M not positive definite: eigenvalue {lowest.min()} at q = {q[lowest.argmin()]}"
     for i in range(5):
         for name, batched, single in (
                 ("M", M[i], md.mass_matrix(model, q[i])),
@@ -52,8 +53,9 @@ def test_matches_mujoco_pinned_chain(robot, model, states):
         M, b = md.mass_matrix(model, q), md.bias(model, q, dq)
         assert np.allclose(M, S_PINNED @ M_mj @ S_PINNED, rtol=1e-10, atol=1e-10), \
             f"M differs from MuJoCo's at q = {q}: {_worst(M, S_PINNED @ M_mj @ S_PINNED)}"
-        assert np.allclose(b, S_PINNED @ d.qfrc_bias, rtol=1e-10, atol=1e-9), \
-            f"C q̇ + G differs from qfrc_bias at q = {q}, q̇ = {dq}: {_worst(b, S_PINNED @ d.qfrc_bias)}"
+        b_mj = S_PINNED @ d.qfrc_bias
+        assert np.allclose(b, b_mj, rtol=1e-10, atol=1e-9), \
+            f"C q̇ + G differs from qfrc_bias at q = {q}, q̇ = {dq}: {_worst(b, b_mj)}"
 
 
 def test_coriolis_skew_and_bias(model, states):
@@ -82,7 +84,8 @@ def test_energy_conserved_without_torque(model, states):
     E = md.energy(model, sol.y[:5].T, sol.y[5:].T)
     kinetic0 = 0.5 * dq0 @ md.mass_matrix(model, q0) @ dq0
     drift = np.abs(E - E[0]).max() / kinetic0
-    assert drift < 1e-7, f"energy drifted by {drift:.2e} of the initial kinetic energy {kinetic0:.1f} J"
+    assert drift < 1e-7, \
+        f"energy drifted by {drift:.2e} of the initial kinetic energy {kinetic0:.1f} J"
 
 
 # --- the floating walker's inverse dynamics -----------------------------------------------------
@@ -92,6 +95,25 @@ def _walker(robot, rabbit):
     m = mujoco.MjModel.from_xml_string(xml)
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the ground force is the unknown
     return m
+
+
+@pytest.mark.parametrize("stance", mjcf.STANCES)
+def test_extended_mass_matrix_matches_mujoco_walker(robot, model, rabbit, states, stance):
+    """M_e = S_eᵀ M_walker S_e with S_e = ∂qpos/∂(q, x_foot, z_foot) (the walker's kinetic energy)."""
+    m = _walker(robot, rabbit)
+    d = mujoco.MjData(m)
+    M_mj = np.zeros((m.nv, m.nv))
+    S = np.zeros((7, 7))
+    S[:2, 5:] = np.eye(2)  # the root translates with the foot
+    for q in states[0][:10]:
+        for i in range(5):  # column i: qvel for q̇ = e_i (from_paper's qvel is linear in q̇)
+            S[:, i] = mjcf.from_paper(model, q, np.eye(5)[i], stance, (0.0, 0.0))[1]
+        d.qpos = mjcf.from_paper(model, q, np.zeros(5), stance, (0.0, 0.0))[0]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M_mj)
+        Me, Me_mj = md.extended_mass_matrix(model, q), S.T @ M_mj @ S
+        assert np.allclose(Me, Me_mj, rtol=1e-10, atol=1e-10), \
+            f"extended M differs from the walker's at q = {q}: {_worst(Me, Me_mj)}"
 
 
 @pytest.mark.parametrize("stance", mjcf.STANCES)
@@ -114,9 +136,9 @@ def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
         foot = np.array([0.3, 0.0])
         d.qpos, d.qvel = mjcf.from_paper(model, q, dq, stance, foot)
         h = 1e-5  # qacc: central difference of from_paper's qvel along q(t) = q + q̇t + q̈t²/2
-        qvel_plus = mjcf.from_paper(model, q + h * dq + h * h / 2 * ddq, dq + h * ddq, stance, foot)[1]
-        qvel_minus = mjcf.from_paper(model, q - h * dq + h * h / 2 * ddq, dq - h * ddq, stance, foot)[1]
-        d.qacc = (qvel_plus - qvel_minus) / (2 * h)
+        qvel = [mjcf.from_paper(model, q + t * dq + t * t / 2 * ddq, dq + t * ddq, stance, foot)[1]
+                for t in (h, -h)]
+        d.qacc = (qvel[0] - qvel[1]) / (2 * h)
         mujoco.mj_inverse(m, d)
         mujoco.mj_jacGeom(m, d, jacp, None, foot_id)
         ground = jacp[[0, 2]].T @ F  # generalised force of the ground reaction (Fx, Fz) at the foot

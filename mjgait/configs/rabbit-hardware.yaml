@@ -1,0 +1,56 @@
+# The RABBIT testbed's own parameters (Chevallereau et al. 2003, as in FROST's five-link URDF);
+# the paper's Table 1 is Westervelt et al.'s benchmark set. Copy with `mjgait config rabbit-hardware`.
+name: rabbit-hardware
+robot:
+  gravity: 9.81                      # m/s²
+  # mass kg, inertia kg·m² about the centre of mass, length m,
+  # com m: from the knee (tibia), from the hip (femur, trunk)
+  tibia: {mass: 3.2, inertia: 0.20, length: 0.4, com: 0.24}
+  femur: {mass: 6.8, inertia: 0.47, length: 0.4, com: 0.11}
+  trunk: {mass: 12.0, inertia: 1.33, length: 0.625, com: 0.24}
+problem:
+  step_length: 0.5                   # m (Table 3)
+  speed: 1.0                         # m/s → step time 0.5 s
+  q_initial: [-0.1681, 0.3073, -0.6499, 0.0064, 0.3073]   # rad, Table 4 at t = 0
+  q_final: [0.4754, 0.3073, -0.0064, 0.6499, 0.3073]      # rad, Table 4 at t = T
+  tau_max: 150.0                     # N·m
+  dq_max: 5.0                        # rad/s
+  mu: 0.7                            # floor friction (Table 3)
+  friction_margin: 0.1               # optimiser cone mu·(1 − margin) = 0.63
+  knee_max: 1.5                      # rad; the paper gives none
+  clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
+  zero_dynamics_tol: 1.0             # N·m; |row-1 residual| bound, `paper` formulation only
+optimiser:
+  formulation: exact                 # exact: q1 from the zero dynamics; paper: all polynomial
+  degree: 4
+  grid: 51                           # time nodes for the constraints and the cost
+  seed: 0
+  stages:
+    - method: differential_evolution # level 1: global search on F(x, r), Table 2
+      population: 300
+      knot_range: 0.8                # rad: box of the knot deviations (replaces [-12, 12] on α)
+      rate_range: 5.0                # rad/s: box of q̇1(0)
+      recombination: 0.8             # Table 2's crossover fraction
+      mutation: [0.5, 1.0]
+      stall_generations: 50
+      max_evaluations: 10401
+      penalty: 10000.0
+    - method: slsqp                  # level 2: gradient-based, constraints as constraints
+      tol: 0.01
+      maxiter: 200
+      starts: 4                      # from level 1's 4 best candidates
+simulation:
+  timestep: 0.0005                   # s
+  steps: 20
+  clock: phase                       # phase: hip over the stance foot; time: since heel strike
+  kp: 400.0                          # 1/s²
+  kd: 40.0                           # 1/s
+  perturb: 0.1                       # +10 % on the initial joint rates for --perturb
+  foot_radius: 0.002                 # m
+  impratio: 10.0
+  solref: [0.002, 1.0]
+  log_every: 0.002                   # s
+  max_step_error: 0.1                # rad and rad/s, mean of the last 5 steps
+  max_friction_ratio: 0.95           # of mu
+  max_slip: 0.001                    # m per step
+  min_hip_height: 0.4                # m

@@ -1,0 +1,70 @@
+"""An optimised gait's record: what gait.yaml holds, and the dense re-check of every constraint.
+
+The check evaluates constraints 1–8 on the saved, densely sampled gait (1001 samples; `exact`
+re-integrated by an adaptive solver), not on the optimiser's grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.metadata
+import platform
+
+import numpy as np
+
+from mjgait import config as cfg
+from mjgait import constraints as cs
+from mjgait import impact as im
+from mjgait import model as md
+from mjgait import trajectory as tj
+from mjgait.gait import Gait
+from mjgait.optimise import OptimiseResult
+
+
+def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, dict]:
+    """Worst value of every constraint on the dense gait (physical units)."""
+    ev = cs.evaluate(model, problem, formulation, gait.t, gait.q, gait.dq, gait.ddq)
+    return cs.report(model, problem, ev, gait.q, gait.dq, gait.ddq)
+
+
+def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
+    """The post-impact state the gait returns to: relabelled heel strike at T."""
+    hit = im.heel_strike(model, gait.q[-1], gait.dq[-1])
+    return {"q": im.relabel(gait.q[-1]).tolist(), "dq": hit.dq_relabelled.tolist(),
+            "impulse": hit.impulse.tolist()}
+
+
+def versions() -> dict[str, str]:
+    names = ("mjgait", "numpy", "scipy", "mujoco", "pyyaml", "rerun-sdk")
+    out = {"python": platform.python_version()}
+    for name in names:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def record(config: cfg.Config, result: OptimiseResult, gait: Gait, model: md.Model) -> dict:
+    """Everything gait.yaml holds: config, solution, constraint values, solver records."""
+    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
+    alpha = tj.coefficients(lay, config.problem, result.x)
+    worst = check(model, config.problem, lay.formulation, gait)
+    J_dense = float(cs.cost(gait.t, gait.tau))
+    return {
+        "config": cfg.to_dict(config),
+        "formulation": lay.formulation,
+        "seed": config.optimiser.seed,
+        "J": J_dense,
+        "J_unit": "N²·m²·s",
+        "J_optimiser_grid": result.J,
+        "decision": {name: float(v) for name, v in zip(lay.names, result.x)},
+        "coefficients": {f"q{k + 1}": a.tolist() for k, a in zip(lay.polynomial_joints, alpha)},
+        "coefficients_note": "q_k(t) = Σ_i α_i tⁱ, t in s; q1 of `exact` is integrated",
+        "constraints": worst,
+        "max_violation": max(v["violation"] for v in worst.values()),
+        "fixed_point": fixed_point(model, gait),
+        "stages": [dataclasses.asdict(s) for s in result.stages],
+        "wall_time": result.wall_time,
+        "versions": versions(),
+    }
