@@ -22,16 +22,16 @@ def check_periodic(config) -> None:
         height = md.points(model, q)[md.POINTS.index("swing_foot"), 1]
         if abs(height) > TOL:
             raise ConfigError(
-                f"problem.{key} = {list(q)}: the swing foot is {height:+.4f} m off the ground; "
+                f"problem.{key} = {q.tolist()}: the swing foot is {height:+.4f} m off the ground; "
                 "a step must start and end with both feet on it")
     x_end = md.points(model, qT)[md.POINTS.index("swing_foot"), 0]
     if abs(x_end - p.step_length) > TOL:
         raise ConfigError(
-            f"problem.q_final = {list(qT)}: the swing foot lands at x = {x_end:.4f} m, "
+            f"problem.q_final = {qT.tolist()}: the swing foot lands at x = {x_end:.4f} m, "
             f"not at the step length {p.step_length} m")
     gap = relabel(qT) - q0
     if np.abs(gap).max() > TOL:
         raise ConfigError(
-            f"problem.q_final = {list(qT)}: not periodic, relabel(q_final) − q_initial = "
+            f"problem.q_final = {qT.tolist()}: not periodic, relabel(q_final) − q_initial = "
             f"{np.round(gap, 4).tolist()} (relabel: q1' = θ5, q2' = q5, q3' = −q4, q4' = −q3, "
             "q5' = q2)")

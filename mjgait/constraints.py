@@ -107,8 +107,10 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
             "impact_invariance": 0.1, "configuration": 0.01}
 
 
-def report(model: md.Model, problem: Problem, ev: Evaluation, q, dq, ddq) -> dict[str, dict]:
-    """Each constraint's worst value in physical units, with its bound and violation (≥ 0)."""
+def report(model: md.Model, problem: Problem, ev: Evaluation, q, dq, ddq,
+           residual: np.ndarray) -> dict[str, dict]:
+    """Each constraint's worst value in physical units, with its bound and violation (≥ 0);
+    `residual` is the zero-dynamics residual to report [N·m]."""
     F = md.ground_reaction(model, q, dq, ddq)
     hit = im.heel_strike(model, q[-1], dq[-1])
     knee = q[:, [1, 4]]
@@ -125,7 +127,7 @@ def report(model: md.Model, problem: Problem, ev: Evaluation, q, dq, ddq) -> dic
         "rate_peak": (np.abs(dq).max(), problem.dq_max, "rad/s"),
         "friction_ratio_peak": (ratio.max() if F[:, 1].min() > 0 else np.inf, problem.mu_opt, ""),
         "normal_force_min": (F[:, 1].min(), 0.0, "N"),
-        "zero_dynamics_residual": (np.abs(ev.residual).max(),
+        "zero_dynamics_residual": (np.abs(residual).max(),
                                    problem.zero_dynamics_tol, "N·m"),
         "impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0, "rad/s"),
         "impulse_ratio": (imp_ratio if hit.impulse[1] > 0 else np.inf, problem.mu_opt, ""),

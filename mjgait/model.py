@@ -94,21 +94,25 @@ def theta(q: np.ndarray) -> np.ndarray:
     return q @ A.T
 
 
-def _pairwise(th: np.ndarray) -> np.ndarray:
-    """θ_i − θ_j, flattened row-major: (..., 25)."""
-    return (th[..., :, None] - th[..., None, :]).reshape(*th.shape[:-1], 25)
+def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a_i b_j flattened row-major: (..., 25)."""
+    return (a[..., :, None] * b[..., None, :]).reshape(*a.shape[:-1], 25)
 
 
 def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
-    """M(q), (..., 5, 5), symmetric positive definite."""
-    vec = np.cos(_pairwise(theta(q))) @ model.K_M.T + model.M_const
+    """M(q), (..., 5, 5), symmetric positive definite; cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
+    th = theta(q)
+    s, c = np.sin(th), np.cos(th)
+    vec = (_outer(c, c) + _outer(s, s)) @ model.K_M.T + model.M_const
     return vec.reshape(*q.shape[:-1], 5, 5)
 
 
 def coriolis(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """C(q, q̇) with Ṁ − 2C skew-symmetric, (..., 5, 5)."""
-    dth_j = np.tile(theta(dq), 5)  # θ̇_j at row-major index 5i + j
-    return (np.sin(_pairwise(theta(q))) * dth_j @ model.K_M.T).reshape(*q.shape[:-1], 5, 5)
+    """C(q, q̇) with Ṁ − 2C skew-symmetric, (..., 5, 5); sin(θi − θj) θ̇ⱼ = sᵢ(cⱼθ̇ⱼ) − cᵢ(sⱼθ̇ⱼ)."""
+    th, dth = theta(q), theta(dq)
+    s, c = np.sin(th), np.cos(th)
+    vec = (_outer(s, c * dth) - _outer(c, s * dth)) @ model.K_M.T
+    return vec.reshape(*q.shape[:-1], 5, 5)
 
 
 def gravity(model: Model, q: np.ndarray) -> np.ndarray:
@@ -119,9 +123,10 @@ def gravity(model: Model, q: np.ndarray) -> np.ndarray:
 def bias(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """C(q, q̇) q̇ + G(q), (..., 5): the bias forces, MuJoCo's qfrc_bias for the pinned chain."""
     th, dth = theta(q), theta(dq)
-    diff = th[..., :, None] - th[..., None, :]
-    c_theta = np.einsum("ij,...ij,...j->...i", model.B, np.sin(diff), dth**2)
-    return (c_theta - model.gravity * model.w * np.sin(th)) @ A
+    s, c = np.sin(th), np.cos(th)
+    v2 = dth**2  # Σ_j B_ij sin(θi − θj) θ̇j² = sᵢ Σ_j B_ij cⱼθ̇ⱼ² − cᵢ Σ_j B_ij sⱼθ̇ⱼ²
+    c_theta = s * ((c * v2) @ model.B) - c * ((s * v2) @ model.B)
+    return (c_theta - model.gravity * model.w * s) @ A
 
 
 def inverse_dynamics(model: Model, q, dq, ddq) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The run folder: its layout, atomic writes, and no silent overwrite.
 
-runs/NAME/ holds config.yaml-in-gait.yaml, gait.npz, and after simulation walker.xml, sim.yaml,
+runs/NAME/ holds gait.yaml (with the full config used), gait.npz, and after simulation walker.xml, sim.yaml,
 sim.npz and sim.rrd; the report adds its PNG figures and report.md.
 """
 
@@ -23,12 +23,20 @@ class RunError(RuntimeError):
     """A run folder that is missing, incomplete, or would be overwritten."""
 
 
+def check_new(folder: str | Path, force: bool = False) -> None:
+    """Raise RunError if `folder` exists and may not be overwritten."""
+    folder = Path(folder)
+    if folder.exists() and not force:
+        raise RunError(f"run folder {str(folder)!r} exists; pass --force to overwrite it")
+    if folder.exists() and not folder.is_dir():
+        raise RunError(f"{str(folder)!r} exists and is not a folder")
+
+
 def new_run(folder: str | Path, force: bool = False) -> Path:
     """Create an empty run folder; an existing one is kept unless `force` (then it is emptied)."""
     folder = Path(folder)
+    check_new(folder, force)
     if folder.exists():
-        if not force:
-            raise RunError(f"run folder {str(folder)!r} exists; pass --force to overwrite it")
         shutil.rmtree(folder)
     folder.mkdir(parents=True)
     return folder

@@ -21,10 +21,19 @@ from mjgait.gait import Gait
 from mjgait.optimise import OptimiseResult
 
 
+def zero_dynamics_residual(model: md.Model, gait: Gait) -> np.ndarray:
+    """Row 1 of M q̈ + C q̇ + G [N·m] with q̈ differentiated from the sampled q̇ (2nd-order central
+    differences), not taken from the zero-dynamics right-hand side: an honest residual for both
+    formulations (`exact`: integrator plus differencing error; `paper`: the polynomial's)."""
+    ddq = np.gradient(gait.dq, gait.t, axis=0, edge_order=2)
+    return md.inverse_dynamics(model, gait.q, gait.dq, ddq)[:, 0]
+
+
 def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, dict]:
     """Worst value of every constraint on the dense gait (physical units)."""
     ev = cs.evaluate(model, problem, formulation, gait.t, gait.q, gait.dq, gait.ddq)
-    return cs.report(model, problem, ev, gait.q, gait.dq, gait.ddq)
+    return cs.report(model, problem, ev, gait.q, gait.dq, gait.ddq,
+                     zero_dynamics_residual(model, gait))
 
 
 def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:

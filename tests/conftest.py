@@ -6,19 +6,7 @@ import numpy as np
 import pytest
 
 from mjgait import model as md
-from mjgait.config import CONFIG_DIR, Link, Robot, load
-
-# Stand-in for configs/rabbit-hardware.yaml while it does not exist: numbers unlike the paper's.
-_HARDWARE = Robot(tibia=Link(mass=3.2, inertia=0.20, length=0.4, com=0.24),
-                  femur=Link(mass=6.8, inertia=0.47, length=0.4, com=0.11),
-                  trunk=Link(mass=12.0, inertia=1.33, length=0.625, com=0.24),
-                  gravity=9.81)
-
-
-def _robot(name: str) -> Robot:
-    if name == "rabbit-hardware" and not (CONFIG_DIR / "rabbit-hardware.yaml").exists():
-        return _HARDWARE
-    return load(name).robot
+from mjgait.config import Robot, load
 
 
 @pytest.fixture(scope="session")
@@ -29,7 +17,7 @@ def rabbit():
 
 @pytest.fixture(scope="session", params=["rabbit", "rabbit-hardware"])
 def robot(request) -> Robot:
-    return _robot(request.param)
+    return load(request.param).robot
 
 
 @pytest.fixture(scope="session")

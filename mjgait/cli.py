@@ -1,0 +1,157 @@
+"""Command line: `mjgait config | optimise | simulate | run | report`. Thin: parse, call, print.
+
+Bad input (config, run folder) is one line on stderr and exit code 2, no traceback; a failed
+walking verdict is exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from mjgait import config as cfg
+from mjgait import runio
+
+EXIT_BAD_INPUT, EXIT_FAILED = 2, 1
+
+
+def _config_with(args) -> cfg.Config:
+    config = cfg.load(args.config)
+    if getattr(args, "seed", None) is not None:
+        config = dataclasses.replace(
+            config, optimiser=dataclasses.replace(config.optimiser, seed=args.seed))
+    return config
+
+
+def cmd_config(args) -> int:
+    if args.name not in cfg.builtin_names():
+        raise cfg.ConfigError(
+            f"no built-in config {args.name!r} (built-in: {', '.join(cfg.builtin_names())})")
+    print((cfg.CONFIG_DIR / f"{args.name}.yaml").read_text(), end="")
+    return 0
+
+
+def _optimise_into(config: cfg.Config, out: str, force: bool) -> tuple[dict, Path]:
+    """Optimise, then lay out the run folder (checked first, created only once there is a gait)."""
+    from mjgait import gait as gt
+    from mjgait import model as md
+    from mjgait import optimise as op
+    from mjgait import solution
+    from mjgait import trajectory as tj
+
+    runio.check_new(out, force)
+    result = op.optimise(config)
+    folder = runio.new_run(out, force=force)
+    model = md.build(config.robot)
+    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
+    gait = gt.from_solution(model, lay, config.problem, result.x)
+    record = solution.record(config, result, gait, model)
+    gait.save(folder)
+    runio.write_yaml(folder / runio.GAIT_YAML, record)
+    _print_gait_summary(record, folder)
+    return record, folder
+
+
+def _print_gait_summary(record: dict, folder: Path) -> None:
+    print(f"gait: {record['formulation']} formulation, degree {record['config']['optimiser']['degree']}, "
+          f"seed {record['seed']}, {record['wall_time']:.1f} s")
+    print(f"  J = {record['J']:.2f} {record['J_unit']}   worst violation = "
+          f"{record['max_violation']:.3g}")
+    for name, c in record["constraints"].items():
+        flag = "  " if c["violation"] <= 0.01 else "!!"
+        print(f"  {flag} {name:24s} {c['value']:12.5g} {c['unit']:6s} (bound {c['bound']:g})")
+    print(f"  written to {folder}/{runio.GAIT_YAML}, {runio.GAIT_NPZ}")
+
+
+def cmd_optimise(args) -> int:
+    record, _ = _optimise_into(_config_with(args), args.out, args.force)
+    return 0 if record["max_violation"] <= 0.01 else EXIT_FAILED
+
+
+def _simulate_folder(folder: Path, steps, perturb, clock) -> int:
+    from mjgait import simulate as sm
+
+    return sm.simulate_run(folder, steps=steps, perturb=perturb, clock=clock)
+
+
+def cmd_simulate(args) -> int:
+    folder = runio.existing_run(args.run)
+    return _simulate_folder(folder, args.steps, args.perturb, args.clock)
+
+
+def cmd_run(args) -> int:
+    record, folder = _optimise_into(_config_with(args), args.out, args.force)
+    if record["max_violation"] > 0.01:
+        print("the optimiser did not meet every constraint; not simulating", file=sys.stderr)
+        return EXIT_FAILED
+    return _simulate_folder(folder, args.steps, args.perturb, args.clock)
+
+
+def cmd_report(args) -> int:
+    from mjgait import report
+
+    folder = runio.existing_run(args.run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ,
+                                                 runio.SIM_YAML, runio.SIM_NPZ))
+    report.write_report(folder)
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="mjgait", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("config", help="print a built-in config as YAML, to copy and edit")
+    c.add_argument("name", nargs="?", default="rabbit")
+    c.set_defaults(func=cmd_config)
+
+    def gait_args(q):
+        q.add_argument("config", nargs="?", default="rabbit",
+                       help="YAML file or built-in name (default: rabbit)")
+        q.add_argument("--out", required=True, help="run folder, e.g. runs/NAME")
+        q.add_argument("--force", action="store_true", help="overwrite an existing run folder")
+        q.add_argument("--seed", type=int, help="override optimiser.seed")
+
+    def sim_args(q):
+        q.add_argument("--steps", type=int, help="heel strikes to simulate (default: config)")
+        q.add_argument("--perturb", type=float, nargs="?", const=-1.0, default=0.0,
+                       help="start with the joint rates scaled by 1 + P "
+                            "(no value: the config's simulation.perturb)")
+        q.add_argument("--clock", choices=cfg.CLOCKS, help="reference clock (default: config)")
+
+    o = sub.add_parser("optimise", help="optimise a gait into runs/NAME")
+    gait_args(o)
+    o.set_defaults(func=cmd_optimise)
+
+    s = sub.add_parser("simulate", help="walk a run's gait in MuJoCo")
+    s.add_argument("run", help="run folder holding gait.yaml and gait.npz")
+    sim_args(s)
+    s.set_defaults(func=cmd_simulate)
+
+    r = sub.add_parser("run", help="optimise, then simulate")
+    gait_args(r)
+    sim_args(r)
+    r.set_defaults(func=cmd_run)
+
+    rp = sub.add_parser("report", help="figures and report.md of a simulated run")
+    rp.add_argument("run")
+    rp.set_defaults(func=cmd_report)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (cfg.ConfigError, runio.RunError) as err:
+        print(f"mjgait: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("mjgait: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

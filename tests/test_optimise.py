@@ -1,0 +1,118 @@
+"""The optimised gait meets constraints 1–8, checked independently of the optimiser's penalty.
+
+The oracle is MuJoCo: torques, the ankle (zero-dynamics) residual and the ground reaction come
+from `mj_inverse` and `mj_rnePostConstraint` on the pinned chain of `mjcf.pinned_xml`, the
+swing foot from MuJoCo's kinematics, and the heel strike from MuJoCo's floating-walker mass matrix
+and foot Jacobian. None of it calls model.py or constraints.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjgait import gait as gt
+from mjgait import mjcf
+from mjgait import model as md
+from mjgait import optimise as op
+from mjgait import trajectory as tj
+
+J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same problem (issue 2)
+_S = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])  # pinned qpos = S q (mjcf.pinned_xml)
+
+
+@pytest.fixture(scope="module")
+def solved(rabbit):
+    result = op.optimise(rabbit)
+    model = md.build(rabbit.robot)
+    lay = tj.layout(rabbit.optimiser.formulation, rabbit.optimiser.degree)
+    return result, gt.from_solution(model, lay, rabbit.problem, result.x)
+
+
+def _pinned_inverse(robot, gait):
+    """(generalised forces in q order (N, 5), ground reaction (N, 2), swing foot xz (N, 2))."""
+    m = mujoco.MjModel.from_xml_string(mjcf.pinned_xml(robot))
+    d = mujoco.MjData(m)
+    forces, reaction, foot = [], [], []
+    tip = np.array([0.0, 0.0, -robot.tibia.length])
+    for q, dq, ddq in zip(gait.q, gait.dq, gait.ddq):
+        d.qpos[:], d.qvel[:], d.qacc[:] = _S @ q, _S @ dq, _S @ ddq
+        mujoco.mj_inverse(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        forces.append(_S @ d.qfrc_inverse)
+        reaction.append(d.cfrc_int[1][[3, 5]])  # force of the world on the stance tibia
+        b = m.body("swing_tibia").id
+        foot.append((d.xpos[b] + d.xmat[b].reshape(3, 3) @ tip)[[0, 2]])
+    return np.array(forces), np.array(reaction), np.array(foot)
+
+
+def test_default_gait_meets_every_constraint(rabbit, solved):
+    result, gait = solved
+    p = rabbit.problem
+    forces, F, foot = _pinned_inverse(rabbit.robot, gait)
+    tau, ankle = forces[:, 1:], forces[:, 0]
+    s = gait.t / p.T
+    assert np.abs(ankle).max() < 1.0, f"ankle torque up to {np.abs(ankle).max():.3g} N·m"
+    assert np.abs(tau - gait.tau).max() < 1e-6
+    assert np.abs(tau).max() <= p.tau_max + 0.01
+    assert np.abs(gait.dq).max() <= p.dq_max + 0.01
+    knees = gait.q[:, [1, 4]]
+    assert knees.min() >= -0.01 and knees.max() <= p.knee_max + 0.01
+    assert F[:, 1].min() > 0, "the stance foot must be pressed on the ground"
+    ratio = np.abs(F[:, 0]) / F[:, 1]
+    assert ratio.max() <= p.mu_opt + 0.01, f"friction ratio {ratio.max():.3f} > {p.mu_opt}"
+    inner = slice(1, -1)
+    margin = foot[inner, 1] - p.clearance * 4 * s[inner] * (1 - s[inner])
+    assert margin.min() > -1e-3, f"swing foot {-margin.min():.2e} m under the clearance bound"
+    assert abs(foot[0, 0] + p.step_length) < 1e-3 and abs(foot[-1, 0] - p.step_length) < 1e-3
+    assert np.abs(foot[[0, -1], 1]).max() < 1e-3
+    cost = np.trapezoid(np.sum(tau**2, axis=1), gait.t)
+    assert abs(cost - result.J) < 1e-3 * result.J
+    assert cost <= 1.06 * J_STAR, f"J = {cost:.1f} > 1.06 J* = {1.06 * J_STAR:.1f}"
+
+
+def _mujoco_heel_strike(config, q, dq):
+    """Plastic impact computed on MuJoCo's floating walker (leg a stance, foot at the origin)."""
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config))
+    d = mujoco.MjData(m)
+    model = md.build(config.robot)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, q, dq, "a", np.zeros(2))
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    jacp = np.zeros((3, m.nv))
+    foot = m.geom("foot_b")
+    mujoco.mj_jac(m, d, jacp, None, d.geom_xpos[foot.id], foot.bodyid[0])
+    E = jacp[[0, 2]]
+    kkt = np.block([[M, -E.T], [E, np.zeros((2, 2))]])
+    sol = np.linalg.solve(kkt, np.concatenate([M @ d.qvel, np.zeros(2)]))
+    return m, d, sol[: m.nv], sol[m.nv:]
+
+
+def test_heel_strike_is_periodic_and_inside_the_cone(rabbit, solved):
+    _, gait = solved
+    m, d, qvel_plus, impulse = _mujoco_heel_strike(rabbit, gait.q[-1], gait.dq[-1])
+    # after the impact leg b is the stance leg: read the rates in the paper's coordinates
+    _, dq_plus = mjcf.to_paper(d.qpos.copy(), qvel_plus, "b")
+    assert np.abs(dq_plus - gait.dq[0]).max() < 0.01, "impact invariance q̇(0) = R Δ q̇(T)"
+    assert impulse[1] > 0 and abs(impulse[0]) <= rabbit.problem.mu_opt * impulse[1] + 1e-3
+    jacp = np.zeros((3, m.nv))
+    old = m.geom("foot_a")
+    mujoco.mj_jac(m, d, jacp, None, d.geom_xpos[old.id], old.bodyid[0])
+    assert (jacp @ qvel_plus)[2] > 0, "the old stance foot must lift off"
+
+
+def test_same_seed_same_gait(rabbit):
+    stages = (dataclasses.replace(rabbit.optimiser.stages[0], population=40, max_evaluations=400),
+              dataclasses.replace(rabbit.optimiser.stages[1], maxiter=15, starts=1))
+    small = dataclasses.replace(rabbit, optimiser=dataclasses.replace(
+        rabbit.optimiser, seed=7, stages=stages))
+    a, b = op.optimise(small), op.optimise(small)
+    assert np.array_equal(a.x, b.x)
+    assert [s.nfev for s in a.stages] == [s.nfev for s in b.stages]
+    other = op.optimise(dataclasses.replace(small, optimiser=dataclasses.replace(
+        small.optimiser, seed=8)))
+    assert not np.array_equal(a.x, other.x), "the seed must matter"
