@@ -19,7 +19,7 @@ problem:
   friction_margin: 0.1               # optimiser cone mu·(1 − margin) = 0.63
   knee_max: 1.5                      # rad; the paper gives none
   clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
-  zero_dynamics_tol: 1.0             # N·m; |row-1 residual| bound, `paper` formulation only
+  zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
 optimiser:
   formulation: exact                 # exact: q1 from the zero dynamics; paper: all polynomial
   degree: 4
