@@ -176,6 +176,7 @@ class Simulation:
     max_step_error: float  # verdict: mean step-to-step error of the last 5 steps
     max_friction_ratio: float  # verdict: peak |Fx/Fz| as a fraction of mu
     max_slip: float  # m, stance-foot sliding per step
+    max_swing_load: float  # N, verdict: peak swing-foot normal force once it has lifted
     min_hip_height: float  # m, below it the walker has fallen
 
     def check(self, where: str) -> None:
@@ -183,6 +184,8 @@ class Simulation:
                     "max_step_error", "max_friction_ratio", "max_slip", "min_hip_height"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        if self.max_swing_load < 0:
+            raise ConfigError(f"{where}.max_swing_load = {self.max_swing_load!r}: must be ≥ 0")
         if self.timestep > 1e-3:
             raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be ≤ 0.001 s")
         if self.steps < 1:

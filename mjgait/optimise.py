@@ -110,7 +110,7 @@ def _global_search(obj: Objective, stage: Stage, x0: np.ndarray, rng: np.random.
         history.append(res.fun)
         it = len(history)
         if it % 5 == 0 or it == 1:
-            _progress("differential_evolution", it, res.fun, J[0], obj.violation(g, h)[0])
+            _progress("differential_evolution generation", it, res.fun, J[0], obj.violation(g, h)[0])
         stalled = it > stage.stall_generations and \
             history[-stage.stall_generations - 1] - res.fun <= 1e-6 * abs(res.fun)
         return stalled
@@ -167,14 +167,13 @@ def _local_solve(obj: Objective, stage: Stage, x0: np.ndarray):
                          {"type": "eq", "fun": h, "jac": hjac}],
             options={"maxiter": stage.maxiter, "ftol": stage.tol * 1e-3})
     else:
+        flat = lambda x, v: np.zeros((x.size, x.size))  # noqa: E731  constraint curvature ignored
         res = optimize.minimize(
             fun, x0, jac=jac, method="trust-constr", callback=callback,
             hess=optimize.BFGS(),
-            constraints=[optimize.NonlinearConstraint(g, 0.0, np.inf, jac=gjac,
-                                                      hess=optimize.BFGS()),
-                         optimize.NonlinearConstraint(h, 0.0, 0.0, jac=hjac,
-                                                      hess=optimize.BFGS())],
-            options={"maxiter": stage.maxiter, "gtol": stage.tol * 1e-2,
+            constraints=[optimize.NonlinearConstraint(g, 0.0, np.inf, jac=gjac, hess=flat),
+                         optimize.NonlinearConstraint(h, 0.0, 0.0, jac=hjac, hess=flat)],
+            options={"maxiter": stage.maxiter, "gtol": 1e-8, "barrier_tol": 1e-8,
                      "xtol": 1e-10, "verbose": 0})
     return res.x, int(res.nit), res.message
 
@@ -194,11 +193,13 @@ def _best_local(obj: Objective, stage: Stage, starts: np.ndarray):
     return best[1:]
 
 
-def optimise(config: Config) -> OptimiseResult:
-    """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`."""
+def optimise(config: Config, x0: np.ndarray | None = None) -> OptimiseResult:
+    """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
+    `x0`, if given, starts the first stage (a member of level 1's population, or level 2's start)."""
     obj = Objective(config)
     rng = np.random.default_rng(config.optimiser.seed)
-    x, ranked, records, start = None, None, [], time.perf_counter()
+    x, records, start = x0, [], time.perf_counter()
+    ranked = None if x0 is None else np.asarray(x0, dtype=float)[None]
     for i, stage in enumerate(config.optimiser.stages):
         print(f"stage {i + 1}/{len(config.optimiser.stages)}: {stage.method} "
               f"({obj.layout.size} variables, {obj.layout.formulation} formulation)",

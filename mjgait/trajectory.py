@@ -166,3 +166,17 @@ def dense_motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, 
     dq = np.concatenate([sol.y[1][:, None], pdq], axis=-1)
     ddq1 = zero_dynamics_ddq1(model, q, dq, pddq)
     return t, q, dq, np.concatenate([ddq1[:, None], pddq], axis=-1)
+
+
+def elevate(lay: Layout, problem: Problem, x: np.ndarray, degree: int) -> tuple[Layout, np.ndarray]:
+    """The same trajectories as decision vector `x`, in the layout of a higher `degree`
+    (a degree-n polynomial is one of degree m > n): a warm start for a finer parameterisation."""
+    if degree < lay.degree:
+        raise ValueError(f"cannot lower degree {lay.degree} to {degree}")
+    new = layout(lay.formulation, degree)
+    knots = np.linspace(0.0, 1.0, degree + 1)[1:-1]
+    q = polynomial_motion(lay, problem, x, knots * problem.T)[0]  # (knots, K)
+    joints = list(lay.polynomial_joints)
+    q0, qT = np.array(problem.q_initial)[joints], np.array(problem.q_final)[joints]
+    deviation = (q - (q0 + (qT - q0) * knots[:, None])).T.reshape(-1)
+    return new, np.concatenate([deviation, x[len(joints) * (lay.degree - 1):]])

@@ -53,4 +53,5 @@ simulation:
   max_step_error: 0.1                # rad and rad/s, mean of the last 5 steps
   max_friction_ratio: 0.95           # of mu
   max_slip: 0.001                    # m per step
+  max_swing_load: 0.0                # N once the swing foot has lifted: no scuffing
   min_hip_height: 0.4                # m

@@ -1,0 +1,170 @@
+"""rrlog: an .rrd written from a small fake gait and simulation reads back with every entity and
+the right number of rows; `rerun rrd verify` accepts it."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from mjgait import model as md
+from mjgait import rrlog
+from mjgait.config import load
+from mjgait.gait import Gait
+
+N, K, DT = 101, 300, 0.002  # gait samples; simulation samples, s
+
+
+@dataclass(frozen=True)
+class FakeSim:
+    """The fields of simulate's SimResult that rrlog reads."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    tau: np.ndarray
+    foot_force: np.ndarray
+    stance: np.ndarray
+    stance_foot: np.ndarray
+    swing_height: np.ndarray
+    impact_t: np.ndarray
+    impact_state: np.ndarray
+    steps: list = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+
+
+def fake_gait(problem) -> Gait:
+    """A straight-line interpolation of the problem's end configurations, N samples."""
+    T = problem.step_length / problem.speed
+    t = np.linspace(0.0, T, N)
+    q0, q1 = np.array(problem.q_initial), np.array(problem.q_final)
+    q = q0 + (q1 - q0) * (t / T)[:, None]
+    dq = np.broadcast_to((q1 - q0) / T, q.shape).copy()
+    return Gait(t=t, q=q, dq=dq, ddq=np.zeros_like(q), tau=np.sin(np.arange(4) + 5 * t[:, None]))
+
+
+def fake_sim(model, gait, samples: int = K, dt: float = DT) -> FakeSim:
+    """The gait repeated step after step with noise; leg a and b alternate; one step per T."""
+    T = gait.T
+    ts = np.arange(samples) * dt
+    phase = ts % T
+    stance = (ts // T).astype(int) % 2
+    q_ref, dq_ref, _ = gait.sample(phase)
+    rng = np.random.default_rng(0)
+    weight = model.total_mass * model.gravity
+    force = np.zeros((samples, 2, 2))
+    force[np.arange(samples), stance] = np.stack(
+        [0.2 * weight * np.sin(ts), np.full(samples, weight)], -1)
+    force[:5, :, 1] = 0.0  # no normal force: the friction ratio is undefined there
+    impact_t = np.arange(1, int(ts[-1] // T) + 2) * T
+    impact_t[-1] = min(impact_t[-1], ts[-1])
+    steps = [{"step": i, "step_to_step_error": 0.1 / (i + 1), "step_length": 0.5,
+              "duration": T, "friction_ratio_peak": 0.3, "clearance_min": 0.01}
+             for i in range(len(impact_t))]
+    steps[0]["verdict"] = "ok"  # not a number: not logged
+    if len(steps) > 1:  # missing, None, NaN and bool values
+        steps[1] = {"step": 1, "step_to_step_error": 0.05, "step_length": None, "duration": 0.1,
+                    "friction_ratio_peak": float("nan"), "fell": False}
+    return FakeSim(
+        t=ts, q=q_ref + 0.01 * rng.standard_normal((samples, 5)), dq=dq_ref, q_ref=q_ref,
+        dq_ref=dq_ref, tau=rng.standard_normal((samples, 4)), foot_force=force, stance=stance,
+        stance_foot=np.stack([0.5 * (ts // T), np.zeros(samples)], -1),
+        swing_height=0.05 * np.sin(np.pi * phase / T), impact_t=impact_t,
+        impact_state=rng.standard_normal((len(impact_t), 10)), steps=steps,
+        summary={"steps": len(steps), "mu": 0.7, "verdict": "walks"})
+
+
+@pytest.fixture(scope="module")
+def setup():
+    config = load("rabbit")
+    model = md.build(config.robot)
+    gait = fake_gait(config.problem)
+    return model, gait, fake_sim(model, gait)
+
+
+@pytest.fixture(scope="module")
+def rrd(setup, tmp_path_factory):
+    model, gait, sim = setup
+    path = tmp_path_factory.mktemp("run") / "sim.rrd"
+    rrlog.write_rrd(path, model, gait, sim)
+    return path
+
+
+def test_entities_and_row_counts(setup, rrd):
+    _, gait, sim = setup
+    rows = rrlog.read_entities(rrd)
+    expected = {f"gait/{kind}/{leaf}{i}": N for kind, leaf, n in
+                (("q", "q", 5), ("dq", "dq", 5), ("tau", "tau", 4)) for i in range(1, n + 1)}
+    expected |= {"gait/robot/links": N, "gait/robot/joints": N}
+    for kind, leaf, n in (("q", "q", 5), ("q_ref", "q", 5), ("dq", "dq", 5),
+                          ("dq_ref", "dq", 5), ("tau", "tau", 4)):
+        expected |= {f"sim/{kind}/{leaf}{i}": K for i in range(1, n + 1)}
+    expected |= {f"sim/contact/{foot}/{c}": K for foot in ("foot_a", "foot_b") for c in "fx fz".split()}
+    expected |= {"sim/contact/friction_ratio": K, "sim/stance": K, "sim/swing_height": K,
+                 "sim/contact/mu": 2, "sim/impacts": len(sim.impact_t), "sim/summary": 1,
+                 "world/ground": 1, "/": 1}
+    # per-step: only finite numbers are logged, per key
+    expected |= {"sim/steps/step_to_step_error": 2, "sim/steps/duration": 2,
+                 "sim/steps/step_length": 1, "sim/steps/friction_ratio_peak": 1,
+                 "sim/steps/clearance_min": 1, "sim/steps/fell": 1}
+    frames = len(rrlog._decimate(sim.t, rrlog.ROBOT_DT))
+    assert abs(frames - K * DT / rrlog.ROBOT_DT) <= 2
+    expected |= {"sim/robot/links": frames, "sim/robot/joints": frames, "sim/robot/follow": frames}
+    missing = {k: v for k, v in expected.items() if rows.get(k) != v}
+    assert not missing, {k: (v, rows.get(k)) for k, v in missing.items()}
+    assert set(rows) == set(expected), set(rows) ^ set(expected)
+
+
+def test_every_sample_of_the_walker(setup, tmp_path):
+    model, gait, sim = setup
+    path = tmp_path / "all.rrd"
+    rrlog.write_rrd(path, model, gait, sim, robot_dt=None)
+    assert rrlog.read_entities(path)["sim/robot/links"] == K
+
+
+def test_walker_drawn_in_the_world(setup, rrd):
+    """The last drawn frame: stance foot at its world position, ground at z = 0, y = 0."""
+    import rerun as rr
+
+    model, _, sim = setup
+    chunk = next(c for c in rr.chunk.RrdReader(rrd).stream()
+                 if c.entity_path == "/sim/robot/joints" and not c.is_static)
+    batch = chunk.to_record_batch()
+    column = next(name for name in batch.schema.names if name.endswith("positions"))
+    last = np.array(batch.column(column).to_pylist()[-1])
+    expected = md.points(model, sim.q[-1]) + sim.stance_foot[-1]
+    np.testing.assert_allclose(last[:, [0, 2]], expected, atol=1e-6)
+    np.testing.assert_allclose(last[:, 1], 0.0)
+
+
+def test_gait_only_and_atomic(setup, tmp_path):
+    model, gait, _ = setup
+    path = tmp_path / "gait.rrd"
+    rrlog.write_rrd(path, model, gait)
+    rows = rrlog.read_entities(path)
+    assert rows["gait/q/q1"] == N and not any(k.startswith("sim/") for k in rows)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gait.rrd"]  # no temporary left
+
+
+def test_blueprint_in_file(rrd):
+    import rerun as rr
+
+    assert len(rr.chunk.RrdReader(rrd).blueprints()) == 1
+
+
+def test_main_prints_entities(rrd, capsys):
+    assert rrlog.main([str(rrd)]) == 0
+    out = capsys.readouterr().out
+    assert "sim/q/q1" in out and f"{K}" in out
+
+
+@pytest.mark.skipif(shutil.which("rerun") is None, reason="no rerun CLI on PATH")
+def test_rerun_verifies(rrd):
+    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
