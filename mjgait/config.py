@@ -13,6 +13,8 @@ from pathlib import Path
 
 import yaml
 
+from mjgait import boundary
+
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
@@ -251,9 +253,9 @@ def from_dict(data: dict) -> Config:
     """A checked Config from a parsed YAML mapping."""
     config = _build(Config, data, "")
     config.check()
-    from mjgait.boundary import check_periodic  # kinematics is needed for the periodicity check
-
-    check_periodic(config)
+    error = boundary.periodicity_error(config.robot, config.problem)
+    if error:
+        raise ConfigError(error)
     return config
 
 

@@ -22,10 +22,12 @@ states (..., 5) and are plain numpy; nothing of any particular robot is hard-cod
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mjgait.config import Robot
+if TYPE_CHECKING:
+    from mjgait.config import Robot
 
 # θ = A q (the coordinates above)
 A = np.array([[1, 0, 0, 0, 0],
