@@ -94,7 +94,12 @@ def cmd_report(args) -> int:
 
     folder = runio.existing_run(args.run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ,
                                                  runio.SIM_YAML, runio.SIM_NPZ))
-    report.write_report(folder)
+    try:
+        paths = report.write_report(folder)
+    except report.ReportError as err:
+        raise runio.RunError(str(err)) from None
+    for path in paths:
+        print(f"  wrote {path}")
     return 0
 
 

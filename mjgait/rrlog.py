@@ -4,15 +4,16 @@ Entity paths (joint numbering and signs as in the naming header of model.py):
   gait/q/q1…q5, gait/dq/dq1…dq5, gait/tau/tau1…tau4      timeline gait_time [s], N rows each
   gait/robot/links, gait/robot/joints                     stick figure, stance foot at the origin
   sim/q/q1…q5 with sim/q_ref/q1…q5, sim/dq/dq1…dq5 with sim/dq_ref/dq1…dq5,
-  sim/tau/tau1…tau4, sim/contact/foot_{a,b}/{fx,fz} [N], sim/contact/friction_ratio |Fx|/Fz of the
-  stance foot, sim/contact/mu (if summary has "mu"), sim/stance (0 = leg a), sim/swing_height [m]
+  sim/tau/tau1…tau4, sim/contact/foot_{a,b}/{fx,fz} [N], sim/contact/friction_ratio (max |Fx|/Fz
+  of the loaded feet), sim/contact/mu (if summary has "mu"), sim/stance (0 = leg a),
+  sim/swing_height [m]
                                                           timeline sim_time [s], K rows each
   sim/robot/links, sim/robot/joints                       the walker in the world, x forward, z up
   sim/robot/follow                                        frame at (x_hip, 0, 0) for the camera
                                                           (these three: every `robot_dt`, 10 ms)
-  sim/impacts                                             one text row per heel strike (S rows)
-  sim/steps/<metric>                                      per-step numbers, timeline step (and
-                                                          sim_time at the step's end when known)
+  sim/impacts                                             heel strike k = 1…S ends step k (S rows)
+  sim/steps/<metric>                                      per-step numbers (not the t_* times),
+                                                          timeline step (and sim_time at t_end)
   sim/summary, world/ground                               static
 rerun's API changes between versions (this is written for rerun-sdk 0.41): keep every call here.
 """
@@ -44,7 +45,17 @@ _GROUND_COLOR = (120, 100, 80)
 _LINK_RADIUS = 0.015  # m
 _JOINT_RADIUS = 0.025  # m
 _TICK = 0.5  # m, ground tick spacing
-_FRICTION_MIN_FZ = 0.01  # fraction of the robot's weight below which |Fx|/Fz is not defined
+_LOADED = 1.0  # N: a foot with less normal force has no friction ratio (as in metrics.py)
+_STEP_VIEWS = {  # per-step views: title → metric names (absent ones are left out by the viewer)
+    "step-to-step error": ("step_error", "step_error_q", "step_error_dq", "step_to_step_error"),
+    "impact error (to the fixed point)": ("impact_error", "impact_error_q", "impact_error_dq"),
+    "friction / μ, slip [m], swing load [N]": ("friction", "friction_ratio_peak", "slip",
+                                               "swing_load"),
+    "clearance [m]": ("clearance", "clearance_min"),
+    "tracking [rad]": ("tracking_rms", "tracking_max"),
+    "duration [s], length [m]": ("duration", "duration_error", "length", "length_error",
+                                 "step_length"),
+}
 
 
 # --- the layout -------------------------------------------------------------------------------
@@ -52,6 +63,10 @@ _FRICTION_MIN_FZ = 0.01  # fraction of the robot's weight below which |Fx|/Fz is
 def _series_view(name: str, *paths: str) -> rrb.TimeSeriesView:
     return rrb.TimeSeriesView(name=name, origin="/", contents=[f"+ {p}" for p in paths],
                               plot_legend=rrb.PlotLegend(visible=True))
+
+
+def _step_view(title: str) -> rrb.TimeSeriesView:
+    return _series_view(title, *(f"sim/steps/{key}" for key in _STEP_VIEWS[title]))
 
 
 def _joint_views(kind: str) -> list[rrb.TimeSeriesView]:
@@ -98,7 +113,7 @@ def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5)) 
                                     "sim/contact/mu"),
                        _series_view("contact forces [N]", "sim/contact/foot_a/**",
                                     "sim/contact/foot_b/**")),
-        rrb.Horizontal(_series_view("step-to-step error", "sim/steps/step_to_step_error"),
+        rrb.Horizontal(_step_view("step-to-step error"),
                        _series_view("swing foot height [m]", "sim/swing_height")),
         row_shares=[3, 2, 2])
     right = rrb.Vertical(
@@ -107,12 +122,12 @@ def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5)) 
         _series_view("torques [N·m]", "sim/tau/**"),
         row_shares=[4, 1])
     sim_tab = rrb.Horizontal(left, right, column_shares=[3, 2], name="simulation")
-    steps_tab = rrb.Horizontal(_series_view("per-step metrics", "sim/steps/**"),
-                               rrb.Vertical(rrb.TextDocumentView(name="summary",
-                                                                 origin="sim/summary"),
-                                            rrb.TextLogView(name="heel strikes",
-                                                            origin="sim/impacts")),
-                               name="steps")
+    steps_tab = rrb.Horizontal(
+        rrb.Grid(*[_step_view(title) for title in _STEP_VIEWS],
+                 _series_view("all per-step metrics", "sim/steps/**"), grid_columns=2),
+        rrb.Vertical(rrb.TextDocumentView(name="summary", origin="sim/summary"),
+                     rrb.TextLogView(name="heel strikes", origin="sim/impacts")),
+        column_shares=[3, 2], name="steps")
     return rrb.Blueprint(rrb.Tabs(sim_tab, steps_tab, gait_tab),
                          rrb.TimePanel(timeline=SIM_TIME))
 
@@ -209,7 +224,7 @@ def log_sim(rec: rr.RecordingStream, model: md.Model, sim, gait=None,
     _joint_series(rec, "sim/dq", times, np.asarray(sim.dq), "dq")
     _joint_series(rec, "sim/dq_ref", times, np.asarray(sim.dq_ref), "dq", reference=True)
     _joint_series(rec, "sim/tau", times, np.asarray(sim.tau), "tau")
-    _log_contact(rec, model, sim, times)
+    _log_contact(rec, sim, times)
     _style(rec, "sim/stance", "stance leg (0 = a, 1 = b)", _TRUNK_COLOR)
     _scalars(rec, "sim/stance", times, sim.stance)
     _style(rec, "sim/swing_height", "swing foot height", _LEG_COLORS[1])
@@ -220,19 +235,19 @@ def log_sim(rec: rr.RecordingStream, model: md.Model, sim, gait=None,
     _log_summary(rec, sim)
 
 
-def _log_contact(rec, model: md.Model, sim, times) -> None:
+def _log_contact(rec, sim, times) -> None:
+    """Both feet's (Fx, Fz) and the friction ratio the cone sees (metrics' friction × μ)."""
     force = np.asarray(sim.foot_force, dtype=np.float64)  # (K, foot, (Fx, Fz))
     for foot, name in enumerate(("foot_a", "foot_b")):
         for axis, comp in enumerate(("fx", "fz")):
             path = f"sim/contact/{name}/{comp}"
             _style(rec, path, f"{name} {comp}", _LEG_COLORS[foot], 2.0 if axis else 1.5)
             _scalars(rec, path, times, force[:, foot, axis])
-    stance = np.asarray(sim.stance, dtype=int) % 2
-    f = force[np.arange(len(force)), stance]
-    fz_min = _FRICTION_MIN_FZ * model.total_mass * model.gravity
+    loaded = force[..., 1] > _LOADED
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(f[:, 1] > fz_min, np.abs(f[:, 0]) / f[:, 1], np.nan)
-    _style(rec, "sim/contact/friction_ratio", "stance |Fx|/Fz", _JOINT_COLORS[3])
+        ratio = np.where(loaded, np.abs(force[..., 0]) / force[..., 1], -np.inf).max(axis=1)
+    ratio[~loaded.any(axis=1)] = np.nan  # in the air: a gap in the plot
+    _style(rec, "sim/contact/friction_ratio", "max |Fx|/Fz of the loaded feet", _JOINT_COLORS[3])
     _scalars(rec, "sim/contact/friction_ratio", times, ratio)
     mu = (getattr(sim, "summary", None) or {}).get("mu")
     if _is_number(mu) and len(sim.t):
@@ -260,11 +275,12 @@ def _log_impacts(rec, sim) -> None:
     if not len(impact_t):
         return
     state = np.asarray(sim.impact_state, dtype=np.float64).reshape(len(impact_t), -1)
-    text = [f"heel strike {i} at t = {ti:.4f} s: q = {np.array2string(s[:5], precision=3)}, "
+    text = [f"heel strike {k} at t = {ti:.4f} s: q = {np.array2string(s[:5], precision=3)}, "
             f"q̇ = {np.array2string(s[5:], precision=3)}"
-            for i, (ti, s) in enumerate(zip(impact_t, state))]
+            for k, (ti, s) in enumerate(zip(impact_t, state), start=1)]
+    number = np.arange(1, len(text) + 1)  # heel strike k ends step k (metrics.py)
     rec.send_columns("sim/impacts", indexes=[rr.TimeColumn(SIM_TIME, duration=impact_t),
-                                             rr.TimeColumn(STEP, sequence=np.arange(len(text)))],
+                                             rr.TimeColumn(STEP, sequence=number)],
                      columns=rr.TextLog.columns(text=text, level=["INFO"] * len(text)))
 
 
@@ -284,7 +300,7 @@ def _log_steps(rec, sim) -> None:
     number = np.array([int(s["step"]) if _is_number(s.get("step")) else i
                        for i, s in enumerate(steps)])
     ends = _step_end_times(sim, steps)
-    keys = dict.fromkeys(k for s in steps for k in s if k not in ("step", "t_end"))
+    keys = dict.fromkeys(k for s in steps for k in s if k != "step" and not k.startswith("t_"))
     for n, key in enumerate(keys):
         rows = [i for i, s in enumerate(steps) if _is_number(s.get(key))]
         if not rows:
@@ -299,11 +315,26 @@ def _log_steps(rec, sim) -> None:
         _scalars(rec, path, indexes, [float(steps[i][key]) for i in rows])
 
 
+def _flat(tree: dict, prefix: str = ""):
+    """(dotted key, leaf) pairs of a nested dict."""
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            yield from _flat(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}", value
+
+
+def _text(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return f"{value:.4g}"
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
 def _log_summary(rec, sim) -> None:
     summary = getattr(sim, "summary", None) or {}
     if not summary:
         return
-    lines = ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in summary.items()]
+    lines = ["| | |", "|---|---|"] + [f"| {k} | {_text(v)} |" for k, v in _flat(summary)]
     rec.log("sim/summary", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
             static=True)
 
@@ -322,8 +353,17 @@ def _x_range(model: md.Model, sim) -> tuple[float, float]:
 def write_rrd(path: str | Path, model: md.Model, gait, sim=None, app_id: str = "mjgait",
               robot_dt: float | None = ROBOT_DT) -> None:
     """Blueprint, gait and (if given) simulation into one .rrd, written atomically (a temporary
-    file in the same folder, then rename). No viewer, no network."""
-    path = Path(path)
+    file in the same folder, then rename). No viewer, no network. Rerun's strict mode is on
+    meanwhile, so malformed data raises instead of being dropped with a warning."""
+    strict = rr.strict_mode()
+    rr.set_strict_mode(True)
+    try:
+        _write_rrd(Path(path), model, gait, sim, app_id, robot_dt)
+    finally:
+        rr.set_strict_mode(strict)
+
+
+def _write_rrd(path: Path, model: md.Model, gait, sim, app_id: str, robot_dt) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".rrd")
     os.close(fd)
     rec = rr.RecordingStream(app_id)
@@ -358,6 +398,19 @@ def read_entities(path: str | Path) -> dict[str, int]:
         counts = static if chunk.is_static else temporal
         counts[entity] = counts.get(entity, 0) + chunk.num_rows
     return dict(sorted({**static, **temporal}.items()))
+
+
+def read_rows(path: str | Path, entity: str, component: str) -> list:
+    """The temporal rows of one component of `entity` (e.g. "Scalars:scalars",
+    "Points3D:positions"), in the order they were logged: one list of values per row."""
+    rows: list = []
+    for chunk in rr.chunk.RrdReader(path).stream():
+        if chunk.entity_path.lstrip("/") != entity.lstrip("/") or chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        if component in batch.schema.names:
+            rows += batch.column(component).to_pylist()
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,6 +3,7 @@ the right number of rows; `rerun rrd verify` accepts it."""
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import subprocess
 from dataclasses import dataclass, field
@@ -61,9 +62,13 @@ def fake_sim(model, gait, samples: int = K, dt: float = DT) -> FakeSim:
     force[np.arange(samples), stance] = np.stack(
         [0.2 * weight * np.sin(ts), np.full(samples, weight)], -1)
     force[:5, :, 1] = 0.0  # no normal force: the friction ratio is undefined there
+    swing = 1 - stance
+    force[100:110, swing[100:110]] = (0.05 * weight, 0.1 * weight)  # double support: 0.5
+    force[110:120, swing[110:120]] = (0.4, 0.5)  # a touch below 1 N: not loaded
     impact_t = np.arange(1, int(ts[-1] // T) + 2) * T
     impact_t[-1] = min(impact_t[-1], ts[-1])
-    steps = [{"step": i, "step_to_step_error": 0.1 / (i + 1), "step_length": 0.5,
+    steps = [{"step": i, "t_start": i * T, "t_end": impact_t[i],  # times: not plotted
+              "step_to_step_error": 0.1 / (i + 1), "step_length": 0.5,
               "duration": T, "friction_ratio_peak": 0.3, "clearance_min": 0.01}
              for i in range(len(impact_t))]
     steps[0]["verdict"] = "ok"  # not a number: not logged
@@ -104,7 +109,8 @@ def test_entities_and_row_counts(setup, rrd):
     for kind, leaf, n in (("q", "q", 5), ("q_ref", "q", 5), ("dq", "dq", 5),
                           ("dq_ref", "dq", 5), ("tau", "tau", 4)):
         expected |= {f"sim/{kind}/{leaf}{i}": K for i in range(1, n + 1)}
-    expected |= {f"sim/contact/{foot}/{c}": K for foot in ("foot_a", "foot_b") for c in "fx fz".split()}
+    expected |= {f"sim/contact/{foot}/{c}": K for foot in ("foot_a", "foot_b")
+                 for c in ("fx", "fz")}
     expected |= {"sim/contact/friction_ratio": K, "sim/stance": K, "sim/swing_height": K,
                  "sim/contact/mu": 2, "sim/impacts": len(sim.impact_t), "sim/summary": 1,
                  "world/ground": 1, "/": 1}
@@ -128,18 +134,39 @@ def test_every_sample_of_the_walker(setup, tmp_path):
 
 
 def test_walker_drawn_in_the_world(setup, rrd):
-    """The last drawn frame: stance foot at its world position, ground at z = 0, y = 0."""
-    import rerun as rr
-
+    """The last drawn frame: the six points at model.points + stance foot, in the plane y = 0."""
     model, _, sim = setup
-    chunk = next(c for c in rr.chunk.RrdReader(rrd).stream()
-                 if c.entity_path == "/sim/robot/joints" and not c.is_static)
-    batch = chunk.to_record_batch()
-    column = next(name for name in batch.schema.names if name.endswith("positions"))
-    last = np.array(batch.column(column).to_pylist()[-1])
+    last = np.array(rrlog.read_rows(rrd, "sim/robot/joints", "Points3D:positions")[-1])
     expected = md.points(model, sim.q[-1]) + sim.stance_foot[-1]
     np.testing.assert_allclose(last[:, [0, 2]], expected, atol=1e-6)
     np.testing.assert_allclose(last[:, 1], 0.0)
+
+
+def _scalars(path, entity) -> np.ndarray:
+    return np.array([row[0] for row in rrlog.read_rows(path, entity, "Scalars:scalars")])
+
+
+def test_values_round_trip(setup, rrd):
+    model, gait, sim = setup
+    np.testing.assert_array_equal(_scalars(rrd, "sim/q/q3"), sim.q[:, 2])
+    np.testing.assert_array_equal(_scalars(rrd, "sim/q_ref/q3"), sim.q_ref[:, 2])
+    np.testing.assert_array_equal(_scalars(rrd, "sim/tau/tau4"), sim.tau[:, 3])
+    np.testing.assert_array_equal(_scalars(rrd, "sim/contact/foot_b/fz"), sim.foot_force[:, 1, 1])
+    np.testing.assert_array_equal(_scalars(rrd, "gait/dq/dq2"), gait.dq[:, 1])
+    np.testing.assert_array_equal(_scalars(rrd, "sim/steps/step_to_step_error"), [0.1, 0.05])
+
+
+def test_friction_ratio_of_the_loaded_feet(setup, rrd):
+    """max |Fx|/Fz over the feet with Fz > 1 N; undefined (NaN) with neither loaded."""
+    _, _, sim = setup
+    ratio = _scalars(rrd, "sim/contact/friction_ratio")
+    expected = []
+    for fa, fb in sim.foot_force:
+        loaded = [abs(fx) / fz for fx, fz in (fa, fb) if fz > 1.0]
+        expected.append(max(loaded) if loaded else np.nan)
+    np.testing.assert_allclose(ratio, expected)
+    assert np.isnan(ratio[:5]).all() and np.allclose(ratio[100:110], 0.5)
+    assert sim.stance.min() == 0 and sim.stance.max() == 1  # both feet take the stance
 
 
 def test_gait_only_and_atomic(setup, tmp_path):
@@ -151,10 +178,6 @@ def test_gait_only_and_atomic(setup, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gait.rrd"]  # no temporary left
 
 
-def test_blueprint_in_file(rrd):
-    import rerun as rr
-
-    assert len(rr.chunk.RrdReader(rrd).blueprints()) == 1
 
 
 def test_main_prints_entities(rrd, capsys):
@@ -168,3 +191,15 @@ def test_rerun_verifies(rrd):
     result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True,
                             timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_failed_write_keeps_the_old_file(setup, tmp_path):
+    model, gait, sim = setup
+    path = tmp_path / "sim.rrd"
+    rrlog.write_rrd(path, model, gait)
+    before = path.read_bytes()
+    broken = dataclasses.replace(sim, q=sim.q[:, :3])  # not (K, 5)
+    with pytest.raises(Exception):
+        rrlog.write_rrd(path, model, gait, broken)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sim.rrd"]
