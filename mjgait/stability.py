@@ -1,0 +1,161 @@
+"""Is the walking cycle stable? The Poincaré map of the analytic hybrid model under the controller
+of the MuJoCo run (control.py), its fixed point and the eigenvalues of its linearisation.
+
+Section: just after a heel strike, relabelled. Reduced state on it (the post-impact surface, both
+feet on the ground): z = (q2…q5, q̇1…q̇5), 9 numbers; q1 follows from the swing foot being on the
+ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z until the swing foot
+comes down through the ground (after a quarter step), apply the plastic impact and relabel
+(impact.py). The fixed point solves P(z) = z by Newton's method; DP by central differences.
+The cycle is locally exponentially stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from mjgait import control
+from mjgait import impact as im
+from mjgait import model as md
+
+STEP = 1e-5  # central-difference step on z [rad, rad/s]
+_STEPS = 1000  # RK4 steps per gait duration
+_HIP_FALLEN = 0.3  # m
+_FOOT = md.POINTS.index("swing_foot")
+_HIP = md.POINTS.index("hip")
+
+
+@dataclass(frozen=True)
+class Stability:
+    fixed_point: np.ndarray  # (10,) post-impact (q, q̇) of the closed loop
+    eigenvalues: np.ndarray  # (9,) complex, by decreasing magnitude
+    max_abs: float
+    step: float  # finite-difference step used
+    residual: float  # ‖P(z*) − z*‖ at the fixed point found
+    duration: float  # s, step time of the closed-loop cycle
+
+    @property
+    def stable(self) -> bool:
+        return self.max_abs < 1.0
+
+    def as_dict(self) -> dict:
+        return {"eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
+                "max_abs": self.max_abs, "stable": self.stable, "fd_step": self.step,
+                "fixed_point": self.fixed_point.tolist(), "fixed_point_residual": self.residual,
+                "step_duration": self.duration,
+                "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)"}
+
+
+def swing_height(model: md.Model, q: np.ndarray) -> float:
+    return float(model.point_coef[_FOOT] @ np.cos(md.theta(q)))
+
+
+def on_ground(model: md.Model, z: np.ndarray, q1_guess: float) -> np.ndarray:
+    """Post-impact configuration from z: q1 by Newton so that the swing foot height is 0."""
+    q = np.concatenate([[q1_guess], z[:4]])
+    for _ in range(20):
+        y = swing_height(model, q)
+        dy = md.point_jacobian(model.point_coef[_FOOT], q)[1, 0]
+        q[0] -= y / dy
+        if abs(y) < 1e-13:
+            break
+    return q
+
+
+def reduce(x: np.ndarray) -> np.ndarray:
+    return np.concatenate([x[1:5], x[5:]])
+
+
+def _rhs(model: md.Model, ctl: control.Controller, t: float, y: np.ndarray) -> np.ndarray:
+    q, dq = y[:5], y[5:]
+    tau = control.command(ctl, q, dq, t, False)[0]
+    M, h = control.dynamics(ctl, q, dq)
+    return np.concatenate([dq, np.linalg.solve(M, np.concatenate([[0.0], tau]) - h)])
+
+
+def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float):
+    """Post-impact state x (10,) → (next post-impact state (10,), step duration), or None if the
+    hip falls or the foot does not come down within 3T. Classical RK4 with a fixed step (so that
+    P is a smooth function of x for the finite differences); the touchdown is located on the
+    step's cubic Hermite interpolant."""
+    h = T / _STEPS
+    t, y, f = 0.0, np.asarray(x, dtype=float), _rhs(model, ctl, 0.0, x)
+    while t < 3.0 * T:
+        k2 = _rhs(model, ctl, t + h / 2, y + h / 2 * f)
+        k3 = _rhs(model, ctl, t + h / 2, y + h / 2 * k2)
+        k4 = _rhs(model, ctl, t + h, y + h * k3)
+        y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
+        f1 = _rhs(model, ctl, t + h, y1)
+        if md.points(model, y1[:5])[_HIP, 1] < _HIP_FALLEN:
+            return None
+        if t + h > 0.25 * T and swing_height(model, y1[:5]) <= 0.0:
+            s = _crossing(model, y, f, y1, f1, h)
+            yc = _hermite(y, f, y1, f1, h, s)
+            hit = im.heel_strike(model, yc[:5], yc[5:])
+            return np.concatenate([im.relabel(yc[:5]), hit.dq_relabelled]), t + s * h
+        t, y, f = t + h, y1, f1
+    return None
+
+
+def _hermite(y0, f0, y1, f1, h, s):
+    return ((2 * s**3 - 3 * s**2 + 1) * y0 + (s**3 - 2 * s**2 + s) * h * f0
+            + (-2 * s**3 + 3 * s**2) * y1 + (s**3 - s**2) * h * f1)
+
+
+def _crossing(model, y0, f0, y1, f1, h) -> float:
+    """s ∈ [0, 1] where the swing foot height on the interpolant is zero (secant-bisection)."""
+    lo, hi = 0.0, 1.0
+    g_lo = swing_height(model, y0[:5])
+    g_hi = swing_height(model, y1[:5])
+    for _ in range(60):
+        s = lo - g_lo * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+        if not lo < s < hi:
+            s = 0.5 * (lo + hi)
+        g = swing_height(model, _hermite(y0, f0, y1, f1, h, s)[:5])
+        if abs(g) < 1e-14:
+            break
+        if g > 0:
+            lo, g_lo = s, g
+        else:
+            hi, g_hi = s, g
+    return s
+
+
+def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: float, T: float):
+    """P(z) on the reduced section, with the full next state and the step duration."""
+    x = np.concatenate([on_ground(model, z, q1_guess), z[4:]])
+    out = single_step(model, ctl, x, T)
+    if out is None:
+        raise RuntimeError("the analytic closed loop fell within one step")
+    return reduce(out[0]), out[0], out[1]
+
+
+def jacobian(model, ctl, z, q1_guess, T, step: float = STEP) -> np.ndarray:
+    """DP(z) (9, 9) by central differences of size `step`."""
+    cols = []
+    for i in range(z.size):
+        e = np.zeros_like(z)
+        e[i] = step
+        plus = poincare(model, ctl, z + e, q1_guess, T)[0]
+        minus = poincare(model, ctl, z - e, q1_guess, T)[0]
+        cols.append((plus - minus) / (2 * step))
+    return np.array(cols).T
+
+
+def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
+            step: float = STEP, newton: int = 4) -> Stability:
+    """Fixed point of P near the post-impact state x0 (10,) by chord-Newton steps with DP(x0),
+    and the eigenvalues of DP there (x0 is the gait's fixed point: DP moves by O(‖z* − z0‖))."""
+    z = reduce(x0)
+    q1 = float(x0[0])
+    D = jacobian(model, ctl, z, q1, T, step)
+    for _ in range(newton):
+        Pz, x_next, duration = poincare(model, ctl, z, q1, T)
+        if np.linalg.norm(Pz - z) < 1e-10:
+            break
+        z = z - np.linalg.solve(D - np.eye(z.size), Pz - z)
+    Pz, x_next, duration = poincare(model, ctl, z, q1, T)
+    eig = np.linalg.eigvals(D)
+    eig = eig[np.argsort(-np.abs(eig))]
+    return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),
+                     step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration)

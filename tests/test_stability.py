@@ -1,0 +1,67 @@
+"""The Poincaré map of the analytic closed loop: fixed point, linearisation, stability verdicts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjgait import control, metrics, stability
+from mjgait import model as md
+from mjgait.gait import Gait
+
+REFERENCE = "tests/baseline"  # the committed reference gait of the regression test
+
+
+@pytest.fixture(scope="module")
+def setup(rabbit):
+    model = md.build(rabbit.robot)
+    gait = Gait.load(REFERENCE)
+    return model, gait, metrics.fixed_point(model, gait)
+
+
+def _controller(rabbit, model, gait, clock="phase", kp=None, kd=None):
+    sim = rabbit.simulation
+    gains = control.Gains(kp=sim.kp if kp is None else kp, kd=sim.kd if kd is None else kd,
+                          tau_max=rabbit.problem.tau_max)
+    return control.controller(model, gait, gains, clock)
+
+
+@pytest.fixture(scope="module")
+def phase(rabbit, setup):
+    model, gait, x0 = setup
+    return stability.analyse(model, _controller(rabbit, model, gait), x0, gait.T)
+
+
+def test_fixed_point_is_the_gaits_post_impact_state(phase, setup):
+    _, gait, x0 = setup
+    assert phase.residual < 1e-9, "Newton did not converge on P(z) = z"
+    assert np.abs(phase.fixed_point - x0).max() < 1e-3, "closed-loop cycle ≠ optimised gait"
+    assert abs(phase.duration - gait.T) < 1e-3
+
+
+def test_default_cycle_is_stable(phase):
+    assert phase.stable and phase.max_abs < 1.0, f"max |λ| = {phase.max_abs}"
+    assert len(phase.eigenvalues) == 9
+
+
+def test_linearisation_does_not_depend_on_the_step(rabbit, setup, phase):
+    model, gait, x0 = setup
+    ctl = _controller(rabbit, model, gait)
+    z = stability.reduce(phase.fixed_point)
+    D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, step=1e-5)
+    D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, step=1e-4)
+    assert np.abs(D1 - D2).max() < 0.05 * np.abs(D1).max()
+    assert abs(np.abs(np.linalg.eigvals(D2)).max() - phase.max_abs) < 0.01
+
+
+def test_zero_feedback_is_unstable(rabbit, setup):
+    model, gait, x0 = setup
+    weak = stability.analyse(model, _controller(rabbit, model, gait, kp=1e-3, kd=1e-3), x0, gait.T)
+    assert not weak.stable and weak.max_abs > 1.0
+
+
+def test_time_clock_is_unstable(rabbit, setup):
+    """A passive ankle is not steered by time: the time-indexed reference loses the cycle."""
+    model, gait, x0 = setup
+    timed = stability.analyse(model, _controller(rabbit, model, gait, clock="time"), x0, gait.T)
+    assert timed.max_abs > 1.0, f"time clock max |λ| = {timed.max_abs}"
