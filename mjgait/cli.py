@@ -70,15 +70,15 @@ def cmd_optimise(args) -> int:
     return 0 if record["max_violation"] <= 0.01 else EXIT_FAILED
 
 
-def _simulate_folder(folder: Path, steps, perturb, clock) -> int:
-    from mjgait import simulate as sm
+def _simulate_folder(folder: Path, args, force: bool) -> int:
+    from mjgait import validate
 
-    return sm.simulate_run(folder, steps=steps, perturb=perturb, clock=clock)
+    return validate.simulate_run(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
+                                 force=force)
 
 
 def cmd_simulate(args) -> int:
-    folder = runio.existing_run(args.run)
-    return _simulate_folder(folder, args.steps, args.perturb, args.clock)
+    return _simulate_folder(runio.existing_run(args.run), args, args.force)
 
 
 def cmd_run(args) -> int:
@@ -86,7 +86,7 @@ def cmd_run(args) -> int:
     if record["max_violation"] > 0.01:
         print("the optimiser did not meet every constraint; not simulating", file=sys.stderr)
         return EXIT_FAILED
-    return _simulate_folder(folder, args.steps, args.perturb, args.clock)
+    return _simulate_folder(folder, args, force=True)
 
 
 def cmd_report(args) -> int:
@@ -101,6 +101,12 @@ def cmd_report(args) -> int:
     for path in paths:
         print(f"  wrote {path}")
     return 0
+
+
+def _positive(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive whole number")
+    return int(text)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -119,8 +125,8 @@ def _parser() -> argparse.ArgumentParser:
         q.add_argument("--seed", type=int, help="override optimiser.seed")
 
     def sim_args(q):
-        q.add_argument("--steps", type=int, help="heel strikes to simulate (default: config)")
-        q.add_argument("--perturb", type=float, nargs="?", const=-1.0, default=0.0,
+        q.add_argument("--steps", type=_positive, help="heel strikes to simulate (default: config)")
+        q.add_argument("--perturb", type=float, nargs="?", const=None, default=0.0,
                        help="start with the joint rates scaled by 1 + P "
                             "(no value: the config's simulation.perturb)")
         q.add_argument("--clock", choices=cfg.CLOCKS, help="reference clock (default: config)")
@@ -131,6 +137,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="walk a run's gait in MuJoCo")
     s.add_argument("run", help="run folder holding gait.yaml and gait.npz")
+    s.add_argument("--force", action="store_true", help="replace an earlier simulation's files")
     sim_args(s)
     s.set_defaults(func=cmd_simulate)
 

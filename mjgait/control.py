@@ -4,16 +4,18 @@ Partial feedback linearisation of the pinned model M q̈ + h = (0, τ), h = C q�
     v  = q̈_ref + kd (q̇_ref − q̇) + kp (q_ref − q)           desired q̈2…q̈5
     q̈1 = −(M[0, 1:] v + h[0]) / M[0, 0]                       row 1, the zero dynamics (unactuated)
     τ  = M[1:, 0] q̈1 + M[1:, 1:] v + h[1:],  then clipped to ±τmax.
-Clocks: `time` indexes the gait by the time since the last heel strike; `phase` by the gait time
-τ(θ) at which the gait's own θ equals θ(q), θ = the hip's horizontal position over the stance foot
-(monotonic through a step). The pinned model does not hold in double support (the old stance foot
-still loaded, 1–2 ms after touchdown): there the controller sends the gait's feedforward τ_ref alone.
+Clocks: `time` indexes the gait by the time since the heel strike; `phase` by the gait time τ(θ) at
+which the gait's own θ equals θ(q), θ = the hip's horizontal position over the stance foot
+(monotonic through a step); beyond the gait's ends both extrapolate it (Taylor, second order).
+The pinned model does not hold for the few ms after touchdown while the contact absorbs the impact
+(the computed torque then saturates): there `impact_torque` sends τ_ref plus a joint-wise PD.
 Everything here works on one state, (5,) arrays, for the simulation loop; model.py is the batched
 oracle it is tested against.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,10 +55,11 @@ class Controller:
     clock: str  # one of config.CLOCKS
     ref: Reference
     A: np.ndarray  # (5, 5) θ = A q
+    AT: np.ndarray  # (5, 5) Aᵀ
     B: np.ndarray  # (5, 5) model.B
     gw: np.ndarray  # (5,) g·w
-    inertia: np.ndarray  # (5,)
-    hip_coef: np.ndarray  # (5,) hip = Σ c_j e_j
+    inertia: np.ndarray  # (5, 5) diag(I)
+    hip_coef: tuple[float, ...]  # (5,) hip = Σ c_j e_j
 
 
 def reference(model: md.Model, gait: Gait) -> Reference:
@@ -64,7 +67,7 @@ def reference(model: md.Model, gait: Gait) -> Reference:
     h = float(gait.t[1] - gait.t[0])
     if not np.allclose(np.diff(gait.t), h, rtol=1e-9, atol=0):
         raise ValueError("the gait is not on a uniform time grid")
-    theta = phase_batch(model, gait.q)
+    theta = phase(model, gait.q)
     if np.any(np.diff(theta) <= 0):
         raise ValueError("the gait's phase θ (hip over the stance foot) does not increase")
     n = len(gait.t) - 1
@@ -84,18 +87,22 @@ def reference(model: md.Model, gait: Gait) -> Reference:
 def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Controller:
     if clock not in CLOCKS:
         raise ValueError(f"clock {clock!r}: must be one of {list(CLOCKS)}")
+    if np.any(model.point_coef[_HIP, 2:] != 0):
+        raise ValueError("gait_time assumes the hip is on links 1 and 2 (model.py's header)")
     return Controller(gains=gains, clock=clock, ref=reference(model, gait), A=md.A.copy(),
-                      B=model.B, gw=model.gravity * model.w, inertia=model.inertia,
-                      hip_coef=model.point_coef[_HIP])
+                      AT=md.A.T.copy(), B=model.B, gw=model.gravity * model.w,
+                      inertia=np.diag(model.inertia),
+                      hip_coef=tuple(float(c) for c in model.point_coef[_HIP]))
 
 
-def phase_batch(model: md.Model, q: np.ndarray) -> np.ndarray:
+def phase(model: md.Model, q: np.ndarray) -> np.ndarray:
     """θ(q) = x of the hip over the stance foot [m], (...)."""
     return md.points(model, q)[..., _HIP, 0]
 
 
 def sample(ref: Reference, tau: float) -> np.ndarray:
-    """(q, q̇, q̈) of the gait at time tau ∈ [0, T] (clipped), stacked (15,); = gait.sample."""
+    """(q, q̇, q̈) of the gait at time tau, stacked (15,): gait.sample inside [0, T], the
+    second-order Taylor expansion at the nearer end outside it."""
     if tau < 0.0 or tau > ref.T:  # beyond the gait: its Taylor expansion at the nearer end
         q, dq, ddq = ref.ends[int(tau > 0.0)]
         d = tau if tau < 0.0 else tau - ref.T
@@ -110,7 +117,7 @@ def sample(ref: Reference, tau: float) -> np.ndarray:
 
 
 def feedforward(ref: Reference, tau: float) -> np.ndarray:
-    """The gait's τ1…τ4 at time tau, linear between samples (4,)."""
+    """The gait's τ1…τ4 at time tau (clipped to [0, T]), linear between samples (4,)."""
     x = min(max(tau, 0.0), ref.T) / ref.h
     i = min(int(x), len(ref.tau) - 2)
     s = x - i
@@ -121,7 +128,8 @@ def gait_time(ctl: Controller, q: np.ndarray, elapsed: float) -> float:
     """The clock: time since the heel strike, or τ(θ(q)) by inverting the gait's θ(t)."""
     if ctl.clock == "time":
         return elapsed
-    theta = float(ctl.hip_coef @ np.sin(ctl.A @ q))
+    c = ctl.hip_coef  # the hip is on links 1 and 2 only: θ1 = q1, θ2 = q1 − q2
+    theta = c[0] * math.sin(q[0]) + c[1] * math.sin(q[0] - q[1])
     ref = ctl.ref
     if theta < ref.theta[0]:
         return (theta - ref.theta[0]) / ref.rate[0]
@@ -132,11 +140,11 @@ def gait_time(ctl: Controller, q: np.ndarray, elapsed: float) -> float:
 
 def dynamics(ctl: Controller, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """M(q) and h = C q̇ + G of one state, as model.mass_matrix and model.bias (header formulas)."""
-    A = ctl.A
+    A, AT = ctl.A, ctl.AT
     th, dth = A @ q, A @ dq
     diff = np.subtract.outer(th, th)
-    M = A.T @ (ctl.B * np.cos(diff) + np.diag(ctl.inertia)) @ A
-    h = A.T @ ((ctl.B * np.sin(diff)) @ (dth * dth) - ctl.gw * np.sin(th))
+    M = AT @ (ctl.B * np.cos(diff) + ctl.inertia) @ A
+    h = AT @ ((ctl.B * np.sin(diff)) @ (dth * dth) - ctl.gw * np.sin(th))
     return M, h
 
 
@@ -150,32 +158,26 @@ def computed_torque(ctl: Controller, q: np.ndarray, dq: np.ndarray,
     return M[1:, 0] * ddq1 + M[1:, 1:] @ v + h[1:]
 
 
+def impact_torque(ctl: Controller, q: np.ndarray, dq: np.ndarray, tau_g: float,
+                  ref: np.ndarray) -> np.ndarray:
+    """During the heel strike: τ_ref + diag(M)[1:] (kp e + kd ė), joint by joint (4,). The pinned
+    model does not hold while the contact is still absorbing the impact; its inertia only sets
+    the scale of the gains."""
+    g = ctl.gains
+    M, _ = dynamics(ctl, q, dq)
+    pd = g.kd * (ref[6:10] - dq[1:]) + g.kp * (ref[1:5] - q[1:])
+    return feedforward(ctl.ref, tau_g) + np.diag(M)[1:] * pd
+
+
 def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
-            double_support: bool) -> tuple[np.ndarray, bool, np.ndarray]:
+            impact: bool) -> tuple[np.ndarray, bool, np.ndarray]:
     """(τ applied (4,), saturated?, reference (15,)) for the state (q, q̇) `elapsed` s after the
-    heel strike; in double support the gait's feedforward alone (the pinned model does not hold)."""
+    heel strike: computed torque, or `impact_torque` while the impact lasts; clipped to ±τmax."""
     tau_g = gait_time(ctl, q, elapsed)
     ref = sample(ctl.ref, tau_g)
-    import os
-    mode = os.environ.get("IMPMODE", "ff")
-    if os.environ.get("SCALE") and ctl.clock == "phase":
-        A = ctl.A
-        c = (ctl.hip_coef * np.cos(A @ q)) @ A
-        cr = (ctl.hip_coef * np.cos(A @ ref[:5])) @ A
-        rate = (c @ dq) / (cr @ ref[5:10])
-        ref = np.concatenate([ref[:5], ref[5:10] * rate, ref[10:] * rate * rate])
-    if not double_support or mode == "pfl":
-        tau = computed_torque(ctl, q, dq, ref)
-    elif mode == "ff":
-        tau = feedforward(ctl.ref, tau_g)
-    elif mode == "zero":
-        tau = np.zeros(4)
-    elif mode == "pd":
-        g = ctl.gains
-        M, h = dynamics(ctl, q, dq)
-        tau = feedforward(ctl.ref, tau_g) + np.diag(M)[1:] * (g.kd * (ref[6:10] - dq[1:]) + g.kp * (ref[1:5] - q[1:]))
+    tau = impact_torque(ctl, q, dq, tau_g, ref) if impact else computed_torque(ctl, q, dq, ref)
     limit = ctl.gains.tau_max
-    saturated = bool(np.any(np.abs(tau) > limit))
+    saturated = bool(np.abs(tau).max() > limit)
     if saturated:
         tau = np.clip(tau, -limit, limit)
     return tau, saturated, ref

@@ -212,11 +212,11 @@ def log_gait(rec: rr.RecordingStream, model: md.Model, gait) -> None:
     _stick_figure(rec, "gait/robot", times, md.points(model, gait.q))
 
 
-def log_sim(rec: rr.RecordingStream, model: md.Model, sim, gait=None,
+def log_sim(rec: rr.RecordingStream, model: md.Model, sim,
             robot_dt: float | None = ROBOT_DT) -> None:
     """A simulation result (see module docstring) on `sim_time` and `step`. The walker is drawn
-    every `robot_dt` seconds (None or 0: every sample); every plotted series keeps all K samples.
-    `gait` is not needed (the references come with the result as q_ref, dq_ref)."""
+    every `robot_dt` seconds (None or 0: every sample); every plotted series keeps all K samples;
+    the references come with the result (q_ref, dq_ref)."""
     t = np.asarray(sim.t, dtype=np.float64)
     times = [rr.TimeColumn(SIM_TIME, duration=t)]
     _joint_series(rec, "sim/q", times, np.asarray(sim.q), "q")

@@ -19,6 +19,10 @@ GAIT_YAML, GAIT_NPZ = "gait.yaml", "gait.npz"
 SIM_YAML, SIM_NPZ, SIM_RRD, WALKER_XML = "sim.yaml", "sim.npz", "sim.rrd", "walker.xml"
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 class RunError(RuntimeError):
     """A run folder that is missing, incomplete, or would be overwritten."""
 
@@ -60,6 +64,7 @@ def write_bytes(path: str | Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a run folder is for sharing
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

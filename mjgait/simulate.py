@@ -1,17 +1,20 @@
 """The MuJoCo loop: computed torque, heel strikes from contacts, leg swap, falls → SimResult.
 
-A step starts at a heel strike (the swing foot touches the floor ahead of the stance foot): from the
-next physics step the legs swap roles and the reference restarts. The old stance foot stays loaded
-for 1–2 ms (double support); while it does, the controller sends feedforward only and every physics
-step is logged, and when it lifts the impact is over: that state, in the new labelling, is the
-step's post-impact state. Otherwise samples are logged every `log_every` s. A fall ends the run:
-the hip below `min_hip_height`, anything but a foot on the floor, or no heel strike within 3 T.
+The run starts on the gait's fixed point (rates scaled by 1 + perturb), stance foot a at x = 0. A
+heel strike is a contact of the swing foot with the floor ahead of the stance foot; its time
+t_touch is that of the first state in contact (MuJoCo's impulse starts there, not at the height's
+zero crossing inside the physics step). From then the legs swap roles and the reference restarts. The soft contact absorbs the impact over a few ms; for
+_IMPACT·solref[0] s (3 ms by default) the controller sends `control.impact_torque` and every physics
+step is logged. Its end is the post-impact Poincaré section: the state at t_touch + _IMPACT·solref[0],
+interpolated between physics steps so that the step's phase does not enter it, in the new labelling
+(impact_t, impact_state). Otherwise samples are logged every `log_every` s. A fall ends the run: the
+hip below `min_hip_height`, anything but a foot on the floor, non-finite state, or no heel strike
+within _MAX_STEP·T.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from dataclasses import dataclass
 
@@ -25,6 +28,8 @@ from mjgait.gait import Gait
 
 _IMPACT = 1.5  # the impact lasts this many time constants of the foot contact (solref[0])
 _MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+              mujoco.mjtWarning.mjWARN_BADQVEL)
 
 
 @dataclass(frozen=True)
@@ -44,8 +49,8 @@ class SimResult:
     foot_force: np.ndarray  # (K, 2, 2) contact (Fx, Fz) on foot a, foot b, world frame [N]
     stance_foot: np.ndarray  # (K, 2) world (x, z) of the stance foot point [m]
     swing_height: np.ndarray  # (K,) z of the swing foot point (0 = touching) [m]
-    impact_t: np.ndarray  # (S,) time of each heel strike: the first sample with the new stance
-    impact_state: np.ndarray  # (S, 10) (q, q̇) when the old stance foot lifts, new labelling
+    impact_t: np.ndarray  # (S,) time of each heel strike's post-impact section (touchdown + 3 ms)
+    impact_state: np.ndarray  # (S, 10) (q, q̇) there, relabelled (the new stance leg is leg 1)
     steps: tuple  # per-step metric dicts (metrics.per_step)
     summary: dict  # overall metrics and verdict (metrics.summary)
     xml: str  # the MJCF simulated
@@ -106,15 +111,17 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     d = mujoco.MjData(m)
     gains = control.Gains(kp=sim.kp, kd=sim.kd, tau_max=config.problem.tau_max)
     ctl = control.controller(model, gait, gains, clock)
-    x0 = metrics.fixed_point(model, gait)
-    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:] * (1.0 + perturb), "a", (0.0, 0.0))
-    log, events = _loop(m, d, ctl, sim, steps, gait.T, progress)
-    raw = SimResult(**log.arrays(), impact_t=np.array(events.impact_t).reshape(-1),
-                    impact_state=np.array(events.impact_state).reshape(-1, 10),
+    x_star = metrics.fixed_point(model, gait)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x_star[:5], x_star[5:] * (1.0 + perturb), "a",
+                                           (0.0, 0.0))
+    log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress)
+    raw = SimResult(**log.arrays(), impact_t=np.array(ev.impact_t).reshape(-1),
+                    impact_state=np.array(ev.impact_state).reshape(-1, 10),
                     steps=(), summary={}, xml=xml)
-    outcome = metrics.Outcome(fell=events.fell, reason=events.reason,
-                              fall_step=events.fall_step, fall_t=events.fall_t,
-                              saturations=np.array(events.saturations, dtype=int).reshape(-1, 2),
+    outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
+                              fall_t=ev.fall_t, start_t=_IMPACT * sim.solref[0],
+                              start_state=ev.start_state,
+                              saturations=np.array(ev.saturations, dtype=int).reshape(-1, 2),
                               clock=clock, perturb=perturb, steps_asked=steps)
     per_step = metrics.per_step(raw, model, gait, config, outcome)
     summary = metrics.summary(per_step, raw, model, gait, config, outcome)
@@ -123,8 +130,11 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
 
 @dataclass
 class _Events:
+    """What the loop records besides samples."""
+
     impact_t: list = dataclasses.field(default_factory=list)
     impact_state: list = dataclasses.field(default_factory=list)
+    start_state: np.ndarray | None = None  # the start's section, _IMPACT·solref[0] s in
     saturations: list = dataclasses.field(default_factory=lambda: [[0, 0]])  # per step
     fell: bool = False
     reason: str = ""
@@ -135,65 +145,81 @@ class _Events:
         self.fell, self.reason, self.fall_step, self.fall_t = True, reason, step, t
 
 
+def _contacts(d, foot: tuple[int, int], floor: int) -> tuple[list[bool], bool]:
+    """(which feet touch the floor, does anything else)."""
+    touch, other = [False, False], False
+    for g in d.contact.geom.ravel().tolist():
+        if g == foot[0] or g == foot[1]:
+            touch[g == foot[1]] = True
+        elif g != floor:
+            other = True
+    return touch, other
+
+
+def _fall_reason(d, link_on_floor: bool) -> str:
+    bad = [w for w in _BAD_STATE if d.warning[w].number]
+    if bad:
+        return "diverged: MuJoCo " + ", ".join(mujoco.mjtWarning(w).name for w in bad)
+    if not np.isfinite(d.qpos).all():
+        return "diverged: non-finite state"
+    return "a link touched the floor" if link_on_floor else "the hip fell below min_hip_height"
+
+
 def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool):
-    """Step MuJoCo until `steps` heel strikes have completed their impact, or a fall."""
+    """Step MuJoCo until the impact of heel strike `steps` is over, or a fall."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
     floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     qpos, qvel, ctrl, xpos = d.qpos, d.qvel, d.ctrl, d.geom_xpos
     log, ev = _Log(), _Events()
     dt, every, lasting = m.opt.timestep, sim.log_every, _IMPACT * sim.solref[0]
-    stance, t_touch, impact, strikes, next_log = 0, 0.0, True, 0, 0.0
-    height, prev, last = float(xpos[foot[1], 2]), None, False
+    eps = 0.25 * dt  # tolerance on sums of dt
+    stance, t_touch, impact, strikes, next_log, last = 0, 0.0, True, 0, 0.0, False
+    prev = None
     report = 1 if steps <= 20 else 10
     while True:
         t = d.time
         leg = mjcf.STANCES[stance]
         q, dq = mjcf.to_paper(qpos, qvel, leg)
-        if impact and t >= t_touch + lasting:  # the impact is over: sample x at t_touch + lasting
+        if impact and t >= t_touch + lasting - eps:  # the section: interpolate to t_touch + lasting
             impact = False
+            t_section = min(t_touch + lasting, t)
+            a = (t_section - prev[0]) / dt
+            x = np.concatenate([(1 - a) * prev[1] + a * q, (1 - a) * prev[2] + a * dq])
             if strikes:
-                a = (t_touch + lasting - prev[0]) / dt
-                ev.impact_t.append(t_touch + lasting)
-                ev.impact_state.append(np.concatenate([(1 - a) * prev[1] + a * q,
-                                                       (1 - a) * prev[2] + a * dq]))
+                ev.impact_t.append(t_section)
+                ev.impact_state.append(x)
                 ev.saturations.append([0, 0])
                 if progress and (strikes % report == 0 or strikes == steps):
                     print(f"step {strikes}/{steps}: heel strike at t = {t_touch:.4f} s, stance "
                           f"foot at x = {xpos[foot[stance], 0]:.3f} m", file=sys.stderr)
+            else:
+                ev.start_state = x
             last = strikes == steps
         tau, saturated, ref = control.command(ctl, q, dq, t - t_touch, impact)
         ctrl[:] = mjcf.torques_to_ctrl(tau, leg)
         ev.saturations[-1][impact] += saturated
-        sample = dict(t=t, qpos=qpos.copy(), qvel=qvel.copy(), ctrl=ctrl.copy(), stance=stance,
-                      q=q, dq=dq, q_ref=ref[:5], dq_ref=ref[5:10], tau=tau)
+        state = (qpos.copy(), qvel.copy())
         prev = (t, q, dq)
-        mujoco.mj_step(m, d)  # contacts and positions in d are now those of the state at t
-        touch = [False, False]
-        link_on_floor = False
-        for g in d.contact.geom.ravel().tolist():
-            if g == foot[0] or g == foot[1]:
-                touch[g == foot[1]] = True
-            elif g != floor:
-                link_on_floor = True
+        mujoco.mj_step(m, d)  # d's contacts, forces and positions are now those of the state at t
+        touch, other = _contacts(d, foot, floor)
         swing = 1 - stance
-        height, was = float(xpos[foot[swing], 2]), height
-        strike = (not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0])
-        if impact or strike or last or t >= next_log - 1e-9:
-            log.add(**sample, foot_force=_foot_forces(m, d, foot),
+        height = float(xpos[foot[swing], 2])
+        strike = not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0]
+        on_grid = t >= next_log - eps
+        if impact or strike or last or on_grid:
+            log.add(t=t, qpos=state[0], qvel=state[1], ctrl=ctrl.copy(), stance=stance, q=q, dq=dq,
+                    q_ref=ref[:5], dq_ref=ref[5:10], tau=tau, foot_force=_foot_forces(m, d, foot),
                     stance_foot=xpos[foot[stance], [0, 2]].copy(), swing_height=height)
-            if t >= next_log - 1e-9:
-                next_log = (math.floor(t / every + 1e-9) + 1) * every
-        if link_on_floor or qpos[1] < sim.min_hip_height or not np.isfinite(qpos).all():
-            why = ("a link touched the floor" if link_on_floor else
-                   "the hip fell below min_hip_height" if np.isfinite(qpos).all() else "diverged")
-            ev.fall(why, strikes + 1, t)
+            while next_log <= t + eps:
+                next_log += every
+        if other or not qpos[1] >= sim.min_hip_height:  # also NaN, and MuJoCo's reset to qpos0
+            ev.fall(_fall_reason(d, other), strikes + 1, t)
             break
         if last:
             break
-        if strike:  # touchdown between t − dt and t, where the foot's height crossed zero
+        if strike:
             strikes += 1
-            t_touch = t - dt * min(1.0, max(height, 0.0) / max(was - height, 1e-12) if was > 0 else 1.0)
-            stance, impact, height = swing, True, float(xpos[foot[stance], 2])
+            stance, t_touch, impact = swing, t, True
         elif t - t_touch > _MAX_STEP * T:
             ev.fall("no heel strike", strikes + 1, t)
             break

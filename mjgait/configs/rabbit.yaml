@@ -42,8 +42,8 @@ simulation:
   timestep: 0.0005                   # s
   steps: 20
   clock: phase                       # phase: hip over the stance foot; time: since heel strike
-  kp: 400.0                          # 1/s²
-  kd: 40.0                           # 1/s
+  kp: 625.0                          # 1/s²: ω = 25 rad/s
+  kd: 25.0                           # 1/s: damping ratio 0.5
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
   foot_radius: 0.002                 # m
   impratio: 10.0

@@ -1,0 +1,75 @@
+"""Simulation throughput: `python benchmarks/bench_simulate.py [GAIT_FOLDER] [--steps N]`.
+
+Walks the gait (default: the committed reference, tests/baseline/gait.npz) for N heel strikes
+(default: the config's 20) with the controller in the loop, every physics step, and prints
+simulated seconds per wall-clock second (target ≥ 5× real time), then what the loop's parts cost
+per physics step: MuJoCo's mj_step alone and the controller alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mjgait import config as cfg
+from mjgait import control, metrics, mjcf
+from mjgait import model as md
+from mjgait import simulate as sm
+from mjgait.gait import Gait
+
+_DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
+
+
+def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> sm.SimResult:
+    best, result = np.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = sm.simulate(config, gait, steps=steps, progress=False)
+        best = min(best, time.perf_counter() - start)
+    simulated = float(result.t[-1])
+    s = result.summary
+    print(f"walk {steps} steps ({config.name}, {s['clock']} clock): {simulated:.2f} s simulated in "
+          f"{best:.2f} s wall (best of {repeats}) = {simulated / best:.1f}× real time "
+          f"(target ≥ 5×); {simulated / config.simulation.timestep / best:,.0f} physics steps/s")
+    print(f"  verdict {s['verdict']}, passed {s['passed']}, step error (last 5) "
+          f"{s['step_error_last5']:.4f}, {len(result.t)} samples")
+    return result
+
+
+def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config))
+    d = mujoco.MjData(m)
+    model = md.build(config.robot)
+    x = metrics.fixed_point(model, gait)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x[:5], x[5:], "a", (0.0, 0.0))
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    step = (time.perf_counter() - start) / n
+    sim = config.simulation
+    ctl = control.controller(model, gait, control.Gains(sim.kp, sim.kd, config.problem.tau_max),
+                             sim.clock)
+    q, dq, _ = gait.sample(np.linspace(0, gait.T, n))
+    start = time.perf_counter()
+    for i in range(n):
+        control.command(ctl, q[i], dq[i], 0.0, False)
+    command = (time.perf_counter() - start) / n
+    print(f"  per physics step: mj_step {step * 1e6:.1f} µs ({1 / step:,.0f} steps/s, a falling "
+          f"walker), control.command {command * 1e6:.1f} µs")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("gait", nargs="?", default=str(_DEFAULT_GAIT), help="folder of gait.npz")
+    parser.add_argument("--config", default="rabbit")
+    parser.add_argument("--steps", type=int, default=None)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    config = cfg.load(args.config)
+    gait = Gait.load(args.gait)
+    bench_walk(config, gait, args.steps or config.simulation.steps, args.repeats)
+    bench_parts(config, gait)

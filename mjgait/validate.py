@@ -1,0 +1,111 @@
+"""`mjgait simulate`: a run folder's gait walked in MuJoCo, its cycle analysed, everything written.
+
+Writes walker.xml (the exact MJCF), sim.npz (every logged sample and each heel strike), sim.yaml
+(per-step and overall metrics, the verdict, and the Poincaré eigenvalues beside MuJoCo's decay),
+sim.rrd (rerun), and adds `stability` to gait.yaml. An unperturbed run is accompanied by a
+perturbed one (simulation.perturb) whose decay rate is compared with max |λ|.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import config as cfg
+from mjgait import control, metrics, rrlog, runio, stability
+from mjgait import model as md
+from mjgait import simulate as sm
+from mjgait.gait import Gait
+
+_NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
+               "foot_force", "stance_foot", "swing_height", "impact_t", "impact_state")
+
+
+def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
+    record = runio.read_yaml(folder / runio.GAIT_YAML)
+    try:
+        config = cfg.from_dict(record["config"])
+    except (KeyError, TypeError):
+        raise runio.RunError(f"{folder / runio.GAIT_YAML} holds no config") from None
+    return config, Gait.load(folder), record
+
+
+def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
+    """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point."""
+    model = md.build(config.robot)
+    gains = control.Gains(kp=config.simulation.kp, kd=config.simulation.kd,
+                          tau_max=config.problem.tau_max)
+    ctl = control.controller(model, gait, gains, clock)
+    return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T)
+
+
+def comparison(analysis: stability.Stability, decay: float | None) -> dict:
+    """Poincaré max |λ| beside MuJoCo's per-step decay of the error."""
+    return {"max_abs_eigenvalue": analysis.max_abs,
+            "mujoco_decay_rate": decay,
+            "ratio": None if decay is None else decay / analysis.max_abs}
+
+
+def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
+                 clock: str | None = None, force: bool = False) -> int:
+    """Simulate the run in `folder` (perturb None: the config's); 0 if the verdict passes, else 1."""
+    config, gait, record = load_run(folder)
+    if (folder / runio.SIM_YAML).exists() and not force:
+        raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
+    clock = clock or config.simulation.clock
+    perturb = config.simulation.perturb if perturb is None else perturb
+    result = sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock)
+    companion = None
+    if perturb == 0:
+        print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates)",
+              file=sys.stderr)
+        companion = sm.simulate(config, gait, steps=steps, perturb=config.simulation.perturb,
+                                clock=clock)
+    print("Poincaré map of the analytic closed loop …", file=sys.stderr, flush=True)
+    analysis = analyse(config, gait, clock)
+    decay = (companion or result).summary["decay_rate"]
+    out = {"summary": result.summary, "steps": list(result.steps),
+           "stability": comparison(analysis, decay)}
+    if companion is not None:
+        out["perturbed"] = {"summary": companion.summary,
+                            "step_error": [s["step_error"] for s in companion.steps]}
+    runio.write_text(folder / runio.WALKER_XML, result.xml)
+    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(result, k) for k in _NPZ_FIELDS})
+    runio.write_yaml(folder / runio.SIM_YAML, _plain(out))
+    runio.write_yaml(folder / runio.GAIT_YAML,
+                     {**record, "stability": {"clock": clock, **analysis.as_dict()}})
+    rrlog.write_rrd(folder / runio.SIM_RRD, md.build(config.robot), gait, result)
+    _print_summary(result.summary, out["stability"], folder)
+    return 0 if result.summary["passed"] else 1
+
+
+def _plain(value):
+    """YAML-safe: numpy scalars and arrays as Python numbers and lists."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _print_summary(s: dict, stab: dict, folder: Path) -> None:
+    print(f"MuJoCo: {s['verdict']} {s['steps']} steps ({s['clock']} clock, perturb "
+          f"{s['perturb']:+.0%})" + (f" — {s['reason']} at step {s['fall_step']}"
+                                      if s["verdict"] == "fell" else ""))
+    for name, c in s["checks"].items():
+        print(f"  {'ok' if c['ok'] else '!!'} {name:20s} {c['value']:10.4g}  (limit {c['limit']:g})")
+    print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
+          f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm")
+    print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
+          f"cost of transport {s['cot']:.4g}" if s["cot"] is not None else "")
+    decay = stab["mujoco_decay_rate"]
+    print(f"  Poincaré max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
+          + (f"{decay:.4f}" if decay is not None else "not measured"))
+    print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
+
