@@ -1,4 +1,4 @@
-"""Per-step and overall figures of a simulated walk, and its verdict (thresholds: config.simulation).
+"""Per-step and overall figures of a simulated walk, and its verdict (config.simulation's limits).
 
 x_k (k ≥ 1) is the post-impact section of heel strike k (impact_state[k − 1], see simulate.py),
 x_0 the same section of the start. Step k runs from x_{k−1} to x_k: single support on one foot, then
@@ -16,7 +16,7 @@ heel strike k of the other, its impact included. Measured per step:
   clearance      lowest swing-foot point over s ∈ [0.1, 0.9] of the single support
   swing_load     peak Fz on the swing foot once the impact is over (scuffing; should be 0)
   tracking       RMS and peak of |q_ref − q| on q2…q5 in single support
-  cot            mechanical cost of transport ∫ Σ|τ q̇| dt / (m g · length)
+  work, cot      mechanical work ∫ Σ|τ q̇| dt [J] and cost of transport work / (m g · length)
 decay_rate: exp(slope) of a least-squares line through log ‖x_k − x_∞‖ vs k (x_∞ the mean of the
 last five sections), over the steps before that error first falls below its noise floor (three
 times the settled step_error); None when fewer than three steps decay.
@@ -96,6 +96,12 @@ def _peak_ratio(force: np.ndarray) -> float:
     return float(np.max(np.abs(fx[loaded] / fz[loaded]), initial=0.0))
 
 
+def _impulse_ratio(force: np.ndarray) -> float:
+    """|Σ Fx| / Σ Fz of one foot's forces (n, 2) over equal physics steps."""
+    fx, fz = force.sum(axis=0)
+    return float(abs(fx) / fz) if fz > 0 else float("inf")
+
+
 def _work(res, i0: int, i1: int) -> float:
     """∫ Σ|τ_i q̇_{i+1}| dt over samples i0…i1 (trapezoid) [J]."""
     power = np.abs(res.tau[i0:i1 + 1] * res.dq[i0:i1 + 1, 1:]).sum(axis=1)
@@ -121,6 +127,9 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
         mid = (s >= _MID_STEP[0]) & (s <= _MID_STEP[1])
         strike = res.foot_force[tk:e1, new]  # the new stance foot over the impact
         err = np.abs(res.q_ref[single, 1:] - res.q[single, 1:])
+        friction = {"friction_single_support": _peak_ratio(res.foot_force[single]) / mu,
+                    "friction_strike_impulse": _impulse_ratio(strike) / mu,
+                    "friction_strike_peak": _peak_ratio(strike) / mu}
         step = {
             "step": k, "t_start": float(ends[k - 1]), "t_end": float(ends[k]),
             "t_touchdown": float(res.t[tk]),
@@ -133,9 +142,9 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "step_error": float(np.linalg.norm(x - x_prev)),
             "step_error_q": float(np.linalg.norm((x - x_prev)[:5])),
             "step_error_dq": float(np.linalg.norm((x - x_prev)[5:])),
-            "friction_single_support": _peak_ratio(res.foot_force[single]) / mu,
-            "friction_strike_impulse": float(abs(strike[:, 0].sum()) / strike[:, 1].sum() / mu),
-            "friction_strike_peak": _peak_ratio(strike) / mu,
+            "friction": max(friction["friction_single_support"],
+                            friction["friction_strike_impulse"]),
+            **friction,
             "slip": _path(u[e0:tk + 1, leg]) + _path(u[tk:e1 + 1, new]),
             "clearance": float(res.swing_height[single][mid].min(initial=np.inf)),
             "swing_load": float(res.foot_force[e0 + 1:tk, new, 1].max(initial=0.0)),
@@ -144,9 +153,9 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "torque_peak": float(np.abs(res.tau[e0:e1 + 1]).max()),
             "saturations": int(outcome.saturations[k - 1].sum()),
             "saturations_impact": int(outcome.saturations[k - 1, 1]),
-            "cot": _work(res, e0, e1) / (weight * length) if length > 0 else float("inf"),
+            "work": _work(res, e0, e1),
         }
-        step["friction"] = max(step["friction_single_support"], step["friction_strike_impulse"])
+        step["cot"] = step["work"] / (weight * length) if length > 0 else None
         out.append(step)
     return out
 
@@ -184,8 +193,7 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
     walked = not outcome.fell and len(steps) == outcome.steps_asked
     distance = float(col["length"].sum()) if steps else 0.0
     duration = float(res.impact_t[len(steps) - 1] - outcome.start_t) if steps else 0.0
-    work = float(np.sum(col["cot"] * col["length"])) * model.total_mass * model.gravity \
-        if steps else 0.0
+    work = float(col["work"].sum()) if steps else 0.0
     rate, fitted = (decay_rate(np.vstack([outcome.start_state, res.impact_state[:len(steps)]]),
                                col["step_error"]) if steps else (None, 0))
     return {

@@ -3,13 +3,13 @@
 The run starts on the gait's fixed point (rates scaled by 1 + perturb), stance foot a at x = 0. A
 heel strike is a contact of the swing foot with the floor ahead of the stance foot; its time
 t_touch is that of the first state in contact (MuJoCo's impulse starts there, not at the height's
-zero crossing inside the physics step). From then the legs swap roles and the reference restarts. The soft contact absorbs the impact over a few ms; for
-_IMPACT·solref[0] s (3 ms by default) the controller sends `control.impact_torque` and every physics
-step is logged. Its end is the post-impact Poincaré section: the state at t_touch + _IMPACT·solref[0],
-interpolated between physics steps so that the step's phase does not enter it, in the new labelling
-(impact_t, impact_state). Otherwise samples are logged every `log_every` s. A fall ends the run: the
-hip below `min_hip_height`, anything but a foot on the floor, non-finite state, or no heel strike
-within _MAX_STEP·T.
+zero crossing inside the physics step). From then the legs swap roles and the reference restarts.
+The soft contact absorbs the impact over a few ms: for _IMPACT·solref[0] s (3 ms by default) the
+controller sends `control.impact_torque` and every physics step is logged. Its end is the
+post-impact Poincaré section, the state at t_touch + _IMPACT·solref[0] (interpolated between physics
+steps if it falls between them) in the new labelling: impact_t, impact_state. Otherwise samples are
+logged every `log_every` s. A fall ends the run: the hip below `min_hip_height`, anything but a foot
+on the floor, a non-finite state, or no heel strike within _MAX_STEP·T.
 """
 
 from __future__ import annotations
@@ -192,8 +192,8 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
                 if progress and (strikes % report == 0 or strikes == steps):
                     print(f"step {strikes}/{steps}: heel strike at t = {t_touch:.4f} s, stance "
                           f"foot at x = {xpos[foot[stance], 0]:.3f} m", file=sys.stderr)
-            else:
-                ev.start_state = x
+            else:  # step 1 starts here, as metrics.py counts it
+                ev.start_state, ev.saturations[-1] = x, [0, 0]
             last = strikes == steps
         tau, saturated, ref = control.command(ctl, q, dq, t - t_touch, impact)
         ctrl[:] = mjcf.torques_to_ctrl(tau, leg)
@@ -213,7 +213,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             while next_log <= t + eps:
                 next_log += every
         if other or not qpos[1] >= sim.min_hip_height:  # also NaN, and MuJoCo's reset to qpos0
-            ev.fall(_fall_reason(d, other), strikes + 1, t)
+            ev.fall(_fall_reason(d, other), len(ev.impact_t) + 1, t)
             break
         if last:
             break
@@ -221,7 +221,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             strikes += 1
             stance, t_touch, impact = swing, t, True
         elif t - t_touch > _MAX_STEP * T:
-            ev.fall("no heel strike", strikes + 1, t)
+            ev.fall("no heel strike", len(ev.impact_t) + 1, t)
             break
     if ev.fell and progress:
         print(f"fell in step {ev.fall_step} at t = {ev.fall_t:.3f} s: {ev.reason}", file=sys.stderr)

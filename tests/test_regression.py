@@ -55,7 +55,8 @@ def current() -> dict:
 
 def test_baseline_is_committed():
     base = yaml.safe_load(BASELINE_YAML.read_text())
-    assert set(TOLERANCES) <= set(base["figures"]), "refresh: python -m tests.test_regression --refresh"
+    missing = set(TOLERANCES) - set(base["figures"])
+    assert not missing, f"{missing}: refresh with python -m tests.test_regression --refresh"
 
 
 def test_still_walks(current):

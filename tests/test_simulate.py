@@ -197,9 +197,13 @@ def test_result_arrays_are_consistent(walk, rabbit):
     assert len(walk.steps) == len(walk.impact_t) == walk.summary["steps"]
 
 
-def test_runs_repeat_exactly(rabbit, gait):
+def test_runs_repeat_exactly_and_logging_does_not_change_them(rabbit, gait):
     a, b = (sm.simulate(rabbit, gait, steps=2, progress=False) for _ in range(2))
     assert np.array_equal(a.qpos, b.qpos) and np.array_equal(a.impact_state, b.impact_state)
+    dense = sm.simulate(_with(rabbit, log_every=rabbit.simulation.timestep), gait, steps=2,
+                        progress=False)
+    assert len(dense.t) > 3 * len(a.t)
+    assert np.array_equal(dense.impact_state, a.impact_state)
 
 
 def test_progress_goes_to_stderr(rabbit, gait, capsys):
@@ -240,9 +244,11 @@ def test_bad_cases_fall(rabbit, gait):
 
 
 def test_divergence_is_named(rabbit):
-    """No silent divergence: a non-finite state is reported as such, not as a fall."""
+    """No silent divergence: MuJoCo's bad-state warnings and non-finite states are named."""
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(rabbit))
     d = mujoco.MjData(m)
-    d.qvel[0] = np.nan
-    mujoco.mj_step(m, d)
-    assert sm._fall_reason(d, link_on_floor=False).startswith("diverged"), d.qpos
+    assert sm._fall_reason(d, link_on_floor=True) == "a link touched the floor"
+    d.qpos[1] = np.nan
+    assert sm._fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
+    d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # as mj_checkAcc leaves it
+    assert "mjWARN_BADQACC" in sm._fall_reason(d, link_on_floor=False)
