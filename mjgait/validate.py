@@ -19,6 +19,7 @@ from mjgait import model as md
 from mjgait import simulate as sm
 from mjgait.gait import Gait
 
+AGREEMENT = 1.25  # decay rate and max |λ| agree within this factor
 _NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
                "foot_force", "stance_foot", "swing_height", "impact_t", "impact_state")
 
@@ -42,10 +43,15 @@ def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
 
 
 def comparison(analysis: stability.Stability, decay: float | None) -> dict:
-    """Poincaré max |λ| beside MuJoCo's per-step decay of the error."""
+    """Poincaré max |λ| beside MuJoCo's per-step decay of the error; they agree when their ratio
+    is within AGREEMENT (MuJoCo's soft impact is not the rigid map)."""
+    ratio = None if decay is None else decay / analysis.max_abs
     return {"max_abs_eigenvalue": analysis.max_abs,
+            "eigenvalue_abs": [float(abs(e)) for e in analysis.eigenvalues],
             "mujoco_decay_rate": decay,
-            "ratio": None if decay is None else decay / analysis.max_abs}
+            "ratio": ratio,
+            "agreement_factor": AGREEMENT,
+            "agree": None if ratio is None else bool(1 / AGREEMENT <= ratio <= AGREEMENT)}
 
 
 def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
@@ -105,7 +111,9 @@ def _print_summary(s: dict, stab: dict, folder: Path) -> None:
     print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
           f"cost of transport {s['cot']:.4g}" if s["cot"] is not None else "")
     decay = stab["mujoco_decay_rate"]
-    print(f"  Poincaré max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
-          + (f"{decay:.4f}" if decay is not None else "not measured"))
+    print("  Poincaré |λ| = " + ", ".join(f"{e:.3g}" for e in stab["eigenvalue_abs"][:4]) + " …")
+    print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
+          + (f"{decay:.4f} (ratio {stab['ratio']:.3f}, agree within ×{AGREEMENT}: "
+             f"{stab['agree']})" if decay is not None else "not measured"))
     print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
 

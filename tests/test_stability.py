@@ -65,3 +65,13 @@ def test_time_clock_is_unstable(rabbit, setup):
     model, gait, x0 = setup
     timed = stability.analyse(model, _controller(rabbit, model, gait, clock="time"), x0, gait.T)
     assert timed.max_abs > 1.0, f"time clock max |λ| = {timed.max_abs}"
+
+
+def test_mujoco_decay_agrees_with_the_largest_eigenvalue(rabbit, setup, phase):
+    """A +10 % rate perturbation decays in MuJoCo at the rate the analytic map predicts."""
+    from mjgait import simulate, validate
+
+    _, gait, _ = setup
+    run = simulate.simulate(rabbit, gait, perturb=rabbit.simulation.perturb, progress=False)
+    agreement = validate.comparison(phase, run.summary["decay_rate"])
+    assert agreement["agree"], agreement
