@@ -21,9 +21,7 @@ rerun's API changes between versions (this is written for rerun-sdk 0.41): keep 
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +30,7 @@ import rerun.blueprint as rrb
 import rerun.chunk
 
 from mjgait import model as md
+from mjgait import runio
 
 GAIT_TIME, SIM_TIME, STEP = "gait_time", "sim_time", "step"
 JOINTS = ("stance tibia", "stance knee", "stance hip", "swing hip", "swing knee")  # q1…q5
@@ -364,13 +363,16 @@ def write_rrd(path: str | Path, model: md.Model, gait, sim=None, app_id: str = "
 
 
 def _write_rrd(path: Path, model: md.Model, gait, sim, app_id: str, robot_dt) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".rrd")
-    os.close(fd)
+    with runio.replacing(path) as tmp:
+        _record(tmp, path.parent.name or path.stem, model, gait, sim, app_id, robot_dt)
+
+
+def _record(tmp: Path, name: str, model: md.Model, gait, sim, app_id: str, robot_dt) -> None:
     rec = rr.RecordingStream(app_id)
     try:
-        rec.save(tmp)
+        rec.save(str(tmp))
         rec.send_blueprint(blueprint(with_sim=sim is not None, x_range=_x_range(model, sim)))
-        rec.send_recording_name(path.parent.name or path.stem)
+        rec.send_recording_name(name)
         log_gait(rec, model, gait)
         if sim is None:
             pts = md.points(model, gait.q)[..., 0]
@@ -378,12 +380,8 @@ def _write_rrd(path: Path, model: md.Model, gait, sim, app_id: str, robot_dt) ->
         else:
             log_sim(rec, model, sim, robot_dt=robot_dt)
         rec.flush()
-    except BaseException:
-        rec.disconnect()
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    rec.disconnect()  # closes the file and writes its footer
-    os.replace(tmp, path)
+    finally:
+        rec.disconnect()  # closes the file and writes its footer
 
 
 def read_entities(path: str | Path) -> dict[str, int]:

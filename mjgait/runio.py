@@ -6,6 +6,7 @@ sim.npz and sim.rrd; the report adds its PNG figures and report.md.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import shutil
@@ -57,18 +58,26 @@ def existing_run(folder: str | Path, needs: tuple[str, ...] = (GAIT_YAML, GAIT_N
     return folder
 
 
-def write_bytes(path: str | Path, data: bytes) -> None:
-    """Write atomically: a temporary file in the same folder, then rename."""
+@contextlib.contextmanager
+def replacing(path: str | Path):
+    """Yield a temporary path in `path`'s folder; on success it replaces `path` atomically, on
+    failure it is removed and `path` is left as it was."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
+        yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a run folder is for sharing
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    """Write atomically: a temporary file in the same folder, then rename."""
+    with replacing(path) as tmp:
+        tmp.write_bytes(data)
 
 
 def write_text(path: str | Path, text: str) -> None:
