@@ -101,9 +101,9 @@ def _plain(value):
 
 
 def _print_summary(s: dict, stab: dict, folder: Path) -> None:
-    print(f"MuJoCo: {s['verdict']} {s['steps']} steps ({s['clock']} clock, perturb "
-          f"{s['perturb']:+.0%})" + (f" — {s['reason']} at step {s['fall_step']}"
-                                      if s["verdict"] == "fell" else ""))
+    how = (f"walked {s['steps']} steps" if s["verdict"] == "walked"
+           else f"fell in step {s['fall_step']} ({s['reason']})")
+    print(f"MuJoCo: {how}, {s['clock']} clock, perturb {s['perturb']:+.0%}")
     for name, c in s["checks"].items():
         print(f"  {'ok' if c['ok'] else '!!'} {name:20s} {c['value']:10.4g}  (limit {c['limit']:g})")
     print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "

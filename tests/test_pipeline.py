@@ -1,0 +1,84 @@
+"""End to end: `mjgait run` writes a complete run folder; `simulate` and `report` use it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from mjgait import rrlog, runio
+
+
+def _mjgait(*argv, check=True):
+    out = subprocess.run([sys.executable, "-m", "mjgait.cli", *argv], capture_output=True,
+                         text=True)
+    if check:
+        assert out.returncode == 0, out.stderr[-2000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("runs") / "default"
+    out = _mjgait("run", "--out", str(folder))
+    return folder, out
+
+
+def test_run_writes_every_file(run):
+    folder, out = run
+    for name in (runio.GAIT_YAML, runio.GAIT_NPZ, runio.SIM_YAML, runio.SIM_NPZ, runio.SIM_RRD,
+                 runio.WALKER_XML):
+        assert (folder / name).stat().st_size > 0, name
+    gait = runio.read_yaml(folder / runio.GAIT_YAML)
+    assert gait["max_violation"] <= 0.01 and gait["J"] <= 1.06 * 1823
+    assert gait["stability"]["stable"] and gait["stability"]["max_abs"] < 1
+    sim = runio.read_yaml(folder / runio.SIM_YAML)
+    assert sim["summary"]["verdict"] == "walked" and sim["summary"]["passed"]
+    assert sim["stability"]["agree"], sim["stability"]
+    assert "MuJoCo: walked 20 steps, phase clock" in out.stdout and "verdict: PASSED" in out.stdout
+
+
+def test_sim_npz_replays(run):
+    folder, _ = run
+    data = runio.read_npz(folder / runio.SIM_NPZ)
+    K = len(data["t"])
+    assert data["qpos"].shape == (K, 7) and data["qvel"].shape == (K, 7)
+    assert data["ctrl"].shape == (K, 4)
+    assert np.diff(data["t"]).max() <= 0.002 + 1e-9, "a logged sample at least every 2 ms"
+    assert data["impact_state"].shape == (20, 10) and data["impact_t"].shape == (20,)
+    gait = runio.read_yaml(folder / runio.GAIT_YAML)
+    x_star = np.concatenate([gait["fixed_point"]["q"], gait["fixed_point"]["dq"]])
+    assert np.abs(data["impact_state"][-5:, :5] - x_star[:5]).max() < 0.05
+
+
+def test_rrd_holds_the_walk(run):
+    folder, _ = run
+    entities = rrlog.read_entities(folder / runio.SIM_RRD)
+    K = len(runio.read_npz(folder / runio.SIM_NPZ)["t"])
+    assert entities["sim/q/q1"] == K and entities["gait/q/q1"] == 1001
+    assert any(path.startswith("sim/robot") for path in entities)
+
+
+def test_nothing_is_overwritten_silently(run):
+    folder, _ = run
+    before = (folder / runio.GAIT_YAML).read_bytes()
+    again = _mjgait("run", "--out", str(folder), check=False)
+    assert again.returncode == 2 and "exists; pass --force" in again.stderr
+    resim = _mjgait("simulate", str(folder), check=False)
+    assert resim.returncode == 2 and "--force" in resim.stderr
+    assert (folder / runio.GAIT_YAML).read_bytes() == before
+
+
+def test_report_from_the_run(run):
+    pytest.importorskip("matplotlib")
+    folder, _ = run
+    _mjgait("report", str(folder))
+    text = (folder / "report.md").read_text()
+    assert "walked" in text
+    gait = yaml.safe_load((folder / runio.GAIT_YAML).read_text())
+    assert f"{gait['J']:.6g}" in text
+    for n in (4, 5, 6, 7, 8):
+        assert list(folder.glob(f"fig{n}_*.png")), f"figure {n} missing"
