@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from mjgait import boundary
+from mjgait import boundary, runio
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
@@ -281,13 +281,4 @@ def builtin_names() -> list[str]:
 
 def to_dict(config: Config) -> dict:
     """The config as plain YAML-ready data (tuples as lists)."""
-    return _plain(dataclasses.asdict(config))
-
-
-def _plain(value):
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
+    return runio.plain(dataclasses.asdict(config))

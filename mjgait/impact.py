@@ -55,3 +55,9 @@ def heel_strike(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> Impact:
     dq_plus = sol[..., :5]
     return Impact(dq_plus=dq_plus, impulse=sol[..., 7:], lift_velocity=sol[..., 5:7],
                   dq_relabelled=relabel(dq_plus))
+
+
+def next_state(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> tuple[np.ndarray, Impact]:
+    """The next step's initial state (R q, R q̇⁺), (..., 10), and the heel strike itself."""
+    hit = heel_strike(model, q, dq_minus)
+    return np.concatenate([relabel(q), hit.dq_relabelled], axis=-1), hit

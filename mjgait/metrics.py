@@ -57,8 +57,7 @@ class Outcome:
 
 def fixed_point(model: md.Model, gait: Gait) -> np.ndarray:
     """x* = (R q(T), R q̇⁺(T)) (10,): the post-impact state of the periodic gait."""
-    imp = impact.heel_strike(model, gait.q[-1], gait.dq[-1])
-    return np.concatenate([impact.relabel(gait.q[-1]), imp.dq_relabelled])
+    return impact.next_state(model, gait.q[-1], gait.dq[-1])[0]
 
 
 def gait_step_length(model: md.Model, gait: Gait) -> float:

@@ -84,8 +84,21 @@ def write_text(path: str | Path, text: str) -> None:
     write_bytes(path, text.encode())
 
 
+def plain(value):
+    """YAML-safe data: tuples as lists, numpy scalars and arrays as Python numbers and lists."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
 def write_yaml(path: str | Path, data: dict) -> None:
-    write_text(path, yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+    write_text(path, yaml.safe_dump(plain(data), sort_keys=False, allow_unicode=True))
 
 
 def read_yaml(path: str | Path) -> dict:

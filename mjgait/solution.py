@@ -38,8 +38,8 @@ def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, d
 
 def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
     """The post-impact state the gait returns to: relabelled heel strike at T."""
-    hit = im.heel_strike(model, gait.q[-1], gait.dq[-1])
-    return {"q": im.relabel(gait.q[-1]).tolist(), "dq": hit.dq_relabelled.tolist(),
+    x, hit = im.next_state(model, gait.q[-1], gait.dq[-1])
+    return {"q": x[:5].tolist(), "dq": x[5:].tolist(),
             "impulse": hit.impulse.tolist()}
 
 

@@ -91,8 +91,7 @@ def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: floa
         if t + h > 0.25 * T and swing_height(model, y1[:5]) <= 0.0:
             s = _crossing(model, y, f, y1, f1, h)
             yc = _hermite(y, f, y1, f1, h, s)
-            hit = im.heel_strike(model, yc[:5], yc[5:])
-            return np.concatenate([im.relabel(yc[:5]), hit.dq_relabelled]), t + s * h
+            return im.next_state(model, yc[:5], yc[5:])[0], t + s * h
         t, y, f = t + h, y1, f1
     return None
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from mjgait import config as cfg
 from mjgait import control, metrics, rrlog, runio, stability
 from mjgait import model as md
@@ -79,25 +77,12 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
                             "step_error": [s["step_error"] for s in companion.steps]}
     runio.write_text(folder / runio.WALKER_XML, result.xml)
     runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(result, k) for k in _NPZ_FIELDS})
-    runio.write_yaml(folder / runio.SIM_YAML, _plain(out))
+    runio.write_yaml(folder / runio.SIM_YAML, out)
     runio.write_yaml(folder / runio.GAIT_YAML,
                      {**record, "stability": {"clock": clock, **analysis.as_dict()}})
     rrlog.write_rrd(folder / runio.SIM_RRD, md.build(config.robot), gait, result)
     _print_summary(result.summary, out["stability"], folder)
     return 0 if result.summary["passed"] else 1
-
-
-def _plain(value):
-    """YAML-safe: numpy scalars and arrays as Python numbers and lists."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 def _print_summary(s: dict, stab: dict, folder: Path) -> None:
