@@ -70,8 +70,10 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
     print("Poincaré map of the analytic closed loop …", file=sys.stderr, flush=True)
     analysis = analyse(config, gait, clock)
     decay = (companion or result).summary["decay_rate"]
+    source = (f"the perturbed companion run (+{config.simulation.perturb:.0%} joint rates)"
+              if companion else "this run")
     out = {"summary": result.summary, "steps": list(result.steps),
-           "stability": comparison(analysis, decay)}
+           "stability": {**comparison(analysis, decay), "decay_measured_in": source}}
     if companion is not None:
         out["perturbed"] = {"summary": companion.summary,
                             "step_error": [s["step_error"] for s in companion.steps]}
