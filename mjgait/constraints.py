@@ -35,6 +35,7 @@ class Evaluation:
     equalities: dict[str, np.ndarray]
     residual: np.ndarray  # (..., N) zero-dynamics residual [N·m]
     tau: np.ndarray  # (..., N, 4)
+    hit: im.Impact  # the heel strike at T
 
 
 def knees(problem: Problem, q) -> np.ndarray:
@@ -96,7 +97,7 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, t, q, dq, ddq)
     else:
         equalities["configuration"] = q[..., -1, :1] - problem.q_final[0]
     return Evaluation(J=cost(t, tau), inequalities=inequalities, equalities=equalities,
-                      residual=residual, tau=tau)
+                      residual=residual, tau=tau, hit=hit)
 
 
 def scales(model: md.Model, problem: Problem) -> dict[str, float]:
@@ -112,7 +113,7 @@ def report(model: md.Model, problem: Problem, ev: Evaluation, q, dq, ddq,
     """Each constraint's worst value in physical units, with its bound and violation (≥ 0);
     `residual` is the zero-dynamics residual to report [N·m]."""
     F = md.ground_reaction(model, q, dq, ddq)
-    hit = im.heel_strike(model, q[-1], dq[-1])
+    hit = ev.hit
     knee = q[:, [1, 4]]
     clear = ev.inequalities["clearance"]
     ratio = np.abs(F[:, 0]) / F[:, 1]

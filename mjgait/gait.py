@@ -14,6 +14,7 @@ import numpy as np
 
 from mjgait import model as md
 from mjgait import runio
+from mjgait import trajectory as tj
 
 
 @dataclass(frozen=True)
@@ -68,8 +69,6 @@ def _hermite(p0, m0, p1, m1, s, h):
 
 def from_solution(model, lay, problem, x, samples: int = 1001) -> "Gait":
     """The gait of decision vector x, sampled densely (`exact`: q1 by an adaptive integrator)."""
-    from mjgait import trajectory as tj
-
     t, q, dq, ddq = tj.dense_motion(model, lay, problem, x, samples)
     tau = md.inverse_dynamics(model, q, dq, ddq)[:, 1:]
     return Gait(t=t, q=q, dq=dq, ddq=ddq, tau=tau)

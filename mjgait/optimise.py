@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
@@ -46,17 +46,13 @@ class OptimiseResult:
     wall_time: float
 
 
-@dataclass
 class Objective:
     """The problem in the optimiser's terms: batched evaluation of x, normalised margins."""
 
-    config: Config
-    model: md.Model = field(init=False)
-    layout: tj.Layout = field(init=False)
-
-    def __post_init__(self):
-        self.model = md.build(self.config.robot)
-        opt = self.config.optimiser
+    def __init__(self, config: Config):
+        self.config = config
+        self.model = md.build(config.robot)
+        opt = config.optimiser
         self.layout = tj.layout(opt.formulation, opt.degree)
         self.t = tj.grid(self.config.problem, opt.grid)
         self.scale = cs.scales(self.model, self.config.problem)
@@ -106,10 +102,10 @@ def _global_search(obj: Objective, stage: Stage, x0: np.ndarray, rng: np.random.
 
     def callback(intermediate_result):
         res = intermediate_result
-        J, g, h = obj.evaluate(res.x[None])
         history.append(res.fun)
         it = len(history)
-        if it % 5 == 0 or it == 1:
+        if it % 5 == 0 or it == 1:  # the best's J and violation, evaluated only to be shown
+            J, g, h = obj.evaluate(res.x[None])
             _progress("differential_evolution generation", it, res.fun, J[0], obj.violation(g, h)[0])
         stalled = it > stage.stall_generations and \
             history[-stage.stall_generations - 1] - res.fun <= 1e-6 * abs(res.fun)
