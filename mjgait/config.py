@@ -168,26 +168,40 @@ class Simulation:
     timestep: float  # s
     steps: int  # heel strikes to simulate
     clock: str  # "phase" (hip over the stance foot) or "time" (since the last heel strike)
-    kp: float  # 1/s², PD on q2…q5 (as a desired acceleration)
+    kp: float  # 1/s², PD on the outputs y = q_a − h(s) (as a desired ÿ)
     kd: float  # 1/s
+    correction_until: float  # fraction of the step by which the post-impact correction is gone
     perturb: float  # relative change of the initial joint rates for --perturb
     foot_radius: float  # m
     impratio: float
-    solref: tuple[float, ...]  # (timeconst s, dampratio)
+    solref: tuple[float, ...]  # (timeconst s, dampratio) of the foot contact
+    solimp: tuple[float, ...]  # (dmin, dmax, width m) of the foot contact
+    impact_duration: float  # s after touchdown the soft contact takes to absorb the impact
     log_every: float  # s between logged samples
     max_step_error: float  # verdict: mean step-to-step error of the last 5 steps
-    max_friction_ratio: float  # verdict: peak |Fx/Fz| as a fraction of mu
-    max_slip: float  # m, stance-foot sliding per step
+    max_duration_error: float  # verdict: |settled step duration / the gait's − 1|
+    max_length_error: float  # verdict: |settled step length / the gait's − 1|
+    max_orbit_error_q: float  # rad, verdict: settled RMS of q − q_gait(θ)
+    max_orbit_error_dq: float  # rad/s, verdict: settled RMS of q̇ − q̇_gait(θ)
+    max_friction_ratio: float  # verdict: peak |Fx/Fz| at any physics step, as a fraction of mu
+    max_slip: float  # m, stance-foot sliding per step (touchdown skid plus stance sliding)
     max_swing_load: float  # N, verdict: peak swing-foot normal force once it has lifted
+    min_stance_load: float  # N, verdict: stance Fz in single support after the impact
     min_hip_height: float  # m, below it the walker has fallen
 
     def check(self, where: str) -> None:
         for key in ("timestep", "kp", "kd", "foot_radius", "impratio", "log_every",
-                    "max_step_error", "max_friction_ratio", "max_slip", "min_hip_height"):
+                    "impact_duration", "max_step_error", "max_duration_error",
+                    "max_length_error", "max_orbit_error_q", "max_orbit_error_dq",
+                    "max_friction_ratio", "max_slip", "min_hip_height"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
-        if self.max_swing_load < 0:
-            raise ConfigError(f"{where}.max_swing_load = {self.max_swing_load!r}: must be ≥ 0")
+        for key in ("max_swing_load", "min_stance_load"):
+            if getattr(self, key) < 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
+        if not 0 < self.correction_until <= 1:
+            raise ConfigError(
+                f"{where}.correction_until = {self.correction_until!r}: must be in (0, 1]")
         if self.timestep > 1e-3:
             raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be ≤ 0.001 s")
         if self.steps < 1:
@@ -196,6 +210,10 @@ class Simulation:
             raise ConfigError(f"{where}.clock = {self.clock!r}: must be one of {list(CLOCKS)}")
         if len(self.solref) != 2 or min(self.solref) <= 0:
             raise ConfigError(f"{where}.solref = {list(self.solref)!r}: must be [timeconst, dampratio] > 0")
+        if len(self.solimp) != 3 or not 0 < self.solimp[0] <= self.solimp[1] < 1 \
+                or self.solimp[2] <= 0:
+            raise ConfigError(f"{where}.solimp = {list(self.solimp)!r}: must be [dmin, dmax, "
+                              "width] with 0 < dmin ≤ dmax < 1 and width > 0")
 
 
 @dataclass(frozen=True)

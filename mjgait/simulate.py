@@ -1,15 +1,19 @@
-"""The MuJoCo loop: computed torque, heel strikes from contacts, leg swap, falls → SimResult.
+"""The MuJoCo loop: the controller, heel strikes from contacts, leg swap, falls → SimResult.
 
-The run starts on the gait's fixed point (rates scaled by 1 + perturb), stance foot a at x = 0. A
-heel strike is a contact of the swing foot with the floor ahead of the stance foot; its time
-t_touch is that of the first state in contact (MuJoCo's impulse starts there, not at the height's
-zero crossing inside the physics step). From then the legs swap roles and the reference restarts.
-The soft contact absorbs the impact over a few ms: for _IMPACT·solref[0] s (3 ms by default) the
-controller sends `control.impact_torque` and every physics step is logged. Its end is the
-post-impact Poincaré section, the state at t_touch + _IMPACT·solref[0] (interpolated between physics
-steps if it falls between them) in the new labelling: impact_t, impact_state. Otherwise samples are
-logged every `log_every` s. A fall ends the run: the hip below `min_hip_height`, anything but a foot
-on the floor, a non-finite state, or no heel strike within _MAX_STEP·T.
+The run starts on the gait's post-impact fixed point (rates scaled by 1 + perturb), stance foot a
+at x = 0. A heel strike is a contact of the swing foot with the floor ahead of the stance foot;
+MuJoCo's impulse starts in the physics step of the first state in contact, t_touch. From then the
+legs swap roles. The soft contact absorbs the impact over `impact_duration` s: meanwhile the
+controller feeds back nothing the impulse changes (control.py) and every physics step is logged;
+its end, impact_t, closes the step. Otherwise samples are logged every `log_every` s.
+
+The Poincaré section is the touchdown surface, the swing foot's height = 0: impact_state is the
+pre-impact state (q, q̇) there, in the labelling of the step it ends, interpolated linearly between
+the two physics steps around the crossing (the state in between is free flight). It compares with
+the gait's (q(T), q̇(T)) and does not depend on how the soft contact spreads the impulse.
+Every physics step adds to its step's friction peak and stance-load count (metrics.py). A fall ends
+the run: the hip below `min_hip_height`, anything but a foot on the floor, a non-finite state, or
+no heel strike within _MAX_STEP·T.
 """
 
 from __future__ import annotations
@@ -26,8 +30,8 @@ from mjgait import model as md
 from mjgait.config import Config
 from mjgait.gait import Gait
 
-_IMPACT = 1.5  # the impact lasts this many time constants of the foot contact (solref[0])
 _MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
+LOAD_SETTLE = 0.01  # s after touchdown before the stance foot's load is judged (issue 7's target)
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
               mujoco.mjtWarning.mjWARN_BADQVEL)
 
@@ -43,14 +47,18 @@ class SimResult:
     stance: np.ndarray  # (K,) int, 0 = leg a on the ground, 1 = leg b
     q: np.ndarray  # (K, 5) actual, labelled by the stance leg
     dq: np.ndarray  # (K, 5)
-    q_ref: np.ndarray  # (K, 5) the reference at the clock's gait time
-    dq_ref: np.ndarray  # (K, 5)
+    q_ref: np.ndarray  # (K, 5) the gait's q at the controller's phase
+    dq_ref: np.ndarray  # (K, 5) the gait's own q̇ there
     tau: np.ndarray  # (K, 4) applied on q2…q5, after saturation [N·m]
     foot_force: np.ndarray  # (K, 2, 2) contact (Fx, Fz) on foot a, foot b, world frame [N]
     stance_foot: np.ndarray  # (K, 2) world (x, z) of the stance foot point [m]
     swing_height: np.ndarray  # (K,) z of the swing foot point (0 = touching) [m]
-    impact_t: np.ndarray  # (S,) time of each heel strike's post-impact section (touchdown + 3 ms)
-    impact_state: np.ndarray  # (S, 10) (q, q̇) there, relabelled (the new stance leg is leg 1)
+    touchdown_t: np.ndarray  # (S,) s, the swing foot's height crosses 0: the section
+    impact_state: np.ndarray  # (S, 10) (q, q̇) there, pre-impact, labelled by the step it ends
+    impact_t: np.ndarray  # (S,) s, end of each heel strike's impact (t_touch + impact_duration)
+    physics: np.ndarray  # (steps begun, 4) per step over every physics step: peak |Fx|/Fz of
+    #                      a loaded foot, physics steps with the stance foot unloaded, saturated
+    #                      physics steps in single support and in the impact
     steps: tuple  # per-step metric dicts (metrics.per_step)
     summary: dict  # overall metrics and verdict (metrics.summary)
     xml: str  # the MJCF simulated
@@ -59,8 +67,8 @@ class SimResult:
         k, s = len(self.t), len(self.impact_t)
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                n = s if f.name.startswith("impact") else k
+            if isinstance(value, np.ndarray) and f.name != "physics":
+                n = s if f.name in ("touchdown_t", "impact_state", "impact_t") else k
                 if len(value) != n:
                     raise ValueError(f"SimResult.{f.name} has {len(value)} rows, not {n}")
 
@@ -98,6 +106,12 @@ def _foot_forces(m, d, foot_ids) -> np.ndarray:
     return out
 
 
+def gains(config: Config) -> control.Gains:
+    sim = config.simulation
+    return control.Gains(kp=sim.kp, kd=sim.kd, tau_max=config.problem.tau_max,
+                         correction_until=sim.correction_until)
+
+
 def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: float = 0.0,
              clock: str | None = None, progress: bool = True) -> SimResult:
     """Walk `steps` heel strikes (default config.simulation.steps) from the gait's fixed point,
@@ -109,19 +123,19 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     xml = mjcf.config_xml(config)
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
-    gains = control.Gains(kp=sim.kp, kd=sim.kd, tau_max=config.problem.tau_max)
-    ctl = control.controller(model, gait, gains, clock)
+    ctl = control.controller(model, gait, gains(config), clock)
     x_star = metrics.fixed_point(model, gait)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x_star[:5], x_star[5:] * (1.0 + perturb), "a",
                                            (0.0, 0.0))
     log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress)
-    raw = SimResult(**log.arrays(), impact_t=np.array(ev.impact_t).reshape(-1),
+    raw = SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                     impact_state=np.array(ev.impact_state).reshape(-1, 10),
+                    impact_t=np.array(ev.impact_t).reshape(-1),
+                    physics=np.array(ev.physics, dtype=float).reshape(-1, 4),
                     steps=(), summary={}, xml=xml)
+    start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
-                              fall_t=ev.fall_t, start_t=_IMPACT * sim.solref[0],
-                              start_state=ev.start_state,
-                              saturations=np.array(ev.saturations, dtype=int).reshape(-1, 2),
+                              fall_t=ev.fall_t, start_t=sim.impact_duration, start_state=start,
                               clock=clock, perturb=perturb, steps_asked=steps)
     per_step = metrics.per_step(raw, model, gait, config, outcome)
     summary = metrics.summary(per_step, raw, model, gait, config, outcome)
@@ -132,10 +146,10 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
 class _Events:
     """What the loop records besides samples."""
 
-    impact_t: list = dataclasses.field(default_factory=list)
+    touchdown_t: list = dataclasses.field(default_factory=list)
     impact_state: list = dataclasses.field(default_factory=list)
-    start_state: np.ndarray | None = None  # the start's section, _IMPACT·solref[0] s in
-    saturations: list = dataclasses.field(default_factory=lambda: [[0, 0]])  # per step
+    impact_t: list = dataclasses.field(default_factory=list)
+    physics: list = dataclasses.field(default_factory=lambda: [[0.0, 0, 0, 0]])  # per step
     fell: bool = False
     reason: str = ""
     fall_step: int | None = None
@@ -165,50 +179,55 @@ def _fall_reason(d, link_on_floor: bool) -> str:
     return "a link touched the floor" if link_on_floor else "the hip fell below min_hip_height"
 
 
+def _tally(physics: list, force: np.ndarray, stance: int, single: bool, settled: bool,
+           min_load: float) -> None:
+    """Add one physics step's contact forces to its step's peaks and counts."""
+    loaded = force[:, 1] > metrics.LOADED
+    if loaded.any():
+        physics[0] = max(physics[0], float(np.max(np.abs(force[loaded, 0]) / force[loaded, 1])))
+    if single and settled and force[stance, 1] < min_load:
+        physics[1] += 1
+
+
 def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool):
     """Step MuJoCo until the impact of heel strike `steps` is over, or a fall."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
     floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     qpos, qvel, ctrl, xpos = d.qpos, d.qvel, d.ctrl, d.geom_xpos
     log, ev = _Log(), _Events()
-    dt, every, lasting = m.opt.timestep, sim.log_every, _IMPACT * sim.solref[0]
+    dt, every, lasting = m.opt.timestep, sim.log_every, sim.impact_duration
     eps = 0.25 * dt  # tolerance on sums of dt
     stance, t_touch, impact, strikes, next_log, last = 0, 0.0, True, 0, 0.0, False
-    prev = None
+    corr, prev = control.NO_CORRECTION, None
     report = 1 if steps <= 20 else 10
     while True:
         t = d.time
         leg = mjcf.STANCES[stance]
         q, dq = mjcf.to_paper(qpos, qvel, leg)
-        if impact and t >= t_touch + lasting - eps:  # the section: interpolate to t_touch + lasting
+        if impact and t >= t_touch + lasting - eps:  # the impact is over: single support
             impact = False
-            t_section = min(t_touch + lasting, t)
-            a = (t_section - prev[0]) / dt
-            x = np.concatenate([(1 - a) * prev[1] + a * q, (1 - a) * prev[2] + a * dq])
             if strikes:
-                ev.impact_t.append(t_section)
-                ev.impact_state.append(x)
-                ev.saturations.append([0, 0])
-                if progress and (strikes % report == 0 or strikes == steps):
-                    print(f"step {strikes}/{steps}: heel strike at t = {t_touch:.4f} s, stance "
-                          f"foot at x = {xpos[foot[stance], 0]:.3f} m", file=sys.stderr)
-            else:  # step 1 starts here, as metrics.py counts it
-                ev.start_state, ev.saturations[-1] = x, [0, 0]
+                ev.impact_t.append(t)
+                ev.physics.append([0.0, 0, 0, 0])
             last = strikes == steps
-        tau, saturated, ref = control.command(ctl, q, dq, t - t_touch, impact)
-        ctrl[:] = mjcf.torques_to_ctrl(tau, leg)
-        ev.saturations[-1][impact] += saturated
+        if impact:  # no feedback on what the impulse changes: the outputs start here
+            corr = control.correction(ctl, q, dq, t - t_touch)
+        cmd = control.command(ctl, q, dq, t - t_touch, corr)
+        ctrl[:] = mjcf.torques_to_ctrl(cmd.tau, leg)
+        ev.physics[-1][3 if impact else 2] += cmd.saturated
         state = (qpos.copy(), qvel.copy())
-        prev = (t, q, dq)
+        swing = 1 - stance
         mujoco.mj_step(m, d)  # d's contacts, forces and positions are now those of the state at t
         touch, other = _contacts(d, foot, floor)
-        swing = 1 - stance
+        force = _foot_forces(m, d, foot)
+        _tally(ev.physics[-1], force, stance, not impact and not touch[swing],
+               t - t_touch > LOAD_SETTLE, sim.min_stance_load)
         height = float(xpos[foot[swing], 2])
         strike = not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0]
         on_grid = t >= next_log - eps
         if impact or strike or last or on_grid:
             log.add(t=t, qpos=state[0], qvel=state[1], ctrl=ctrl.copy(), stance=stance, q=q, dq=dq,
-                    q_ref=ref[:5], dq_ref=ref[5:10], tau=tau, foot_force=_foot_forces(m, d, foot),
+                    q_ref=cmd.q_ref, dq_ref=cmd.dq_ref, tau=cmd.tau, foot_force=force,
                     stance_foot=xpos[foot[stance], [0, 2]].copy(), swing_height=height)
             while next_log <= t + eps:
                 next_log += every
@@ -218,11 +237,25 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
         if last:
             break
         if strike:
+            ev.touchdown_t.append(_section(ev, prev, (t, q, dq, height)))
             strikes += 1
             stance, t_touch, impact = swing, t, True
+            if progress and (strikes % report == 0 or strikes == steps):
+                print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
+                      f"foot at x = {xpos[foot[swing], 0]:.3f} m", file=sys.stderr)
         elif t - t_touch > _MAX_STEP * T:
             ev.fall("no heel strike", len(ev.impact_t) + 1, t)
             break
+        prev = (t, q, dq, height)
     if ev.fell and progress:
         print(f"fell in step {ev.fall_step} at t = {ev.fall_t:.3f} s: {ev.reason}", file=sys.stderr)
     return log, ev
+
+
+def _section(ev: _Events, before, at) -> float:
+    """Record the state where the swing foot's height crosses 0 between the physics steps
+    `before` and `at` (each (t, q, q̇, height)); return the crossing time."""
+    (t0, q0, dq0, h0), (t1, q1, dq1, h1) = before, at
+    a = h0 / (h0 - h1) if h0 > h1 else 1.0
+    ev.impact_state.append(np.concatenate([(1 - a) * q0 + a * q1, (1 - a) * dq0 + a * dq1]))
+    return (1 - a) * t0 + a * t1

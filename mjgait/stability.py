@@ -3,9 +3,9 @@ of the MuJoCo run (control.py), its fixed point and the eigenvalues of its linea
 
 Section: just after a heel strike, relabelled. Reduced state on it (the post-impact surface, both
 feet on the ground): z = (q2…q5, q̇1…q̇5), 9 numbers; q1 follows from the swing foot being on the
-ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z until the swing foot
-comes down through the ground (after a quarter step), apply the plastic impact and relabel
-(impact.py). The fixed point solves P(z) = z by Newton's method; DP by central differences.
+ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z, the controller's
+post-impact correction fitted to z as in MuJoCo, until the swing foot comes down through the ground
+(after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point solves P(z) = z by Newton's method; DP by central differences.
 The cycle is locally exponentially stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
 """
 
@@ -20,7 +20,6 @@ from mjgait import model as md
 
 STEP = 1e-5  # central-difference step on z [rad, rad/s]
 _STEPS = 1000  # RK4 steps per gait duration
-_HIP_FALLEN = 0.3  # m
 _FOOT = md.POINTS.index("swing_foot")
 _HIP = md.POINTS.index("hip")
 
@@ -66,27 +65,32 @@ def reduce(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x[1:5], x[5:]])
 
 
-def _rhs(model: md.Model, ctl: control.Controller, t: float, y: np.ndarray) -> np.ndarray:
+def _rhs(ctl: control.Controller, corr: control.Correction, t: float,
+         y: np.ndarray) -> np.ndarray:
     q, dq = y[:5], y[5:]
-    tau = control.command(ctl, q, dq, t, False)[0]
+    tau = control.command(ctl, q, dq, t, corr).tau
     M, h = control.dynamics(ctl, q, dq)
     return np.concatenate([dq, np.linalg.solve(M, np.concatenate([[0.0], tau]) - h)])
 
 
-def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float):
+def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
+                hip_fallen: float):
     """Post-impact state x (10,) → (next post-impact state (10,), step duration), or None if the
-    hip falls or the foot does not come down within 3T. Classical RK4 with a fixed step (so that
+    hip falls below `hip_fallen` [m] or the foot does not come down within 3T. Classical RK4 with a fixed step (so that
     P is a smooth function of x for the finite differences); the touchdown is located on the
     step's cubic Hermite interpolant."""
     h = T / _STEPS
-    t, y, f = 0.0, np.asarray(x, dtype=float), _rhs(model, ctl, 0.0, x)
+    x = np.asarray(x, dtype=float)
+    corr = control.correction(ctl, x[:5], x[5:], 0.0)
+    rhs = lambda t, y: _rhs(ctl, corr, t, y)  # noqa: E731
+    t, y, f = 0.0, x, rhs(0.0, x)
     while t < 3.0 * T:
-        k2 = _rhs(model, ctl, t + h / 2, y + h / 2 * f)
-        k3 = _rhs(model, ctl, t + h / 2, y + h / 2 * k2)
-        k4 = _rhs(model, ctl, t + h, y + h * k3)
+        k2 = rhs(t + h / 2, y + h / 2 * f)
+        k3 = rhs(t + h / 2, y + h / 2 * k2)
+        k4 = rhs(t + h, y + h * k3)
         y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
-        f1 = _rhs(model, ctl, t + h, y1)
-        if md.points(model, y1[:5])[_HIP, 1] < _HIP_FALLEN:
+        f1 = rhs(t + h, y1)
+        if md.points(model, y1[:5])[_HIP, 1] < hip_fallen:
             return None
         if t + h > 0.25 * T and swing_height(model, y1[:5]) <= 0.0:
             s = _crossing(model, y, f, y1, f1, h)
@@ -120,40 +124,41 @@ def _crossing(model, y0, f0, y1, f1, h) -> float:
     return s
 
 
-def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: float, T: float):
+def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: float, T: float,
+             hip_fallen: float):
     """P(z) on the reduced section, with the full next state and the step duration."""
     x = np.concatenate([on_ground(model, z, q1_guess), z[4:]])
-    out = single_step(model, ctl, x, T)
+    out = single_step(model, ctl, x, T, hip_fallen)
     if out is None:
         raise RuntimeError("the analytic closed loop fell within one step")
     return reduce(out[0]), out[0], out[1]
 
 
-def jacobian(model, ctl, z, q1_guess, T, step: float = STEP) -> np.ndarray:
+def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP) -> np.ndarray:
     """DP(z) (9, 9) by central differences of size `step`."""
     cols = []
     for i in range(z.size):
         e = np.zeros_like(z)
         e[i] = step
-        plus = poincare(model, ctl, z + e, q1_guess, T)[0]
-        minus = poincare(model, ctl, z - e, q1_guess, T)[0]
+        plus = poincare(model, ctl, z + e, q1_guess, T, hip_fallen)[0]
+        minus = poincare(model, ctl, z - e, q1_guess, T, hip_fallen)[0]
         cols.append((plus - minus) / (2 * step))
     return np.array(cols).T
 
 
 def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
-            step: float = STEP, newton: int = 4) -> Stability:
+            hip_fallen: float, step: float = STEP, newton: int = 4) -> Stability:
     """Fixed point of P near the post-impact state x0 (10,) by chord-Newton steps with DP(x0),
     and the eigenvalues of DP there (x0 is the gait's fixed point: DP moves by O(‖z* − z0‖))."""
     z = reduce(x0)
     q1 = float(x0[0])
-    D = jacobian(model, ctl, z, q1, T, step)
+    D = jacobian(model, ctl, z, q1, T, hip_fallen, step)
     for _ in range(newton):
-        Pz, x_next, duration = poincare(model, ctl, z, q1, T)
+        Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen)
         if np.linalg.norm(Pz - z) < 1e-10:
             break
         z = z - np.linalg.solve(D - np.eye(z.size), Pz - z)
-    Pz, x_next, duration = poincare(model, ctl, z, q1, T)
+    Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen)
     eig = np.linalg.eigvals(D)
     eig = eig[np.argsort(-np.abs(eig))]
     return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),

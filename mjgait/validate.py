@@ -19,7 +19,8 @@ from mjgait.gait import Gait
 
 AGREEMENT = 1.25  # decay rate and max |λ| agree within this factor
 _NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
-               "foot_force", "stance_foot", "swing_height", "impact_t", "impact_state")
+               "foot_force", "stance_foot", "swing_height", "touchdown_t", "impact_state",
+               "impact_t", "physics")
 
 
 def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
@@ -34,10 +35,9 @@ def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
 def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
     """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point."""
     model = md.build(config.robot)
-    gains = control.Gains(kp=config.simulation.kp, kd=config.simulation.kd,
-                          tau_max=config.problem.tau_max)
-    ctl = control.controller(model, gait, gains, clock)
-    return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T)
+    ctl = control.controller(model, gait, sm.gains(config), clock)
+    return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T,
+                             config.simulation.min_hip_height)
 
 
 def comparison(analysis: stability.Stability, decay: float | None) -> dict:
@@ -87,20 +87,26 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
     return 0 if result.summary["passed"] else 1
 
 
+def _figure(value, fmt: str = "10.4g") -> str:
+    return "n/a".rjust(10) if value is None else format(value, fmt)
+
+
 def _print_summary(s: dict, stab: dict, folder: Path) -> None:
     how = (f"walked {s['steps']} steps" if s["verdict"] == "walked"
            else f"fell in step {s['fall_step']} ({s['reason']})")
     print(f"MuJoCo: {how}, {s['clock']} clock, perturb {s['perturb']:+.0%}")
     for name, c in s["checks"].items():
-        print(f"  {'ok' if c['ok'] else '!!'} {name:20s} {c['value']:10.4g}  (limit {c['limit']:g})")
-    print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
-          f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm")
-    print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
-          f"cost of transport {s['cot']:.4g}" if s["cot"] is not None else "")
+        flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
+        print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
+    if s["steps"]:
+        print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
+              f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "
+              f"skid max {s['skid_max'] * 1e3:.3f} mm, sliding max {s['sliding_max'] * 1e3:.3f} mm")
+        print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
+              f"cost of transport {_figure(s['cot'], '.4g')}")
     decay = stab["mujoco_decay_rate"]
     print("  Poincaré |λ| = " + ", ".join(f"{e:.3g}" for e in stab["eigenvalue_abs"][:4]) + " …")
     print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
           + (f"{decay:.4f} (ratio {stab['ratio']:.3f}, agree within ×{AGREEMENT}: "
              f"{stab['agree']})" if decay is not None else "not measured"))
     print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
-
