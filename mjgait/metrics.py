@@ -12,7 +12,8 @@ forces and sliding of that impact are step k's). Measured per step:
   orbit_error_*      q − q_gait and q̇ − q̇_gait at the same phase θ (the gait's own rates, so a
                      walker that is slower or faster than the gait shows it), RMS and peak of the
                      5-vector norm over the logged single support after the impact
-  friction_peak      peak |Fx/Fz| / μ of a loaded foot at any physics step, impact included
+  friction_peak      peak |Fx/Fz| / μ of a loaded foot at any physics step, impact included: the
+                     larger of friction_single_support and friction_strike_peak (the impact's)
   friction_strike_impulse  |∫Fx| / ∫Fz / μ of the new stance foot over the impact (Coulomb's
                      condition for an impact, the optimiser's impulse cone)
   skid, sliding      path of x_foot − r θ_tibia (the sphere foot's rolling removed): the new
@@ -152,15 +153,17 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "step_error_dq": float(np.linalg.norm((x - x_prev)[5:])),
             "orbit_error_q_rms": orbit_q[0], "orbit_error_q_max": orbit_q[1],
             "orbit_error_dq_rms": orbit_dq[0], "orbit_error_dq_max": orbit_dq[1],
-            "friction_peak": float(physics[0]) / mu,
+            "friction_peak": float(max(physics[0], physics[1])) / mu,
+            "friction_single_support": float(physics[0]) / mu,
+            "friction_strike_peak": float(physics[1]) / mu,
             "friction_strike_impulse": _impulse_ratio(res.foot_force[b:c, new]) / mu,
             "skid": skid, "sliding": sliding, "slip": skid + sliding,
-            "unloaded_steps": int(physics[1]),
+            "unloaded_steps": int(physics[2]),
             "clearance": float(res.swing_height[single][mid].min(initial=np.inf)),
             "swing_load": float(res.foot_force[a:b, new, 1].max(initial=0.0)),
             "torque_peak": float(np.abs(res.tau[a:c + 1]).max()),
-            "saturations": int(physics[2] + physics[3]),
-            "saturations_impact": int(physics[3]),
+            "saturations": int(physics[3] + physics[4]),
+            "saturations_impact": int(physics[4]),
             "work": _work(res, a, c),
         }
         step["cot"] = step["work"] / (weight * length) if length > 0 else None
@@ -239,6 +242,8 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
         "decay_rate": rate,
         "decay_steps_fitted": fitted,
         "friction_peak_of_mu": over("friction_peak"),
+        "friction_single_support_of_mu": over("friction_single_support"),
+        "friction_strike_peak_of_mu": over("friction_strike_peak"),
         "friction_strike_impulse_of_mu": over("friction_strike_impulse"),
         "skid_max": over("skid"),
         "sliding_max": over("sliding"),
@@ -250,7 +255,7 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
         "duration_mean": over("duration", np.mean),
         "speed": distance / duration if duration > 0 else 0.0,
         "torque_peak": over("torque_peak"),
-        "saturations": int(res.physics[:, 2:].sum()),
-        "saturations_impact": int(res.physics[:, 3].sum()),
+        "saturations": int(res.physics[:, 3:].sum()),
+        "saturations_impact": int(res.physics[:, 4].sum()),
         "cot": work / (model.total_mass * model.gravity * distance) if distance > 0 else None,
     }

@@ -56,9 +56,9 @@ class SimResult:
     touchdown_t: np.ndarray  # (S,) s, the swing foot's height crosses 0: the section
     impact_state: np.ndarray  # (S, 10) (q, q̇) there, pre-impact, labelled by the step it ends
     impact_t: np.ndarray  # (S,) s, end of each heel strike's impact (t_touch + impact_duration)
-    physics: np.ndarray  # (steps begun, 4) per step over every physics step: peak |Fx|/Fz of
-    #                      a loaded foot, physics steps with the stance foot unloaded, saturated
-    #                      physics steps in single support and in the impact
+    physics: np.ndarray  # (steps begun, 5) per step over every physics step: peak |Fx|/Fz of
+    #                      a loaded foot in single support and in the impact, physics steps with
+    #                      the stance foot unloaded, saturated ones in single support and impact
     steps: tuple  # per-step metric dicts (metrics.per_step)
     summary: dict  # overall metrics and verdict (metrics.summary)
     xml: str  # the MJCF simulated
@@ -131,7 +131,7 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     raw = SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                     impact_state=np.array(ev.impact_state).reshape(-1, 10),
                     impact_t=np.array(ev.impact_t).reshape(-1),
-                    physics=np.array(ev.physics, dtype=float).reshape(-1, 4),
+                    physics=np.array(ev.physics, dtype=float).reshape(-1, 5),
                     steps=(), summary={}, xml=xml)
     start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
@@ -149,7 +149,7 @@ class _Events:
     touchdown_t: list = dataclasses.field(default_factory=list)
     impact_state: list = dataclasses.field(default_factory=list)
     impact_t: list = dataclasses.field(default_factory=list)
-    physics: list = dataclasses.field(default_factory=lambda: [[0.0, 0, 0, 0]])  # per step
+    physics: list = dataclasses.field(default_factory=lambda: [[0.0, 0.0, 0, 0, 0]])  # per step
     fell: bool = False
     reason: str = ""
     fall_step: int | None = None
@@ -179,14 +179,15 @@ def _fall_reason(d, link_on_floor: bool) -> str:
     return "a link touched the floor" if link_on_floor else "the hip fell below min_hip_height"
 
 
-def _tally(physics: list, force: np.ndarray, stance: int, single: bool, settled: bool,
-           min_load: float) -> None:
+def _tally(physics: list, force: np.ndarray, stance: int, impact: bool, single: bool,
+           settled: bool, min_load: float) -> None:
     """Add one physics step's contact forces to its step's peaks and counts."""
     loaded = force[:, 1] > metrics.LOADED
     if loaded.any():
-        physics[0] = max(physics[0], float(np.max(np.abs(force[loaded, 0]) / force[loaded, 1])))
+        ratio = float(np.max(np.abs(force[loaded, 0]) / force[loaded, 1]))
+        physics[impact] = max(physics[impact], ratio)
     if single and settled and force[stance, 1] < min_load:
-        physics[1] += 1
+        physics[2] += 1
 
 
 def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool):
@@ -208,19 +209,19 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             impact = False
             if strikes:
                 ev.impact_t.append(t)
-                ev.physics.append([0.0, 0, 0, 0])
+                ev.physics.append([0.0, 0.0, 0, 0, 0])
             last = strikes == steps
         if impact:  # no feedback on what the impulse changes: the outputs start here
             corr = control.correction(ctl, q, dq, t - t_touch)
         cmd = control.command(ctl, q, dq, t - t_touch, corr)
         ctrl[:] = mjcf.torques_to_ctrl(cmd.tau, leg)
-        ev.physics[-1][3 if impact else 2] += cmd.saturated
+        ev.physics[-1][4 if impact else 3] += cmd.saturated
         state = (qpos.copy(), qvel.copy())
         swing = 1 - stance
         mujoco.mj_step(m, d)  # d's contacts, forces and positions are now those of the state at t
         touch, other = _contacts(d, foot, floor)
         force = _foot_forces(m, d, foot)
-        _tally(ev.physics[-1], force, stance, not impact and not touch[swing],
+        _tally(ev.physics[-1], force, stance, impact, not impact and not touch[swing],
                t - t_touch > LOAD_SETTLE, sim.min_stance_load)
         height = float(xpos[foot[swing], 2])
         strike = not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0]

@@ -33,9 +33,7 @@ def rabbit_model(rabbit) -> md.Model:
 
 @pytest.fixture(scope="module")
 def ctl(rabbit, rabbit_model, gait) -> control.Controller:
-    sim = rabbit.simulation
-    gains = control.Gains(kp=sim.kp, kd=sim.kd, tau_max=rabbit.problem.tau_max)
-    return control.controller(rabbit_model, gait, gains, "phase")
+    return control.controller(rabbit_model, gait, sm.gains(rabbit), "phase")
 
 
 @pytest.fixture(scope="module")
@@ -62,48 +60,93 @@ def test_single_state_dynamics_match_model(ctl, rabbit_model, states):
         assert np.allclose(h, md.bias(rabbit_model, q[i], dq[i]), rtol=1e-12, atol=1e-9), i
 
 
-def test_reference_sample_matches_gait(ctl, gait):
-    t = np.random.default_rng(1).uniform(0, gait.T, 200)
-    t[:2] = 0.0, gait.T
-    want = np.concatenate(gait.sample(t), axis=-1)
-    got = np.array([control.sample(ctl.ref, ti) for ti in t])
-    assert np.allclose(got, want, rtol=1e-12, atol=1e-10), np.abs(got - want).max()
-    tau = np.array([control.feedforward(ctl.ref, ti) for ti in gait.t[::50]])
-    assert np.allclose(tau, gait.tau[::50], atol=1e-9)
+def test_outputs_match_the_gait_at_its_phase(ctl, gait, rabbit_model):
+    """h(θ_gait(t)) = q(t) and h'(θ) θ̇_gait(t) = q̇(t) at and between the gait's samples."""
+    theta = control.phase(rabbit_model, gait.q)
+    rate = np.einsum("nj,nj->n", md.point_jacobian(rabbit_model.point_coef[2], gait.q)[:, 0],
+                     gait.dq)
+    for i in range(0, len(gait.t), 23):
+        h, h1, _ = control.outputs(ctl.ref, theta[i])
+        assert np.allclose(h, gait.q[i], atol=1e-12) and np.allclose(h1 * rate[i], gait.dq[i])
+    t = np.random.default_rng(1).uniform(0, gait.T, 50)
+    q, dq, _ = gait.sample(t)
+    for i in range(len(t)):
+        s = float(control.phase(rabbit_model, q[i]))
+        h, h1, _ = control.outputs(ctl.ref, s)
+        assert np.allclose(h, q[i], atol=1e-7), np.abs(h - q[i]).max()
+        assert control.gait_time(ctl.ref, s) == pytest.approx(t[i], abs=1e-6)
 
 
-def test_reference_extrapolates_continuously(ctl, gait):
-    for end, outside in ((0.0, -1e-7), (gait.T, gait.T + 1e-7)):
-        jump = control.sample(ctl.ref, outside) - control.sample(ctl.ref, end)
-        assert np.abs(jump).max() < 1e-4, f"reference jumps by {np.abs(jump).max()} at t = {end}"
+def test_outputs_extrapolate_with_slope_and_curvature(ctl):
+    """Beyond the gait's ends h follows its second-order Taylor expansion in θ: continuous with
+    its slope, and curving as h'' says (not a tangent line, not a jump)."""
+    ref = ctl.ref
+    for end, sign in ((0, -1.0), (-1, 1.0)):
+        s_end = ref.s[end]
+        h0, h1, h2 = control.outputs(ref, s_end)
+        d = sign * 0.01
+        h, g1, g2 = control.outputs(ref, s_end + d)
+        assert np.allclose(h, h0 + d * h1 + 0.5 * d * d * h2, atol=1e-12)
+        assert np.allclose(g1, h1 + d * h2) and np.allclose(g2, h2)
+        assert np.abs(h2).max() > 0.1, "the curvature term is what this test checks"
+        inside = control.outputs(ref, s_end - sign * 1e-7)[0]
+        assert np.abs(inside - h0).max() < 1e-5
 
 
-def test_phase_clock_recovers_gait_time(ctl, gait):
-    for i in range(0, len(gait.t), 37):
-        got = control.gait_time(ctl, gait.q[i], elapsed=-1.0)
-        assert got == pytest.approx(gait.t[i], abs=1e-9), f"sample {i}"
-    beyond = gait.q[-1] + 0.01 * gait.dq[-1]
-    assert control.gait_time(ctl, beyond, elapsed=-1.0) == pytest.approx(gait.T + 0.01, abs=1e-3)
+def _output_acceleration(ctl, model, q, dq, corr, tau):
+    """ÿ of the outputs under τ, from the model's forward dynamics, and −kp y − kd ẏ."""
+    s, ds, j1, j2, djs = control.phase_state(ctl, q, dq, 0.0)
+    h, h1, h2 = control.outputs(ctl.ref, s)
+    hc, hc1, hc2 = control.correction_terms(corr, s)
+    ddq = md.forward_dynamics(model, q, dq, tau)
+    dds = j1 * ddq[0] + j2 * ddq[1] + djs
+    y = q[1:] - h[1:] - hc
+    dy = dq[1:] - (h1[1:] + hc1) * ds
+    ddy = ddq[1:] - (h2[1:] + hc2) * ds**2 - (h1[1:] + hc1) * dds
+    return ddy, -ctl.gains.kp * y - ctl.gains.kd * dy
 
 
-def test_computed_torque_linearises_the_actuated_joints(ctl, rabbit_model, states):
-    """With τ from the PFL, the model's forward dynamics give q̈2…q̈5 = v exactly."""
-    q, dq = states
-    ref = np.concatenate([q[::-1], dq[::-1], np.random.default_rng(2).normal(size=q.shape)], 1)
-    g = ctl.gains
+def test_the_law_linearises_the_outputs(ctl, rabbit_model, gait):
+    """Unsaturated, the torques make ÿ = −kp y − kd ẏ on the model: the virtual constraints."""
+    rng = np.random.default_rng(2)
+    q, dq, _ = gait.sample(rng.uniform(0.05, 0.45, 20))
+    corr = control.correction(ctl, gait.q[0] + 0.003, gait.dq[0] - 0.05, 0.0)
     for i in range(len(q)):
-        tau = control.computed_torque(ctl, q[i], dq[i], ref[i])
-        ddq = md.forward_dynamics(rabbit_model, q[i], dq[i], tau)
-        v = ref[i, 11:] + g.kd * (ref[i, 6:10] - dq[i, 1:]) + g.kp * (ref[i, 1:5] - q[i, 1:])
-        assert np.allclose(ddq[1:], v, rtol=1e-9, atol=1e-8), i
+        qi, dqi = q[i] + rng.normal(0, 0.003, 5), dq[i] + rng.normal(0, 0.03, 5)
+        cmd = control.command(ctl, qi, dqi, 0.0, corr)
+        assert not cmd.saturated
+        ddy, want = _output_acceleration(ctl, rabbit_model, qi, dqi, corr, cmd.tau)
+        assert np.allclose(ddy, want, rtol=1e-7, atol=1e-6), np.abs(ddy - want).max()
+
+
+def test_the_correction_zeroes_the_outputs_and_vanishes_by_mid_step(ctl, gait):
+    q, dq = gait.q[0] + [0.0, 0.02, -0.01, 0.03, -0.02], gait.dq[0] * 1.1
+    corr = control.correction(ctl, q, dq, 0.0)
+    s, ds = control.phase_state(ctl, q, dq, 0.0)[:2]
+    h, h1, _ = control.outputs(ctl.ref, s)
+    hc, hc1, _ = control.correction_terms(corr, s)
+    assert np.allclose(q[1:] - h[1:] - hc, 0, atol=1e-12)
+    assert np.allclose(dq[1:] - (h1[1:] + hc1) * ds, 0, atol=1e-10)
+    for beyond in (corr.s1, corr.s1 + 0.1):
+        assert all(np.all(v == 0) for v in control.correction_terms(corr, beyond))
+    assert corr.s1 == pytest.approx(np.interp(0.5 * gait.T, gait.t, ctl.ref.s))
+    near = control.correction_terms(corr, corr.s1 - 1e-6)
+    assert np.abs(near[0]).max() < 1e-9 and np.abs(near[1]).max() < 1e-4
 
 
 def test_command_saturates_and_says_so(ctl, gait):
     q, dq, _ = gait.sample(0.2)
-    tau, saturated, _ = control.command(ctl, q + 0.5, dq, 0.2, impact=False)
-    assert saturated and np.abs(tau).max() == ctl.gains.tau_max
-    tau, saturated, _ = control.command(ctl, q, dq, 0.2, impact=False)
-    assert not saturated and np.abs(tau).max() < ctl.gains.tau_max
+    far = control.command(ctl, q + 0.5, dq, 0.2, control.NO_CORRECTION)
+    assert far.saturated and np.abs(far.tau).max() == ctl.gains.tau_max
+    near = control.command(ctl, q, dq, 0.2, control.NO_CORRECTION)
+    assert not near.saturated and np.abs(near.tau).max() < ctl.gains.tau_max
+
+
+def test_on_the_orbit_the_law_sends_the_gaits_torques(ctl, gait):
+    """On y = 0 the closed loop is the gait's zero dynamics: τ = the optimised τ(t)."""
+    for i in range(10, len(gait.t) - 10, 97):
+        cmd = control.command(ctl, gait.q[i], gait.dq[i], gait.t[i], control.NO_CORRECTION)
+        assert np.allclose(cmd.tau, gait.tau[i], atol=0.05), (i, cmd.tau - gait.tau[i])
 
 
 # --- the walk ---------------------------------------------------------------------------------
@@ -117,40 +160,43 @@ def test_default_gait_walks_and_passes(walk, rabbit):
     assert s["step_error_last5"] < 0.03, "the limit cycle is noisier than it was when tuned"
 
 
-def test_post_impact_states_match_the_fixed_point(walk, rabbit_model, gait):
-    """The section 3 ms after touchdown: the soft impact and 3 ms of motion separate it from the
-    rigid-impact x*, by ≈ 0.02 rad and ≈ 0.35 rad/s (5 % of |q̇*|)."""
-    x_star = metrics.fixed_point(rabbit_model, gait)
+def test_sections_match_the_gaits_touchdown(walk, gait):
+    """The touchdown section of every heel strike against the gait's (q(T), q̇(T)): the walker
+    lands where and as the gait does."""
+    x_star = metrics.section_point(gait)
     err = walk.impact_state - x_star
-    dq_norm = np.linalg.norm(x_star[5:])
     for k, e in enumerate(err, start=1):
-        assert np.linalg.norm(e[:5]) < 0.05, f"strike {k}: |Δq| = {np.linalg.norm(e[:5]):.3f} rad"
-        assert np.linalg.norm(e[5:]) < 0.1 * dq_norm, \
-            f"strike {k}: |Δq̇| = {np.linalg.norm(e[5:]):.3f} rad/s of {dq_norm:.2f}"
+        assert np.linalg.norm(e[:5]) < 0.01, f"strike {k}: |Δq| = {np.linalg.norm(e[:5]):.4f} rad"
+        assert np.linalg.norm(e[5:]) < 0.03 * np.linalg.norm(x_star[5:]), \
+            f"strike {k}: |Δq̇| = {np.linalg.norm(e[5:]):.4f} rad/s"
 
 
 def test_friction_within_the_cone_margin(walk, rabbit):
     limit = rabbit.simulation.max_friction_ratio
     for s in walk.steps:
-        assert s["friction_single_support"] < limit, f"step {s['step']}: {s}"
-        assert s["friction_strike_impulse"] < limit, f"step {s['step']}: {s}"
-        assert s["friction_strike_peak"] < 1.0, f"step {s['step']}: the heel strike slides"
+        assert s["friction_peak"] <= limit, f"step {s['step']}: {s['friction_peak']:.3f} μ"
+        assert s["friction_strike_impulse"] <= limit, f"step {s['step']}: {s}"
 
 
-def test_feet_stick_and_swing_clear(walk, rabbit):
+def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit):
     for s in walk.steps:
         assert s["slip"] <= rabbit.simulation.max_slip, f"step {s['step']}: slip {s['slip']}"
+        assert s["slip"] == pytest.approx(s["skid"] + s["sliding"])
+        assert s["unloaded_steps"] == 0, f"step {s['step']}: the stance foot chatters"
         assert s["swing_load"] == 0.0, f"step {s['step']}: the swing foot scuffs"
         assert s["clearance"] > 0.005, f"step {s['step']}: clearance {s['clearance']}"
     stance_z = walk.stance_foot[:, 1]
     assert np.abs(stance_z).max() < 1e-3, "the stance foot is not on the floor"
 
 
-def test_steps_match_the_gait(walk, gait, rabbit_model):
+def test_steps_and_orbit_match_the_gait(walk, gait, rabbit_model, rabbit):
+    sim = rabbit.simulation
     length = metrics.gait_step_length(rabbit_model, gait)
     for s in walk.steps[1:]:
-        assert s["duration"] == pytest.approx(gait.T, rel=0.03), f"step {s['step']}"
-        assert s["length"] == pytest.approx(length, rel=0.02), f"step {s['step']}"
+        assert s["duration"] == pytest.approx(gait.T, rel=sim.max_duration_error), s["step"]
+        assert s["length"] == pytest.approx(length, rel=sim.max_length_error), s["step"]
+        assert s["orbit_error_q_rms"] < sim.max_orbit_error_q, s["step"]
+        assert s["orbit_error_dq_rms"] < sim.max_orbit_error_dq, s["step"]
 
 
 def test_contact_forces_balance_gravity(walk, rabbit_model):
@@ -169,8 +215,9 @@ def test_contact_forces_balance_gravity(walk, rabbit_model):
 
 def test_heel_strikes_come_from_contacts(walk):
     touch = np.flatnonzero(np.diff(walk.stance))
-    assert len(touch) == len(walk.impact_t)
-    for i in touch:
+    assert len(touch) == len(walk.impact_t) == len(walk.touchdown_t)
+    for i, t in zip(touch, walk.touchdown_t):
+        assert walk.t[i - 1] <= t <= walk.t[i], "the section lies between the two physics steps"
         new = walk.stance[i + 1]
         assert walk.foot_force[i, new, 1] > 0, f"sample {i}: no contact at the heel strike"
         assert walk.swing_height[i] < 0.0 < walk.swing_height[i - 1]
@@ -184,6 +231,7 @@ def test_result_arrays_are_consistent(walk, rabbit):
     for name, shape in shapes.items():
         assert getattr(walk, name).shape == shape, name
     assert walk.impact_state.shape == (len(walk.impact_t), 10)
+    assert walk.physics.shape == (len(walk.impact_t) + 1, 5)
     gaps = np.diff(walk.t)
     assert gaps.min() > 0 and gaps.max() <= rabbit.simulation.log_every + 1e-9, gaps.max()
     assert np.all(np.diff(walk.impact_t) > 0) and set(np.unique(walk.stance)) == {0, 1}
@@ -235,12 +283,22 @@ def test_time_clock_falls_where_the_phase_clock_walks(rabbit, gait, perturbed):
     assert perturbed.summary["verdict"] == "walked"
 
 
-def test_bad_cases_fall(rabbit, gait):
-    no_gains = sm.simulate(_with(rabbit, kp=1e-9, kd=1e-9), gait, clock="time", progress=False)
-    assert no_gains.summary["verdict"] == "fell" and no_gains.summary["fall_step"] >= 1
+def test_a_shove_falls(rabbit, gait):
     shove = sm.simulate(rabbit, gait, perturb=1.0, progress=False)
     assert shove.summary["verdict"] == "fell" and shove.summary["fall_step"] is not None
     assert len(shove.steps) == shove.summary["fall_step"] - 1
+    assert not shove.summary["passed"]
+
+
+def test_a_short_walk_passes_with_settled_figures_not_available(rabbit, gait):
+    """Three steps cannot give the five-step settled figures: n/a (None), not a NaN failure."""
+    s = sm.simulate(rabbit, gait, steps=3, progress=False).summary
+    assert s["verdict"] == "walked" and s["steps"] == 3 and s["passed"]
+    settled = [k for k, c in s["checks"].items() if c["ok"] is None]
+    assert set(settled) == {"step_error_last5", "duration_error_settled", "length_error_settled",
+                            "orbit_error_q_settled", "orbit_error_dq_settled"}
+    assert all(s["checks"][k]["value"] is None for k in settled)
+    assert all(c["ok"] for k, c in s["checks"].items() if k not in settled)
 
 
 def test_divergence_is_named(rabbit):

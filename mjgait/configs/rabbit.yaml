@@ -47,7 +47,7 @@ simulation:
   correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
   foot_radius: 0.002                 # m
-  impratio: 10.0
+  impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
   solref: [0.001, 3.0]               # s, damping ratio: an overdamped, plastic foot contact
   solimp: [0.7, 0.95, 0.00003]       # impedance 0.7 → 0.95 over 30 µm of penetration
   impact_duration: 0.003             # s: the soft contact has absorbed the impact

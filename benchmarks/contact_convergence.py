@@ -1,0 +1,104 @@
+"""Do the MuJoCo verdict's figures converge with the contact numerics?
+`python benchmarks/contact_convergence.py [RUN_FOLDER] [--config NAME] [--steps N]`
+
+Walks a gait (default: the committed reference, tests/baseline, under the built-in `rabbit`
+config) with one numerical setting changed at a time from the config's: the timestep (1, 0.5,
+0.25, 0.125 ms), the contact's time constant (×1, ×1.5, ×2), impratio (1, 10, 100) and the noslip
+solver's iterations (0, 20). It prints the verdict's figures and, last, each figure's largest
+change from the default row over the rows that only refine the numerics (halving the timestep,
+1.5× softer contact): the figures the issue asks to move by at most 0.02 μ (or 5 %), 0.15 mm and
+0.3 %. MuJoCo needs a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and
+the row says so).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from mjgait import config as cfg
+from mjgait import simulate as sm
+from mjgait.gait import Gait
+
+_DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
+_FIGURES = {  # summary key → (column title, scale, unit)
+    "friction_peak_of_mu": ("friction/μ", 1.0, ""),
+    "slip_max": ("slip", 1e3, "mm"),
+    "skid_max": ("skid", 1e3, "mm"),
+    "sliding_max": ("sliding", 1e3, "mm"),
+    "unloaded_steps": ("unloaded", 1, ""),
+    "duration_error_settled": ("duration", 100.0, "%"),
+    "length_error_settled": ("length", 100.0, "%"),
+    "orbit_error_dq_settled": ("orbit q̇", 1.0, "rad/s"),
+    "step_error_last5": ("step err", 1.0, ""),
+}
+_REFINING = ("timestep 0.25 ms", "solref ×1.5")  # the rows the issue's tolerances are about
+
+
+def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
+    tc, ratio = sim.solref
+    out = {"default": sim}
+    for dt in (0.001, 0.0005, 0.00025, 0.000125):
+        if dt != sim.timestep:
+            solref = (max(tc, 2 * dt), ratio)
+            label = f"timestep {dt * 1e3:g} ms" + (" (tc 2 ms)" if solref[0] != tc else "")
+            out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
+    for factor in (1.5, 2.0):
+        out[f"solref ×{factor:g}"] = dataclasses.replace(sim, solref=(factor * tc, ratio))
+    for impratio in (1.0, 100.0):
+        out[f"impratio {impratio:g}"] = dataclasses.replace(sim, impratio=impratio)
+    out["noslip 20"] = sim  # the MJCF gets noslip_iterations below
+    return out
+
+
+def walk(config: cfg.Config, gait: Gait, steps: int, noslip: bool) -> dict:
+    from mjgait import mjcf
+
+    if not noslip:
+        return sm.simulate(config, gait, steps=steps, progress=False).summary
+    plain = mjcf.config_xml
+    mjcf.config_xml = lambda c: plain(c).replace('solver="Newton"',
+                                                 'solver="Newton" noslip_iterations="20"')
+    try:
+        return sm.simulate(config, gait, steps=steps, progress=False).summary
+    finally:
+        mjcf.config_xml = plain
+
+
+def _cell(value, scale) -> str:
+    return f"{'n/a':>10s}" if value is None else f"{value * scale:10.4g}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("gait", nargs="?", default=str(_DEFAULT_GAIT), help="folder of gait.npz")
+    parser.add_argument("--config", default="rabbit")
+    parser.add_argument("--steps", type=int, default=20)
+    args = parser.parse_args()
+    config = cfg.load(args.config)
+    gait = Gait.load(args.gait)
+    print(f"gait {args.gait}, config {config.name}, {args.steps} steps; default "
+          f"timestep {config.simulation.timestep * 1e3:g} ms, solref {list(config.simulation.solref)}, "
+          f"solimp {list(config.simulation.solimp)}, impratio {config.simulation.impratio:g}")
+    print(f"{'setting':24s} {'verdict':8s}" + "".join(
+        f"{title + (' ' + unit if unit else ''):>11s}" for title, _, unit in _FIGURES.values()))
+    rows = {}
+    for label, sim in variants(config.simulation).items():
+        s = walk(dataclasses.replace(config, simulation=sim), gait, args.steps,
+                 noslip=label.startswith("noslip"))
+        rows[label] = s
+        verdict = "PASSED" if s["passed"] else ("walked" if s["verdict"] == "walked" else "fell")
+        print(f"{label:24s} {verdict:8s}" + "".join(
+            " " + _cell(s.get(key), scale) for key, (_, scale, _) in _FIGURES.items()), flush=True)
+    base = rows["default"]
+    print("largest change from the default over " + ", ".join(_REFINING) + ":")
+    for key, (title, scale, unit) in _FIGURES.items():
+        changes = [abs(rows[r][key] - base[key]) * scale for r in _REFINING
+                   if rows[r].get(key) is not None and base.get(key) is not None]
+        if changes:
+            print(f"  {title:10s} {max(changes):.4g} {unit}")
+
+
+if __name__ == "__main__":
+    main()
