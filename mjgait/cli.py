@@ -45,7 +45,7 @@ def _optimise_into(config: cfg.Config, out: str, force: bool) -> tuple[dict, Pat
     result = op.optimise(config)
     folder = runio.new_run(out, force=force)
     model = md.build(config.robot)
-    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
+    lay = tj.of_config(config)
     gait = gt.from_solution(model, lay, config.problem, result.x)
     record = solution.record(config, result, gait, model)
     gait.save(folder)
@@ -56,18 +56,26 @@ def _optimise_into(config: cfg.Config, out: str, force: bool) -> tuple[dict, Pat
 
 def _print_gait_summary(record: dict, folder: Path) -> None:
     print(f"gait: {record['formulation']} formulation, degree {record['config']['optimiser']['degree']}, "
-          f"seed {record['seed']}, {record['wall_time']:.1f} s")
-    print(f"  J = {record['J']:.2f} {record['J_unit']}   worst violation = "
-          f"{record['max_violation']:.3g}")
+          f"{record['boundary']['mode']} boundary, seed {record['seed']}, "
+          f"{record['wall_time']:.2f} s")
+    print(f"  J = {record['J']:.2f} {record['J_unit']}   every constraint met: "
+          f"{'yes' if record['feasible'] else 'NO'}")
     for name, c in record["constraints"].items():
-        flag = "  " if c["violation"] <= 0.01 else "!!"
-        print(f"  {flag} {name:24s} {c['value']:12.5g} {c['unit']:6s} (bound {c['bound']:g})")
+        tol = record["tolerances"][name]
+        flag = "  " if tol["met"] else "!!"
+        print(f"  {flag} {name:24s} {c['value']:12.5g} {c['unit']:6s} (bound {c['bound']:g}, "
+              f"tolerance {tol['tolerance']:g})")
+    if record["boundary"]["mode"] == "free":
+        print(f"  found q(T) = {[round(v, 4) for v in record['boundary']['q_final']]} rad")
+    for s in record["stages"]:
+        print(f"  {s['method']:24s} {s['wall_time']:.2f} s, J = {s['J']:.2f}, "
+              f"worst violation {s['max_violation']:.3g} tolerances")
     print(f"  written to {folder}/{runio.GAIT_YAML}, {runio.GAIT_NPZ}")
 
 
 def cmd_optimise(args) -> int:
     record, _ = _optimise_into(_config_with(args), args.out, args.force)
-    return 0 if record["max_violation"] <= 0.01 else EXIT_FAILED
+    return 0 if record["feasible"] else EXIT_FAILED
 
 
 def _simulate_folder(folder: Path, args, force: bool) -> int:
@@ -83,7 +91,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_run(args) -> int:
     record, folder = _optimise_into(_config_with(args), args.out, args.force)
-    if record["max_violation"] > 0.01:
+    if not record["feasible"]:
         print("the optimiser did not meet every constraint; not simulating", file=sys.stderr)
         return EXIT_FAILED
     return _simulate_folder(folder, args, force=True)

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import yaml
 
-from mjgait import boundary, runio
+from mjgait import runio
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
+BOUNDARIES = ("fixed", "free")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
 
@@ -68,12 +69,14 @@ class Robot:
 
 @dataclass(frozen=True)
 class Problem:
-    """The gait problem of the paper's Tables 3–4 and constraints 1–8."""
+    """The gait problem of the paper's Tables 3–4 and constraints 1–8.
+
+    `boundary`: `fixed` takes q(0), q(T) from `q_initial`, `q_final` (Table 4); `free` makes q(T)
+    a decision variable with the swing foot on the ground at (step_length, 0) and q(0) = R q(T),
+    `q_final` (or R `q_initial`) then being only the starting guess."""
 
     step_length: float  # m
     speed: float  # m/s; step time T = step_length / speed
-    q_initial: tuple[float, ...]  # rad, relative angles q1…q5 at t = 0 (Table 4)
-    q_final: tuple[float, ...]  # rad, at t = T
     tau_max: float  # N·m
     dq_max: float  # rad/s
     mu: float  # floor friction coefficient
@@ -81,6 +84,12 @@ class Problem:
     knee_max: float  # rad, upper bound on q2 and q5
     clearance: float  # m, swing foot height ≥ clearance·4s(1 − s)
     zero_dynamics_tol: float  # N·m, |row-1 residual| bound of the `paper` formulation
+    boundary: str = "fixed"  # "fixed" (q_initial, q_final) or "free" (q(T) found)
+    q_initial: tuple[float, ...] | None = None  # rad, relative angles q1…q5 at t = 0 (Table 4)
+    q_final: tuple[float, ...] | None = None  # rad, at t = T
+    touchdown_vx_max: float | None = None  # m/s, |ẋ| of the swing foot at t = T; None: no bound
+    touchdown_vy_min: float | None = None  # m/s, ẏ of the swing foot at t = T ≥ it; None: no bound
+    trunk_lean_max: float | None = None  # rad, |θ3| ≤ it at every node; None: no bound
 
     @property
     def T(self) -> float:
@@ -102,9 +111,21 @@ class Problem:
         if not 0 <= self.friction_margin < 1:
             raise ConfigError(
                 f"{where}.friction_margin = {self.friction_margin!r}: must be in [0, 1)")
+        if self.boundary not in BOUNDARIES:
+            raise ConfigError(
+                f"{where}.boundary = {self.boundary!r}: must be one of {list(BOUNDARIES)}")
         for key in ("q_initial", "q_final"):
-            if len(getattr(self, key)) != 5:
-                raise ConfigError(f"{where}.{key} = {list(getattr(self, key))!r}: needs 5 angles")
+            value = getattr(self, key)
+            if value is None and self.boundary == "fixed":
+                raise ConfigError(f"{where}.{key}: missing key (needed with boundary: fixed)")
+            if value is not None and len(value) != 5:
+                raise ConfigError(f"{where}.{key} = {list(value)!r}: needs 5 angles")
+        if self.trunk_lean_max is not None and self.trunk_lean_max <= 0:
+            raise ConfigError(
+                f"{where}.trunk_lean_max = {self.trunk_lean_max!r}: must be positive or null")
+        if self.touchdown_vx_max is not None and self.touchdown_vx_max <= 0:
+            raise ConfigError(
+                f"{where}.touchdown_vx_max = {self.touchdown_vx_max!r}: must be positive or null")
 
 
 @dataclass(frozen=True)
@@ -118,21 +139,30 @@ class Stage:
     rate_range: float = 5.0  # rad/s, search box for q̇1(0) of `exact`
     recombination: float = 0.8  # Table 2's crossover fraction
     mutation: tuple[float, ...] = (0.5, 1.0)
+    boundary_range: float = 0.3  # rad, search box of a free q(T) about its guess
     stall_generations: int = 50
     max_evaluations: int = 10401
     penalty: float = 1.0e4  # r in F(x, r) = J + r·Σ violation²
+    grid: int | None = None  # time nodes of level 1's coarse grid; None: optimiser.grid
+    feasible_ish: float = 0.1  # worst violation, in constraints.scales units, of a start
+    distinct: float = 0.1  # starts differ by more than this fraction of the search box
+    enough_starts: int = 4  # level 1 stops once it holds this many distinct feasible-ish starts
     # trust-constr / slsqp (level 2)
-    tol: float = 0.01
+    tol: float = 0.01  # SLSQP: ftol = tol·1e-3 on J/J(x0)
     maxiter: int = 200
-    starts: int = 1  # level 2 is run from this many of level 1's best candidates
+    starts: int = 1  # level 2 is run from this many of level 1's starts (best J first)
 
     def check(self, where: str) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"{where}.method = {self.method!r}: must be one of {list(METHODS)}")
-        for key in ("population", "stall_generations", "max_evaluations", "maxiter", "starts"):
+        for key in ("population", "stall_generations", "max_evaluations", "maxiter", "starts",
+                    "enough_starts"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 1")
-        for key in ("penalty", "tol", "knot_range", "rate_range"):
+        if self.grid is not None and self.grid < 11:
+            raise ConfigError(f"{where}.grid = {self.grid!r}: must be ≥ 11 nodes or null")
+        for key in ("penalty", "tol", "knot_range", "rate_range", "boundary_range",
+                    "feasible_ish", "distinct"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if not 0 <= self.recombination <= 1:
@@ -229,8 +259,20 @@ def _build(cls, data, where: str):
             if field.default is dataclasses.MISSING:
                 raise ConfigError(f"{key}: missing key")
             continue
-        values[name] = _coerce(hints[name], data[name], key)
+        hint = _optional(hints[name])
+        if hint is not None and data[name] is None:
+            values[name] = None
+        else:
+            values[name] = _coerce(hint or hints[name], data[name], key)
     return cls(**values)
+
+
+def _optional(hint):
+    """T for a hint `T | None`, else None."""
+    args = typing.get_args(hint)
+    if type(None) in args and len(args) == 2:
+        return next(a for a in args if a is not type(None))
+    return None
 
 
 def _coerce(hint, value, key: str):
@@ -250,12 +292,10 @@ def _coerce(hint, value, key: str):
 
 
 def from_dict(data: dict) -> Config:
-    """A checked Config from a parsed YAML mapping."""
+    """A checked Config from a parsed YAML mapping. Only the data is checked here; whether the
+    boundary configurations are one periodic step is physics (`boundary.check`)."""
     config = _build(Config, data, "")
     config.check()
-    error = boundary.periodicity_error(config.robot, config.problem)
-    if error:
-        raise ConfigError(error)
     return config
 
 

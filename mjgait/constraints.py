@@ -3,6 +3,7 @@
 Every inequality returns a margin g in physical units, satisfied when g ≥ 0; every equality a
 residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times over [0, T].
   1 configuration   q(0), q(T) (eliminated for polynomial joints; q1(T) for `exact`)   rad
+    touchdown       free boundary: swing foot at (L, 0) at t = T                       m
   2 knees           0 ≤ q2, q5 ≤ knee_max (Eq. 9; the paper's q4 is a typo for q5)    rad
   3 clearance       y_swing ≥ c·4s(1 − s), s = t/T (Eq. 10 with a margin)              m
   4 torques         |τ| ≤ τmax (Eq. 11)                                                 N·m
@@ -10,12 +11,20 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   6 friction        |Fx| ≤ μ' Fy, hence Fy > 0 (Eq. 13), μ' = μ(1 − margin)             N
   7 zero dynamics   row 1 of Eq. 3: |residual| ≤ tol (`paper`; ≡ 0 for `exact`)         N·m
   8 impact          q̇(0) = R Δ(q(T)) q̇(T) (Eq. 26, in extended coordinates)            rad/s
-  + impact validity impulse inside the cone, old stance foot lifting off              N·s, m/s
+  + impulse cone    heel-strike impulse inside the cone                                 N·s
+  + lift-off        the old stance foot leaves the ground upward                        m/s
+  + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, ẏ_swing(T) ≥ vy_min             m/s
+  + trunk (optional) |θ3| ≤ trunk_lean_max: a free boundary can otherwise hang the trunk
+                    below the hip as a pendulum (J 956 < J* = 1033 at L = 0.5 m, 1 m/s)  rad
 Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3, Simpson's rule.
+With the motion's derivatives (`trajectory.Motion.d`) every value comes with its exact Jacobian
+with respect to the decision vector, by the chain rule through model.py's closed forms.
+Feasibility is judged per constraint in its own unit (`TOLERANCE`, `report`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,11 +33,20 @@ from scipy.integrate import simpson
 from mjgait import impact as im
 from mjgait import model as md
 from mjgait.config import Problem
+from mjgait.trajectory import Motion
+
+# Violation that still counts as met, in each grid constraint's own unit (module docstring).
+TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,
+             "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
+             "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
+             "touchdown_velocity": 1e-3, "trunk": 1e-3}
+_SWING = md.POINTS.index("swing_foot")
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """Cost, margins and residuals of a batch of motions (each array (..., m))."""
+    """Cost, margins and residuals of a batch of motions (each array (..., m)); with the
+    motion's derivatives also `dJ` (..., D) and `jacobians` {name: (m, D)}."""
 
     J: np.ndarray
     inequalities: dict[str, np.ndarray]
@@ -36,11 +54,20 @@ class Evaluation:
     residual: np.ndarray  # (..., N) zero-dynamics residual [N·m]
     tau: np.ndarray  # (..., N, 4)
     hit: im.Impact  # the heel strike at T
+    dJ: np.ndarray | None = None
+    jacobians: dict[str, np.ndarray] | None = None
+
+
+def _flat(a: np.ndarray, lead: int) -> np.ndarray:
+    """Merge the last `lead` constraint axes of a margin (or of its Jacobian, D last)."""
+    return a.reshape(*a.shape[:a.ndim - lead], -1)
 
 
 def knees(problem: Problem, q) -> np.ndarray:
+    """0 ≤ k ≤ kmax as one smooth margin k (kmax − k)/kmax (≈ the distance to the nearer bound
+    there), flattened."""
     k = q[..., [1, 4]]
-    return np.concatenate([k, problem.knee_max - k], axis=-2).reshape(*q.shape[:-2], -1)
+    return _flat(k * (problem.knee_max - k) / problem.knee_max, 2)
 
 
 def clearance(model: md.Model, problem: Problem, t, q) -> np.ndarray:
@@ -50,27 +77,34 @@ def clearance(model: md.Model, problem: Problem, t, q) -> np.ndarray:
 
 
 def two_sided(value, bound) -> np.ndarray:
-    """bound − |value| as two smooth margins, flattened."""
-    return np.concatenate([bound - value, bound + value], axis=-1).reshape(*value.shape[:-2], -1)
+    """|value| ≤ bound as one smooth margin (bound² − value²)/(2 bound) (≈ bound − |value| near
+    the bound), flattened."""
+    return _flat((bound**2 - value**2) / (2 * bound), 2)
 
 
-def friction(model: md.Model, problem: Problem, q, dq, ddq) -> np.ndarray:
-    F = md.ground_reaction(model, q, dq, ddq)
+def friction(problem: Problem, F) -> np.ndarray:
     mu_Fy = problem.mu_opt * F[..., 1]
     return np.concatenate([mu_Fy - F[..., 0], mu_Fy + F[..., 0]], axis=-1)
 
 
-def impact_invariance(model: md.Model, q, dq) -> tuple[np.ndarray, im.Impact]:
-    """q̇(0) − R Δ(q(T)) q̇(T) and the heel strike at T."""
-    hit = im.heel_strike(model, q[..., -1, :], dq[..., -1, :])
-    return dq[..., 0, :] - hit.dq_relabelled, hit
+def impulse_cone(problem: Problem, impulse) -> np.ndarray:
+    """The heel-strike impulse inside the optimiser's friction cone."""
+    mu_Fy = problem.mu_opt * impulse[..., 1]
+    return np.stack([mu_Fy - impulse[..., 0], mu_Fy + impulse[..., 0]], axis=-1)
 
 
-def impact_validity(problem: Problem, hit: im.Impact) -> np.ndarray:
-    """Impulse inside the friction cone; the old stance foot leaves the ground upward."""
-    Fx, Fy = hit.impulse[..., 0], hit.impulse[..., 1]
-    mu_Fy = problem.mu_opt * Fy
-    return np.stack([mu_Fy - Fx, mu_Fy + Fx, hit.lift_velocity[..., 1]], axis=-1)
+def touchdown_velocity(problem: Problem, v) -> np.ndarray:
+    """Margins of the optional bounds on the swing foot's velocity v (..., 2) at t = T."""
+    parts = []
+    if problem.touchdown_vx_max is not None:
+        parts += [problem.touchdown_vx_max - v[..., 0], problem.touchdown_vx_max + v[..., 0]]
+    if problem.touchdown_vy_min is not None:
+        parts.append(v[..., 1] - problem.touchdown_vy_min)
+    return np.stack(parts, axis=-1)
+
+
+def has_touchdown_bound(problem: Problem) -> bool:
+    return problem.touchdown_vx_max is not None or problem.touchdown_vy_min is not None
 
 
 def cost(t, tau) -> np.ndarray:
@@ -78,69 +112,172 @@ def cost(t, tau) -> np.ndarray:
     return simpson(np.sum(tau**2, axis=-1), x=t, axis=-1)
 
 
-def evaluate(model: md.Model, problem: Problem, formulation: str, t, q, dq, ddq) -> Evaluation:
-    """All constraints and the cost of a (batched) motion sampled at times t."""
+def _linear(f, *tangents):
+    """Jacobian of a margin f that is affine in its arguments: f(tangents) − f(0), D moved
+    through as a batch axis (f must accept a leading D axis)."""
+    moved = [np.moveaxis(d, -1, 0) for d in tangents]
+    zero = [np.zeros_like(d[:1]) for d in moved]
+    return np.moveaxis(f(*moved) - f(*zero), 0, -1)
+
+
+def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> Evaluation:
+    """All constraints and the cost of a (batched) motion; with `m.d` (one motion) also their
+    exact Jacobians."""
+    q, dq, ddq, t = m.q, m.dq, m.ddq, m.t
     generalised = md.inverse_dynamics(model, q, dq, ddq)
     residual, tau = generalised[..., 0], generalised[..., 1:]
-    invariance, hit = impact_invariance(model, q, dq)
+    F = md.ground_reaction(model, q, dq, ddq)
+    hit = im.heel_strike(model, q[..., -1, :], dq[..., -1, :])
+    swing = md.swing_foot(model, q[..., -1, :], dq[..., -1, :])
     inequalities = {
         "knees": knees(problem, q),
         "clearance": clearance(model, problem, t, q),
         "torques": two_sided(tau, problem.tau_max),
         "rates": two_sided(dq, problem.dq_max),
-        "friction": friction(model, problem, q, dq, ddq),
-        "impact_validity": impact_validity(problem, hit),
+        "friction": friction(problem, F),
+        "impulse_cone": impulse_cone(problem, hit.impulse),
+        "lift_off": hit.lift_velocity[..., 1:],
     }
-    equalities = {"impact_invariance": invariance}
+    if has_touchdown_bound(problem):
+        inequalities["touchdown_velocity"] = touchdown_velocity(problem, swing[1])
+    if problem.trunk_lean_max is not None:
+        inequalities["trunk"] = two_sided(md.theta(q)[..., 2:3], problem.trunk_lean_max)
+    equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
     if formulation == "paper":
         inequalities["zero_dynamics"] = two_sided(residual[..., None], problem.zero_dynamics_tol)
     else:
-        equalities["configuration"] = q[..., -1, :1] - problem.q_final[0]
-    return Evaluation(J=cost(t, tau), inequalities=inequalities, equalities=equalities,
-                      residual=residual, tau=tau, hit=hit)
+        equalities["configuration"] = q[..., -1, :1] - m.q_end[..., :1]
+    if problem.boundary == "free":
+        equalities["touchdown"] = swing[0] - np.array([problem.step_length, 0.0])
+    ev = Evaluation(J=cost(t, tau), inequalities=inequalities, equalities=equalities,
+                    residual=residual, tau=tau, hit=hit)
+    return ev if m.d is None else _with_jacobians(model, problem, m, ev, generalised, F)
+
+
+def _two_sided_jacobian(value, bound, D) -> np.ndarray:
+    """∂ of `two_sided(value, bound)` for ∂value = D (..., D)."""
+    return (-value[..., None] / bound * D).reshape(-1, D.shape[-1])
+
+
+def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -> Evaluation:
+    """The chain rule for every entry of `ev` (one motion, unbatched)."""
+    Dq, Ddq, Dddq, Dend = m.d
+    q, dq, ddq = m.q, m.dq, m.ddq
+
+    def chain(jacobians, tangents):
+        return sum(j @ d for j, d in zip(jacobians, tangents))
+
+    Df = chain(md.inverse_dynamics_jacobians(model, q, dq, ddq), (Dq, Ddq, Dddq))  # (N, 5, D)
+    DF = chain(md.ground_reaction_jacobians(model, q, dq, ddq), (Dq, Ddq, Dddq))
+    _, dz_q, dz_v = im.heel_strike_jacobians(model, q[-1], dq[-1])
+    Dz = dz_q @ Dq[-1] + dz_v @ Ddq[-1]  # (9, D): q̇⁺, lift-off velocity, impulse
+    coef = model.point_coef[_SWING]
+    Dpos = md.point_jacobian(coef, q[-1]) @ Dq[-1]
+    Dvel = md.point_velocity_jacobian(coef, q[-1], dq[-1]) @ Dq[-1] \
+        + md.point_jacobian(coef, q[-1]) @ Ddq[-1]
+    inner = slice(1, -1)
+    height = np.einsum("nk,nkd->nd", md.point_jacobian(coef, q[inner])[:, 1], Dq[inner])
+    jac = {
+        "knees": lambda: ((1 - 2 * q[:, [1, 4], None] / problem.knee_max)
+                          * Dq[:, [1, 4]]).reshape(-1, Dq.shape[-1]),
+        "clearance": lambda: height,
+        "torques": lambda: _two_sided_jacobian(ev.tau, problem.tau_max, Df[:, 1:]),
+        "rates": lambda: _two_sided_jacobian(dq, problem.dq_max, Ddq),
+        "friction": lambda: _linear(lambda a: friction(problem, a), DF),
+        "impulse_cone": lambda: _linear(lambda a: impulse_cone(problem, a), Dz[7:]),
+        "lift_off": lambda: Dz[6:7],
+        "touchdown_velocity": lambda: _linear(lambda a: touchdown_velocity(problem, a), Dvel),
+        "impact_invariance": lambda: Ddq[0] - im.R @ Dz[:5],
+        "trunk": lambda: _two_sided_jacobian(md.theta(q)[:, 2:3], problem.trunk_lean_max,
+                                             np.einsum("k,nkd->nd", md.A[2], Dq)[:, None]),
+        "zero_dynamics": lambda: _two_sided_jacobian(ev.residual[:, None], problem.zero_dynamics_tol,
+                                                     Df[:, :1]),
+        "configuration": lambda: Dq[-1, :1] - Dend[:1],
+        "touchdown": lambda: Dpos,
+    }
+    weights = simpson(np.eye(len(m.t)), x=m.t, axis=-1)
+    dJ = np.einsum("n,nk,nkd->d", weights, 2 * ev.tau, Df[:, 1:])
+    names = [*ev.inequalities, *ev.equalities]
+    return dataclasses.replace(ev, dJ=dJ, jacobians={k: jac[k]() for k in names})
 
 
 def scales(model: md.Model, problem: Problem) -> dict[str, float]:
     """Units that make margins comparable in the penalty and the solver: each is one 'unit'."""
     weight = model.total_mass * model.gravity
     return {"knees": 0.1, "clearance": 0.01, "torques": problem.tau_max, "rates": problem.dq_max,
-            "friction": 0.1 * weight, "impact_validity": 1.0, "zero_dynamics": 1.0,
-            "impact_invariance": 0.1, "configuration": 0.01}
+            "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
+            "touchdown_velocity": 1.0, "trunk": 0.1, "impact_invariance": 0.1, "configuration": 0.01,
+            "touchdown": 0.01}
 
 
-def report(model: md.Model, problem: Problem, ev: Evaluation, q, dq, ddq,
+# Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
+# _LOWER_BOUNDED entries, upper otherwise.
+_REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
+           "knee_min": ("rad", 1e-3), "knee_max": ("rad", 1e-3),
+           "clearance_margin": ("m", 1e-3), "torque_peak": ("N·m", 0.1),
+           "rate_peak": ("rad/s", 0.01), "friction_ratio_peak": ("", 0.005),
+           "normal_force_min": ("N", 0.0), "zero_dynamics_residual": ("N·m", 0.01),
+           "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
+           "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
+           "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
+           "trunk_lean_peak": ("rad", 1e-3)}
+_LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
+                  "lift_off_velocity", "touchdown_vy"}
+
+
+def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
            residual: np.ndarray) -> dict[str, dict]:
-    """Each constraint's worst value in physical units, with its bound and violation (≥ 0);
-    `residual` is the zero-dynamics residual to report [N·m]."""
+    """Each constraint's worst value on one motion in physical units, with its bound and its
+    violation (≥ 0; `judge` holds it against its tolerance); `residual` is the zero-dynamics
+    residual to report [N·m]. A free boundary is checked as found: q(0) = R q(T), feet placed."""
+    q, dq, ddq = m.q, m.dq, m.ddq
     F = md.ground_reaction(model, q, dq, ddq)
     hit = ev.hit
     knee = q[:, [1, 4]]
-    clear = ev.inequalities["clearance"]
-    ratio = np.abs(F[:, 0]) / F[:, 1]
-    imp_ratio = abs(hit.impulse[0]) / hit.impulse[1]
+    start = np.array(problem.q_initial) if problem.boundary == "fixed" else im.relabel(m.q_end)
+    feet = md.points(model, q[[0, -1]])[:, _SWING] - [[-problem.step_length, 0.0],
+                                                       [problem.step_length, 0.0]]
+    velocity = md.swing_foot(model, q[-1], dq[-1])[1]
     entries = {
-        "configuration": (np.abs(np.concatenate([q[0] - problem.q_initial,
-                                                 q[-1] - problem.q_final])).max(), 0.0, "rad"),
-        "knee_min": (knee.min(), 0.0, "rad"),
-        "knee_max": (knee.max(), problem.knee_max, "rad"),
-        "clearance_margin": (clear.min(), 0.0, "m"),
-        "torque_peak": (np.abs(ev.tau).max(), problem.tau_max, "N·m"),
-        "rate_peak": (np.abs(dq).max(), problem.dq_max, "rad/s"),
-        "friction_ratio_peak": (ratio.max() if F[:, 1].min() > 0 else np.inf, problem.mu_opt, ""),
-        "normal_force_min": (F[:, 1].min(), 0.0, "N"),
-        "zero_dynamics_residual": (np.abs(residual).max(),
-                                   problem.zero_dynamics_tol, "N·m"),
-        "impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0, "rad/s"),
-        "impulse_ratio": (imp_ratio if hit.impulse[1] > 0 else np.inf, problem.mu_opt, ""),
-        "impulse_normal": (hit.impulse[1], 0.0, "N·s"),
-        "lift_off_velocity": (hit.lift_velocity[1], 0.0, "m/s"),
+        "configuration": (np.abs(np.concatenate([q[0] - start, q[-1] - m.q_end])).max(), 0.0),
+        "touchdown_position": (np.abs(feet).max(), 0.0),
+        "knee_min": (knee.min(), 0.0),
+        "knee_max": (knee.max(), problem.knee_max),
+        "clearance_margin": (ev.inequalities["clearance"].min(), 0.0),
+        "torque_peak": (np.abs(ev.tau).max(), problem.tau_max),
+        "rate_peak": (np.abs(dq).max(), problem.dq_max),
+        "friction_ratio_peak": ((np.abs(F[:, 0]) / F[:, 1]).max() if F[:, 1].min() > 0
+                                else np.inf, problem.mu_opt),
+        "normal_force_min": (F[:, 1].min(), 0.0),
+        "zero_dynamics_residual": (np.abs(residual).max(), problem.zero_dynamics_tol),
+        "impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0),
+        "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1] if hit.impulse[1] > 0
+                          else np.inf, problem.mu_opt),
+        "impulse_normal": (hit.impulse[1], 0.0),
+        "lift_off_velocity": (hit.lift_velocity[1], 0.0),
     }
-    lower_bounded = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
-                     "lift_off_velocity"}
+    if problem.trunk_lean_max is not None:
+        entries["trunk_lean_peak"] = (np.abs(md.theta(q)[:, 2]).max(), problem.trunk_lean_max)
+    if problem.touchdown_vx_max is not None:
+        entries["touchdown_vx"] = (abs(velocity[0]), problem.touchdown_vx_max)
+    if problem.touchdown_vy_min is not None:
+        entries["touchdown_vy"] = (velocity[1], problem.touchdown_vy_min)
     out = {}
-    for name, (value, bound, unit) in entries.items():
+    for name, (value, bound) in entries.items():
         value = float(value)
-        violation = bound - value if name in lower_bounded else value - bound
-        out[name] = {"value": value, "bound": float(bound), "unit": unit,
-                     "violation": max(0.0, float(violation))}
+        violation = max(0.0, float(bound - value if name in _LOWER_BOUNDED else value - bound))
+        out[name] = {"value": value, "bound": float(bound), "unit": _REPORT[name][0],
+                     "violation": violation}
     return out
+
+
+def judge(worst: dict[str, dict]) -> dict[str, dict]:
+    """Each `report` entry's tolerance (in its own unit) and whether its violation is within."""
+    return {name: {"tolerance": _REPORT[name][1],
+                   "met": bool(entry["violation"] <= _REPORT[name][1])}
+            for name, entry in worst.items()}
+
+
+def feasible(worst: dict[str, dict]) -> bool:
+    """Every constraint of a `report` met within its own tolerance."""
+    return all(entry["met"] for entry in judge(worst).values())

@@ -38,8 +38,8 @@ def relabel(q: np.ndarray) -> np.ndarray:
     return q @ R.T
 
 
-def heel_strike(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> Impact:
-    """Plastic impact at configuration q (swing foot on the ground), batched."""
+def _kkt(model: md.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The impact's KKT matrix [[M_e, −Eᵀ], [E, 0]] (..., 9, 9) and M_e (..., 7, 7)."""
     batch = q.shape[:-1]
     Me = md.extended_mass_matrix(model, q)
     J = md.point_jacobian(model.point_coef[md.POINTS.index("swing_foot")], q)
@@ -48,13 +48,44 @@ def heel_strike(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> Impact:
     kkt[..., :7, :7] = Me
     kkt[..., :7, 7:] = -np.swapaxes(E, -1, -2)
     kkt[..., 7:, :7] = E
-    dqe_minus = np.concatenate([dq_minus, np.zeros((*batch, 2))], axis=-1)
-    rhs = np.concatenate([np.einsum("...ij,...j->...i", Me, dqe_minus), np.zeros((*batch, 2))],
-                         axis=-1)
-    sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+    return kkt, Me
+
+
+def _solve(model: md.Model, q: np.ndarray, dq_minus: np.ndarray):
+    """(KKT matrix, M_e, q̇_e⁻, solution (q̇_e⁺, F)) of the impact equations, batched."""
+    kkt, Me = _kkt(model, q)
+    dqe_minus = np.concatenate([dq_minus, np.zeros((*q.shape[:-1], 2))], axis=-1)
+    rhs = np.concatenate([np.einsum("...ij,...j->...i", Me, dqe_minus),
+                          np.zeros((*q.shape[:-1], 2))], axis=-1)
+    return kkt, Me, dqe_minus, np.linalg.solve(kkt, rhs[..., None])[..., 0]
+
+
+def _impact(sol: np.ndarray) -> Impact:
     dq_plus = sol[..., :5]
     return Impact(dq_plus=dq_plus, impulse=sol[..., 7:], lift_velocity=sol[..., 5:7],
                   dq_relabelled=relabel(dq_plus))
+
+
+def heel_strike(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> Impact:
+    """Plastic impact at configuration q (swing foot on the ground), batched."""
+    return _impact(_solve(model, q, dq_minus)[-1])
+
+
+def heel_strike_jacobians(model: md.Model, q: np.ndarray, dq_minus: np.ndarray):
+    """The heel strike and ∂z/∂q, ∂z/∂q̇⁻ (..., 9, 5) of its solution z = (q̇⁺, lift-off
+    velocity, impulse). Differentiating K z = r: K dz = [dM_e (q̇_e⁻ − q̇_e⁺) + dEᵀ F
+    + M_e dq̇_e⁻, −dE q̇_e⁺]."""
+    kkt, Me, dqe_minus, sol = _solve(model, q, dq_minus)
+    u, F, v = dqe_minus - sol[..., :7], sol[..., 7:], sol[..., :5]
+    w, swing = model.w, model.point_coef[md.POINTS.index("swing_foot")]
+    top = (md.mass_product_jacobian(model, q, u[..., :5]) + md.point_force_jacobian(w, q, u[..., 5:])
+           + md.point_force_jacobian(swing, q, F))
+    middle = md.point_velocity_jacobian(w, q, u[..., :5])
+    bottom = -md.point_velocity_jacobian(swing, q, v)
+    rhs_q = np.concatenate([top, middle, bottom], axis=-2)
+    rhs_v = np.concatenate([Me[..., :, :5], np.zeros((*q.shape[:-1], 2, 5))], axis=-2)
+    d = np.linalg.solve(kkt, np.concatenate([rhs_q, rhs_v], axis=-1))
+    return _impact(sol), d[..., :5], d[..., 5:]
 
 
 def next_state(model: md.Model, q: np.ndarray, dq_minus: np.ndarray) -> tuple[np.ndarray, Impact]:

@@ -194,3 +194,70 @@ def extended_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
     mI = np.broadcast_to(model.total_mass * np.eye(2), (*q.shape[:-1], 2, 2))
     bottom = np.concatenate([coupling, mI], axis=-1)
     return np.concatenate([top, bottom], axis=-2)
+
+
+# Closed-form derivatives (each checked against central differences in tests/test_model.py).
+# In absolute angles, with C_ij = B_ij cos(θi − θj), S_ij = B_ij sin(θi − θj), the generalised
+# forces f_θ = M_θ θ̈ + C_θ θ̇ + G_θ have
+#   ∂f_θi/∂θk = δ_ik [Σ_j (−S_ij θ̈_j + C_ij θ̇_j²) − g w_i cos θ_i] + S_ik θ̈_k − C_ik θ̇_k²,
+#   ∂f_θi/∂θ̇k = 2 S_ik θ̇_k,   ∂f_θi/∂θ̈k = M_θ[i, k],
+# and f = Aᵀ f_θ, θ = A q, so ∂f/∂q = Aᵀ (∂f_θ/∂θ) A, and the same for q̇, q̈.
+
+def _cos_sin_products(model: Model, th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(C_ij, S_ij) = B_ij (cos, sin)(θi − θj), (..., 5, 5) each."""
+    s, c = np.sin(th), np.cos(th)
+    cos_d = c[..., :, None] * c[..., None, :] + s[..., :, None] * s[..., None, :]
+    sin_d = s[..., :, None] * c[..., None, :] - c[..., :, None] * s[..., None, :]
+    return model.B * cos_d, model.B * sin_d
+
+
+def _to_q(X_theta: np.ndarray) -> np.ndarray:
+    """Aᵀ X A: a θ-space Jacobian in q coordinates."""
+    return A.T @ X_theta @ A
+
+
+def inverse_dynamics_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ...]:
+    """∂f/∂q, ∂f/∂q̇, ∂f/∂q̈ of f = M q̈ + C q̇ + G (`inverse_dynamics`), (..., 5, 5) each."""
+    th, dth, ddth = theta(q), theta(dq), theta(ddq)
+    Cm, Sm = _cos_sin_products(model, th)
+    v2 = dth**2
+    diag = (-Sm @ ddth[..., None] + Cm @ v2[..., None])[..., 0] - model.gravity * model.w * np.cos(th)
+    d_theta = _diag(diag) + Sm * ddth[..., None, :] - Cm * v2[..., None, :]
+    d_rate = 2 * Sm * dth[..., None, :]
+    M_theta = Cm + np.diag(model.inertia)
+    return _to_q(d_theta), _to_q(d_rate), _to_q(M_theta)
+
+
+def mass_product_jacobian(model: Model, q, a) -> np.ndarray:
+    """∂(M(q) a)/∂q for a fixed vector a, (..., 5, 5)."""
+    ath = theta(a)
+    _, Sm = _cos_sin_products(model, theta(q))
+    return _to_q(_diag(-(Sm @ ath[..., None])[..., 0]) + Sm * ath[..., None, :])
+
+
+def _diag(v: np.ndarray) -> np.ndarray:
+    return v[..., :, None] * np.eye(v.shape[-1])
+
+
+def point_velocity_jacobian(coef: np.ndarray, q, dq) -> np.ndarray:
+    """∂(J(q) q̇)/∂q for p = Σ_j coef_j e_j, J = ∂p/∂q, (..., 2, 5):
+    ṗ = Σ_j coef_j (cos θ_j, −sin θ_j) θ̇_j."""
+    th, dth = theta(q), theta(dq)
+    return np.stack([-coef * np.sin(th) * dth, -coef * np.cos(th) * dth], axis=-2) @ A
+
+
+def point_force_jacobian(coef: np.ndarray, q, F) -> np.ndarray:
+    """∂(J(q)ᵀ F)/∂q for a fixed force F (..., 2) at p = Σ_j coef_j e_j, (..., 5, 5)."""
+    th = theta(q)
+    d = -coef * (np.sin(th) * F[..., :1] + np.cos(th) * F[..., 1:])
+    return _to_q(_diag(d))
+
+
+def ground_reaction_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ...]:
+    """∂F/∂q, ∂F/∂q̇, ∂F/∂q̈ of the stance-foot reaction (`ground_reaction`), (..., 2, 5) each."""
+    th, dth, ddth = theta(q), theta(dq), theta(ddq)
+    s, c, w = np.sin(th), np.cos(th), model.w
+    d_theta = np.stack([w * (-ddth * s - dth**2 * c), w * (-ddth * c + dth**2 * s)], axis=-2)
+    d_rate = np.stack([-2 * w * dth * s, -2 * w * dth * c], axis=-2)
+    d_acc = np.stack([w * c, -w * s], axis=-2)
+    return d_theta @ A, d_rate @ A, d_acc @ A

@@ -1,27 +1,31 @@
 """The paper's two-level optimiser (Fig. 3) as a list of stages, each started from the last.
 
 Level 1 `differential_evolution`: a population-based global search (scipy, vectorised) on the
-penalty function F(x, r) = J(x) + r Σ (max(0, −g_i/s_i)² + (h_j/s_j)²), Table 2's settings.
-Level 2 `trust-constr` (interior point) or `slsqp`: constraints as constraints, gradients by
-batched central differences. Same seed, same gait.
+penalty function F(x, r) = J(x) + r Σ (max(0, −g_i/s_i)² + (h_j/s_j)²) on a coarse grid. It
+collects distinct "feasible-ish" candidates (worst normalised violation ≤ `feasible_ish`) and stops
+once it holds `enough_starts` of them: these are level 2's starts.
+Level 2 `slsqp` or `trust-constr` (interior point): constraints as constraints on the full grid,
+with exact Jacobians (trajectory.motion's forward-mode derivatives, constraints' chain rule).
+Feasibility is judged per constraint in its own unit (constraints.TOLERANCE): a violation of 1 is
+one tolerance. Same seed, same gait. `refine` is level 2 alone from a given x (a warm start).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
-from scipy.stats import qmc
 
+from mjgait import boundary as bd
 from mjgait import constraints as cs
 from mjgait import model as md
 from mjgait import trajectory as tj
 from mjgait.config import Config, Stage
 
-_FD_STEP = 1e-6  # central-difference step on x (coefficients in rad/sⁱ)
 _BIG = 1e12  # penalty for a candidate whose motion is not finite
 
 
@@ -31,10 +35,11 @@ class StageRecord:
     nfev: int
     nit: int
     J: float
-    max_violation: float
+    max_violation: float  # worst grid violation in tolerances (≤ 1: every constraint met)
     success: bool
     message: str
     wall_time: float
+    contribution: dict  # what the stage handed on: level 1 its starts, level 2 each start's fate
 
 
 @dataclass(frozen=True)
@@ -47,172 +52,274 @@ class OptimiseResult:
 
 
 class Objective:
-    """The problem in the optimiser's terms: batched evaluation of x, normalised margins."""
+    """The problem in the optimiser's terms on a grid of `nodes`: batched evaluation of x,
+    margins normalised by constraints.scales, violations measured in tolerances."""
 
-    def __init__(self, config: Config):
+    def __init__(self, config: Config, nodes: int | None = None):
         self.config = config
         self.model = md.build(config.robot)
-        opt = config.optimiser
-        self.layout = tj.layout(opt.formulation, opt.degree)
-        self.t = tj.grid(self.config.problem, opt.grid)
-        self.scale = cs.scales(self.model, self.config.problem)
+        self.layout = tj.of_config(config)
+        self.nodes = nodes or config.optimiser.grid
+        self.scale = cs.scales(self.model, config.problem)
+        self.start = tj.straight_line(self.model, self.layout, config.problem)
         self.nfev = 0
+        ev = self._evaluation(self.start[None])
+        self.g_tol = self._rows(ev.inequalities, lambda k: cs.TOLERANCE[k] / self.scale[k])
+        self.h_tol = self._rows(ev.equalities, lambda k: cs.TOLERANCE[k] / self.scale[k])
+        self.nfev = 0
+
+    @staticmethod
+    def _rows(parts: dict, per_name) -> np.ndarray:
+        return np.concatenate([np.full(v.shape[-1], per_name(k)) for k, v in parts.items()])
+
+    def _evaluation(self, x: np.ndarray, derivatives: bool = False) -> cs.Evaluation:
+        p = self.config.problem
+        m = tj.motion(self.model, self.layout, p, x, self.nodes, derivatives)
+        with np.errstate(all="ignore"):
+            return cs.evaluate(self.model, p, self.layout.formulation, m)
+
+    def _normalised(self, parts: dict[str, np.ndarray]) -> np.ndarray:
+        return np.concatenate([v / self.scale[k] for k, v in parts.items()], axis=-1)
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J, g, h) for a batch x (P, D): g ≥ 0 and h = 0 normalised, non-finite → −BIG."""
         self.nfev += x.shape[0]
-        p = self.config.problem
-        q, dq, ddq = tj.motion(self.model, self.layout, p, x, self.config.optimiser.grid)
-        with np.errstate(all="ignore"):
-            ev = cs.evaluate(self.model, p, self.layout.formulation, self.t, q, dq, ddq)
-            g = np.concatenate([v / self.scale[k] for k, v in ev.inequalities.items()], axis=-1)
-            h = np.concatenate([v / self.scale[k] for k, v in ev.equalities.items()], axis=-1)
-        bad = ~(np.isfinite(ev.J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
+        ev = self._evaluation(x)
+        J, g, h = ev.J, self._normalised(ev.inequalities), self._normalised(ev.equalities)
+        bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
         g[bad], h[bad] = -_BIG, _BIG
-        J = np.where(bad, _BIG, ev.J)
-        return J, g, h
+        return np.where(bad, _BIG, J), g, h
+
+    def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exact (∂J, ∂g, ∂h) at one x (D,): (D,), (m_g, D), (m_h, D), normalised like `evaluate`."""
+        ev = self._evaluation(np.asarray(x, dtype=float), derivatives=True)
+        jac = ev.jacobians
+        return (ev.dJ, self._normalised({k: jac[k].T for k in ev.inequalities}).T,
+                self._normalised({k: jac[k].T for k in ev.equalities}).T)
 
     def penalty(self, x: np.ndarray, r: float) -> np.ndarray:
         J, g, h = self.evaluate(x)
         return J + r * (np.sum(np.minimum(g, 0.0) ** 2, -1) + np.sum(h**2, -1))
 
+    def violation(self, g: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Worst violation in tolerances (≤ 1: every grid constraint met), (P,)."""
+        return np.maximum(np.max(-g / self.g_tol, -1, initial=0.0),
+                          np.max(np.abs(h) / self.h_tol, -1, initial=0.0))
+
     @staticmethod
-    def violation(g: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Worst normalised violation, (P,)."""
+    def scaled_violation(g: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Worst violation in the solver's units (constraints.scales), (P,)."""
         return np.maximum(np.max(-g, -1, initial=0.0), np.max(np.abs(h), -1, initial=0.0))
 
 
-def _progress(stage: str, it: int, fun: float, J: float, viol: float) -> None:
-    print(f"  [{stage}] iteration {it:4d}  best F = {fun:11.3f}  J = {J:10.3f}  "
-          f"worst violation = {viol:.4g}", file=sys.stderr, flush=True)
+def _progress(stage: str, it: int, J: float, viol: float) -> None:
+    print(f"  [{stage}] iteration {it:4d}  J = {J:10.3f}  worst violation = {viol:.4g} "
+          "tolerances", file=sys.stderr, flush=True)
 
 
-def _global_search(obj: Objective, stage: Stage, x0: np.ndarray, rng: np.random.Generator):
-    """Level 1: scipy differential evolution, population `stage.population` (Latin hypercube)."""
-    D = obj.layout.size
-    hi = np.array([stage.rate_range if name.startswith("dq") else stage.knot_range
-                   for name in obj.layout.names])
-    lo = -hi
-    bounds = list(zip(lo, hi))
-    init = qmc.scale(qmc.LatinHypercube(d=D, rng=rng).random(stage.population), lo, hi)
-    if x0 is not None:
-        init[0] = np.clip(x0, lo, hi)
+class _StartPool:
+    """Distinct feasible-ish candidates seen by level 1: each the best J of its neighbourhood
+    (|Δx| ≤ `distinct` × the search box's half-width, in every coordinate)."""
+
+    def __init__(self, stage: Stage, half_width: np.ndarray):
+        self.stage, self.half_width = stage, half_width
+        self.x, self.J, self.viol = [], [], []
+
+    def offer(self, X: np.ndarray, J: np.ndarray, viol: np.ndarray) -> None:
+        for k in np.flatnonzero(viol <= self.stage.feasible_ish):
+            near = [i for i, x in enumerate(self.x)
+                    if np.max(np.abs(x - X[k]) / self.half_width) <= self.stage.distinct]
+            if not near:
+                self.x.append(X[k].copy()), self.J.append(J[k]), self.viol.append(viol[k])
+            elif J[k] < self.J[near[0]]:
+                self.x[near[0]], self.J[near[0]], self.viol[near[0]] = X[k].copy(), J[k], viol[k]
+
+    def best(self) -> list[int]:
+        return sorted(range(len(self.x)), key=lambda i: self.J[i])
+
+
+def _search_box(obj: Objective, stage: Stage, centre: np.ndarray) -> np.ndarray:
+    """Half-widths of level 1's box about `centre`: knots, q̇1(0), a free q(T)."""
+    names = obj.layout.names
+    return np.array([stage.rate_range if n.startswith("dq") else
+                     stage.boundary_range if n.endswith("(T)") else stage.knot_range
+                     for n in names])
+
+
+def _latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
+    """n points in [0, 1)^d, one in each of n equal slices of every axis (McKay et al. 1979)."""
+    return (np.argsort(rng.random((d, n)), axis=1).T + rng.random((n, d))) / n
+
+
+def _global_search(config: Config, stage: Stage, x0: np.ndarray, rng: np.random.Generator):
+    """Level 1: scipy's differential evolution on the penalty (coarse grid `stage.grid`), until
+    `stage.enough_starts` distinct feasible-ish candidates are held. → (starts, record parts)."""
+    obj = Objective(config, stage.grid)
+    centre = obj.start if x0 is None else np.asarray(x0, dtype=float)
+    half = _search_box(obj, stage, centre)
+    lo, hi = centre - half, centre + half
+    init = lo + (hi - lo) * _latin_hypercube(rng, stage.population, obj.layout.size)
+    init[0] = centre
+    pool = _StartPool(stage, half)
     generations = max(1, stage.max_evaluations // stage.population - 1)
     history = []
 
+    def penalty(X):
+        J, g, h = obj.evaluate(X.T)
+        pool.offer(X.T, J, obj.scaled_violation(g, h))
+        return J + stage.penalty * (np.sum(np.minimum(g, 0.0) ** 2, -1) + np.sum(h**2, -1))
+
     def callback(intermediate_result):
-        res = intermediate_result
-        history.append(res.fun)
+        history.append(intermediate_result.fun)
         it = len(history)
-        if it % 5 == 0 or it == 1:  # the best's J and violation, evaluated only to be shown
-            J, g, h = obj.evaluate(res.x[None])
-            _progress("differential_evolution generation", it, res.fun, J[0], obj.violation(g, h)[0])
+        if it % 10 == 0 or it == 1:
+            print(f"  [differential_evolution] generation {it:4d}  best F = "
+                  f"{intermediate_result.fun:11.3f}  distinct feasible-ish starts {len(pool.x)}",
+                  file=sys.stderr, flush=True)
         stalled = it > stage.stall_generations and \
-            history[-stage.stall_generations - 1] - res.fun <= 1e-6 * abs(res.fun)
-        return stalled
+            history[-stage.stall_generations - 1] - intermediate_result.fun <= \
+            1e-6 * abs(intermediate_result.fun)
+        return stalled or len(pool.x) >= stage.enough_starts
 
     res = optimize.differential_evolution(
-        lambda X: obj.penalty(X.T, stage.penalty), bounds, init=init, maxiter=generations,
+        penalty, list(zip(lo, hi)), init=init, maxiter=generations,
         recombination=stage.recombination, mutation=stage.mutation, tol=0.0, atol=0.0,
         polish=False, vectorized=True, updating="deferred", rng=rng, callback=callback)
-    order = np.argsort(res.population_energies)
-    return res.population[order], res.nit
-
-
-def _central_jacobian(obj: Objective, x: np.ndarray):
-    """(J, g, h) at x and their Jacobians from one batched evaluation of 2D + 1 points."""
-    D = x.size
-    X = np.concatenate([x[None], x + _FD_STEP * np.eye(D), x - _FD_STEP * np.eye(D)])
-    J, g, h = obj.evaluate(X)
-    d = lambda a: ((a[1:D + 1] - a[D + 1:]) / (2 * _FD_STEP)).T  # noqa: E731
-    return (J[0], g[0], h[0]), (d(J[:, None])[0], d(g), d(h))
+    order = pool.best()
+    starts = [pool.x[i] for i in order]
+    origins = [f"level 1 candidate (J = {pool.J[i]:.1f}, scaled violation {pool.viol[i]:.3g})"
+               for i in order]
+    for k in np.argsort(res.population_energies):  # too few: distinct best of the population
+        if len(starts) >= stage.enough_starts:
+            break
+        x = res.population[k]
+        if all(np.max(np.abs(x - s) / half) > stage.distinct for s in starts):
+            starts.append(x)
+            origins.append(f"level 1 population rank {k + 1} (penalty "
+                           f"{res.population_energies[k]:.4g}, not feasible-ish)")
+    reason = ("enough distinct feasible-ish starts" if len(pool.x) >= stage.enough_starts
+              else "stalled or out of evaluations")
+    contribution = {"grid": obj.nodes, "generations": int(res.nit),
+                    "feasible_ish_starts": len(pool.x), "stopped": reason,
+                    "best_penalty": float(res.fun)}
+    return starts, origins, int(res.nit), obj.nfev, contribution
 
 
 class _Cache:
-    """Evaluate once per x for the solver's separate fun/jac/constraint calls."""
+    """Values and Jacobians once per x for the solver's separate fun/jac/constraint calls."""
 
     def __init__(self, obj: Objective):
-        self.obj, self.x, self.values = obj, None, None
+        self.obj = obj
+        self.x_value = self.x_jac = None
 
-    def __call__(self, x):
-        if self.x is None or not np.array_equal(x, self.x):
-            self.x, self.values = np.array(x), _central_jacobian(self.obj, np.asarray(x, float))
-        return self.values
+    def values(self, x):
+        if self.x_value is None or not np.array_equal(x, self.x_value):
+            J, g, h = self.obj.evaluate(np.asarray(x, float)[None])
+            self.x_value, self.v = np.array(x), (J[0], g[0], h[0])
+        return self.v
+
+    def jacobians(self, x):
+        if self.x_jac is None or not np.array_equal(x, self.x_jac):
+            self.x_jac, self.j = np.array(x), self.obj.jacobians(x)
+        return self.j
 
 
 def _local_solve(obj: Objective, stage: Stage, x0: np.ndarray):
-    """Level 2: constrained gradient-based solve; cost scaled by its starting value."""
+    """Level 2: constrained gradient-based solve with exact Jacobians; cost scaled by J(x0)."""
     cache = _Cache(obj)
-    J0 = max(float(obj.evaluate(x0[None])[0][0]), 1.0)
-    fun = lambda x: cache(x)[0][0] / J0  # noqa: E731
-    jac = lambda x: cache(x)[1][0] / J0  # noqa: E731
-    g, gjac = (lambda x: cache(x)[0][1]), (lambda x: cache(x)[1][1])
-    h, hjac = (lambda x: cache(x)[0][2]), (lambda x: cache(x)[1][2])
-    it = [0]
-
-    def callback(*args):
-        it[0] += 1
-        (J, gv, hv) = cache(cache.x)[0]
-        if it[0] % 10 == 0 or it[0] == 1:
-            _progress(stage.method, it[0], J, J, obj.violation(gv[None], hv[None])[0])
-
-    if stage.method == "slsqp":
-        res = optimize.minimize(
-            fun, x0, jac=jac, method="SLSQP", callback=callback,
-            constraints=[{"type": "ineq", "fun": g, "jac": gjac},
-                         {"type": "eq", "fun": h, "jac": hjac}],
-            options={"maxiter": stage.maxiter, "ftol": stage.tol * 1e-3})
-    else:
-        flat = lambda x, v: np.zeros((x.size, x.size))  # noqa: E731  constraint curvature ignored
-        res = optimize.minimize(
-            fun, x0, jac=jac, method="trust-constr", callback=callback,
-            hess=optimize.BFGS(),
-            constraints=[optimize.NonlinearConstraint(g, 0.0, np.inf, jac=gjac, hess=flat),
-                         optimize.NonlinearConstraint(h, 0.0, 0.0, jac=hjac, hess=flat)],
-            options={"maxiter": stage.maxiter, "gtol": 1e-8, "barrier_tol": 1e-8,
-                     "xtol": 1e-10, "verbose": 0})
+    J0 = max(float(cache.values(x0)[0]), 1.0)
+    res = _solve(cache, stage, np.asarray(x0, dtype=float), J0)
     return res.x, int(res.nit), res.message
 
 
-def _best_local(obj: Objective, stage: Stage, starts: np.ndarray):
-    """Level 2 from each start (level 1's best candidates); the best feasible result wins."""
-    best = None
-    for k, x0 in enumerate(starts):
-        x, nit, message = _local_solve(obj, stage, x0)
-        J, g, h = obj.evaluate(x[None])
-        viol = float(obj.violation(g, h)[0])
-        print(f"  [{stage.method}] start {k + 1}/{len(starts)}: J = {J[0]:.3f}, "
-              f"worst violation = {viol:.3g}, {nit} iterations", file=sys.stderr, flush=True)
-        key = (viol > stage.tol, float(J[0]) if viol <= stage.tol else viol)
+def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float):
+    """One SLSQP or trust-constr solve."""
+    fun, jac = (lambda x: cache.values(x)[0] / J0), (lambda x: cache.jacobians(x)[0] / J0)
+    g, gjac = (lambda x: cache.values(x)[1]), (lambda x: cache.jacobians(x)[1])
+    h, hjac = (lambda x: cache.values(x)[2]), (lambda x: cache.jacobians(x)[2])
+    if stage.method == "slsqp":
+        return optimize.minimize(
+            fun, x0, jac=jac, method="SLSQP",
+            constraints=[{"type": "ineq", "fun": g, "jac": gjac},
+                         {"type": "eq", "fun": h, "jac": hjac}],
+            options={"maxiter": stage.maxiter, "ftol": stage.tol * 1e-3})
+    flat = lambda x, v: np.zeros((x.size, x.size))  # noqa: E731  constraint curvature ignored
+    return optimize.minimize(
+        fun, x0, jac=jac, method="trust-constr", hess=optimize.BFGS(),
+        constraints=[optimize.NonlinearConstraint(g, 0.0, np.inf, jac=gjac, hess=flat),
+                     optimize.NonlinearConstraint(h, 0.0, 0.0, jac=hjac, hess=flat)],
+        options={"maxiter": stage.maxiter, "gtol": 1e-8, "barrier_tol": 1e-8, "xtol": 1e-10,
+                 "verbose": 0})
+
+
+def _best_local(obj: Objective, stage: Stage, starts, origins):
+    """Level 2 from each start; the best feasible result wins (else the least violating)."""
+    best, fates = None, []
+    for k, (x0, origin) in enumerate(zip(starts, origins)):
+        t0 = time.perf_counter()
+        J_start, g, h = obj.evaluate(np.asarray(x0, float)[None])
+        x, nit, message = _local_solve(obj, stage, np.asarray(x0, float))
+        J, g2, h2 = obj.evaluate(x[None])
+        viol = float(obj.violation(g2, h2)[0])
+        fates.append({"start": origin, "J_start": float(J_start[0]),
+                      "violation_start": float(obj.violation(g, h)[0]), "J": float(J[0]),
+                      "violation": viol, "iterations": nit,
+                      "wall_time": time.perf_counter() - t0})
+        print(f"  [{stage.method}] start {k + 1}/{len(starts)} ({origin}): J = {J[0]:.3f}, "
+              f"worst violation = {viol:.3g} tolerances, {nit} iterations",
+              file=sys.stderr, flush=True)
+        key = (viol > 1.0, float(J[0]) if viol <= 1.0 else viol)
         if best is None or key < best[0]:
-            best = (key, x, nit, message)
-    return best[1:]
+            best = (key, x, nit, message, k)
+    _, x, nit, message, k = best
+    return x, nit, message, {"starts": fates, "winner": k + 1}
 
 
 def optimise(config: Config, x0: np.ndarray | None = None) -> OptimiseResult:
     """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
-    `x0`, if given, starts the first stage (a member of level 1's population, or level 2's start)."""
-    obj = Objective(config)
+    `x0`, if given (a neighbour's solution in this layout), centres level 1's search and is its
+    first member, or is level 2's start. Raises ConfigError for a fixed boundary that is not one
+    periodic step."""
+    bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
-    x, records, start = x0, [], time.perf_counter()
-    ranked = None if x0 is None else np.asarray(x0, dtype=float)[None]
+    lay = tj.of_config(config)
+    records, start = [], time.perf_counter()
+    starts = None if x0 is None else [np.asarray(x0, dtype=float)]
+    origins = None if x0 is None else ["given x0"]
+    x = x0
+    final = None
     for i, stage in enumerate(config.optimiser.stages):
         print(f"stage {i + 1}/{len(config.optimiser.stages)}: {stage.method} "
-              f"({obj.layout.size} variables, {obj.layout.formulation} formulation)",
-              file=sys.stderr, flush=True)
-        t0, nfev0 = time.perf_counter(), obj.nfev
+              f"({lay.size} variables, {lay.formulation} formulation, {config.problem.boundary} "
+              "boundary)", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
         if stage.method == "differential_evolution":
-            ranked, nit = _global_search(obj, stage, x, rng)
-            x, message = ranked[0], "population search finished"
+            starts, origins, nit, nfev, contribution = _global_search(config, stage, x, rng)
+            x, message = starts[0], "population search finished"
+            final = Objective(config)
         else:
-            starts = [np.zeros(obj.layout.size)] if ranked is None else ranked[:stage.starts]
-            x, nit, message = _best_local(obj, stage, starts)
-            ranked = x[None]
-        J, g, h = obj.evaluate(x[None])
-        viol = float(obj.violation(g, h)[0])
-        records.append(StageRecord(stage.method, obj.nfev - nfev0, nit, float(J[0]), viol,
-                                   viol <= stage.tol, str(message), time.perf_counter() - t0))
-        _progress(stage.method, nit, float(J[0]), float(J[0]), viol)
+            final = Objective(config)
+            if starts is None:
+                starts, origins = [final.start], ["straight line"]
+            x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
+                                                        origins[:stage.starts])
+            nfev = final.nfev
+            starts, origins = [x], [f"stage {i + 1}"]
+        J, g, h = final.evaluate(np.asarray(x, float)[None])
+        viol = float(final.violation(g, h)[0])
+        records.append(StageRecord(stage.method, nfev, nit, float(J[0]), viol, viol <= 1.0,
+                                   str(message), time.perf_counter() - t0, contribution))
+        _progress(stage.method, nit, float(J[0]), viol)
     last = records[-1]
-    return OptimiseResult(x=x, J=last.J, max_violation=last.max_violation,
+    return OptimiseResult(x=np.asarray(x, float), J=last.J, max_violation=last.max_violation,
                           stages=tuple(records), wall_time=time.perf_counter() - start)
+
+
+def refine(config: Config, x0: np.ndarray) -> OptimiseResult:
+    """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout):
+    the config's last gradient-based stage, from that one start."""
+    local = [s for s in config.optimiser.stages if s.method != "differential_evolution"]
+    stage = dataclasses.replace(local[-1], starts=1)
+    one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
+                                                                    stages=(stage,)))
+    return optimise(one, x0)

@@ -12,6 +12,7 @@ import platform
 
 import numpy as np
 
+from mjgait import boundary as bd
 from mjgait import config as cfg
 from mjgait import constraints as cs
 from mjgait import impact as im
@@ -30,10 +31,23 @@ def zero_dynamics_residual(model: md.Model, gait: Gait) -> np.ndarray:
 
 
 def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, dict]:
-    """Worst value of every constraint on the dense gait (physical units)."""
-    ev = cs.evaluate(model, problem, formulation, gait.t, gait.q, gait.dq, gait.ddq)
-    return cs.report(model, problem, ev, gait.q, gait.dq, gait.ddq,
-                     zero_dynamics_residual(model, gait))
+    """Worst value of every constraint on the dense gait (physical units, own tolerances); a
+    free boundary is the gait's own q(T)."""
+    q_end = np.array(problem.q_final if problem.boundary == "fixed" else gait.q[-1], dtype=float)
+    m = tj.Motion(gait.t, gait.q, gait.dq, gait.ddq, q_end)
+    ev = cs.evaluate(model, problem, formulation, m)
+    return cs.report(model, problem, ev, m, zero_dynamics_residual(model, gait))
+
+
+def found_boundary(model: md.Model, problem, gait: Gait) -> dict:
+    """The boundary the gait walks: q(0), q(T), the swing foot's touchdown velocity, and whether
+    it is one periodic step (boundary.periodicity_error, the check a fixed config gets)."""
+    error = bd.periodicity_error(model, gait.q[0], gait.q[-1], problem.step_length,
+                                 names=("boundary.q_initial", "boundary.q_final"))
+    return {"mode": problem.boundary, "q_initial": gait.q[0].tolist(),
+            "q_final": gait.q[-1].tolist(),
+            "touchdown_velocity": md.swing_foot(model, gait.q[-1], gait.dq[-1])[1].tolist(),
+            "periodic": error is None, "periodicity_error": error}
 
 
 def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
@@ -56,7 +70,7 @@ def versions() -> dict[str, str]:
 
 def record(config: cfg.Config, result: OptimiseResult, gait: Gait, model: md.Model) -> dict:
     """Everything gait.yaml holds: config, solution, constraint values, solver records."""
-    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
+    lay = tj.of_config(config)
     alpha = tj.coefficients(lay, config.problem, result.x)
     worst = check(model, config.problem, lay.formulation, gait)
     J_dense = float(cs.cost(gait.t, gait.tau))
@@ -70,8 +84,13 @@ def record(config: cfg.Config, result: OptimiseResult, gait: Gait, model: md.Mod
         "decision": {name: float(v) for name, v in zip(lay.names, result.x)},
         "coefficients": {f"q{k + 1}": a.tolist() for k, a in zip(lay.polynomial_joints, alpha)},
         "coefficients_note": "q_k(t) = Σ_i α_i tⁱ, t in s; q1 of `exact` is integrated",
+        "boundary": found_boundary(model, config.problem, gait),
         "constraints": worst,
+        "tolerances": cs.judge(worst),
+        "feasible": cs.feasible(worst),
         "max_violation": max(v["violation"] for v in worst.values()),
+        "max_violation_note": "the largest violation in its own unit; `feasible` judges each "
+                              "constraint against its own tolerance",
         "fixed_point": fixed_point(model, gait),
         "stages": [dataclasses.asdict(s) for s in result.stages],
         "wall_time": result.wall_time,

@@ -8,6 +8,7 @@ import sys
 import pytest
 import yaml
 
+from mjgait import boundary as bd
 from mjgait import config as cfg
 
 
@@ -56,7 +57,11 @@ _DELETE = object()
     ("optimiser.formulation", "magic", "optimiser.formulation = 'magic'"),
     ("optimiser.stages.0.method", "ga", "optimiser.stages[0].method = 'ga'"),
     ("simulation.timestep", 0.01, "simulation.timestep = 0.01: must be ≤ 0.001 s"),
-    ("problem.q_initial.0", -0.3, "problem.q_initial"),  # swing foot off the ground
+    ("problem.boundary", "loose", "problem.boundary = 'loose': must be one of"),
+    ("problem.q_final", _DELETE, "problem.q_final: missing key (needed with boundary: fixed)"),
+    ("problem.q_initial", [0.1, 0.2], "problem.q_initial = [0.1, 0.2]: needs 5 angles"),
+    ("problem.touchdown_vx_max", -1.0, "problem.touchdown_vx_max = -1.0: must be positive"),
+    ("optimiser.stages.0.grid", 5, "optimiser.stages[0].grid = 5: must be ≥ 11 nodes"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     with pytest.raises(cfg.ConfigError) as err:
@@ -64,16 +69,53 @@ def test_bad_values_name_the_key(path, value, message):
     assert message in str(err.value)
 
 
+def _physics_check(data: dict) -> None:
+    config = cfg.from_dict(data)  # the data is fine; the physics is checked where it is used
+    bd.check(config.robot, config.problem)
+
+
 def test_trunk_not_periodic_is_reported():
     data = _edit("problem.q_final.2", 0.0936)  # trunk leans 0.1 rad further back at T...
     data["problem"]["q_final"][3] = 0.5499  # ...the swing femur unchanged: feet stay put
-    with pytest.raises(cfg.ConfigError, match="not periodic, relabel"):
-        cfg.from_dict(data)
+    with pytest.raises(cfg.ConfigError, match="problem.q_final = .*not periodic, relabel"):
+        _physics_check(data)
 
 
 def test_swing_foot_off_the_ground_is_reported():
-    with pytest.raises(cfg.ConfigError, match="off the ground"):
-        cfg.from_dict(_edit("problem.q_initial.1", 0.5))
+    for key, value in (("problem.q_initial.1", 0.5), ("problem.q_initial.0", -0.3)):
+        with pytest.raises(cfg.ConfigError, match="problem.q_initial = .*off the ground"):
+            _physics_check(_edit(key, value))
+
+
+def test_a_free_boundary_needs_no_table4_and_is_not_checked_as_one():
+    data = _edit("problem.boundary", "free")
+    del data["problem"]["q_initial"], data["problem"]["q_final"]
+    config = cfg.from_dict(data)
+    assert config.problem.q_initial is None and config.problem.q_final is None
+    bd.check(config.robot, config.problem)  # nothing to check before the optimiser finds it
+    assert cfg.from_dict(cfg.to_dict(config)) == config
+    guess_with_wrong_trunk = _edit("problem.boundary", "free")
+    guess_with_wrong_trunk["problem"]["q_final"][2] = 0.3  # a guess need not be a step
+    bd.check(cfg.from_dict(guess_with_wrong_trunk).robot,
+             cfg.from_dict(guess_with_wrong_trunk).problem)
+
+
+def test_config_does_not_import_the_physics():
+    code = ("import sys, mjgait.config; bad = [m for m in ('mjgait.boundary', 'mjgait.impact', "
+            "'mjgait.model', 'mjgait.trajectory') if m in sys.modules]; print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_cli_not_periodic_is_one_line_and_exit_2(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(_edit("problem.q_initial.1", 0.5), allow_unicode=True))
+    out = subprocess.run([sys.executable, "-m", "mjgait.cli", "optimise", str(bad), "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mjgait: error: problem.q_initial = ")
+    assert "off the ground" in lines[0] and not (tmp_path / "run").exists()
 
 
 def test_cli_bad_config_is_one_line_and_exit_2(tmp_path):

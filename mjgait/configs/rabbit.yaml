@@ -10,6 +10,7 @@ robot:
 problem:
   step_length: 0.5                   # m (Table 3)
   speed: 1.0                         # m/s → step time 0.5 s
+  boundary: fixed                    # fixed: q(0), q(T) below; free: q(T) found (those a guess)
   q_initial: [-0.1681, 0.3073, -0.6499, 0.0064, 0.3073]   # rad, Table 4 at t = 0
   q_final: [0.4754, 0.3073, -0.0064, 0.6499, 0.3073]      # rad, Table 4 at t = T
   tau_max: 150.0                     # N·m
@@ -19,25 +20,32 @@ problem:
   knee_max: 1.5                      # rad; the paper gives none
   clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
   zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
+  touchdown_vx_max: null             # m/s; |ẋ| of the swing foot at T ≤ it (null: no bound)
+  touchdown_vy_min: null             # m/s; ẏ of the swing foot at T ≥ it (null: no bound)
 optimiser:
   formulation: exact                 # exact: q1 from the zero dynamics; paper: all polynomial
   degree: 4
   grid: 51                           # time nodes for the constraints and the cost
   seed: 0
   stages:
-    - method: differential_evolution # level 1: global search on F(x, r), Table 2
-      population: 300
+    - method: differential_evolution # level 1: global search on F(x, r), Table 2's operators
+      population: 30                 # (Table 2: 300) a coarse search that only hands starts on
+      grid: 21                       # time nodes of level 1's coarse grid
       knot_range: 0.8                # rad: box of the knot deviations (replaces [-12, 12] on α)
       rate_range: 5.0                # rad/s: box of q̇1(0)
+      boundary_range: 0.3            # rad: box of a free q(T) about its guess
       recombination: 0.8             # Table 2's crossover fraction
       mutation: [0.5, 1.0]
-      stall_generations: 50
-      max_evaluations: 10401
+      stall_generations: 20
+      max_evaluations: 1500
       penalty: 10000.0
-    - method: slsqp                  # level 2: gradient-based, constraints as constraints
-      tol: 0.01
+      feasible_ish: 1.0              # a start: worst violation ≤ 1 solver unit (constraints.scales)
+      distinct: 0.1                  # starts differ by > 10 % of the box in some coordinate
+      enough_starts: 2               # stop once this many distinct feasible-ish starts exist
+    - method: slsqp                  # level 2: gradient-based, exact Jacobians
+      tol: 0.01                      # ftol = tol·1e-3 on J/J(x0)
       maxiter: 200
-      starts: 4                      # from level 1's 4 best candidates
+      starts: 2                      # from level 1's 2 starts
 simulation:
   timestep: 0.0005                   # s
   steps: 20
