@@ -230,3 +230,13 @@ def test_table4_is_a_step_on_the_ground(rabbit):
     assert np.allclose(end, [p.step_length, 0], atol=1e-3), f"swing foot at t = T: {end}"
     gap = relabel(np.array(p.q_final)) - p.q_initial
     assert np.abs(gap).max() < 1e-3, f"relabel(q_final) − q_initial = {gap}"
+
+
+def test_symmetric_stance_is_table4_with_its_knees_and_trunk(rabbit):
+    from mjgait.boundary import symmetric_stance
+
+    model = md.build(rabbit.robot)
+    q = symmetric_stance(model, 0.5, knee=0.3073, trunk=0.1745)
+    assert np.allclose(q, rabbit.problem.q_final, atol=1e-4), q
+    other = symmetric_stance(model, 0.35)
+    assert np.allclose(md.points(model, other)[SWING_FOOT], [0.35, 0.0], atol=1e-12)

@@ -14,11 +14,16 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjgait import boundary as bd
+from mjgait import constraints as cs
 from mjgait import gait as gt
 from mjgait import mjcf
 from mjgait import model as md
 from mjgait import optimise as op
+from mjgait import solution
 from mjgait import trajectory as tj
+from mjgait.config import load
+from mjgait.impact import relabel
 
 J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same problem (issue 2)
 _S = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])  # pinned qpos = S q (mjcf.pinned_xml)
@@ -116,3 +121,55 @@ def test_same_seed_same_gait(rabbit):
     other = op.optimise(dataclasses.replace(small, optimiser=dataclasses.replace(
         small.optimiser, seed=8)))
     assert not np.array_equal(a.x, other.x), "the seed must matter"
+
+
+J_STAR_FREE = 1033.3  # N²·m²·s, free-trajectory collocation with a free boundary (issue 9)
+
+
+def _level2_only(config, degree):
+    stage = dataclasses.replace(config.optimiser.stages[-1], starts=1)
+    return dataclasses.replace(config, optimiser=dataclasses.replace(
+        config.optimiser, degree=degree, stages=(stage,)))
+
+
+def _solve_and_check(config):
+    result = op.optimise(config)
+    model = md.build(config.robot)
+    gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+    worst = solution.check(model, config.problem, config.optimiser.formulation, gait)
+    return result, gait, worst, solution.found_boundary(model, config.problem, gait)
+
+
+def test_free_boundary_reaches_the_free_trajectory_optimum():
+    config = _level2_only(load("rabbit-free"), 6)
+    result, gait, worst, found = _solve_and_check(config)
+    J = float(cs.cost(gait.t, gait.tau))
+    assert cs.feasible(worst), {k: v for k, v in cs.judge(worst).items() if not v["met"]}
+    assert found["periodic"], found["periodicity_error"]
+    assert 0.999 * J_STAR_FREE <= J <= 1.02 * J_STAR_FREE, f"J = {J:.1f}"
+    assert abs(J - result.J) < 1e-3 * J
+
+
+def test_free_boundary_of_another_geometry_is_one_step():
+    config = _level2_only(load("tall-biped"), 4)
+    _, gait, worst, found = _solve_and_check(config)
+    model = md.build(config.robot)
+    assert cs.feasible(worst), {k: v for k, v in cs.judge(worst).items() if not v["met"]}
+    feet = md.points(model, gait.q[[0, -1]])[:, md.POINTS.index("swing_foot")]
+    L = config.problem.step_length
+    assert np.allclose(feet, [[-L, 0.0], [L, 0.0]], atol=1e-4), feet
+    assert np.allclose(relabel(gait.q[-1]), gait.q[0], atol=1e-4)
+    assert found["periodic"]
+    guess = bd.symmetric_stance(model, L)
+    assert np.abs(gait.q[-1] - guess).max() > 0.05, "the boundary was found, not kept"
+
+
+def test_levels_report_their_contribution(rabbit):
+    result = op.optimise(rabbit)
+    level1, level2 = result.stages
+    assert level1.contribution["grid"] == rabbit.optimiser.stages[0].grid
+    fates = level2.contribution["starts"]
+    assert len(fates) == rabbit.optimiser.stages[1].starts
+    winner = fates[level2.contribution["winner"] - 1]
+    assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
+    assert abs(result.J - 1923.05) < 0.01

@@ -1,0 +1,64 @@
+# RABBIT of the paper's Table 1 with a free boundary: q(T) is found, not taken from Table 4.
+# Copy with `mjgait config rabbit-free`.
+name: rabbit-free
+robot:
+  gravity: 9.81                      # m/s²
+  # mass kg, inertia kg·m² about the centre of mass, length m,
+  # com m: from the knee (tibia), from the hip (femur, trunk) — Table 1
+  tibia: {mass: 3.2, inertia: 0.93, length: 0.4, com: 0.128}
+  femur: {mass: 6.8, inertia: 1.08, length: 0.4, com: 0.163}
+  trunk: {mass: 20.0, inertia: 2.22, length: 0.625, com: 0.2}
+problem:
+  step_length: 0.5                   # m (Table 3)
+  speed: 1.0                         # m/s → step time 0.5 s
+  boundary: free                     # q(T) found: swing foot at (step_length, 0), q(0) = R q(T)
+  tau_max: 150.0                     # N·m
+  dq_max: 5.0                        # rad/s
+  mu: 0.7                            # floor friction (Table 3)
+  friction_margin: 0.1               # optimiser cone mu·(1 − margin) = 0.63
+  knee_max: 1.5                      # rad; the paper gives none
+  clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
+  zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
+  touchdown_vx_max: null             # m/s; |ẋ| of the swing foot at T ≤ it (null: no bound)
+  touchdown_vy_min: null             # m/s; ẏ of the swing foot at T ≥ it (null: no bound)
+  trunk_lean_max: 1.5708             # rad: the head stays above the hip (else the trunk hangs)
+optimiser:
+  formulation: exact                 # exact: q1 from the zero dynamics; paper: all polynomial
+  degree: 6                          # degree 4: J 4 % higher
+  grid: 51                           # time nodes for the constraints and the cost
+  seed: 0
+  stages:
+    - method: differential_evolution # level 1: global search on F(x, r), Table 2's operators
+      population: 30                 # (Table 2: 300) a coarse search that only hands starts on
+      grid: 21                       # time nodes of level 1's coarse grid
+      knot_range: 0.8                # rad: box of the knot deviations (replaces [-12, 12] on α)
+      rate_range: 5.0                # rad/s: box of q̇1(0)
+      boundary_range: 0.3            # rad: box of a free q(T) about its guess
+      recombination: 0.8             # Table 2's crossover fraction
+      mutation: [0.5, 1.0]
+      stall_generations: 20
+      max_evaluations: 1500
+      penalty: 10000.0
+      feasible_ish: 1.0              # a start: worst violation ≤ 1 solver unit (constraints.scales)
+      distinct: 0.1                  # starts differ by > 10 % of the box in some coordinate
+      enough_starts: 2               # stop once this many distinct feasible-ish starts exist
+    - method: slsqp                  # level 2: gradient-based, exact Jacobians
+      tol: 0.01                      # ftol = tol·1e-3 on J/J(x0)
+      maxiter: 200
+      starts: 2                      # from level 1's 2 starts
+simulation:
+  timestep: 0.0005                   # s
+  steps: 20
+  clock: phase                       # phase: hip over the stance foot; time: since heel strike
+  kp: 625.0                          # 1/s²: ω = 25 rad/s
+  kd: 25.0                           # 1/s: damping ratio 0.5
+  perturb: 0.1                       # +10 % on the initial joint rates for --perturb
+  foot_radius: 0.002                 # m
+  impratio: 10.0
+  solref: [0.002, 1.0]
+  log_every: 0.002                   # s
+  max_step_error: 0.1                # rad and rad/s, mean of the last 5 steps
+  max_friction_ratio: 0.95           # of mu
+  max_slip: 0.001                    # m per step
+  max_swing_load: 0.0                # N once the swing foot has lifted: no scuffing
+  min_hip_height: 0.4                # m
