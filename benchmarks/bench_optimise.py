@@ -1,40 +1,111 @@
-"""Optimiser and dynamics throughput: `python benchmarks/bench_optimise.py [CONFIG]`.
+"""Optimiser speed and results: `python benchmarks/bench_optimise.py [REPEATS]`.
 
-Prints the default optimisation's wall time, function evaluations per stage, J and the worst
-constraint values, then batched M, C, G evaluations per second.
-Targets (issue 2, 2-core machine): optimise < 10 s; batched M, C, G ≥ 10⁶ states/s.
+Prints (medians of REPEATS runs, the machine being shared):
+- the whole `mjgait optimise` process for the default config (target ≤ 1.2 s), and which heavy
+  modules its import pulls in (none of mujoco, rerun, matplotlib);
+- level 2 alone from the straight line (target ≤ 0.15 s), beside the same solve with the central
+  differences it used before (2D + 1 evaluations a Jacobian): their ratio is load-independent;
+- J of the paper's problem (fixed Table 4 boundary, degree 4: 1923.05) and of the free boundary at
+  degrees 4 and 6 (target ≤ 1.02 × J* = 1.02 × 1033.3), each with its dense constraint check;
+- batched M, C, G evaluations per second (target ≥ 10⁶).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
 from mjgait import config as cfg
+from mjgait import constraints as cs
 from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import optimise as op
 from mjgait import solution
 from mjgait import trajectory as tj
 
+J_STAR_FREE = 1033.3  # N²·m²·s, issue 9's free-trajectory reference (L = 0.5 m, 1.0 m/s)
+_FD_STEP = 1e-6
 
-def bench_optimise(config: cfg.Config) -> None:
-    start = time.perf_counter()
-    result = op.optimise(config)
-    wall = time.perf_counter() - start
+
+def _median_time(f, repeats: int) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = f()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), out
+
+
+def bench_process(repeats: int) -> None:
+    def run():
+        with tempfile.TemporaryDirectory() as tmp:
+            subprocess.run([sys.executable, "-m", "mjgait.cli", "optimise", "--out",
+                            str(Path(tmp) / "run")], check=True, capture_output=True)
+
+    wall, _ = _median_time(run, repeats)
+    code = ("import sys; from mjgait import cli, gait, model, optimise, solution, trajectory; "
+            "print([m for m in ('mujoco', 'rerun', 'matplotlib') if m in sys.modules])")
+    heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True).stdout.strip()
+    start_up, _ = _median_time(lambda: subprocess.run(
+        [sys.executable, "-c", "from mjgait import cli, gait, optimise, solution"], check=True),
+        repeats)
+    print(f"whole `mjgait optimise` process (default config): {wall:.2f} s median of {repeats} "
+          f"(target ≤ 1.2 s); of it imports {start_up:.2f} s; heavy modules imported: {heavy}")
+
+
+def _central_jacobians(obj: op.Objective, x: np.ndarray):
+    """The former gradients: one batched evaluation of 2D + 1 points (the baseline)."""
+    D = x.size
+    J, g, h = obj.evaluate(np.concatenate([x + _FD_STEP * np.eye(D), x - _FD_STEP * np.eye(D)]))
+    d = lambda a: ((a[:D] - a[D:]) / (2 * _FD_STEP)).T  # noqa: E731
+    return d(J[:, None])[0], d(g), d(h)
+
+
+def bench_level2(config: cfg.Config, repeats: int) -> None:
+    stage = dataclasses.replace(config.optimiser.stages[-1], starts=1)
+    alone = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
+                                                                      stages=(stage,)))
+    exact, result = _median_time(lambda: op.optimise(alone), repeats)
+    original = op.Objective.jacobians
+    op.Objective.jacobians = _central_jacobians
+    try:
+        central, baseline = _median_time(lambda: op.optimise(alone), repeats)
+    finally:
+        op.Objective.jacobians = original
+    print(f"level 2 alone from the straight line: {exact:.3f} s (target ≤ 0.15 s), "
+          f"{result.stages[0].nit} iterations, J = {result.J:.2f}; with central differences "
+          f"{central:.3f} s, {baseline.stages[0].nit} iterations, J = {baseline.J:.2f} "
+          f"(exact / central = {exact / central:.2f})")
+
+
+def _dense(config: cfg.Config, result: op.OptimiseResult) -> tuple[float, bool, str]:
     model = md.build(config.robot)
-    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
-    gait = gt.from_solution(model, lay, config.problem, result.x)
-    worst = solution.check(model, config.problem, lay.formulation, gait)
-    print(f"optimise {config.name}: {wall:.2f} s wall (target < 10 s)")
-    for s in result.stages:
-        print(f"  {s.method:24s} nfev {s.nfev:6d}  iterations {s.nit:4d}  "
-              f"J {s.J:10.3f}  worst violation {s.max_violation:.3g}  {s.wall_time:.2f} s")
-    print(f"  J (dense gait) = {float(np.trapezoid(np.sum(gait.tau**2, 1), gait.t)):.3f} N²·m²·s")
-    for name, c in worst.items():
-        print(f"  {name:24s} {c['value']:12.5g} {c['unit']:6s} violation {c['violation']:.3g}")
+    gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+    worst = solution.check(model, config.problem, config.optimiser.formulation, gait)
+    unmet = [k for k, v in cs.judge(worst).items() if not v["met"]]
+    return float(cs.cost(gait.t, gait.tau)), not unmet, ", ".join(unmet) or "none"
+
+
+def bench_results() -> None:
+    for name, degree, reference in (("rabbit", 4, None), ("rabbit-free", 4, J_STAR_FREE),
+                                    ("rabbit-free", 6, J_STAR_FREE)):
+        config = cfg.load(name)
+        config = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
+                                                                           degree=degree))
+        result = op.optimise(config)
+        J, met, unmet = _dense(config, result)
+        ratio = f" = {J / reference:.4f} J*" if reference else ""
+        stages = ", ".join(f"{s.method} {s.wall_time:.2f} s" for s in result.stages)
+        print(f"{name} ({config.problem.boundary} boundary) degree {degree}: J = {J:.2f}{ratio}; "
+              f"every constraint met on the dense gait: {met} (unmet: {unmet}); {stages}")
 
 
 def bench_dynamics(config: cfg.Config, batch: int = 100_000, repeats: int = 5) -> None:
@@ -50,13 +121,12 @@ def bench_dynamics(config: cfg.Config, batch: int = 100_000, repeats: int = 5) -
         best = min(best, time.perf_counter() - start)
     print(f"batched M, C, G: {batch / best:,.0f} states/s (batch {batch}, best of {repeats}; "
           "target ≥ 1,000,000)")
-    start = time.perf_counter()
-    md.mass_matrix(model, q)
-    md.bias(model, q, dq)
-    print(f"batched M and C q̇ + G: {batch / (time.perf_counter() - start):,.0f} states/s")
 
 
 if __name__ == "__main__":
-    config = cfg.load(sys.argv[1] if len(sys.argv) > 1 else "rabbit")
-    bench_optimise(config)
-    bench_dynamics(config)
+    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    default = cfg.load("rabbit")
+    bench_process(repeats)
+    bench_level2(default, repeats)
+    bench_results()
+    bench_dynamics(default)

@@ -1,10 +1,10 @@
-"""How close is the polynomial gait to the free-trajectory optimum? `python benchmarks/degree_sweep.py`
+"""How close is the polynomial gait to the free-trajectory optimum? `python benchmarks/degree_sweep.py [CONFIG]`
 
 Solves the default problem at degree 4 (both levels), then raises the degree step by step, each
 solve (level 2 only) warm-started from the previous optimum re-expressed exactly in the finer
 basis (`trajectory.elevate`). J must fall monotonically and level off: the limit estimates the
 free-trajectory optimum J* of the same problem (issue 2 quotes J* ≈ 1823 N²·m²·s from direct
-collocation).
+collocation for Table 4's boundary; issue 9 J* = 1033.3 for `rabbit-free`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def main(name: str = "rabbit") -> None:
             opt = dataclasses.replace(opt, stages=(dataclasses.replace(
                 config.optimiser.stages[-1], starts=1, maxiter=500),))
         result = op.optimise(dataclasses.replace(config, optimiser=opt), x0=x)
-        lay, x = tj.layout(opt.formulation, degree), result.x
+        lay, x = tj.layout(opt.formulation, degree, config.problem.boundary), result.x
         gait = gt.from_solution(model, lay, config.problem, x)
         worst = solution.check(model, config.problem, lay.formulation, gait)
         dense = float(cs.cost(gait.t, gait.tau))
