@@ -1,8 +1,13 @@
-"""CI regression: the committed reference gait walks in MuJoCo no worse than the committed baseline.
+"""CI regression: the committed reference gait walks in MuJoCo as it did when the baseline was made.
 
-tests/baseline/gait.npz (a gait of the default config) is walked for the default config's steps and
-its figures are compared with tests/baseline/sim_baseline.yaml: a figure worse than its baseline by
-more than the tolerance in TOLERANCES fails. After an intended change, refresh the baseline with
+tests/baseline/gait.npz (the default config's gait) is walked for the default config's steps, from
+the fixed point and from +10 %, and its cycle is analysed; the figures of FIGURES are compared with
+tests/baseline/sim_baseline.yaml, each within its tolerance in either direction (a figure that moves
+is a change to look at, better or worse). The tolerances are a few times the spread measured
+between runs of this machine and the rounding of the platform (the walk is deterministic: runs on
+one machine agree bit for bit), and each is well below what a deliberate change moves:
+`test_a_deliberate_change_trips_it` walks with impratio 10 and checks that the comparison fails.
+After an intended change, refresh the baseline with
     python -m tests.test_regression --refresh
 (from the repository root) and commit the new sim_baseline.yaml.
 """
@@ -10,6 +15,7 @@ more than the tolerance in TOLERANCES fails. After an intended change, refresh t
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -18,34 +24,49 @@ import yaml
 
 from mjgait import config as cfg
 from mjgait import simulate as sm
+from mjgait import validate
 from mjgait.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 BASELINE_YAML = BASELINE / "sim_baseline.yaml"
-# summary key: (which way is better, tolerance in the key's unit)
-TOLERANCES = {
-    "step_error_last5": ("lower", 0.01),  # rad and rad/s
-    "length_error_mean": ("lower", 0.002),  # m, mean |step length − the gait's|
-    "friction_peak_of_mu": ("lower", 0.02),  # the verdict's friction figure
-    "friction_strike_peak_of_mu": ("lower", 0.02),  # the heel strike's instantaneous peak
-    "clearance_min": ("higher", 0.001),  # m
-    "slip_max": ("lower", 0.0002),  # m per step
+FIGURES = {  # figure: tolerance in its unit, either direction
+    "duration_error_settled": 0.0005,  # relative: 0.05 %
+    "length_error_settled": 0.0005,  # relative
+    "orbit_error_q_settled": 0.0003,  # rad
+    "orbit_error_dq_settled": 0.005,  # rad/s
+    "friction_peak_of_mu": 0.01,  # of μ
+    "slip_max": 0.00002,  # m per step
+    "step_error_last5": 0.001,  # rad and rad/s
+    "decay_rate": 0.02,  # per step, from +10 %
+    "max_abs_eigenvalue": 0.005,  # Poincaré map of the analytic closed loop
 }
 
 
-def figures() -> dict:
-    """The baseline figures of the committed gait under the default config."""
-    result = sm.simulate(cfg.load("rabbit"), Gait.load(BASELINE), progress=False)
-    s = result.summary
-    out = {key: float(s[key]) for key in TOLERANCES if key in s}  # all but length_error_mean
-    out["length_error_mean"] = float(
-        sum(abs(step["length_error"]) for step in result.steps) / len(result.steps))
-    out["verdict"] = s["verdict"]
+def figures(config: cfg.Config | None = None) -> dict:
+    """The baseline figures of the committed gait under `config` (default: the built-in one)."""
+    config = config or cfg.load("rabbit")
+    gait = Gait.load(BASELINE)
+    walk = sm.simulate(config, gait, progress=False).summary
+    perturbed = sm.simulate(config, gait, perturb=config.simulation.perturb, progress=False)
+    out = {key: walk[key] for key in FIGURES if key in walk}
+    out["decay_rate"] = perturbed.summary["decay_rate"]
+    out["max_abs_eigenvalue"] = validate.analyse(config, gait, config.simulation.clock).max_abs
+    out["passed"] = walk["passed"]
+    return {k: (float(v) if isinstance(v, float) else v) for k, v in out.items()}
+
+
+def departures(current: dict, base: dict) -> dict[str, str]:
+    """The figures outside their tolerance, each with what it was and is."""
+    out = {}
+    for key, tol in FIGURES.items():
+        if current[key] is None or base[key] is None or abs(current[key] - base[key]) > tol:
+            out[key] = f"{current[key]!r}, baseline {base[key]!r} (tolerance ±{tol:g})"
     return out
 
 
-def _worse_by(direction: str, value: float, base: float) -> float:
-    return value - base if direction == "lower" else base - value
+@pytest.fixture(scope="module")
+def base() -> dict:
+    return yaml.safe_load(BASELINE_YAML.read_text())["figures"]
 
 
 @pytest.fixture(scope="module")
@@ -53,24 +74,27 @@ def current() -> dict:
     return figures()
 
 
-def test_baseline_is_committed():
-    base = yaml.safe_load(BASELINE_YAML.read_text())
-    missing = set(TOLERANCES) - set(base["figures"])
+def test_baseline_is_complete(base):
+    missing = set(FIGURES) - set(base)
     assert not missing, f"{missing}: refresh with python -m tests.test_regression --refresh"
 
 
-def test_still_walks(current):
-    assert current["verdict"] == "walked"
+def test_still_passes(current):
+    assert current["passed"]
 
 
-@pytest.mark.parametrize("key", TOLERANCES)
-def test_no_worse_than_baseline(current, key):
-    base = yaml.safe_load(BASELINE_YAML.read_text())["figures"][key]
-    direction, tol = TOLERANCES[key]
-    worse = _worse_by(direction, current[key], base)
-    assert worse <= tol, (f"{key} = {current[key]:.6g}, baseline {base:.6g}: worse by {worse:.3g} "
-                          f"> {tol:g} (after an intended change: python -m tests.test_regression "
-                          f"--refresh)")
+@pytest.mark.parametrize("key", FIGURES)
+def test_figure_matches_the_baseline(current, base, key):
+    bad = departures(current, base)
+    assert key not in bad, (f"{key} = {bad.get(key)} (after an intended change: "
+                            "python -m tests.test_regression --refresh)")
+
+
+def test_a_deliberate_change_trips_it(base, rabbit):
+    """The comparison is sharp enough to see a change of the contact numerics (impratio 10)."""
+    changed = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
+                                                                         impratio=10.0))
+    assert departures(figures(changed), base), "impratio 1 → 10 moved no figure beyond tolerance"
 
 
 def _refresh() -> None:

@@ -1,4 +1,5 @@
-# RABBIT as in the paper (Amiri & Salarieh), Tables 1–4. Copy with `mjgait config rabbit`.
+# RABBIT as in the paper (Amiri & Salarieh), Tables 1–4, with the swing foot landing at most
+# 0.5 m/s forward (touchdown_vx_max; `rabbit-paper` is the paper's problem). `mjgait config rabbit`.
 name: rabbit
 robot:
   gravity: 9.81                      # m/s²
@@ -20,7 +21,8 @@ problem:
   knee_max: 1.5                      # rad; the paper gives none
   clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
   zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
-  touchdown_vx_max: null             # m/s; |ẋ| of the swing foot at T ≤ it (null: no bound)
+  touchdown_vx_max: 0.5              # m/s; |ẋ| of the swing foot at T ≤ it (swing-leg retraction:
+                                     # a soft landing MuJoCo walks faithfully; null: no bound)
   touchdown_vy_min: null             # m/s; ẏ of the swing foot at T ≥ it (null: no bound)
 optimiser:
   formulation: exact                 # exact: q1 from the zero dynamics; paper: all polynomial

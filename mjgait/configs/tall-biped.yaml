@@ -47,18 +47,26 @@ optimiser:
       maxiter: 200
       starts: 2                      # from level 1's 2 starts
 simulation:
-  timestep: 0.0005                   # s
+  timestep: 0.0005                   # s (benchmarks/contact_convergence.py: figures converged)
   steps: 20
   clock: phase                       # phase: hip over the stance foot; time: since heel strike
-  kp: 625.0                          # 1/s²: ω = 25 rad/s
-  kd: 25.0                           # 1/s: damping ratio 0.5
+  kp: 625.0                          # 1/s² on the outputs y = q_a − h(θ): ω = 25 rad/s
+  kd: 50.0                           # 1/s: damping ratio 1
+  correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
   foot_radius: 0.002                 # m
-  impratio: 10.0
-  solref: [0.002, 1.0]
+  impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
+  solref: [0.001, 3.0]               # s, damping ratio: an overdamped, plastic foot contact
+  solimp: [0.7, 0.95, 0.00003]       # impedance 0.7 → 0.95 over 30 µm of penetration
+  impact_duration: 0.003             # s: the soft contact has absorbed the impact
   log_every: 0.002                   # s
-  max_step_error: 0.1                # rad and rad/s, mean of the last 5 steps
-  max_friction_ratio: 0.95           # of mu
-  max_slip: 0.001                    # m per step
+  max_step_error: 0.01               # rad and rad/s, mean of the last 5 steps
+  max_duration_error: 0.005          # settled step duration within 0.5 % of the gait's
+  max_length_error: 0.005            # settled step length within 0.5 % of the gait's
+  max_orbit_error_q: 0.01            # rad, settled RMS of q − q_gait(θ)
+  max_orbit_error_dq: 0.1            # rad/s, settled RMS of q̇ − q̇_gait(θ)
+  max_friction_ratio: 0.9            # of mu, at every physics step, heel strikes included
+  max_slip: 0.0005                   # m per step: touchdown skid plus stance sliding
   max_swing_load: 0.0                # N once the swing foot has lifted: no scuffing
+  min_stance_load: 1.0               # N: the stance foot stays loaded after the impact
   min_hip_height: 0.4                # m

@@ -1,10 +1,13 @@
 note: written by `python -m tests.test_regression --refresh`; do not edit
 mujoco: 4.0.1
 figures:
-  step_error_last5: 0.007740115858407575
-  friction_peak_of_mu: 0.8267236100762243
-  friction_strike_peak_of_mu: 0.9600696249807803
-  clearance_min: 0.008135116495652461
-  slip_max: 0.000815373329787928
-  length_error_mean: 0.003546253948861189
-  verdict: walked
+  duration_error_settled: -0.0006032837961118531
+  length_error_settled: 0.0019415952205206644
+  orbit_error_q_settled: 0.001549860140983314
+  orbit_error_dq_settled: 0.038938401591841185
+  friction_peak_of_mu: 0.5628298524871701
+  slip_max: 6.412975793779196e-05
+  step_error_last5: 0.002929863267103491
+  decay_rate: 0.7553754938177242
+  max_abs_eigenvalue: 0.7620734570683672
+  passed: true
