@@ -7,22 +7,15 @@ walking verdict is exit code 1.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
+from mjgait import api
 from mjgait import config as cfg
 from mjgait import runio
+from mjgait.errors import MjgaitError
 
 EXIT_BAD_INPUT, EXIT_FAILED = 2, 1
-
-
-def _config_with(args) -> cfg.Config:
-    config = cfg.load(args.config)
-    if getattr(args, "seed", None) is not None:
-        config = dataclasses.replace(
-            config, optimiser=dataclasses.replace(config.optimiser, seed=args.seed))
-    return config
 
 
 def cmd_config(args) -> int:
@@ -33,25 +26,10 @@ def cmd_config(args) -> int:
     return 0
 
 
-def _optimise_into(config: cfg.Config, out: str, force: bool) -> tuple[dict, Path]:
-    """Optimise, then lay out the run folder (checked first, created only once there is a gait)."""
-    from mjgait import gait as gt
-    from mjgait import model as md
-    from mjgait import optimise as op
-    from mjgait import solution
-    from mjgait import trajectory as tj
-
-    runio.check_new(out, force)
-    result = op.optimise(config)
-    folder = runio.new_run(out, force=force)
-    model = md.build(config.robot)
-    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
-    gait = gt.from_solution(model, lay, config.problem, result.x)
-    record = solution.record(config, result, gait, model)
-    gait.save(folder)
-    runio.write_yaml(folder / runio.GAIT_YAML, record)
-    _print_gait_summary(record, folder)
-    return record, folder
+def _optimise(args) -> api.GaitResult:
+    result = api.optimise_gait(args.config, args.out, seed=args.seed, force=args.force)
+    _print_gait_summary(result.record, result.folder)
+    return result
 
 
 def _print_gait_summary(record: dict, folder: Path) -> None:
@@ -60,45 +38,38 @@ def _print_gait_summary(record: dict, folder: Path) -> None:
     print(f"  J = {record['J']:.2f} {record['J_unit']}   worst violation = "
           f"{record['max_violation']:.3g}")
     for name, c in record["constraints"].items():
-        flag = "  " if c["violation"] <= 0.01 else "!!"
+        flag = "  " if c["violation"] <= api.FEASIBLE else "!!"
         print(f"  {flag} {name:24s} {c['value']:12.5g} {c['unit']:6s} (bound {c['bound']:g})")
     print(f"  written to {folder}/{runio.GAIT_YAML}, {runio.GAIT_NPZ}")
 
 
 def cmd_optimise(args) -> int:
-    record, _ = _optimise_into(_config_with(args), args.out, args.force)
-    return 0 if record["max_violation"] <= 0.01 else EXIT_FAILED
+    return 0 if _optimise(args).success else EXIT_FAILED
 
 
-def _simulate_folder(folder: Path, args, force: bool) -> int:
+def _simulate(folder, args, force: bool) -> int:
     from mjgait import validate
 
-    return validate.simulate_run(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
-                                 force=force)
+    result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
+                               force=force)
+    validate.print_summary(result.summary, result.stability, result.folder)
+    return 0 if result.passed else EXIT_FAILED
 
 
 def cmd_simulate(args) -> int:
-    return _simulate_folder(runio.existing_run(args.run), args, args.force)
+    return _simulate(args.run, args, args.force)
 
 
 def cmd_run(args) -> int:
-    record, folder = _optimise_into(_config_with(args), args.out, args.force)
-    if record["max_violation"] > 0.01:
+    gait = _optimise(args)
+    if not gait.success:
         print("the optimiser did not meet every constraint; not simulating", file=sys.stderr)
         return EXIT_FAILED
-    return _simulate_folder(folder, args, force=True)
+    return _simulate(gait.folder, args, force=True)
 
 
 def cmd_report(args) -> int:
-    from mjgait import report
-
-    folder = runio.existing_run(args.run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ,
-                                                 runio.SIM_YAML, runio.SIM_NPZ))
-    try:
-        paths = report.write_report(folder)
-    except report.ReportError as err:
-        raise runio.RunError(str(err)) from None
-    for path in paths:
+    for path in api.make_report(args.run).paths:
         print(f"  wrote {path}")
     return 0
 
@@ -156,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return args.func(args)
-    except (cfg.ConfigError, runio.RunError) as err:
+    except MjgaitError as err:
         print(f"mjgait: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

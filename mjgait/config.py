@@ -7,6 +7,8 @@ Every key is checked: unknown or missing keys, wrong types and non-physical valu
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,14 +16,17 @@ from pathlib import Path
 import yaml
 
 from mjgait import boundary, runio
+from mjgait.errors import MjgaitError
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
+MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the MJCF rounds to 1e-9)
 
 
-class ConfigError(ValueError):
+class ConfigError(MjgaitError, ValueError):
     """A config that cannot describe a physical, periodic walking problem."""
 
 
@@ -39,6 +44,10 @@ class Link:
         for key in ("mass", "inertia", "length"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        for key in ("mass", "inertia"):
+            if getattr(self, key) < MIN_MASS:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ {MIN_MASS:g} "
+                                  "(MuJoCo rejects lighter bodies)")
         if not 0 <= self.com <= self.length:
             raise ConfigError(
                 f"{where}.com = {self.com!r}: the centre of mass must lie on the link, "
@@ -137,6 +146,12 @@ class Stage:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if not 0 <= self.recombination <= 1:
             raise ConfigError(f"{where}.recombination = {self.recombination!r}: must be in [0, 1]")
+        if not 5 <= self.population <= 100_000:
+            raise ConfigError(f"{where}.population = {self.population!r}: must be in [5, 100000] "
+                              "(scipy's differential evolution needs at least 5)")
+        if len(self.mutation) != 2 or not 0 <= self.mutation[0] <= self.mutation[1] < 2:
+            raise ConfigError(f"{where}.mutation = {list(self.mutation)!r}: must be [min, max] "
+                              "with 0 ≤ min ≤ max < 2")
 
 
 @dataclass(frozen=True)
@@ -153,8 +168,13 @@ class Optimiser:
                 f"{where}.formulation = {self.formulation!r}: must be one of {list(FORMULATIONS)}")
         if self.degree < 3:
             raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≥ 3 (the paper uses 4)")
-        if self.grid < 11:
-            raise ConfigError(f"{where}.grid = {self.grid!r}: must be ≥ 11 nodes")
+        if self.degree > 12:
+            raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≤ 12 (the knot "
+                              "basis is ill-conditioned beyond)")
+        if not 11 <= self.grid <= 10_001:
+            raise ConfigError(f"{where}.grid = {self.grid!r}: must be in [11, 10001] nodes")
+        if self.seed < 0:
+            raise ConfigError(f"{where}.seed = {self.seed!r}: must be ≥ 0")
         if not self.stages:
             raise ConfigError(f"{where}.stages: at least one stage is needed")
         for i, stage in enumerate(self.stages):
@@ -188,14 +208,22 @@ class Simulation:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if self.max_swing_load < 0:
             raise ConfigError(f"{where}.max_swing_load = {self.max_swing_load!r}: must be ≥ 0")
-        if self.timestep > 1e-3:
-            raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be ≤ 0.001 s")
+        if not 1e-5 <= self.timestep <= 1e-3:
+            raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be in [1e-05, 0.001] s")
+        if self.log_every < self.timestep:
+            raise ConfigError(f"{where}.log_every = {self.log_every!r}: must be ≥ timestep = "
+                              f"{self.timestep!r}")
+        if not 0 < self.perturb <= 1:
+            raise ConfigError(f"{where}.perturb = {self.perturb!r}: must be in (0, 1]")
         if self.steps < 1:
             raise ConfigError(f"{where}.steps = {self.steps!r}: must be ≥ 1")
         if self.clock not in CLOCKS:
             raise ConfigError(f"{where}.clock = {self.clock!r}: must be one of {list(CLOCKS)}")
         if len(self.solref) != 2 or min(self.solref) <= 0:
             raise ConfigError(f"{where}.solref = {list(self.solref)!r}: must be [timeconst, dampratio] > 0")
+        if self.solref[0] < 2 * self.timestep:
+            raise ConfigError(f"{where}.solref = {list(self.solref)!r}: the time constant must be "
+                              f"≥ 2 timesteps = {2 * self.timestep!r} s (MuJoCo's rule)")
 
 
 @dataclass(frozen=True)
@@ -207,19 +235,26 @@ class Config:
     simulation: Simulation
 
     def check(self) -> None:
+        if not NAME.fullmatch(self.name):
+            raise ConfigError(f"name = {self.name!r}: must be 1–64 letters, digits, '_', '-' or "
+                              "'.', starting with a letter or digit")
         self.robot.check("robot")
         self.problem.check("problem")
         self.optimiser.check("optimiser")
         self.simulation.check("simulation")
+        reach = self.robot.tibia.length + self.robot.femur.length
+        if self.simulation.min_hip_height >= reach:
+            raise ConfigError(f"simulation.min_hip_height = {self.simulation.min_hip_height!r}: "
+                              f"must be below the legs' reach, tibia + femur = {reach:g} m")
 
 
 def _build(cls, data, where: str):
     """Build dataclass `cls` from a mapping, strictly: every field typed, no key unknown."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {data!r}")
+        raise ConfigError(f"{where or 'config'}: expected a mapping, got {_short(data)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(map(str, set(data) - set(fields)))
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
     values = {}
@@ -243,10 +278,19 @@ def _coerce(hint, value, key: str):
             raise ConfigError(f"{key} = {value!r}: expected a list")
         return tuple(_coerce(item, v, f"{key}[{i}]") for i, v in enumerate(value))
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+        number = float(value) if abs(value) < 1e308 else math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"{key} = {_short(value)}: must be a finite number")
+        return number
     if hint in (int, str) and type(value) is hint:
         return value
-    raise ConfigError(f"{key} = {value!r}: expected {getattr(hint, '__name__', hint)}")
+    raise ConfigError(f"{key} = {_short(value)}: expected {getattr(hint, '__name__', hint)}")
+
+
+def _short(value) -> str:
+    """repr(value), cut to one short line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def from_dict(data: dict) -> Config:
@@ -265,14 +309,26 @@ def load(path: str | Path) -> Config:
     if not path.suffix and (CONFIG_DIR / f"{path.name}.yaml").exists():
         path = CONFIG_DIR / f"{path.name}.yaml"
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"cannot read config {str(path)!r}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from None
-    return from_dict(data)
+        raise ConfigError(f"{path}: not valid YAML: {_one_line(err)}") from None
+    try:
+        return from_dict(data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def _one_line(err: yaml.YAMLError) -> str:
+    """A YAML error as one line: its problem and where it is."""
+    mark = getattr(err, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+    return f"{getattr(err, 'problem', None) or err}{where}"
 
 
 def builtin_names() -> list[str]:

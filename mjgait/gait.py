@@ -2,7 +2,8 @@
 
 Arrays are in the paper's coordinates (see model.py): t (N,), q, dq, ddq (N, 5), tau (N, 4) on
 q2…q5. Between samples q and q̇ are cubic Hermite interpolants (of (q, q̇) and (q̇, q̈)), so the
-reference is C¹ and exact at the samples.
+reference is C¹ and exact at the samples. `load_run` reads a run folder's gait.yaml (its config)
+and gait.npz, checked.
 """
 
 from __future__ import annotations
@@ -12,9 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mjgait import config as cfg
 from mjgait import model as md
 from mjgait import runio
 from mjgait import trajectory as tj
+
+ARRAYS = {"t": (("N",), float), "q": (("N", 5), float), "dq": (("N", 5), float),
+          "ddq": (("N", 5), float), "tau": (("N", 4), float)}  # gait.npz
 
 
 @dataclass(frozen=True)
@@ -31,8 +36,14 @@ class Gait:
         for key, shape in shapes.items():
             if getattr(self, key).shape != shape:
                 raise ValueError(f"gait.{key} has shape {getattr(self, key).shape}, not {shape}")
-        if n < 2 or np.any(np.diff(self.t) <= 0) or self.t[0] != 0:
-            raise ValueError("gait.t must start at 0 and increase")
+        if n < 2:
+            raise ValueError(f"t has {n} samples: a gait needs at least 2")
+        if self.t[0] != 0:
+            raise ValueError(f"t[0] = {self.t[0]!r}: a gait starts at t = 0")
+        if np.any(np.diff(self.t) <= 0):
+            i = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
+            raise ValueError(f"t does not increase: t[{i + 1}] = {self.t[i + 1]!r} ≤ "
+                             f"t[{i}] = {self.t[i]!r}")
 
     @property
     def T(self) -> float:
@@ -56,8 +67,23 @@ class Gait:
 
     @classmethod
     def load(cls, folder: str | Path) -> "Gait":
-        data = runio.read_npz(Path(folder) / runio.GAIT_NPZ)
-        return cls(**{key: data[key] for key in ("t", "q", "dq", "ddq", "tau")})
+        """gait.npz of `folder`, checked (runio.RunError naming the file and the array)."""
+        path = Path(folder) / runio.GAIT_NPZ
+        try:
+            return cls(**runio.read_npz(path, ARRAYS))
+        except ValueError as err:
+            raise runio.RunError(f"{path}: {err}") from None
+
+
+def load_run(folder: str | Path) -> tuple[cfg.Config, Gait, dict]:
+    """(config, gait, gait.yaml's record) of a run folder, every part checked."""
+    path = Path(folder) / runio.GAIT_YAML
+    record = runio.read_yaml(path)
+    try:
+        config = cfg.from_dict(runio.need(record, "config", path, dict))
+    except cfg.ConfigError as err:
+        raise cfg.ConfigError(f"{path}: config: {err}") from None
+    return config, Gait.load(folder), record
 
 
 def _hermite(p0, m0, p1, m1, s, h):

@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import config as cfg
+from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import runio
+from mjgait.errors import MjgaitError
 from mjgait.gait import Gait
 
 DPI = 100
@@ -46,7 +48,14 @@ _UNITS = {"t_start": "s", "t_end": "s", "t_touchdown": "s", "duration": "s", "le
           "tracking_rms_max": "rad", "friction_peak_of_mu": "of μ"}
 
 
-class ReportError(RuntimeError):
+SIM_ARRAYS = {  # the arrays of sim.npz the report draws (validate.py writes them)
+    "t": (("K",), float), "stance": (("K",), int), "q": (("K", 5), float),
+    "dq": (("K", 5), float), "tau": (("K", 4), float), "foot_force": (("K", 2, 2), float),
+    "stance_foot": (("K", 2), float), "swing_height": (("K",), float),
+    "impact_t": (("S",), float), "impact_state": (("S", 10), float)}
+
+
+class ReportError(MjgaitError, RuntimeError):
     """The report cannot be made (matplotlib is missing)."""
 
 
@@ -68,13 +77,51 @@ class Run:
 
 
 def load_run(folder: Path) -> Run:
-    """gait.yaml, gait.npz, sim.yaml and sim.npz of `folder`, and the model of its config."""
+    """gait.yaml, gait.npz, sim.yaml and sim.npz of `folder`, each checked for what the report
+    reads, and the model of its config."""
     folder = Path(folder)
-    record = runio.read_yaml(folder / runio.GAIT_YAML)
-    config = cfg.from_dict(record["config"])
-    return Run(record=record, sim_record=runio.read_yaml(folder / runio.SIM_YAML),
-               gait=Gait.load(folder), sim=runio.read_npz(folder / runio.SIM_NPZ),
+    config, gait, record = gt.load_run(folder)
+    _check_record(record, folder / runio.GAIT_YAML)
+    sim_record = runio.read_yaml(folder / runio.SIM_YAML)
+    _check_sim_record(sim_record, folder / runio.SIM_YAML)
+    path = folder / runio.SIM_NPZ
+    sim = runio.read_npz(path, SIM_ARRAYS)
+    if len(sim["t"]) < 2 or np.any(np.diff(sim["t"]) <= 0):
+        raise runio.RunError(f"{path}: t must hold at least 2 increasing times")
+    if not np.isin(sim["stance"], (0, 1)).all():
+        raise runio.RunError(f"{path}: stance must be 0 (leg a) or 1 (leg b)")
+    return Run(record=record, sim_record=sim_record, gait=gait, sim=sim,
                problem=config.problem, model=md.build(config.robot))
+
+
+def _check_record(record: dict, path: Path) -> None:
+    """The parts of gait.yaml the report shows."""
+    for key, kind in (("formulation", str), ("seed", int), ("J", float), ("J_unit", str),
+                      ("max_violation", float)):
+        runio.need(record, key, path, kind)
+    for name, entry in runio.need(record, "constraints", path, dict).items():
+        if not isinstance(entry, dict):
+            raise runio.RunError(f"{path}: constraints.{name}: expected a mapping")
+    fixed = runio.need(record, "fixed_point", path, dict)
+    for key in ("q", "dq"):
+        runio.numbers(runio.need(fixed, key, path, list, "fixed_point"), 5, path,
+                      f"fixed_point.{key}")
+    stability = record.get("stability")
+    if stability is not None:
+        if not isinstance(stability, dict):
+            raise runio.RunError(f"{path}: stability: expected a mapping")
+        for i, pair in enumerate(runio.need(stability, "eigenvalues", path, list, "stability")):
+            runio.numbers(pair, 2, path, f"stability.eigenvalues[{i}]")
+
+
+def _check_sim_record(sim_record: dict, path: Path) -> None:
+    """The parts of sim.yaml the report shows."""
+    runio.need(runio.need(sim_record, "summary", path, dict), "verdict", path, str, "summary")
+    for i, step in enumerate(sim_record.get("steps") or []):
+        if not isinstance(step, dict):
+            raise runio.RunError(f"{path}: steps[{i}]: expected a mapping")
+    if not isinstance(sim_record.get("stability") or {}, dict):
+        raise runio.RunError(f"{path}: stability: expected a mapping")
 
 
 def step_slices(stance: np.ndarray) -> list[slice]:
@@ -84,25 +131,28 @@ def step_slices(stance: np.ndarray) -> list[slice]:
 
 
 def write_report(folder: Path) -> list[Path]:
-    """Write FIGURES and report.md into a simulated run folder; their paths, report.md last."""
+    """Write FIGURES and report.md into a simulated run folder; their paths, report.md last.
+    Everything is loaded and drawn before the first file is written."""
     plt = _pyplot()
     folder = Path(folder)
     run = load_run(folder)
     draw = {"fig4_phase.png": fig4_phase, "fig5_reaction.png": fig5_reaction,
             "fig6_torques.png": fig6_torques, "fig7_walking.png": fig7_walking,
             "fig8_swing_foot.png": fig8_swing_foot}
-    paths = []
+    files = {}
     for name, (width, height) in FIGURES.items():
         fig = plt.figure(figsize=(width / DPI, height / DPI), dpi=DPI, layout="constrained")
-        draw[name](fig, run)
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=DPI)
-        plt.close(fig)
-        paths.append(folder / name)
-        runio.write_bytes(paths[-1], buffer.getvalue())
-    paths.append(folder / REPORT_MD)
-    runio.write_text(paths[-1], markdown(run, folder.name))
-    return paths
+        try:
+            draw[name](fig, run)
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format="png", dpi=DPI)
+        finally:
+            plt.close(fig)
+        files[folder / name] = buffer.getvalue()
+    files[folder / REPORT_MD] = markdown(run, folder.name).encode()
+    for path, data in files.items():
+        runio.write_bytes(path, data)
+    return list(files)
 
 
 def _pyplot():

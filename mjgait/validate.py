@@ -14,6 +14,7 @@ from pathlib import Path
 from mjgait import config as cfg
 from mjgait import control, metrics, rrlog, runio, stability
 from mjgait import model as md
+from mjgait import gait as gt
 from mjgait import simulate as sm
 from mjgait.gait import Gait
 
@@ -23,12 +24,13 @@ _NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_re
 
 
 def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
-    record = runio.read_yaml(folder / runio.GAIT_YAML)
+    """gait.load_run, and a gait the controller can follow (uniform grid, the hip advancing)."""
+    config, gait, record = gt.load_run(folder)
     try:
-        config = cfg.from_dict(record["config"])
-    except (KeyError, TypeError):
-        raise runio.RunError(f"{folder / runio.GAIT_YAML} holds no config") from None
-    return config, Gait.load(folder), record
+        control.reference(md.build(config.robot), gait)
+    except ValueError as err:
+        raise runio.RunError(f"{folder / runio.GAIT_NPZ}: {err}") from None
+    return config, gait, record
 
 
 def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
@@ -53,8 +55,8 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
 
 
 def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
-                 clock: str | None = None, force: bool = False) -> int:
-    """Simulate the run in `folder` (perturb None: the config's); 0 if the verdict passes, else 1."""
+                 clock: str | None = None, force: bool = False) -> dict:
+    """Simulate the run in `folder` (perturb None: the config's); what sim.yaml holds."""
     config, gait, record = load_run(folder)
     if (folder / runio.SIM_YAML).exists() and not force:
         raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
@@ -83,11 +85,10 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
     runio.write_yaml(folder / runio.GAIT_YAML,
                      {**record, "stability": {"clock": clock, **analysis.as_dict()}})
     rrlog.write_rrd(folder / runio.SIM_RRD, md.build(config.robot), gait, result)
-    _print_summary(result.summary, out["stability"], folder)
-    return 0 if result.summary["passed"] else 1
+    return out
 
 
-def _print_summary(s: dict, stab: dict, folder: Path) -> None:
+def print_summary(s: dict, stab: dict, folder: Path) -> None:
     how = (f"walked {s['steps']} steps" if s["verdict"] == "walked"
            else f"fell in step {s['fall_step']} ({s['reason']})")
     print(f"MuJoCo: {how}, {s['clock']} clock, perturb {s['perturb']:+.0%}")

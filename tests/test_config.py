@@ -55,7 +55,7 @@ _DELETE = object()
     ("problem.friction_margin", 1.0, "problem.friction_margin = 1.0"),
     ("optimiser.formulation", "magic", "optimiser.formulation = 'magic'"),
     ("optimiser.stages.0.method", "ga", "optimiser.stages[0].method = 'ga'"),
-    ("simulation.timestep", 0.01, "simulation.timestep = 0.01: must be ≤ 0.001 s"),
+    ("simulation.timestep", 0.01, "simulation.timestep = 0.01: must be in [1e-05, 0.001] s"),
     ("problem.q_initial.0", -0.3, "problem.q_initial"),  # swing foot off the ground
 ])
 def test_bad_values_name_the_key(path, value, message):
@@ -83,7 +83,7 @@ def test_cli_bad_config_is_one_line_and_exit_2(tmp_path):
                           str(tmp_path / "run")], capture_output=True, text=True)
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [
-        "mjgait: error: robot.femur.mass = -1.0: must be positive"]
+        f"mjgait: error: {bad}: robot.femur.mass = -1.0: must be positive"]
     assert not (tmp_path / "run").exists()
 
 

@@ -12,6 +12,11 @@ import yaml
 from mjgait import rrlog, runio
 
 
+def _npz(path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return dict(data)
+
+
 def _mjgait(*argv, check=True):
     out = subprocess.run([sys.executable, "-m", "mjgait.cli", *argv], capture_output=True,
                          text=True)
@@ -43,7 +48,7 @@ def test_run_writes_every_file(run):
 
 def test_sim_npz_replays(run):
     folder, _ = run
-    data = runio.read_npz(folder / runio.SIM_NPZ)
+    data = _npz(folder / runio.SIM_NPZ)
     K = len(data["t"])
     assert data["qpos"].shape == (K, 7) and data["qvel"].shape == (K, 7)
     assert data["ctrl"].shape == (K, 4)
@@ -57,7 +62,7 @@ def test_sim_npz_replays(run):
 def test_rrd_holds_the_walk(run):
     folder, _ = run
     entities = rrlog.read_entities(folder / runio.SIM_RRD)
-    K = len(runio.read_npz(folder / runio.SIM_NPZ)["t"])
+    K = len(_npz(folder / runio.SIM_NPZ)["t"])
     assert entities["sim/q/q1"] == K and entities["gait/q/q1"] == 1001
     assert any(path.startswith("sim/robot") for path in entities)
 

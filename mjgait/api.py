@@ -1,0 +1,151 @@
+"""The Python API, for notebooks and scripts; the CLI is a thin shell around it.
+
+    load_config(source)            a checked Config from a built-in name, a YAML path or a mapping
+    optimise_gait(config, out)     optimise; with `out`, write the run folder
+    simulate_gait(run)             walk a run folder's gait in MuJoCo, write its sim files
+    make_report(run)               figures and report.md of a simulated run folder
+
+Each returns a frozen result carrying its figures; bad input raises one MjgaitError subclass
+(ConfigError, RunError, ReportError) with the message the CLI prints, never SystemExit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from mjgait import config as cfg
+from mjgait import runio
+
+if TYPE_CHECKING:
+    from mjgait.gait import Gait
+
+FEASIBLE = 0.01  # a gait whose worst normalised constraint violation is at most this is feasible
+
+
+@dataclass(frozen=True)
+class GaitResult:
+    """An optimised gait: J [N²·m²·s], the dense re-check of every constraint, gait.yaml's record."""
+
+    J: float
+    max_violation: float
+    success: bool  # max_violation ≤ FEASIBLE
+    constraints: dict  # name → {value, bound, unit, violation}
+    record: dict  # everything gait.yaml holds
+    gait: Gait  # t, q, dq, ddq, tau, densely sampled
+    config: cfg.Config
+    folder: Path | None  # the run folder written, if any
+    paths: tuple[Path, ...]  # files written
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A MuJoCo walk of a run folder's gait: the verdict and everything sim.yaml holds."""
+
+    verdict: str  # "walked" or "fell"
+    passed: bool  # walked, and every check of the verdict within its limit
+    summary: dict
+    steps: tuple[dict, ...]
+    stability: dict  # Poincaré max |λ| beside MuJoCo's decay rate
+    folder: Path
+    paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class ReportResult:
+    folder: Path
+    paths: tuple[Path, ...]  # the figures, then report.md
+
+
+def load_config(source: str | Path | dict | cfg.Config) -> cfg.Config:
+    """A checked Config: a built-in name (`rabbit`), a YAML path, a mapping shaped like the YAML,
+    or a Config (checked again, so one made by dataclasses.replace is held to the same rules)."""
+    if isinstance(source, cfg.Config):
+        return cfg.from_dict(cfg.to_dict(source))
+    if isinstance(source, dict):
+        return cfg.from_dict(source)
+    if isinstance(source, (str, Path)):
+        return cfg.load(source)
+    raise cfg.ConfigError(f"config: expected a name, a path or a mapping, got "
+                          f"{type(source).__name__}")
+
+
+def _with_seed(config: cfg.Config, seed) -> cfg.Config:
+    data = cfg.to_dict(config)
+    data["optimiser"]["seed"] = seed
+    return cfg.from_dict(data)
+
+
+def optimise_gait(config, out: str | Path | None = None, *, seed: int | None = None,
+                  force: bool = False) -> GaitResult:
+    """Optimise the gait of `config` (anything load_config takes), seeded by `seed` if given
+    (else optimiser.seed). With `out`, write gait.yaml and gait.npz there: a new folder, or an
+    earlier run folder with `force`; nothing is written before the gait and its record exist."""
+    from mjgait import gait as gt
+    from mjgait import model as md
+    from mjgait import optimise as op
+    from mjgait import solution
+    from mjgait import trajectory as tj
+
+    config = load_config(config)
+    if seed is not None:
+        config = _with_seed(config, seed)
+    if out is not None:
+        runio.check_new(out, force)
+    result = op.optimise(config)
+    model = md.build(config.robot)
+    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree)
+    gait = gt.from_solution(model, lay, config.problem, result.x)
+    record = solution.record(config, result, gait, model)
+    folder, paths = None, ()
+    if out is not None:
+        folder = runio.new_run(out, force=force)
+        gait.save(folder)
+        runio.write_yaml(folder / runio.GAIT_YAML, record)
+        paths = (folder / runio.GAIT_YAML, folder / runio.GAIT_NPZ)
+    return GaitResult(J=record["J"], max_violation=record["max_violation"],
+                      success=record["max_violation"] <= FEASIBLE,
+                      constraints=record["constraints"], record=record, gait=gait, config=config,
+                      folder=folder, paths=paths)
+
+
+def _check_walk(steps, perturb, clock) -> None:
+    """The arguments of simulate_gait, each named in its error."""
+    if steps is not None and (type(steps) is not int or steps < 1):
+        raise cfg.ConfigError(f"steps = {steps!r}: must be a whole number ≥ 1")
+    if perturb is not None and (isinstance(perturb, bool) or not isinstance(perturb, (int, float))
+                                or not math.isfinite(perturb) or perturb <= -1):
+        raise cfg.ConfigError(f"perturb = {perturb!r}: must be a finite number > −1 "
+                              "(the joint rates are scaled by 1 + perturb)")
+    if clock is not None and clock not in cfg.CLOCKS:
+        raise cfg.ConfigError(f"clock = {clock!r}: must be one of {list(cfg.CLOCKS)}")
+
+
+def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float | None = 0.0,
+                  clock: str | None = None, force: bool = False) -> SimulationResult:
+    """Walk the gait of run folder `run` in MuJoCo for `steps` heel strikes (default: its config's),
+    joint rates scaled by 1 + perturb (None: the config's simulation.perturb); an unperturbed walk
+    gets a perturbed companion. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and gait.yaml's
+    stability; an earlier simulation is replaced only with `force`."""
+    from mjgait import validate
+
+    _check_walk(steps, perturb, clock)
+    folder = runio.existing_run(run)
+    out = validate.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force)
+    names = (runio.WALKER_XML, runio.SIM_NPZ, runio.SIM_YAML, runio.GAIT_YAML, runio.SIM_RRD)
+    summary = out["summary"]
+    return SimulationResult(verdict=summary["verdict"], passed=summary["passed"],
+                            summary=summary, steps=tuple(out["steps"]),
+                            stability=out["stability"], folder=folder,
+                            paths=tuple(folder / name for name in names))
+
+
+def make_report(run: str | Path) -> ReportResult:
+    """Draw Figures 4–8 and report.md into simulated run folder `run` (needs matplotlib)."""
+    from mjgait import report
+
+    folder = runio.existing_run(run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ, runio.SIM_YAML,
+                                            runio.SIM_NPZ))
+    return ReportResult(folder=folder, paths=tuple(report.write_report(folder)))
