@@ -24,6 +24,8 @@ METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
 MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the MJCF rounds to 1e-9)
+_LINK_LIMITS = {"mass": (1e3, "kg"), "inertia": (1e3, "kg·m²"), "length": (10.0, "m")}
+_GRAVITY = (0.1, 100.0)  # m/s²
 
 
 class ConfigError(MjgaitError, ValueError):
@@ -48,6 +50,10 @@ class Link:
             if getattr(self, key) < MIN_MASS:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ {MIN_MASS:g} "
                                   "(MuJoCo rejects lighter bodies)")
+        for key, (limit, unit) in _LINK_LIMITS.items():
+            if getattr(self, key) > limit:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≤ {limit:g} "
+                                  f"{unit} (a walking robot's link)")
         if not 0 <= self.com <= self.length:
             raise ConfigError(
                 f"{where}.com = {self.com!r}: the centre of mass must lie on the link, "
@@ -66,8 +72,9 @@ class Robot:
     def check(self, where: str) -> None:
         for name in ("tibia", "femur", "trunk"):
             getattr(self, name).check(f"{where}.{name}")
-        if self.gravity <= 0:
-            raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be positive")
+        if not _GRAVITY[0] <= self.gravity <= _GRAVITY[1]:
+            raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be in "
+                              f"[{_GRAVITY[0]:g}, {_GRAVITY[1]:g}] m/s²")
 
     @property
     def links(self) -> tuple[Link, ...]:
@@ -210,9 +217,9 @@ class Simulation:
             raise ConfigError(f"{where}.max_swing_load = {self.max_swing_load!r}: must be ≥ 0")
         if not 1e-5 <= self.timestep <= 1e-3:
             raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be in [1e-05, 0.001] s")
-        if self.log_every < self.timestep:
-            raise ConfigError(f"{where}.log_every = {self.log_every!r}: must be ≥ timestep = "
-                              f"{self.timestep!r}")
+        if not self.timestep <= self.log_every <= 0.01:
+            raise ConfigError(f"{where}.log_every = {self.log_every!r}: must be in [timestep = "
+                              f"{self.timestep!r}, 0.01] s")
         if not 0 < self.perturb <= 1:
             raise ConfigError(f"{where}.perturb = {self.perturb!r}: must be in (0, 1]")
         if self.steps < 1:

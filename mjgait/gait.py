@@ -39,11 +39,11 @@ class Gait:
         if n < 2:
             raise ValueError(f"t has {n} samples: a gait needs at least 2")
         if self.t[0] != 0:
-            raise ValueError(f"t[0] = {self.t[0]!r}: a gait starts at t = 0")
+            raise ValueError(f"t[0] = {float(self.t[0])!r}: a gait starts at t = 0")
         if np.any(np.diff(self.t) <= 0):
             i = int(np.flatnonzero(np.diff(self.t) <= 0)[0])
-            raise ValueError(f"t does not increase: t[{i + 1}] = {self.t[i + 1]!r} ≤ "
-                             f"t[{i}] = {self.t[i]!r}")
+            raise ValueError(f"t does not increase: t[{i + 1}] = {float(self.t[i + 1])!r} ≤ "
+                             f"t[{i}] = {float(self.t[i])!r}")
 
     @property
     def T(self) -> float:

@@ -61,11 +61,13 @@ def new_run(folder: str | Path, force: bool = False) -> Path:
 def existing_run(folder: str | Path, needs: tuple[str, ...] = (GAIT_YAML, GAIT_NPZ)) -> Path:
     """A run folder that holds `needs`, or a RunError naming what is missing."""
     folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise RunError(f"run folder {str(folder)!r} is not a folder")
     if not folder.is_dir():
         raise RunError(f"run folder {str(folder)!r} does not exist")
     missing = [name for name in needs if not (folder / name).is_file()]
     if missing:
-        raise RunError(f"run folder {str(folder)!r} has no {', '.join(missing)}")
+        raise RunError(f"run folder {str(folder)!r} has no file {', '.join(missing)}")
     return folder
 
 
