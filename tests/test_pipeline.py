@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 import yaml
@@ -59,12 +60,36 @@ def test_sim_npz_replays(run):
     assert np.abs(data["impact_state"][-5:, :5] - x_star[:5]).max() < 0.05
 
 
+def test_walker_xml_replays_the_walk(run):
+    """walker.xml is the model that was simulated: from each logged state, one MuJoCo step with
+    the logged ctrl gives the next logged state (the impacts log every physics step)."""
+    folder, _ = run
+    m = mujoco.MjModel.from_xml_path(str(folder / runio.WALKER_XML))
+    d = mujoco.MjData(m)
+    data = _npz(folder / runio.SIM_NPZ)
+    t = data["t"]
+    pairs = np.flatnonzero(np.isclose(np.diff(t), m.opt.timestep, rtol=1e-6, atol=0))
+    assert len(pairs) > 100, "too few consecutive physics steps logged"
+    for i in pairs[::len(pairs) // 50]:
+        mujoco.mj_resetData(m, d)
+        d.time, d.qpos[:], d.qvel[:], d.ctrl[:] = t[i], data["qpos"][i], data["qvel"][i], \
+            data["ctrl"][i]
+        mujoco.mj_step(m, d)
+        assert np.allclose(d.qpos, data["qpos"][i + 1], rtol=0, atol=1e-9), f"sample {i}"
+        assert np.allclose(d.qvel, data["qvel"][i + 1], rtol=0, atol=1e-6), f"sample {i}"
+
+
 def test_rrd_holds_the_walk(run):
     folder, _ = run
     entities = rrlog.read_entities(folder / runio.SIM_RRD)
     K = len(_npz(folder / runio.SIM_NPZ)["t"])
     assert entities["sim/q/q1"] == K and entities["gait/q/q1"] == 1001
     assert any(path.startswith("sim/robot") for path in entities)
+    steps = runio.read_yaml(folder / runio.SIM_YAML)["steps"]
+    numeric = {k for k, v in steps[0].items() if isinstance(v, (int, float))
+               and not isinstance(v, bool) and not k.startswith("t_") and k != "step"}
+    logged = {path.removeprefix("sim/steps/") for path in entities if path.startswith("sim/steps/")}
+    assert numeric <= logged, f"per-step metrics not in the log: {numeric - logged}"
 
 
 def test_nothing_is_overwritten_silently(run):

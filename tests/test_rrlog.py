@@ -4,9 +4,10 @@ the right number of rows; `rerun rrd verify` accepts it."""
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import subprocess
+import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,13 +69,13 @@ def fake_sim(model, gait, samples: int = K, dt: float = DT) -> FakeSim:
     impact_t = np.arange(1, int(ts[-1] // T) + 2) * T
     impact_t[-1] = min(impact_t[-1], ts[-1])
     steps = [{"step": i, "t_start": i * T, "t_end": impact_t[i],  # times: not plotted
-              "step_to_step_error": 0.1 / (i + 1), "step_length": 0.5,
-              "duration": T, "friction_ratio_peak": 0.3, "clearance_min": 0.01}
+              "step_error": 0.1 / (i + 1), "length": 0.5,  # keys that metrics.per_step writes
+              "duration": T, "friction": 0.3, "clearance": 0.01}
              for i in range(len(impact_t))]
     steps[0]["verdict"] = "ok"  # not a number: not logged
     if len(steps) > 1:  # missing, None, NaN and bool values
-        steps[1] = {"step": 1, "step_to_step_error": 0.05, "step_length": None, "duration": 0.1,
-                    "friction_ratio_peak": float("nan"), "fell": False}
+        steps[1] = {"step": 1, "step_error": 0.05, "length": None, "duration": 0.1,
+                    "friction": float("nan"), "fell": False}
     return FakeSim(
         t=ts, q=q_ref + 0.01 * rng.standard_normal((samples, 5)), dq=dq_ref, q_ref=q_ref,
         dq_ref=dq_ref, tau=rng.standard_normal((samples, 4)), foot_force=force, stance=stance,
@@ -115,9 +116,9 @@ def test_entities_and_row_counts(setup, rrd):
                  "sim/contact/mu": 2, "sim/impacts": len(sim.impact_t), "sim/summary": 1,
                  "world/ground": 1, "/": 1}
     # per-step: only finite numbers are logged, per key
-    expected |= {"sim/steps/step_to_step_error": 2, "sim/steps/duration": 2,
-                 "sim/steps/step_length": 1, "sim/steps/friction_ratio_peak": 1,
-                 "sim/steps/clearance_min": 1, "sim/steps/fell": 1}
+    expected |= {"sim/steps/step_error": 2, "sim/steps/duration": 2,
+                 "sim/steps/length": 1, "sim/steps/friction": 1,
+                 "sim/steps/clearance": 1, "sim/steps/fell": 1}
     frames = len(rrlog._decimate(sim.t, rrlog.ROBOT_DT))
     assert abs(frames - K * DT / rrlog.ROBOT_DT) <= 2
     expected |= {"sim/robot/links": frames, "sim/robot/joints": frames, "sim/robot/follow": frames}
@@ -153,7 +154,7 @@ def test_values_round_trip(setup, rrd):
     np.testing.assert_array_equal(_scalars(rrd, "sim/tau/tau4"), sim.tau[:, 3])
     np.testing.assert_array_equal(_scalars(rrd, "sim/contact/foot_b/fz"), sim.foot_force[:, 1, 1])
     np.testing.assert_array_equal(_scalars(rrd, "gait/dq/dq2"), gait.dq[:, 1])
-    np.testing.assert_array_equal(_scalars(rrd, "sim/steps/step_to_step_error"), [0.1, 0.05])
+    np.testing.assert_array_equal(_scalars(rrd, "sim/steps/step_error"), [0.1, 0.05])
 
 
 def test_friction_ratio_of_the_loaded_feet(setup, rrd):
@@ -186,10 +187,13 @@ def test_main_prints_entities(rrd, capsys):
     assert "sim/q/q1" in out and f"{K}" in out
 
 
-@pytest.mark.skipif(shutil.which("rerun") is None, reason="no rerun CLI on PATH")
+RERUN = Path(sys.executable).parent / "rerun"  # rerun-sdk's CLI, beside this interpreter
+
+
 def test_rerun_verifies(rrd):
-    result = subprocess.run(["rerun", "rrd", "verify", str(rrd)], capture_output=True, text=True,
-                            timeout=120)
+    assert RERUN.is_file(), f"rerun-sdk installs its CLI at {RERUN}"
+    result = subprocess.run([str(RERUN), "rrd", "verify", str(rrd)], capture_output=True,
+                            text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
 
 

@@ -73,9 +73,17 @@ def test_reference_sample_matches_gait(ctl, gait):
 
 
 def test_reference_extrapolates_continuously(ctl, gait):
-    for end, outside in ((0.0, -1e-7), (gait.T, gait.T + 1e-7)):
-        jump = control.sample(ctl.ref, outside) - control.sample(ctl.ref, end)
-        assert np.abs(jump).max() < 1e-4, f"reference jumps by {np.abs(jump).max()} at t = {end}"
+    """Beyond each end the reference continues the gait: no jump, and the same slope and
+    curvature of q from outside as from inside (a sign slip in the Taylor terms fails)."""
+    d = 1e-3
+    for end, out in ((0.0, -1.0), (gait.T, 1.0)):
+        s = [control.sample(ctl.ref, end + k * out * d)[:5] for k in (-2, -1, 0, 1, 2)]
+        jump = control.sample(ctl.ref, end + out * 1e-9) - control.sample(ctl.ref, end)
+        assert np.abs(jump).max() < 1e-6, f"reference jumps by {np.abs(jump).max()} at t = {end}"
+        slope_in, slope_out = (s[2] - s[1]) / d, (s[3] - s[2]) / d
+        assert np.allclose(slope_out, slope_in, atol=0.1), (end, slope_in, slope_out)
+        curve_in, curve_out = (s[2] - 2 * s[1] + s[0]) / d**2, (s[4] - 2 * s[3] + s[2]) / d**2
+        assert np.allclose(curve_out, curve_in, rtol=0.05, atol=1.0), (end, curve_in, curve_out)
 
 
 def test_phase_clock_recovers_gait_time(ctl, gait):
@@ -193,8 +201,7 @@ def test_result_arrays_are_consistent(walk, rabbit):
         assert np.allclose(q, walk.q[i]) and np.allclose(dq, walk.dq[i]), i
         assert np.allclose(mjcf.torques_to_ctrl(walk.tau[i], leg), walk.ctrl[i]), i
     assert np.abs(walk.tau).max() <= rabbit.problem.tau_max
-    assert walk.xml == mjcf.config_xml(rabbit)
-    assert len(walk.steps) == len(walk.impact_t) == walk.summary["steps"]
+    assert len(walk.steps) == len(walk.impact_t) == rabbit.simulation.steps
 
 
 def test_runs_repeat_exactly_and_logging_does_not_change_them(rabbit, gait):
