@@ -1,0 +1,70 @@
+"""The options beside the default solve: the `paper` formulation, the trust-constr level 2, and
+`trajectory.elevate` (the degree sweep's warm start)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjgait import gait as gt
+from mjgait import model as md
+from mjgait import optimise as op
+from mjgait import solution
+from mjgait import trajectory as tj
+
+J_PAPER = 3302.0  # N²·m²·s, README: the `paper` formulation, degree 4, residual bound 2 N·m
+
+
+def _with_optimiser(config, **changes):
+    return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser, **changes))
+
+
+def test_paper_formulation_uses_the_ankle_it_is_allowed(rabbit):
+    """All five joints polynomial: the grid keeps |row-1 residual| ≤ zero_dynamics_tol, so the
+    gait leans on an ankle torque of about that bound (README), and J is the README's."""
+    config = _with_optimiser(rabbit, formulation="paper")
+    result = op.optimise(config)
+    assert result.max_violation <= 0.01
+    assert result.J == pytest.approx(J_PAPER, rel=0.01)
+    model = md.build(config.robot)
+    gait = gt.from_solution(model, tj.layout("paper", 4), config.problem, result.x)
+    residual = solution.check(model, config.problem, "paper", gait)["zero_dynamics_residual"]
+    tol = config.problem.zero_dynamics_tol
+    assert 0.75 * tol < residual["value"] <= 1.1 * tol, residual
+
+
+def test_trust_constr_restores_feasibility(rabbit):
+    """trust-constr alone, from the default optimum disturbed by 0.01 rad per knot (violation
+    ≈ 11), returns to a feasible gait with J within 10 % of the optimum."""
+    best = op.optimise(rabbit)
+    stage = dataclasses.replace(rabbit.optimiser.stages[-1], method="trust-constr", starts=1,
+                                maxiter=15)
+    config = _with_optimiser(rabbit, stages=(stage,))
+    x0 = best.x + 0.01 * np.random.default_rng(0).standard_normal(best.x.size)
+    obj = op.Objective(config)
+    _, g, h = obj.evaluate(x0[None])
+    assert obj.violation(g, h)[0] > 1.0, "the start must be infeasible"
+    result = op.optimise(config, x0=x0)
+    assert result.stages[0].method == "trust-constr"
+    assert result.max_violation <= stage.tol
+    assert result.J <= 1.1 * best.J
+
+
+@pytest.mark.parametrize("formulation", ["exact", "paper"])
+def test_elevate_keeps_the_trajectories(rabbit, formulation):
+    """The same polynomials in a finer layout: equal at any time, the other variables kept."""
+    p = rabbit.problem
+    lay = tj.layout(formulation, 4)
+    x = np.random.default_rng(3).uniform(-0.3, 0.3, lay.size)
+    t = np.random.default_rng(4).uniform(0.0, p.T, 40)
+    for degree in (4, 6, 9):
+        new, y = tj.elevate(lay, p, x, degree)
+        assert new.degree == degree and y.size == new.size
+        np.testing.assert_allclose(tj.polynomial_motion(new, p, y, t),
+                                   tj.polynomial_motion(lay, p, x, t), atol=1e-8)
+        if formulation == "exact":
+            assert y[-1] == x[-1], "q̇1(0) is carried over"
+    with pytest.raises(ValueError, match="cannot lower degree"):
+        tj.elevate(tj.layout(formulation, 6), p, np.zeros(tj.layout(formulation, 6).size), 4)
