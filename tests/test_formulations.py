@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from mjgait import optimise as op
 from mjgait import solution
 from mjgait import trajectory as tj
 
+BASELINE = Path(__file__).parent / "baseline"
 J_PAPER = 3302.0  # N²·m²·s, README: the `paper` formulation, degree 4, residual bound 2 N·m
 
 
@@ -35,21 +37,38 @@ def test_paper_formulation_uses_the_ankle_it_is_allowed(rabbit):
     assert 0.75 * tol < residual["value"] <= 1.1 * tol, residual
 
 
+def _baseline_x(config) -> np.ndarray:
+    """The decision vector of the committed reference gait (the default optimum): its knot
+    deviations from the straight line and q̇1(0), packed by name."""
+    gait = gt.Gait.load(BASELINE)
+    p, lay = config.problem, tj.layout("exact", config.optimiser.degree)
+    q0, qT = np.array(p.q_initial), np.array(p.q_final)
+    values = {"dq1(0)": gait.dq[0, 0]}
+    for i in range(1, lay.degree):
+        s = i / lay.degree
+        q = gait.q[round(s * (len(gait.t) - 1))]
+        values |= {f"q{k}(s={i}/{lay.degree})": q[k - 1] - q0[k - 1] - s * (qT - q0)[k - 1]
+                   for k in range(2, 6)}
+    return tj.pack(lay, values)
+
+
 def test_trust_constr_restores_feasibility(rabbit):
     """trust-constr alone, from the default optimum disturbed by 0.01 rad per knot (violation
     ≈ 11), returns to a feasible gait with J within 10 % of the optimum."""
-    best = op.optimise(rabbit)
     stage = dataclasses.replace(rabbit.optimiser.stages[-1], method="trust-constr", starts=1,
                                 maxiter=15)
     config = _with_optimiser(rabbit, stages=(stage,))
-    x0 = best.x + 0.01 * np.random.default_rng(0).standard_normal(best.x.size)
     obj = op.Objective(config)
+    best = _baseline_x(rabbit)
+    J_best, g, h = obj.evaluate(best[None])
+    assert obj.violation(g, h)[0] < 1e-5, "the reference gait is the default optimum"
+    x0 = best + 0.01 * np.random.default_rng(0).standard_normal(best.size)
     _, g, h = obj.evaluate(x0[None])
     assert obj.violation(g, h)[0] > 1.0, "the start must be infeasible"
     result = op.optimise(config, x0=x0)
     assert result.stages[0].method == "trust-constr"
     assert result.max_violation <= stage.tol
-    assert result.J <= 1.1 * best.J
+    assert result.J <= 1.1 * J_best[0]
 
 
 @pytest.mark.parametrize("formulation", ["exact", "paper"])
