@@ -1,7 +1,7 @@
 """YAML → frozen dataclasses: the robot, the gait problem, the optimiser stages, the simulation.
 
-Every key is checked: unknown or missing keys, wrong types and non-physical values raise
-`ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
+Every key is checked: unknown or missing keys, wrong types, non-finite numbers and values out of
+their physical or numerical range raise `ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
 """
 
 from __future__ import annotations
@@ -176,8 +176,8 @@ class Optimiser:
         if self.degree < 3:
             raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≥ 3 (the paper uses 4)")
         if self.degree > 12:
-            raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≤ 12 (the knot "
-                              "basis is ill-conditioned beyond)")
+            raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≤ 12 (J has converged "
+                              "by degree 10)")
         if not 11 <= self.grid <= 10_001:
             raise ConfigError(f"{where}.grid = {self.grid!r}: must be in [11, 10001] nodes")
         if self.seed < 0:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from mjgait import config as cfg
 from mjgait import control, metrics, rrlog, runio, stability
-from mjgait import model as md
 from mjgait import gait as gt
+from mjgait import model as md
 from mjgait import simulate as sm
 from mjgait.gait import Gait
 
