@@ -1,12 +1,14 @@
 """YAML → frozen dataclasses: the robot, the gait problem, the optimiser stages, the simulation.
 
-Every key is checked: unknown or missing keys, wrong types and non-physical values raise
-`ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
+Every key is checked: unknown or missing keys, wrong types, non-finite numbers and values out of
+their physical or numerical range raise `ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,15 +16,20 @@ from pathlib import Path
 import yaml
 
 from mjgait import runio
+from mjgait.errors import MjgaitError
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
 BOUNDARIES = ("fixed", "free")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
+MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the MJCF rounds to 1e-9)
+_LINK_LIMITS = {"mass": (1e3, "kg"), "inertia": (1e3, "kg·m²"), "length": (10.0, "m")}
+_GRAVITY = (0.1, 100.0)  # m/s²
 
 
-class ConfigError(ValueError):
+class ConfigError(MjgaitError, ValueError):
     """A config that cannot describe a physical, periodic walking problem."""
 
 
@@ -40,6 +47,14 @@ class Link:
         for key in ("mass", "inertia", "length"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
+        for key in ("mass", "inertia"):
+            if getattr(self, key) < MIN_MASS:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ {MIN_MASS:g} "
+                                  "(MuJoCo rejects lighter bodies)")
+        for key, (limit, unit) in _LINK_LIMITS.items():
+            if getattr(self, key) > limit:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≤ {limit:g} "
+                                  f"{unit} (a walking robot's link)")
         if not 0 <= self.com <= self.length:
             raise ConfigError(
                 f"{where}.com = {self.com!r}: the centre of mass must lie on the link, "
@@ -58,8 +73,9 @@ class Robot:
     def check(self, where: str) -> None:
         for name in ("tibia", "femur", "trunk"):
             getattr(self, name).check(f"{where}.{name}")
-        if self.gravity <= 0:
-            raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be positive")
+        if not _GRAVITY[0] <= self.gravity <= _GRAVITY[1]:
+            raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be in "
+                              f"[{_GRAVITY[0]:g}, {_GRAVITY[1]:g}] m/s²")
 
     @property
     def links(self) -> tuple[Link, ...]:
@@ -167,6 +183,12 @@ class Stage:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if not 0 <= self.recombination <= 1:
             raise ConfigError(f"{where}.recombination = {self.recombination!r}: must be in [0, 1]")
+        if not 5 <= self.population <= 100_000:
+            raise ConfigError(f"{where}.population = {self.population!r}: must be in [5, 100000] "
+                              "(scipy's differential evolution needs at least 5)")
+        if len(self.mutation) != 2 or not 0 <= self.mutation[0] <= self.mutation[1] < 2:
+            raise ConfigError(f"{where}.mutation = {list(self.mutation)!r}: must be [min, max] "
+                              "with 0 ≤ min ≤ max < 2")
 
 
 @dataclass(frozen=True)
@@ -183,8 +205,13 @@ class Optimiser:
                 f"{where}.formulation = {self.formulation!r}: must be one of {list(FORMULATIONS)}")
         if self.degree < 3:
             raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≥ 3 (the paper uses 4)")
-        if self.grid < 11:
-            raise ConfigError(f"{where}.grid = {self.grid!r}: must be ≥ 11 nodes")
+        if self.degree > 12:
+            raise ConfigError(f"{where}.degree = {self.degree!r}: must be ≤ 12 (J has converged "
+                              "by degree 10)")
+        if not 11 <= self.grid <= 10_001:
+            raise ConfigError(f"{where}.grid = {self.grid!r}: must be in [11, 10001] nodes")
+        if self.seed < 0:
+            raise ConfigError(f"{where}.seed = {self.seed!r}: must be ≥ 0")
         if not self.stages:
             raise ConfigError(f"{where}.stages: at least one stage is needed")
         for i, stage in enumerate(self.stages):
@@ -232,8 +259,13 @@ class Simulation:
         if not 0 < self.correction_until <= 1:
             raise ConfigError(
                 f"{where}.correction_until = {self.correction_until!r}: must be in (0, 1]")
-        if self.timestep > 1e-3:
-            raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be ≤ 0.001 s")
+        if not 1e-5 <= self.timestep <= 1e-3:
+            raise ConfigError(f"{where}.timestep = {self.timestep!r}: must be in [1e-05, 0.001] s")
+        if not self.timestep <= self.log_every <= 0.01:
+            raise ConfigError(f"{where}.log_every = {self.log_every!r}: must be in [timestep = "
+                              f"{self.timestep!r}, 0.01] s")
+        if not 0 < self.perturb <= 1:
+            raise ConfigError(f"{where}.perturb = {self.perturb!r}: must be in (0, 1]")
         if self.steps < 1:
             raise ConfigError(f"{where}.steps = {self.steps!r}: must be ≥ 1")
         if self.clock not in CLOCKS:
@@ -244,6 +276,9 @@ class Simulation:
                 or self.solimp[2] <= 0:
             raise ConfigError(f"{where}.solimp = {list(self.solimp)!r}: must be [dmin, dmax, "
                               "width] with 0 < dmin ≤ dmax < 1 and width > 0")
+        if self.solref[0] < 2 * self.timestep:
+            raise ConfigError(f"{where}.solref = {list(self.solref)!r}: the time constant must be "
+                              f"≥ 2 timesteps = {2 * self.timestep!r} s (MuJoCo's rule)")
 
 
 @dataclass(frozen=True)
@@ -255,19 +290,26 @@ class Config:
     simulation: Simulation
 
     def check(self) -> None:
+        if not NAME.fullmatch(self.name):
+            raise ConfigError(f"name = {self.name!r}: must be 1–64 letters, digits, '_', '-' or "
+                              "'.', starting with a letter or digit")
         self.robot.check("robot")
         self.problem.check("problem")
         self.optimiser.check("optimiser")
         self.simulation.check("simulation")
+        reach = self.robot.tibia.length + self.robot.femur.length
+        if self.simulation.min_hip_height >= reach:
+            raise ConfigError(f"simulation.min_hip_height = {self.simulation.min_hip_height!r}: "
+                              f"must be below the legs' reach, tibia + femur = {reach:g} m")
 
 
 def _build(cls, data, where: str):
     """Build dataclass `cls` from a mapping, strictly: every field typed, no key unknown."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {data!r}")
+        raise ConfigError(f"{where or 'config'}: expected a mapping, got {_short(data)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(map(str, set(data) - set(fields)))
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
     values = {}
@@ -303,10 +345,19 @@ def _coerce(hint, value, key: str):
             raise ConfigError(f"{key} = {value!r}: expected a list")
         return tuple(_coerce(item, v, f"{key}[{i}]") for i, v in enumerate(value))
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+        number = float(value) if abs(value) < 1e308 else math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"{key} = {_short(value)}: must be a finite number")
+        return number
     if hint in (int, str) and type(value) is hint:
         return value
-    raise ConfigError(f"{key} = {value!r}: expected {getattr(hint, '__name__', hint)}")
+    raise ConfigError(f"{key} = {_short(value)}: expected {getattr(hint, '__name__', hint)}")
+
+
+def _short(value) -> str:
+    """repr(value), cut to one short line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def from_dict(data: dict) -> Config:
@@ -323,14 +374,26 @@ def load(path: str | Path) -> Config:
     if not path.suffix and (CONFIG_DIR / f"{path.name}.yaml").exists():
         path = CONFIG_DIR / f"{path.name}.yaml"
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"cannot read config {str(path)!r}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not UTF-8 text ({err.reason} at byte {err.start})") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from None
-    return from_dict(data)
+        raise ConfigError(f"{path}: not valid YAML: {_one_line(err)}") from None
+    try:
+        return from_dict(data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def _one_line(err: yaml.YAMLError) -> str:
+    """A YAML error as one line: its problem and where it is."""
+    mark = getattr(err, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+    return f"{getattr(err, 'problem', None) or err}{where}"
 
 
 def builtin_names() -> list[str]:

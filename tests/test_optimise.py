@@ -30,6 +30,13 @@ _S = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])  # pinned qpos = S q (mjcf.pinned_xml
 
 
 @pytest.fixture(scope="module")
+def rabbit():
+    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1923.05, 1.06 J*) are its;
+    the default `rabbit` adds the touchdown-velocity bound."""
+    return load("rabbit-paper")
+
+
+@pytest.fixture(scope="module")
 def solved(rabbit):
     result = op.optimise(rabbit)
     model = md.build(rabbit.robot)

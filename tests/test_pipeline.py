@@ -5,11 +5,17 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 import yaml
 
 from mjgait import rrlog, runio
+
+
+def _npz(path) -> dict[str, np.ndarray]:
+    with np.load(path) as data:
+        return dict(data)
 
 
 def _mjgait(*argv, check=True):
@@ -33,7 +39,7 @@ def test_run_writes_every_file(run):
                  runio.WALKER_XML):
         assert (folder / name).stat().st_size > 0, name
     gait = runio.read_yaml(folder / runio.GAIT_YAML)
-    assert gait["max_violation"] <= 0.01 and gait["J"] <= 1.06 * 1823
+    assert gait["feasible"] and gait["J"] == pytest.approx(2425.06, abs=0.5)  # rabbit: touchdown bound
     assert gait["stability"]["stable"] and gait["stability"]["max_abs"] < 1
     sim = runio.read_yaml(folder / runio.SIM_YAML)
     assert sim["summary"]["verdict"] == "walked" and sim["summary"]["passed"]
@@ -43,23 +49,47 @@ def test_run_writes_every_file(run):
 
 def test_sim_npz_replays(run):
     folder, _ = run
-    data = runio.read_npz(folder / runio.SIM_NPZ)
+    data = _npz(folder / runio.SIM_NPZ)
     K = len(data["t"])
     assert data["qpos"].shape == (K, 7) and data["qvel"].shape == (K, 7)
     assert data["ctrl"].shape == (K, 4)
     assert np.diff(data["t"]).max() <= 0.002 + 1e-9, "a logged sample at least every 2 ms"
     assert data["impact_state"].shape == (20, 10) and data["impact_t"].shape == (20,)
     gait = runio.read_yaml(folder / runio.GAIT_YAML)
-    x_star = np.concatenate([gait["fixed_point"]["q"], gait["fixed_point"]["dq"]])
-    assert np.abs(data["impact_state"][-5:, :5] - x_star[:5]).max() < 0.05
+    q_end = np.load(folder / "gait.npz")["q"][-1]  # the touchdown section: the gait's q(T)
+    assert np.abs(data["impact_state"][-5:, :5] - q_end).max() < 0.01
+
+
+def test_walker_xml_replays_the_walk(run):
+    """walker.xml is the model that was simulated: from each logged state, one MuJoCo step with
+    the logged ctrl gives the next logged state (the impacts log every physics step)."""
+    folder, _ = run
+    m = mujoco.MjModel.from_xml_path(str(folder / runio.WALKER_XML))
+    d = mujoco.MjData(m)
+    data = _npz(folder / runio.SIM_NPZ)
+    t = data["t"]
+    pairs = np.flatnonzero(np.isclose(np.diff(t), m.opt.timestep, rtol=1e-6, atol=0))
+    assert len(pairs) > 100, "too few consecutive physics steps logged"
+    for i in pairs[::len(pairs) // 50]:
+        mujoco.mj_resetData(m, d)
+        d.time, d.qpos[:], d.qvel[:], d.ctrl[:] = t[i], data["qpos"][i], data["qvel"][i], \
+            data["ctrl"][i]
+        mujoco.mj_step(m, d)
+        assert np.allclose(d.qpos, data["qpos"][i + 1], rtol=0, atol=1e-9), f"sample {i}"
+        assert np.allclose(d.qvel, data["qvel"][i + 1], rtol=0, atol=1e-6), f"sample {i}"
 
 
 def test_rrd_holds_the_walk(run):
     folder, _ = run
     entities = rrlog.read_entities(folder / runio.SIM_RRD)
-    K = len(runio.read_npz(folder / runio.SIM_NPZ)["t"])
+    K = len(_npz(folder / runio.SIM_NPZ)["t"])
     assert entities["sim/q/q1"] == K and entities["gait/q/q1"] == 1001
     assert any(path.startswith("sim/robot") for path in entities)
+    steps = runio.read_yaml(folder / runio.SIM_YAML)["steps"]
+    numeric = {k for k, v in steps[0].items() if isinstance(v, (int, float))
+               and not isinstance(v, bool) and not k.startswith("t_") and k != "step"}
+    logged = {path.removeprefix("sim/steps/") for path in entities if path.startswith("sim/steps/")}
+    assert numeric <= logged, f"per-step metrics not in the log: {numeric - logged}"
 
 
 def test_nothing_is_overwritten_silently(run):

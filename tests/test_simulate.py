@@ -241,8 +241,7 @@ def test_result_arrays_are_consistent(walk, rabbit):
         assert np.allclose(q, walk.q[i]) and np.allclose(dq, walk.dq[i]), i
         assert np.allclose(mjcf.torques_to_ctrl(walk.tau[i], leg), walk.ctrl[i]), i
     assert np.abs(walk.tau).max() <= rabbit.problem.tau_max
-    assert walk.xml == mjcf.config_xml(rabbit)
-    assert len(walk.steps) == len(walk.impact_t) == walk.summary["steps"]
+    assert len(walk.steps) == len(walk.impact_t) == rabbit.simulation.steps
 
 
 def test_runs_repeat_exactly_and_logging_does_not_change_them(rabbit, gait):

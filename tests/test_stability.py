@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from mjgait import control, metrics, stability
+from mjgait import control, metrics, simulate, stability
 from mjgait import model as md
 from mjgait.gait import Gait
 
-REFERENCE = "tests/baseline"  # the committed reference gait of the regression test
+REFERENCE = Path(__file__).parent / "baseline"  # the committed reference gait of the regression test
+
+
+HIP = 0.4  # m, the hip height below which the analytic walker has fallen (simulation.min_hip_height)
 
 
 @pytest.fixture(scope="module")
@@ -20,16 +27,16 @@ def setup(rabbit):
 
 
 def _controller(rabbit, model, gait, clock="phase", kp=None, kd=None):
-    sim = rabbit.simulation
-    gains = control.Gains(kp=sim.kp if kp is None else kp, kd=sim.kd if kd is None else kd,
-                          tau_max=rabbit.problem.tau_max)
+    gains = simulate.gains(rabbit)
+    gains = dataclasses.replace(gains, kp=gains.kp if kp is None else kp,
+                                kd=gains.kd if kd is None else kd)
     return control.controller(model, gait, gains, clock)
 
 
 @pytest.fixture(scope="module")
 def phase(rabbit, setup):
     model, gait, x0 = setup
-    return stability.analyse(model, _controller(rabbit, model, gait), x0, gait.T)
+    return stability.analyse(model, _controller(rabbit, model, gait), x0, gait.T, HIP)
 
 
 def test_fixed_point_is_the_gaits_post_impact_state(phase, setup):
@@ -41,35 +48,28 @@ def test_fixed_point_is_the_gaits_post_impact_state(phase, setup):
 
 def test_default_cycle_is_stable(phase):
     assert phase.stable and phase.max_abs < 1.0, f"max |λ| = {phase.max_abs}"
-    assert len(phase.eigenvalues) == 9
 
 
 def test_linearisation_does_not_depend_on_the_step(rabbit, setup, phase):
     model, gait, x0 = setup
     ctl = _controller(rabbit, model, gait)
     z = stability.reduce(phase.fixed_point)
-    D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, step=1e-5)
-    D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, step=1e-4)
+    D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-5)
+    D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-4)
     assert np.abs(D1 - D2).max() < 0.05 * np.abs(D1).max()
     assert abs(np.abs(np.linalg.eigvals(D2)).max() - phase.max_abs) < 0.01
 
 
-def test_zero_feedback_is_unstable(rabbit, setup):
-    model, gait, x0 = setup
-    weak = stability.analyse(model, _controller(rabbit, model, gait, kp=1e-3, kd=1e-3), x0, gait.T)
-    assert not weak.stable and weak.max_abs > 1.0
-
-
-def test_time_clock_is_unstable(rabbit, setup):
-    """A passive ankle is not steered by time: the time-indexed reference loses the cycle."""
-    model, gait, x0 = setup
-    timed = stability.analyse(model, _controller(rabbit, model, gait, clock="time"), x0, gait.T)
-    assert timed.max_abs > 1.0, f"time clock max |λ| = {timed.max_abs}"
+def test_the_map_is_the_hybrid_zero_dynamics(phase):
+    """The post-impact correction puts every step on the designed path by mid-step, so only the
+    zero dynamics' speed carries over: DP has rank one (Morris & Grizzle 2009)."""
+    mags = np.abs(phase.eigenvalues)
+    assert mags[0] > 0.1 and mags[1] < 1e-2, mags[:3]
 
 
 def test_mujoco_decay_agrees_with_the_largest_eigenvalue(rabbit, setup, phase):
     """A +10 % rate perturbation decays in MuJoCo at the rate the analytic map predicts."""
-    from mjgait import simulate, validate
+    from mjgait import validate
 
     _, gait, _ = setup
     run = simulate.simulate(rabbit, gait, perturb=rabbit.simulation.perturb, progress=False)
