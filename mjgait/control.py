@@ -121,7 +121,8 @@ def reference(model: md.Model, gait: Gait, clock: str) -> Reference:
     """The gait's h(s), h'(s) = q̇/ṡ and h''(s) = (q̈ − h' s̈)/ṡ² at its samples."""
     s, ds, dds = _gait_phase(model, gait, clock)
     if np.any(np.diff(s) <= 0) or np.any(ds <= 0):
-        raise ValueError(f"the gait's phase ({clock} clock) does not increase through the step")
+        what = "θ (hip over the stance foot)" if clock == "phase" else "time"
+        raise ValueError(f"the gait's phase {what} does not increase through the step")
     h1 = gait.dq / ds[:, None]
     h2 = (gait.ddq - h1 * dds[:, None]) / ds[:, None] ** 2
     L = np.diff(s)[:, None]

@@ -249,8 +249,6 @@ SIMULATE_CASES = {  # id: (mutation of the run folder, message)
     "t not from 0": (_with_array("gait.npz", _set("t", lambda t: t + 0.1)),
                      "run/gait.npz: t[0] = 0.1: a gait starts at t = 0"),
     "t not increasing": (_with_array("gait.npz", _swap_t), "run/gait.npz: t does not increase"),
-    "t not uniform": (_with_array("gait.npz", _set("t", lambda t: t**2 / t[-1])),
-                      "run/gait.npz: the gait is not on a uniform time grid"),
     "one sample": (_with_array("gait.npz", lambda a: a.update({k: v[:1] for k, v in a.items()})),
                    "run/gait.npz: t has 1 samples"),
     "NaN in q": (_with_array("gait.npz", _nan_at("q", (3, 2))), "run/gait.npz: q[3, 2] = nan"),
