@@ -35,7 +35,7 @@ def test_paper_formulation_uses_the_ankle_it_is_allowed():
     gait = gt.from_solution(model, tj.layout("paper", 4), config.problem, result.x)
     residual = solution.check(model, config.problem, "paper", gait)["zero_dynamics_residual"]
     tol = config.problem.zero_dynamics_tol
-    assert 0.75 * tol < residual["value"] <= 1.2 * tol, residual
+    assert 0.75 * tol < residual["value"] <= 1.1 * tol, residual
 
 
 def _baseline_x(config) -> np.ndarray:
