@@ -38,14 +38,16 @@ _STRIP_STEPS = 5  # MuJoCo steps in the walking strip
 _FRAMES = 4  # stick figures per step
 _GAIT = dict(color="black", lw=2.8, zorder=5)
 _STEP_COLUMNS = ("step", "t_start", "duration", "length", "impact_error", "step_error",
-                 "friction", "slip", "clearance", "swing_load", "tracking_rms", "torque_peak",
-                 "saturations", "cot")
+                 "orbit_error_q_rms", "orbit_error_dq_rms", "friction_peak", "skid", "sliding",
+                 "unloaded_steps", "clearance", "swing_load", "torque_peak", "saturations", "cot")
 _UNITS = {"t_start": "s", "t_end": "s", "t_touchdown": "s", "duration": "s", "length": "m",
-          "duration_error": "s", "length_error": "m", "slip": "m", "clearance": "m",
-          "swing_load": "N", "tracking_rms": "rad", "tracking_max": "rad", "torque_peak": "N·m",
-          "friction": "of μ", "speed": "m/s", "length_mean": "m", "duration_mean": "s",
-          "slip_max": "m", "clearance_min": "m", "swing_load_max": "N",
-          "tracking_rms_max": "rad", "friction_peak_of_mu": "of μ"}
+          "slip": "m", "skid": "m", "sliding": "m",
+          "clearance": "m", "swing_load": "N", "orbit_error_q_rms": "rad",
+          "orbit_error_q_max": "rad", "orbit_error_dq_rms": "rad/s", "orbit_error_dq_max": "rad/s",
+          "torque_peak": "N·m", "friction_peak": "of μ", "speed": "m/s", "length_mean": "m",
+          "duration_mean": "s", "slip_max": "m", "skid_max": "m", "sliding_max": "m",
+          "clearance_min": "m", "swing_load_max": "N", "orbit_error_q_settled": "rad",
+          "orbit_error_dq_settled": "rad/s", "friction_peak_of_mu": "of μ"}
 
 
 SIM_ARRAYS = {  # the arrays of sim.npz the report draws (validate.py writes them)
@@ -204,14 +206,16 @@ def fig4_phase(fig, run: Run) -> None:
                 j0, j1 = sl.stop - 1, sl.stop
                 ax.plot(sim["q"][[j0, j1], k], sim["dq"][[j0, j1], k], ":", color=colours[i],
                         lw=0.8)
-        impact = sim["impact_state"]
-        ax.plot(impact[:, k], impact[:, 5 + k], "o", ms=3, color="tab:red", zorder=6,
-                label="post-impact state (MuJoCo)")
+        touchdown = sim["impact_state"]
+        ax.plot(touchdown[:, k], touchdown[:, 5 + k], "o", ms=3, color="tab:red", zorder=6,
+                label="touchdown section (MuJoCo)")
         ax.plot(g.q[:, k], g.dq[:, k], **_GAIT)
         ax.plot([g.q[-1, k], fixed["q"][k]], [g.dq[-1, k], fixed["dq"][k]], "--",
                 color="black", lw=1.5, label="gait heel strike:\nimpact map + relabelling")
         ax.plot(fixed["q"][k], fixed["dq"][k], "*", ms=14, color="gold", mec="black", zorder=7,
-                label="fixed point x* (gait)")
+                label="post-impact fixed point (gait)")
+        ax.plot(g.q[-1, k], g.dq[-1, k], "s", ms=7, color="white", mec="black", zorder=7,
+                label="touchdown x* (gait)")
         ax.set(xlabel=f"q{k + 1} [rad]", ylabel=f"q̇{k + 1} [rad/s]",
                title=f"q{k + 1}: {_JOINTS[k]}")
         ax.grid(alpha=0.3)
