@@ -50,13 +50,11 @@ def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
     for _ in range(n):
         mujoco.mj_step(m, d)
     step = (time.perf_counter() - start) / n
-    sim = config.simulation
-    ctl = control.controller(model, gait, control.Gains(sim.kp, sim.kd, config.problem.tau_max),
-                             sim.clock)
+    ctl = control.controller(model, gait, sm.gains(config), config.simulation.clock)
     q, dq, _ = gait.sample(np.linspace(0, gait.T, n))
     start = time.perf_counter()
     for i in range(n):
-        control.command(ctl, q[i], dq[i], 0.0, False)
+        control.command(ctl, q[i], dq[i], 0.0, control.NO_CORRECTION)
     command = (time.perf_counter() - start) / n
     print(f"  per physics step: mj_step {step * 1e6:.1f} µs ({1 / step:,.0f} steps/s, a falling "
           f"walker), control.command {command * 1e6:.1f} µs")

@@ -50,15 +50,19 @@ class Gains:
 
 @dataclass(frozen=True)
 class Reference:
-    """The gait as functions of the phase s, tabulated on the gait's samples: `table[i]` (6, 10)
-    maps the interval weights (Hermite h00, h10, h01, h11 on Δs; linear 1 − u, u) to
-    (h, h') (10,) of all five joints; `curv` (N, 5) is h''."""
+    """The gait as functions of the phase s, tabulated on the gait's samples: `table[i]` (4, 10)
+    maps the interval's Hermite weights (h00, h10, h01, h11 on Δs) to (h, h') (10,) of all five
+    joints; `linear` (N, 6) holds h'' and the gait's ṡ, interpolated linearly."""
 
     s: list  # (N,) the gait's phase at its samples, increasing (a list, for bisect)
-    table: np.ndarray  # (N − 1, 6, 10)
-    curv: np.ndarray  # (N, 5) h''
-    rate: np.ndarray  # (N,) ṡ of the gait
+    table: np.ndarray  # (N − 1, 4, 10)
+    linear: np.ndarray  # (N, 6): h'' (5), ṡ
     t: np.ndarray  # (N,) gait time
+
+    @property
+    def rate(self) -> np.ndarray:
+        """ṡ of the gait at its samples."""
+        return self.linear[:, 5]
 
 
 @dataclass(frozen=True)
@@ -126,12 +130,12 @@ def reference(model: md.Model, gait: Gait, clock: str) -> Reference:
     h1 = gait.dq / ds[:, None]
     h2 = (gait.ddq - h1 * dds[:, None]) / ds[:, None] ** 2
     L = np.diff(s)[:, None]
-    table = np.zeros((len(s) - 1, 6, 10))
+    table = np.zeros((len(s) - 1, 4, 10))
     table[:, 0, :5], table[:, 1, :5] = gait.q[:-1], L * h1[:-1]
     table[:, 2, :5], table[:, 3, :5] = gait.q[1:], L * h1[1:]
     table[:, 0, 5:], table[:, 1, 5:] = h1[:-1], L * h2[:-1]
     table[:, 2, 5:], table[:, 3, 5:] = h1[1:], L * h2[1:]
-    return Reference(s=s.tolist(), table=table, curv=h2, rate=ds, t=gait.t)
+    return Reference(s=s.tolist(), table=table, linear=np.column_stack([h2, ds]), t=gait.t)
 
 
 def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Controller:
@@ -147,24 +151,23 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
                       hip_coef=(float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])))
 
 
-def outputs(ref: Reference, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(h, h', h'') (5,) each of all five joints at phase s: Hermite inside the gait, the
-    second-order Taylor expansion in s at the nearer end outside it."""
+def outputs(ref: Reference, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(h, h', h'') (5,) each of all five joints and the gait's ṡ at phase s: Hermite inside the
+    gait, the second-order Taylor expansion in s at the nearer end outside it (ṡ held)."""
     if s <= ref.s[0] or s >= ref.s[-1]:
         end = 0 if s <= ref.s[0] else -1
-        row = ref.table[end]
-        k = 0 if end == 0 else 2
-        h, h1 = row[k, :5], row[k, 5:]
-        h2 = ref.curv[end]
+        row = ref.table[end, 0 if end == 0 else 2]
+        h, h1, (h2, rate) = row[:5], row[5:], (ref.linear[end, :5], ref.linear[end, 5])
         d = s - ref.s[end]
-        return h + d * h1 + 0.5 * d * d * h2, h1 + d * h2, h2
+        return h + d * h1 + 0.5 * d * d * h2, h1 + d * h2, h2, rate
     i = bisect.bisect_right(ref.s, s) - 1
     u = (s - ref.s[i]) / (ref.s[i + 1] - ref.s[i])
     u2 = u * u
     u3 = u2 * u
     w = np.array([2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, 3 * u2 - 2 * u3, u3 - u2])
-    hh = w @ ref.table[i, :4]
-    return hh[:5], hh[5:], (1 - u) * ref.curv[i] + u * ref.curv[i + 1]
+    hh = w @ ref.table[i]
+    lin = (1 - u) * ref.linear[i] + u * ref.linear[i + 1]
+    return hh[:5], hh[5:], lin[:5], float(lin[5])
 
 
 def gait_time(ref: Reference, s: float) -> float:
@@ -176,21 +179,16 @@ def gait_time(ref: Reference, s: float) -> float:
     return float(np.interp(s, ref.s, ref.t))
 
 
-def gait_rate(ref: Reference, s: float) -> float:
-    """ṡ of the gait at phase s (its end values beyond the ends)."""
-    return float(np.interp(s, ref.s, ref.rate))
-
-
 def correction_terms(c: Correction, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(h_c, h_c', h_c'') at s (4,) each."""
     L = c.s1 - c.s0
     if L <= 0 or s >= c.s1:
         z = np.zeros(4)
         return z, z, z
-    u = max(s - c.s0, 0.0) / L
-    u2 = u * u
-    if s < c.s0:  # before the section (it cannot happen forward in time): the tangent line
+    if s < c.s0:  # before the section (the phase fell back): the tangent line
         return c.y0 + c.dy0 * (s - c.s0), c.dy0, np.zeros(4)
+    u = (s - c.s0) / L
+    u2 = u * u
     hc = (2 * u2 * u - 3 * u2 + 1) * c.y0 + (u2 * u - 2 * u2 + u) * L * c.dy0
     hc1 = ((6 * u2 - 6 * u) * c.y0 + (3 * u2 - 4 * u + 1) * L * c.dy0) / L
     hc2 = ((12 * u - 6) * c.y0 + (6 * u - 4) * L * c.dy0) / (L * L)
@@ -207,7 +205,7 @@ def phase_state(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float):
 def correction(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float) -> Correction:
     """The correction that makes y = 0 and ẏ = 0 at the state (q, q̇)."""
     s, ds = phase_state(ctl, q, dq, elapsed)[:2]
-    h, h1, _ = outputs(ctl.ref, s)
+    h, h1 = outputs(ctl.ref, s)[:2]
     ds = max(ds, 1e-6 * ctl.ref.rate[0])  # a walker that stopped is caught by the fall checks
     return Correction(s0=s, s1=max(ctl.s_until, s), y0=q[1:] - h[1:], dy0=dq[1:] / ds - h1[1:])
 
@@ -237,7 +235,7 @@ def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
     `corr`: the law of the module docstring."""
     g = ctl.gains
     s, ds, j1, j2, djs = phase_state(ctl, q, dq, elapsed)
-    h, h1, h2 = outputs(ctl.ref, s)
+    h, h1, h2, rate = outputs(ctl.ref, s)
     hc, hc1, hc2 = correction_terms(corr, s)
     p, p1 = h[1:] + hc, h1[1:] + hc1
     v = -g.kp * (q[1:] - p) - g.kd * (dq[1:] - p1 * ds)
@@ -253,4 +251,4 @@ def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
     saturated = bool(np.abs(tau).max() > limit)
     if saturated:
         tau = np.clip(tau, -limit, limit)
-    return Command(tau=tau, saturated=saturated, q_ref=h, dq_ref=h1 * gait_rate(ctl.ref, s), s=s)
+    return Command(tau=tau, saturated=saturated, q_ref=h, dq_ref=h1 * rate, s=s)

@@ -66,13 +66,13 @@ def test_outputs_match_the_gait_at_its_phase(ctl, gait, rabbit_model):
     rate = np.einsum("nj,nj->n", md.point_jacobian(rabbit_model.point_coef[2], gait.q)[:, 0],
                      gait.dq)
     for i in range(0, len(gait.t), 23):
-        h, h1, _ = control.outputs(ctl.ref, theta[i])
+        h, h1, _ = control.outputs(ctl.ref, theta[i])[:3]
         assert np.allclose(h, gait.q[i], atol=1e-12) and np.allclose(h1 * rate[i], gait.dq[i])
     t = np.random.default_rng(1).uniform(0, gait.T, 50)
     q, dq, _ = gait.sample(t)
     for i in range(len(t)):
         s = float(control.phase(rabbit_model, q[i]))
-        h, h1, _ = control.outputs(ctl.ref, s)
+        h, h1, _ = control.outputs(ctl.ref, s)[:3]
         assert np.allclose(h, q[i], atol=1e-7), np.abs(h - q[i]).max()
         assert control.gait_time(ctl.ref, s) == pytest.approx(t[i], abs=1e-6)
 
@@ -83,9 +83,9 @@ def test_outputs_extrapolate_with_slope_and_curvature(ctl):
     ref = ctl.ref
     for end, sign in ((0, -1.0), (-1, 1.0)):
         s_end = ref.s[end]
-        h0, h1, h2 = control.outputs(ref, s_end)
+        h0, h1, h2 = control.outputs(ref, s_end)[:3]
         d = sign * 0.01
-        h, g1, g2 = control.outputs(ref, s_end + d)
+        h, g1, g2 = control.outputs(ref, s_end + d)[:3]
         assert np.allclose(h, h0 + d * h1 + 0.5 * d * d * h2, atol=1e-12)
         assert np.allclose(g1, h1 + d * h2) and np.allclose(g2, h2)
         assert np.abs(h2).max() > 0.1, "the curvature term is what this test checks"
@@ -96,7 +96,7 @@ def test_outputs_extrapolate_with_slope_and_curvature(ctl):
 def _output_acceleration(ctl, model, q, dq, corr, tau):
     """ÿ of the outputs under τ, from the model's forward dynamics, and −kp y − kd ẏ."""
     s, ds, j1, j2, djs = control.phase_state(ctl, q, dq, 0.0)
-    h, h1, h2 = control.outputs(ctl.ref, s)
+    h, h1, h2 = control.outputs(ctl.ref, s)[:3]
     hc, hc1, hc2 = control.correction_terms(corr, s)
     ddq = md.forward_dynamics(model, q, dq, tau)
     dds = j1 * ddq[0] + j2 * ddq[1] + djs
@@ -123,7 +123,7 @@ def test_the_correction_zeroes_the_outputs_and_vanishes_by_mid_step(ctl, gait):
     q, dq = gait.q[0] + [0.0, 0.02, -0.01, 0.03, -0.02], gait.dq[0] * 1.1
     corr = control.correction(ctl, q, dq, 0.0)
     s, ds = control.phase_state(ctl, q, dq, 0.0)[:2]
-    h, h1, _ = control.outputs(ctl.ref, s)
+    h, h1, _ = control.outputs(ctl.ref, s)[:3]
     hc, hc1, _ = control.correction_terms(corr, s)
     assert np.allclose(q[1:] - h[1:] - hc, 0, atol=1e-12)
     assert np.allclose(dq[1:] - (h1[1:] + hc1) * ds, 0, atol=1e-10)
