@@ -46,8 +46,9 @@ def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
             out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
     for factor in (1.5, 2.0):
         out[f"solref ×{factor:g}"] = dataclasses.replace(sim, solref=(factor * tc, ratio))
-    for impratio in (1.0, 100.0):
-        out[f"impratio {impratio:g}"] = dataclasses.replace(sim, impratio=impratio)
+    for impratio in (1.0, 10.0, 100.0):
+        if impratio != sim.impratio:
+            out[f"impratio {impratio:g}"] = dataclasses.replace(sim, impratio=impratio)
     out["noslip 20"] = sim  # the MJCF gets noslip_iterations below
     return out
 

@@ -6,7 +6,7 @@ Entity paths (joint numbering and signs as in the naming header of model.py):
   sim/q/q1…q5 with sim/q_ref/q1…q5, sim/dq/dq1…dq5 with sim/dq_ref/dq1…dq5,
   sim/tau/tau1…tau4, sim/contact/foot_{a,b}/{fx,fz} [N], sim/contact/friction_ratio (max |Fx|/Fz
   of the loaded feet), sim/contact/mu (if summary has "mu"), sim/stance (0 = leg a),
-  sim/swing_height [m]
+  sim/swing_height [m], sim/orbit/{q,dq} (|q − q_gait(θ)|, |q̇ − q̇_gait(θ)|, per sample)
                                                           timeline sim_time [s], K rows each
   sim/robot/links, sim/robot/joints                       the walker in the world, x forward, z up
   sim/robot/follow                                        frame at (x_hip, 0, 0) for the camera
@@ -45,16 +45,19 @@ _LINK_RADIUS = 0.015  # m
 _JOINT_RADIUS = 0.025  # m
 _TICK = 0.5  # m, ground tick spacing
 _LOADED = 1.0  # N: a foot with less normal force has no friction ratio (as in metrics.py)
-_STEP_VIEWS = {  # per-step views: title → metric names (absent ones are left out by the viewer)
-    "step-to-step error": ("step_error", "step_error_q", "step_error_dq", "step_to_step_error"),
-    "impact error (to the fixed point)": ("impact_error", "impact_error_q", "impact_error_dq"),
-    "friction / μ, slip [m], swing load [N]": ("friction", "friction_ratio_peak", "slip",
-                                               "swing_load"),
-    "clearance [m]": ("clearance", "clearance_min"),
-    "tracking [rad]": ("tracking_rms", "tracking_max"),
-    "duration [s], length [m]": ("duration", "duration_error", "length", "length_error",
-                                 "step_length"),
+_STEP_VIEWS = {  # per-step views: title → metric names (metrics.per_step's)
+    "step-to-step error": ("step_error", "step_error_q", "step_error_dq"),
+    "error to the gait's touchdown x*": ("impact_error", "impact_error_q", "impact_error_dq"),
+    "orbit error (RMS, peak) [rad, rad/s]": ("orbit_error_q_rms", "orbit_error_q_max",
+                                             "orbit_error_dq_rms", "orbit_error_dq_max"),
+    "friction / μ": ("friction_peak", "friction_single_support", "friction_strike_peak",
+                     "friction_strike_impulse"),
+    "skid, sliding, slip [m]": ("skid", "sliding", "slip"),
+    "clearance [m]": ("clearance",),
+    "duration, length: error to the gait": ("duration_error", "length_error"),
 }
+_FORCE_MARGIN = 0.25  # of the single-support range, above and below it, in the contact-force view
+_IMPACT_VIEW = 0.01  # s after a heel strike left out of the contact-force axis (kN impact peaks)
 
 
 # --- the layout -------------------------------------------------------------------------------
@@ -78,16 +81,19 @@ def _robot_view(name: str, contents: list[str], look_x: float, distance: float,
                 origin: str = "/", grid: bool = True) -> rrb.Spatial3DView:
     """A side view (from −y) of the x–z plane of `origin`, looking at x = look_x from `distance`
     metres."""
-    eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=(look_x, -distance, 0.9),
-                            look_target=(look_x, 0.0, 0.6), eye_up=(0.0, 0.0, 1.0))
+    eye = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=(look_x, -distance, 0.7),
+                            look_target=(look_x, 0.0, 0.7), eye_up=(0.0, 0.0, 1.0))
     return rrb.Spatial3DView(name=name, origin=origin, contents=[f"+ {c}" for c in contents],
                              eye_controls=eye, line_grid=grid)
 
 
-def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5)) -> rrb.Blueprint:
-    """The viewer layout: walker, joints (actual vs reference), torques, contact, steps, gait.
+def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5),
+              force_range: tuple[float, float] = (-100.0, 600.0)) -> rrb.Blueprint:
+    """The viewer layout: walker, joints (actual vs reference), torques, contact, orbit error,
+    steps, gait.
 
-    `x_range`: the walk's extent in x [m], for the whole-walk camera. The walker view follows the
+    `x_range`: the walk's extent in x [m], for the whole-walk camera; `force_range` [N]: the
+    contact-force axis, the single-support forces' (the heel strikes' kN spikes leave it). The walker view follows the
     hip by taking the moving frame sim/robot/follow as its origin (the ground's ticks pass by);
     rerun 0.41's `tracking_entity` ignores the given eye position and sets its distance from the
     scene's bounds, which put the robot out of sight.
@@ -102,7 +108,7 @@ def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5)) 
         return rrb.Blueprint(rrb.Tabs(gait_tab), rrb.TimePanel(timeline=GAIT_TIME))
     x0, x1 = x_range
     walker = rrb.Tabs(
-        _robot_view("walker (following the hip)", ["sim/robot/**", "world/**"], 0.0, 3.0,
+        _robot_view("walker (following the hip)", ["sim/robot/**", "world/**"], 0.0, 1.8,
                     origin="sim/robot/follow", grid=False),
         _robot_view("whole walk", ["sim/robot/**", "world/**"], 0.5 * (x0 + x1),
                     max(3.0, 0.4 * (x1 - x0))))
@@ -110,9 +116,15 @@ def blueprint(with_sim: bool = True, x_range: tuple[float, float] = (0.0, 0.5)) 
         walker,
         rrb.Horizontal(_series_view("friction ratio |Fx|/Fz", "sim/contact/friction_ratio",
                                     "sim/contact/mu"),
-                       _series_view("contact forces [N]", "sim/contact/foot_a/**",
-                                    "sim/contact/foot_b/**")),
-        rrb.Horizontal(_step_view("step-to-step error"),
+                       rrb.TimeSeriesView(
+                           name="contact forces [N] (single support; heel strikes off scale)",
+                           origin="/", contents=["+ sim/contact/foot_a/**",
+                                                 "+ sim/contact/foot_b/**"],
+                           plot_legend=rrb.PlotLegend(visible=True),
+                           axis_y=rrb.ScalarAxis(range=force_range, zoom_lock=False))),
+        rrb.Horizontal(_series_view("orbit error: q − q_gait(θ) [rad], q̇ − q̇_gait(θ) [rad/s]",
+                                    "sim/orbit/**"),
+                       _step_view("step-to-step error"),
                        _series_view("swing foot height [m]", "sim/swing_height")),
         row_shares=[3, 2, 2])
     right = rrb.Vertical(
@@ -224,6 +236,11 @@ def log_sim(rec: rr.RecordingStream, model: md.Model, sim,
     _joint_series(rec, "sim/dq_ref", times, np.asarray(sim.dq_ref), "dq", reference=True)
     _joint_series(rec, "sim/tau", times, np.asarray(sim.tau), "tau")
     _log_contact(rec, sim, times)
+    for leaf, actual, ref, color in (("q", sim.q, sim.q_ref, _JOINT_COLORS[0]),
+                                     ("dq", sim.dq, sim.dq_ref, _JOINT_COLORS[3])):
+        path = f"sim/orbit/{leaf}"
+        _style(rec, path, f"|{leaf} − {leaf}_gait(θ)|", color)
+        _scalars(rec, path, times, np.linalg.norm(np.asarray(actual) - np.asarray(ref), axis=1))
     _style(rec, "sim/stance", "stance leg (0 = a, 1 = b)", _TRUNK_COLOR)
     _scalars(rec, "sim/stance", times, sim.stance)
     _style(rec, "sim/swing_height", "swing foot height", _LEG_COLORS[1])
@@ -340,6 +357,24 @@ def _log_summary(rec, sim) -> None:
 
 # --- files ------------------------------------------------------------------------------------
 
+def _force_range(sim) -> tuple[float, float]:
+    """The contact-force axis [N]: the forces more than _IMPACT_VIEW after a stance change (the
+    single support; the last sample of a stance is the heel strike's first physics step) with a
+    margin; a default without a walk."""
+    if sim is None or not len(sim.t):
+        return (-100.0, 600.0)
+    t, stance = np.asarray(sim.t), np.asarray(sim.stance)
+    changes = np.concatenate([t[:1], t[1:][np.diff(stance) != 0]])
+    since = t - changes[np.searchsorted(changes, t, side="right") - 1]
+    strike = np.append(np.diff(stance) != 0, False)
+    force = np.asarray(sim.foot_force)[(since > _IMPACT_VIEW) & ~strike]
+    if not len(force):
+        return (-100.0, 600.0)
+    lo, hi = float(force.min()), float(force.max())
+    pad = _FORCE_MARGIN * (hi - lo or 1.0)
+    return (lo - pad, hi + pad)
+
+
 def _x_range(model: md.Model, sim) -> tuple[float, float]:
     """World x extent of the walk [m] (hips), for the overview camera."""
     if sim is None or not len(sim.t):
@@ -371,7 +406,8 @@ def _record(tmp: Path, name: str, model: md.Model, gait, sim, app_id: str, robot
     rec = rr.RecordingStream(app_id)
     try:
         rec.save(str(tmp))
-        rec.send_blueprint(blueprint(with_sim=sim is not None, x_range=_x_range(model, sim)))
+        rec.send_blueprint(blueprint(with_sim=sim is not None, x_range=_x_range(model, sim),
+                                     force_range=_force_range(sim)))
         rec.send_recording_name(name)
         log_gait(rec, model, gait)
         if sim is None:

@@ -70,12 +70,12 @@ def fake_sim(model, gait, samples: int = K, dt: float = DT) -> FakeSim:
     impact_t[-1] = min(impact_t[-1], ts[-1])
     steps = [{"step": i, "t_start": i * T, "t_end": impact_t[i],  # times: not plotted
               "step_error": 0.1 / (i + 1), "length": 0.5,  # keys that metrics.per_step writes
-              "duration": T, "friction": 0.3, "clearance": 0.01}
+              "duration": T, "friction_peak": 0.3, "clearance": 0.01}
              for i in range(len(impact_t))]
     steps[0]["verdict"] = "ok"  # not a number: not logged
     if len(steps) > 1:  # missing, None, NaN and bool values
         steps[1] = {"step": 1, "step_error": 0.05, "length": None, "duration": 0.1,
-                    "friction": float("nan"), "fell": False}
+                    "friction_peak": float("nan"), "fell": False}
     return FakeSim(
         t=ts, q=q_ref + 0.01 * rng.standard_normal((samples, 5)), dq=dq_ref, q_ref=q_ref,
         dq_ref=dq_ref, tau=rng.standard_normal((samples, 4)), foot_force=force, stance=stance,
@@ -113,11 +113,12 @@ def test_entities_and_row_counts(setup, rrd):
     expected |= {f"sim/contact/{foot}/{c}": K for foot in ("foot_a", "foot_b")
                  for c in ("fx", "fz")}
     expected |= {"sim/contact/friction_ratio": K, "sim/stance": K, "sim/swing_height": K,
+                 "sim/orbit/q": K, "sim/orbit/dq": K,
                  "sim/contact/mu": 2, "sim/impacts": len(sim.impact_t), "sim/summary": 1,
                  "world/ground": 1, "/": 1}
     # per-step: only finite numbers are logged, per key
     expected |= {"sim/steps/step_error": 2, "sim/steps/duration": 2,
-                 "sim/steps/length": 1, "sim/steps/friction": 1,
+                 "sim/steps/length": 1, "sim/steps/friction_peak": 1,
                  "sim/steps/clearance": 1, "sim/steps/fell": 1}
     frames = len(rrlog._decimate(sim.t, rrlog.ROBOT_DT))
     assert abs(frames - K * DT / rrlog.ROBOT_DT) <= 2
@@ -207,3 +208,16 @@ def test_a_failed_write_keeps_the_old_file(setup, tmp_path):
         rrlog.write_rrd(path, model, gait, broken)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sim.rrd"]
+
+
+def test_contact_force_axis_leaves_out_the_heel_strikes(setup):
+    """The contact-force view is scaled to single support: a kN impact spike at a stance change
+    (and the 10 ms after it) does not set the axis."""
+    _, _, sim = setup
+    force = np.array(sim.foot_force, dtype=float)
+    change = int(np.flatnonzero(np.diff(sim.stance))[0])
+    force[change] = (-9000.0, 9000.0)  # the heel strike's first physics step
+    spiked = dataclasses.replace(sim, foot_force=force)
+    lo, hi = rrlog._force_range(spiked)
+    single = np.abs(np.asarray(sim.foot_force)).max()
+    assert -2 * single <= lo < hi <= 2 * single, (lo, hi, single)
