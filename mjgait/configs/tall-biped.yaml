@@ -19,7 +19,7 @@ problem:
   knee_max: 1.5                      # rad; the paper gives none
   clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
   zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
-  touchdown_vx_max: null             # m/s; |ẋ| of the swing foot at T ≤ it (null: no bound)
+  touchdown_vx_max: 0.5              # m/s; |ẋ| of the swing foot at T ≤ it (null: no bound)
   touchdown_vy_min: null             # m/s; ẏ of the swing foot at T ≥ it (null: no bound)
   trunk_lean_max: 1.5708             # rad: the head stays above the hip (else the trunk hangs)
 optimiser:
