@@ -158,7 +158,10 @@ def test_free_boundary_reaches_the_free_trajectory_optimum():
 
 
 def test_free_boundary_of_another_geometry_is_one_step():
-    config = _level2_only(load("tall-biped"), 4)
+    tall = load("tall-biped")  # its geometry; the touchdown bound (for MuJoCo) needs level 1
+    tall = dataclasses.replace(tall, problem=dataclasses.replace(tall.problem,
+                                                                 touchdown_vx_max=None))
+    config = _level2_only(tall, 4)
     _, gait, worst, found = _solve_and_check(config)
     model = md.build(config.robot)
     assert cs.feasible(worst), {k: v for k, v in cs.judge(worst).items() if not v["met"]}
