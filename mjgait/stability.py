@@ -4,8 +4,9 @@ of the MuJoCo run (control.py), its fixed point and the eigenvalues of its linea
 Section: just after a heel strike, relabelled. Reduced state on it (the post-impact surface, both
 feet on the ground): z = (q2…q5, q̇1…q̇5), 9 numbers; q1 follows from the swing foot being on the
 ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z, the controller's
-post-impact correction fitted to z as in MuJoCo, until the swing foot comes down through the ground
-(after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point solves P(z) = z by Newton's method; DP by central differences.
+post-impact correction fitted to z as in MuJoCo, until the swing foot comes down through the
+ground (after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point
+solves P(z) = z by Newton's method; DP by central differences.
 The cycle is locally exponentially stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
 """
 
@@ -76,9 +77,9 @@ def _rhs(ctl: control.Controller, corr: control.Correction, t: float,
 def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
                 hip_fallen: float):
     """Post-impact state x (10,) → (next post-impact state (10,), step duration), or None if the
-    hip falls below `hip_fallen` [m] or the foot does not come down within 3T. Classical RK4 with a fixed step (so that
-    P is a smooth function of x for the finite differences); the touchdown is located on the
-    step's cubic Hermite interpolant."""
+    hip falls below `hip_fallen` [m] or the foot does not come down within 3T. Classical RK4
+    with a fixed step (so that P is a smooth function of x for the finite differences); the
+    touchdown is located on the step's cubic Hermite interpolant."""
     h = T / _STEPS
     x = np.asarray(x, dtype=float)
     corr = control.correction(ctl, x[:5], x[5:], 0.0)

@@ -25,7 +25,7 @@ _NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_re
 
 
 def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
-    """gait.load_run, and a gait the controller can follow (uniform grid, the hip advancing)."""
+    """gait.load_run, and a gait the controller can follow (its phase advancing)."""
     config, gait, record = gt.load_run(folder)
     try:
         control.reference(md.build(config.robot), gait, config.simulation.clock)
@@ -38,8 +38,12 @@ def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
     """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point."""
     model = md.build(config.robot)
     ctl = control.controller(model, gait, sm.gains(config), clock)
-    return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T,
-                             config.simulation.min_hip_height)
+    try:
+        return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T,
+                                 config.simulation.min_hip_height)
+    except RuntimeError as err:  # the config's controller cannot walk this gait even on the model
+        raise runio.RunError(f"the {clock}-clock closed loop of this run's config and gait: "
+                             f"{err}") from None
 
 
 def comparison(analysis: stability.Stability, decay: float | None) -> dict:
