@@ -245,12 +245,14 @@ class Simulation:
     max_swing_load: float  # N, verdict: peak swing-foot normal force once it has lifted
     min_stance_load: float  # N, verdict: stance Fz in single support after the impact
     min_hip_height: float  # m, below it the walker has fallen
+    survival_error: float = 0.02  # a disturbed walk survives: |settled duration and length / the
+    #                               design's − 1| within it (issue 8), besides not falling
 
     def check(self, where: str) -> None:
         for key in ("timestep", "kp", "kd", "foot_radius", "impratio", "log_every",
                     "impact_duration", "max_step_error", "max_duration_error",
                     "max_length_error", "max_orbit_error_q", "max_orbit_error_dq",
-                    "max_friction_ratio", "max_slip", "min_hip_height"):
+                    "max_friction_ratio", "max_slip", "min_hip_height", "survival_error"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         for key in ("max_swing_load", "min_stance_load"):

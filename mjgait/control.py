@@ -100,6 +100,12 @@ def _phase_of(hip_coef, q, dq) -> tuple[float, float, float, float, float]:
             -(c1 * s1 * w1 * w1 + c2 * s2 * w2 * w2))
 
 
+def hip_x(ctl: "Controller", q: np.ndarray) -> float:
+    """θ = x of the hip over the stance foot [m] of one state (the phase clock's s)."""
+    c1, c2 = ctl.hip_coef
+    return c1 * math.sin(q[0]) + c2 * math.sin(q[0] - q[1])
+
+
 def phase(model: md.Model, q: np.ndarray) -> np.ndarray:
     """θ(q) = x of the hip over the stance foot [m], (...)."""
     return md.points(model, q)[..., _HIP, 0]

@@ -259,3 +259,24 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
         "saturations_impact": int(res.physics[:, 4].sum()),
         "cot": work / (model.total_mass * model.gravity * distance) if distance > 0 else None,
     }
+
+
+def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int, ...]) -> dict:
+    """The campaign's survival verdict on a disturbed walk (issue 8): no fall over the steps
+    asked; the settled (last LAST steps) duration and length within simulation.survival_error of
+    the design; the verdict's friction and slip limits at every step but the `exempt` ones (the
+    disturbed step). A figure a short walk cannot measure is n/a, not a failure."""
+    sim = config.simulation
+    judged = [s for s in steps if s["step"] not in exempt]
+    friction = max((s["friction_peak"] for s in judged), default=None)
+    slip = max((s["slip"] for s in judged), default=None)
+    checks = {
+        "duration_error_settled": _check(summary["duration_error_settled"], sim.survival_error,
+                                         True),
+        "length_error_settled": _check(summary["length_error_settled"], sim.survival_error, True),
+        "friction_of_mu_outside": _check(friction, sim.max_friction_ratio),
+        "slip_per_step_outside": _check(slip, sim.max_slip),
+    }
+    walked = summary["verdict"] == "walked"
+    return {"passed": walked and all(c["ok"] is not False for c in checks.values()),
+            "checks": checks, "exempt_steps": list(exempt)}

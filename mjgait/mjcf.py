@@ -28,6 +28,7 @@ from mjgait.config import Config, Link, Robot, Simulation, load
 JOINTS = ("rootx", "rootz", "rooty", "hip_a", "knee_a", "hip_b", "knee_b")  # qpos/qvel order
 MOTORS = ("hip_a", "knee_a", "hip_b", "knee_b")  # ctrl order
 STANCES = ("a", "b")
+LINK_GEOMS = ("trunk", "femur_a", "tibia_a", "femur_b", "tibia_b")  # a fall if they touch
 XML_PATH = Path(__file__).parents[1] / "mjcf" / "rabbit.xml"
 
 _LINK_RADIUS = 0.02  # m, drawn link capsules (massless; they touch the floor only in a fall)
@@ -36,6 +37,8 @@ _SHIN_GAP = 0.06  # m, the tibia capsule stops this far above the foot point: cl
 _AXIAL = 0.01  # inertia about a link's own (z) axis, as a fraction of I; x gets I. Motion is about
 #                y only, so neither enters the dynamics; they satisfy the triangle inequality.
 _HIP = md.POINTS.index("hip")
+_STEP_HALF = (50.0, 0.5)  # m, half length and half width of a floor step's box: past any walk
+_STEP_BASE = 0.1  # m, a step's box reaches this far below the lower floor level
 
 # (θ3, hip_a, knee_a, hip_b, knee_b) = X q, from θ3 = q1 − q2 − q3 and the leg map above
 _FROM_Q = {
@@ -110,9 +113,42 @@ def _leg(side: str, robot: Robot) -> str:
       </body>"""
 
 
+def _floor(r_foot: float, step: tuple[float, float] | None) -> str:
+    """The floor plane (a foot point at z = 0 touches it) and, for step = (x_edge, h), a box
+    `step` whose top is the floor at height h beyond x_edge (h > 0), or the floor before x_edge
+    with the plane h lower (h < 0)."""
+    z0 = -r_foot
+    if step is None:
+        return (f'<geom name="floor" type="plane" pos="0 0 {_f(z0)}" size="0 0 0.1" contype="1"\n'
+                f'          rgba="0.6 0.6 0.6 1"/>')
+    edge, h = step
+    low, high = z0 + min(h, 0.0), z0 + max(h, 0.0)
+    half_z = 0.5 * (high - low) + 0.5 * _STEP_BASE
+    x = edge + _STEP_HALF[0] if h > 0 else edge - _STEP_HALF[0]
+    return (f'<geom name="floor" type="plane" pos="0 0 {_f(low)}" size="0 0 0.1" contype="1" '
+            f'rgba="0.6 0.6 0.6 1"/>\n'
+            f'    <geom name="step" type="box" pos="{_vec(x, 0, high - half_z)}" '
+            f'size="{_vec(_STEP_HALF[0], _STEP_HALF[1], half_z)}" contype="1" '
+            f'rgba="0.5 0.5 0.55 1"/>')
+
+
+def _sensors() -> str:
+    """Per physics step in sensordata: each foot's contact count and net force on the floor
+    (world frame, on the floor from the foot), each link's contact count, each foot's position."""
+    feet = "\n".join(f'    <contact name="contact_{s}" geom1="foot_{s}" body2="world" '
+                     f'data="found force" reduce="netforce"/>' for s in STANCES)
+    links = "\n".join(f'    <contact name="touch_{g}" geom1="{g}" body2="world" data="found"/>'
+                      for g in LINK_GEOMS)
+    where = "\n".join(f'    <framepos name="at_{s}" objtype="geom" objname="foot_{s}"/>'
+                      for s in STANCES)
+    return f"  <sensor>\n{feet}\n{links}\n{where}\n  </sensor>\n"
+
+
 def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
-               name: str = "custom") -> str:
-    """The floating planar walker: motors ±tau_max [N·m], floor friction mu, from config `name`."""
+               name: str = "custom", step: tuple[float, float] | None = None,
+               sensors: bool = False) -> str:
+    """The floating planar walker: motors ±tau_max [N·m], floor friction mu, from config `name`;
+    a floor step (x_edge, height) [m] if given; the sensors of `_sensors` if asked."""
     trunk, r_foot, cap = robot.trunk, sim.foot_radius, _f(_LINK_RADIUS)
     solref, solimp = _vec(*sim.solref), _vec(*sim.solimp)
     legs = _leg("a", robot) + _leg("b", robot)
@@ -148,8 +184,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <!-- a foot point at z = 0 touches the floor -->
-    <geom name="floor" type="plane" pos="0 0 {_f(-r_foot)}" size="0 0 0.1" contype="1"
-          rgba="0.6 0.6 0.6 1"/>
+    {_floor(r_foot, step)}
     <body name="trunk">
       <joint name="rootx" type="slide" axis="1 0 0"/>
       <joint name="rootz" type="slide" axis="0 0 1"/>
@@ -164,7 +199,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
   <actuator>
 {motors}
   </actuator>
-</mujoco>
+{_sensors() if sensors else ""}</mujoco>
 """
 
 
@@ -201,10 +236,11 @@ def pinned_xml(robot: Robot) -> str:
 """
 
 
-def config_xml(config: Config) -> str:
+def config_xml(config: Config, step: tuple[float, float] | None = None,
+               sensors: bool = False) -> str:
     """walker_xml for a loaded config."""
     return walker_xml(config.robot, config.simulation, config.problem.mu, config.problem.tau_max,
-                      config.name)
+                      config.name, step, sensors)
 
 
 if __name__ == "__main__":

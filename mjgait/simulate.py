@@ -18,6 +18,7 @@ no heel strike within _MAX_STEP·T.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import sys
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait import control, metrics, mjcf
+from mjgait import control, disturb, metrics, mjcf
 from mjgait import model as md
 from mjgait.config import Config
 from mjgait.gait import Gait
@@ -112,33 +113,58 @@ def gains(config: Config) -> control.Gains:
                          correction_until=sim.correction_until)
 
 
+def start_state(model: md.Model, gait: Gait, perturb: float,
+                dist: disturb.Disturbance) -> np.ndarray:
+    """The post-impact start (q, q̇) (10,): the gait's fixed point, its rates × (1 + perturb),
+    offset in the section by the disturbance's basin radius."""
+    x_star = metrics.fixed_point(model, gait)
+    x0 = np.concatenate([x_star[:5], x_star[5:] * (1.0 + perturb)])
+    return disturb.start(model, x0, dist)
+
+
 def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: float = 0.0,
-             clock: str | None = None, progress: bool = True) -> SimResult:
+             clock: str | None = None, progress: bool = True,
+             disturbance: disturb.Disturbance | None = None) -> SimResult:
     """Walk `steps` heel strikes (default config.simulation.steps) from the gait's fixed point,
-    its joint rates scaled by (1 + perturb), with the `clock` (default the config's)."""
+    its joint rates scaled by (1 + perturb), with the `clock` (default the config's), under
+    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict."""
     sim = config.simulation
     steps = sim.steps if steps is None else steps
     clock = sim.clock if clock is None else clock
+    dist = disturbance or disturb.NONE
+    world = disturb.world(config, dist)
     model = md.build(config.robot)
-    xml = mjcf.config_xml(config)
+    xml = mjcf.config_xml(world, disturb.floor_step(config, dist))
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
     ctl = control.controller(model, gait, gains(config), clock)
-    x_star = metrics.fixed_point(model, gait)
-    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x_star[:5], x_star[5:] * (1.0 + perturb), "a",
-                                           (0.0, 0.0))
-    log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress)
+    x0 = start_state(model, gait, perturb, dist)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
+    log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist)
     raw = SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                     impact_state=np.array(ev.impact_state).reshape(-1, 10),
                     impact_t=np.array(ev.impact_t).reshape(-1),
                     physics=np.array(ev.physics, dtype=float).reshape(-1, 5),
                     steps=(), summary={}, xml=xml)
+    return judged(raw, config, gait, ev, clock, perturb, steps, dist)
+
+
+def judged(raw: SimResult, config: Config, gait: Gait, ev: "_Events", clock: str,
+           perturb: float, steps: int, dist: disturb.Disturbance) -> SimResult:
+    """raw with its per-step figures and summary (metrics.py), friction against the floor's μ;
+    under a disturbance, summary.passed is the survival verdict (metrics.survival)."""
+    model = md.build(config.robot)
+    world = disturb.world(config, dist)
     start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
-                              fall_t=ev.fall_t, start_t=sim.impact_duration, start_state=start,
-                              clock=clock, perturb=perturb, steps_asked=steps)
-    per_step = metrics.per_step(raw, model, gait, config, outcome)
-    summary = metrics.summary(per_step, raw, model, gait, config, outcome)
+                              fall_t=ev.fall_t, start_t=config.simulation.impact_duration,
+                              start_state=start, clock=clock, perturb=perturb, steps_asked=steps)
+    per_step = metrics.per_step(raw, model, gait, world, outcome)
+    summary = metrics.summary(per_step, raw, model, gait, world, outcome)
+    if dist.active:
+        verdict = metrics.survival(summary, per_step, config, dist.exempt_steps())
+        summary = {**summary, "passed": verdict["passed"], "nominal_passed": summary["passed"],
+                   "disturbance": dist.as_dict(), "survival": verdict}
     return dataclasses.replace(raw, steps=tuple(per_step), summary=summary)
 
 
@@ -159,15 +185,50 @@ class _Events:
         self.fell, self.reason, self.fall_step, self.fall_t = True, reason, step, t
 
 
-def _contacts(d, foot: tuple[int, int], floor: int) -> tuple[list[bool], bool]:
-    """(which feet touch the floor, does anything else)."""
+def _contacts(d, foot: tuple[int, int], floor: tuple[int, ...]) -> tuple[list[bool], bool]:
+    """(which feet touch the floor, does anything else); `floor`: the floor's geoms."""
     touch, other = [False, False], False
     for g in d.contact.geom.ravel().tolist():
         if g == foot[0] or g == foot[1]:
             touch[g == foot[1]] = True
-        elif g != floor:
+        elif g not in floor:
             other = True
     return touch, other
+
+
+class _DelayLine:
+    """What the controller measures: the walker's state `n` physics steps ago (n = 0: now)."""
+
+    def __init__(self, qpos: np.ndarray, qvel: np.ndarray, n: int):
+        self.n = n
+        self.past = collections.deque([(qpos.copy(), qvel.copy())] * n, maxlen=n) if n else None
+
+    def measure(self, qpos, qvel, leg: str, now: tuple) -> tuple:
+        """(q, q̇) seen by the controller, labelled by today's stance leg `leg`; `now` = the
+        current (q, q̇)."""
+        if not self.n:
+            return now
+        seen = self.past[0]
+        self.past.append((qpos.copy(), qvel.copy()))
+        return mjcf.to_paper(seen[0], seen[1], leg)
+
+
+class _Push:
+    """The push: a force on the trunk's centre of mass for the one physics step at mid-stance of
+    step disturb.DISTURBED_STEP (the hip over or ahead of the stance foot)."""
+
+    def __init__(self, m, d, dist: disturb.Disturbance):
+        self.xfrc = d.xfrc_applied[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")]
+        self.force = disturb.push_force(dist, m.opt.timestep)
+        self.pending = bool(dist.push)
+
+    def before_step(self, ctl, q, strikes: int, impact: bool) -> None:
+        if self.pending and strikes == disturb.DISTURBED_STEP - 1 and not impact \
+                and control.hip_x(ctl, q) >= 0:
+            self.xfrc[0], self.pending = self.force, False
+
+    def after_step(self) -> None:
+        self.xfrc[0] = 0.0
 
 
 def _fall_reason(d, link_on_floor: bool) -> str:
@@ -190,11 +251,19 @@ def _tally(physics: list, force: np.ndarray, stance: int, impact: bool, single: 
         physics[2] += 1
 
 
-def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool):
+def floor_geoms(m) -> tuple[int, ...]:
+    """The geoms a foot may stand on: the floor, and a floor step if there is one."""
+    ids = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name) for name in ("floor", "step"))
+    return tuple(i for i in ids if i >= 0)
+
+
+def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool,
+          dist: disturb.Disturbance = disturb.NONE):
     """Step MuJoCo until the impact of heel strike `steps` is over, or a fall."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
-    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    floor = floor_geoms(m)
     qpos, qvel, ctrl, xpos = d.qpos, d.qvel, d.ctrl, d.geom_xpos
+    line, push = _DelayLine(qpos, qvel, dist.delay_steps(m.opt.timestep)), _Push(m, d, dist)
     log, ev = _Log(), _Events()
     dt, every, lasting = m.opt.timestep, sim.log_every, sim.impact_duration
     eps = 0.25 * dt  # tolerance on sums of dt
@@ -205,6 +274,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
         t = d.time
         leg = mjcf.STANCES[stance]
         q, dq = mjcf.to_paper(qpos, qvel, leg)
+        seen = line.measure(qpos, qvel, leg, (q, dq))
         if impact and t >= t_touch + lasting - eps:  # the impact is over: single support
             impact = False
             if strikes:
@@ -212,13 +282,15 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
                 ev.physics.append([0.0, 0.0, 0, 0, 0])
             last = strikes == steps
         if impact:  # no feedback on what the impulse changes: the outputs start here
-            corr = control.correction(ctl, q, dq, t - t_touch)
-        cmd = control.command(ctl, q, dq, t - t_touch, corr)
+            corr = control.correction(ctl, *seen, t - t_touch)
+        cmd = control.command(ctl, *seen, t - t_touch, corr)
         ctrl[:] = mjcf.torques_to_ctrl(cmd.tau, leg)
         ev.physics[-1][4 if impact else 3] += cmd.saturated
         state = (qpos.copy(), qvel.copy())
         swing = 1 - stance
+        push.before_step(ctl, q, strikes, impact)
         mujoco.mj_step(m, d)  # d's contacts, forces and positions are now those of the state at t
+        push.after_step()
         touch, other = _contacts(d, foot, floor)
         force = _foot_forces(m, d, foot)
         _tally(ev.physics[-1], force, stance, impact, not impact and not touch[swing],

@@ -72,3 +72,5 @@ simulation:
   max_swing_load: 0.0                # N once the swing foot has lifted: no scuffing
   min_stance_load: 1.0               # N: the stance foot stays loaded after the impact
   min_hip_height: 0.4                # m
+  survival_error: 0.02               # a disturbed walk survives: settled duration and length
+                                     # within 2 % of the design (issue 8; `mjgait stress`)
