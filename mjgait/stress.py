@@ -1,0 +1,274 @@
+"""`mjgait stress`: how large a disturbance of each kind a gait and its controller survive.
+
+For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; AXES). The search per axis:
+bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket
+(survived, failed) with PROBES interior points a round until it is narrower than the axis's
+resolution. `survived` is the largest magnitude that passed below the smallest that failed.
+The basin's magnitude is a radius, which passes when every one of its seeded sample directions
+does. Survival is metrics.survival: no fall in the config's steps (20), settled duration and length
+within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
+
+The cases run on campaign.py (a process pool or a Dask cluster), each walked by batch.py; the
+campaign folder is RUN/stress/cases. A case names its run folder by absolute path and the digest
+of its gait files (a cluster's workers read the same path: a shared file system). Same seed,
+same stress.yaml, wherever the cases ran and however often the campaign was resumed.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import campaign, disturb, runio
+from mjgait import gait as gt
+from mjgait.config import ConfigError
+
+FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"
+LOGS = "logs"  # RUN/stress/logs/AXIS.rrd: the failure nearest each axis's boundary
+PROBES = 3  # interior points per bisection round: the bracket shrinks 4× a round
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One kind of disturbance: magnitude a ≥ 0 ↦ the flag's value, searched on a0·2^j ≤ top."""
+
+    flag: str  # the `mjgait simulate` flag that reproduces a case
+    unit: str
+    first: float  # a0
+    top: float  # largest magnitude tried
+    resolution: float  # the search stops when failed − survived ≤ it (quick: × QUICK_COARSER)
+    whole: bool = False  # magnitudes are whole numbers (physics steps of delay)
+
+    def value(self, name: str, a: float, mu0: float, dt: float) -> float:
+        """The flag's value at magnitude a."""
+        return {"push_forward": a, "push_backward": -a, "mu": mu0 - a, "trunk_mass": 1.0 + a,
+                "step_down": -a, "step_up": a, "delay": a * dt, "basin": a}[name]
+
+
+AXES = {
+    "push_forward": Axis("--push", "N·s", 2.5, 80.0, 0.5),
+    "push_backward": Axis("--push", "N·s", 2.5, 80.0, 0.5),
+    "mu": Axis("--mu", "", 0.05, 0.65, 0.01),  # magnitude μ0 − μ; top keeps μ ≥ 0.05 at μ0 0.7
+    "trunk_mass": Axis("--mass-scale", "× trunk mass", 0.125, 4.0, 0.02),
+    "step_down": Axis("--step-height", "m", 0.01, 0.32, 0.002),
+    "step_up": Axis("--step-height", "m", 0.0025, 0.08, 0.001),
+    "delay": Axis("--delay", "s", 1, 128, 1, whole=True),  # physics steps
+    "basin": Axis("--basin", "rad and rad/s", 0.025, 0.8, 0.005),
+}
+BASIN_SAMPLES = 16  # directions per radius (quick: QUICK_SAMPLES)
+QUICK_SAMPLES = 4
+QUICK_COARSER = 4.0  # --quick: every resolution × this
+
+
+@dataclass(frozen=True)
+class Case:
+    run: str  # absolute path of the run folder
+    digest: str  # of its gait.yaml and gait.npz: a changed gait is a new case
+    axis: str  # "" for the undisturbed walk
+    magnitude: float
+    disturbance: disturb.Disturbance = field(default_factory=disturb.Disturbance)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    passed: bool  # the survival verdict
+    verdict: str  # walked / fell
+    reason: str
+    steps: int  # steps walked
+    duration_error_settled: float | None
+    length_error_settled: float | None
+    friction_outside: float | None  # of μ
+    slip_outside: float | None  # m
+    failed: tuple = ()  # the survival checks that failed
+
+
+def digest(folder: Path) -> str:
+    h = hashlib.sha256()
+    for name in (runio.GAIT_YAML, runio.GAIT_NPZ):
+        h.update((folder / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+@functools.lru_cache(maxsize=4)
+def _load(run: str, digest_: str):
+    config, gait, _ = gt.load_run(run)
+    return config, gait
+
+
+def walk_cases(cases: list[Case]) -> list[Outcome]:
+    """The survival outcome of each case (one run folder), the walkers stepped together."""
+    from mjgait import batch, metrics
+
+    config, gait = _load(cases[0].run, cases[0].digest)
+    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases])
+    out = []
+    for case, r in zip(cases, results):
+        v = metrics.survival(r.summary, list(r.steps), config, case.disturbance.exempt_steps())
+        c = v["checks"]
+        out.append(Outcome(
+            passed=v["passed"], verdict=r.summary["verdict"], reason=r.summary["reason"],
+            steps=r.summary["steps"], duration_error_settled=c["duration_error_settled"]["value"],
+            length_error_settled=c["length_error_settled"]["value"],
+            friction_outside=c["friction_of_mu_outside"]["value"],
+            slip_outside=c["slip_per_step_outside"]["value"],
+            failed=tuple(k for k, x in c.items() if x["ok"] is False)
+            + (("fell",) if r.summary["verdict"] != "walked" else ())))
+    return out
+
+
+class _Search:
+    """Bracket then bisect one axis: which magnitudes to probe next, from what passed."""
+
+    def __init__(self, axis: Axis, resolution: float, top: float):
+        self.axis, self.resolution, self.top = axis, resolution, top
+        self.results: dict[float, bool] = {0.0: True}
+        self.started = False
+
+    def _round(self, a: float) -> float:
+        return float(round(a)) if self.axis.whole else float(round(a, 10))
+
+    def bounds(self) -> tuple[float | None, float | None]:
+        """(largest passed below the smallest failed, smallest failed)."""
+        failed = min((a for a, ok in self.results.items() if not ok), default=None)
+        below = [a for a, ok in self.results.items() if ok and (failed is None or a < failed)]
+        return (max(below) if below else None), failed
+
+    def probes(self) -> list[float]:
+        if not self.started:
+            self.started = True
+            ladder, a = [], self.axis.first
+            while a < self.top:
+                ladder.append(self._round(a))
+                a *= 2
+            return ladder + [self._round(self.top)]
+        lo, hi = self.bounds()
+        if hi is None or lo is None or hi - lo <= self.resolution:
+            return []
+        points = {self._round(lo + (hi - lo) * j / (PROBES + 1)) for j in range(1, PROBES + 1)}
+        return sorted(p for p in points if lo < p < hi and p not in self.results)
+
+
+def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
+           seeds: list[int]) -> list[Case]:
+    axis = AXES[name]
+    value = axis.value(name, a, mu0, dt)
+    if a == 0:
+        return [Case(run, dig, "", 0.0)]
+    if name == "basin":
+        return [Case(run, dig, name, a, disturb.Disturbance(basin_radius=value, basin_seed=s))
+                for s in seeds]
+    key = {"--push": "push", "--mu": "mu", "--mass-scale": "mass_scale",
+           "--step-height": "step_height", "--delay": "delay"}[axis.flag]
+    return [Case(run, dig, name, a, disturb.Disturbance(**{key: value}))]
+
+
+def basin_seeds(seed: int, n: int) -> list[int]:
+    """The sample directions' seeds of a campaign seed."""
+    return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
+
+
+def check_args(seed, workers) -> None:
+    if type(seed) is not int or seed < 0:
+        raise ConfigError(f"seed = {seed!r}: must be a whole number ≥ 0")
+    if workers is not None and (type(workers) is not int or workers < 1):
+        raise ConfigError(f"workers = {workers!r}: must be a whole number ≥ 1")
+
+
+def prepare(run: Path, resume: bool, force: bool) -> Path:
+    """RUN/stress, made ready: kept for a resume, emptied with force, else it must not exist."""
+    folder = run / FOLDER
+    if folder.exists() and not folder.is_dir():
+        raise runio.RunError(f"{folder} exists and is not a folder")
+    if folder.is_dir() and force:
+        if any(folder.iterdir()) and not ((folder / campaign.CASES).is_dir()
+                                          or (folder / YAML).is_file()):
+            raise runio.RunError(f"{folder} is not a stress folder; not emptying it")
+        shutil.rmtree(folder)
+    elif folder.is_dir() and not resume:
+        raise runio.RunError(f"{folder} exists; pass --resume to complete the campaign or "
+                             "--force to start again")
+    return folder
+
+
+def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int | None = None,
+                 cluster: str | None = None, resume: bool = False, force: bool = False) -> dict:
+    """Search every axis (module docstring); write RUN/stress; what stress.yaml holds."""
+    check_args(seed, workers)
+    if cluster is not None:
+        campaign.check_address(cluster)
+    run = runio.existing_run(run).resolve()
+    config, gait, _ = gt.load_run(run)
+    _figure_backend()
+    folder = prepare(run, resume, force)
+    dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
+    coarse = QUICK_COARSER if quick else 1.0
+    seeds = basin_seeds(seed, QUICK_SAMPLES if quick else BASIN_SAMPLES)
+    searches = {name: _Search(axis, axis.resolution * coarse if not axis.whole
+                              else max(1.0, round(axis.resolution * coarse / 2)),
+                              min(axis.top, mu0 - 0.05) if name == "mu" else axis.top)
+                for name, axis in AXES.items()}
+    outcomes: dict[Case, Outcome] = {}
+    start = time.monotonic()
+    with campaign.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
+                           progress="stress", chunk=64) as camp:
+        nominal = Case(str(run), dig, "", 0.0)
+        while True:
+            todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds)
+                    for n, s in searches.items() for a in s.probes()}
+            if not todo:
+                break
+            cases = [nominal] + [c for cs in todo.values() for c in cs]
+            for c, o in zip(cases, camp.run(cases)):
+                outcomes[c] = o
+            for (n, a), cs in todo.items():
+                searches[n].results[a] = all(outcomes[c].passed for c in cs)
+    data = _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
+    from mjgait import stress_out
+
+    stress_out.write(run, folder, config, gait, data, outcomes)
+    return {**data, "wall_time": time.monotonic() - start}
+
+
+def _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -> dict:
+    axes = {}
+    for name, s in searches.items():
+        axis = AXES[name]
+        lo, hi = s.bounds()
+        entry = {"flag": axis.flag, "unit": axis.unit,
+                 "survived": None if lo is None else axis.value(name, lo, mu0, dt),
+                 "failed": None if hi is None else axis.value(name, hi, mu0, dt),
+                 "cases": sum(len(_cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds))
+                              for a in s.results if a),
+                 "probes": [[axis.value(name, a, mu0, dt), ok]
+                            for a, ok in sorted(s.results.items())]}
+        if name == "basin":
+            entry["samples"] = len(seeds)
+            if hi is not None:
+                bad = [c for c in _cases(name, hi, nominal.run, nominal.digest, mu0, dt, seeds)
+                       if not outcomes[c].passed]
+                entry["failed_seed"] = bad[0].disturbance.basin_seed
+        axes[name] = entry
+    nom = outcomes[nominal]
+    sim = config.simulation
+    return {"run": nominal.run, "seed": seed, "quick": quick, "steps": sim.steps,
+            "criterion": {"survival_error": sim.survival_error,
+                          "max_friction_ratio": sim.max_friction_ratio, "max_slip": sim.max_slip,
+                          "exempt": {"push, step": disturb.DISTURBED_STEP,
+                                     "basin": disturb.START_STEP}},
+            "undisturbed_passes": nom.passed,
+            "cases": len(outcomes),
+            "axes": axes}
+
+
+def _figure_backend() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise runio.RunError("the survival figure needs matplotlib: "
+                             "pip install 'mjgait[report]'") from None
