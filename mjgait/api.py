@@ -3,6 +3,7 @@
     load_config(source)            a checked Config from a built-in name, a YAML path or a mapping
     optimise_gait(config, out)     optimise; with `out`, write the run folder
     simulate_gait(run)             walk a run folder's gait in MuJoCo, write its sim files
+    stress_gait(run)               disturbance campaign: the largest of each kind survived
     make_report(run)               figures and report.md of a simulated run folder
 
 Each returns a frozen result carrying its figures; bad input raises one MjgaitError subclass
@@ -47,6 +48,19 @@ class SimulationResult:
     steps: tuple[dict, ...]
     stability: dict  # Poincaré max |λ| beside MuJoCo's decay rate
     folder: Path
+    paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class StressResult:
+    """A stress campaign: per axis {flag, unit, survived, failed, cases, probes}, as stress.yaml."""
+
+    axes: dict
+    undisturbed_passes: bool
+    cases: int  # distinct cases walked or read back
+    wall_time: float  # s
+    record: dict  # everything stress.yaml holds
+    folder: Path  # RUN/stress
     paths: tuple[Path, ...]
 
 
@@ -121,22 +135,48 @@ def _check_walk(steps, perturb, clock) -> None:
 
 
 def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float | None = 0.0,
-                  clock: str | None = None, force: bool = False) -> SimulationResult:
+                  clock: str | None = None, force: bool = False,
+                  disturbance=None) -> SimulationResult:
     """Walk the gait of run folder `run` in MuJoCo for `steps` heel strikes (default: its config's),
     joint rates scaled by 1 + perturb (None: the config's simulation.perturb); an unperturbed walk
-    gets a perturbed companion. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and gait.yaml's
-    stability; an earlier simulation is replaced only with `force`."""
-    from mjgait import validate
+    gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
+    survival verdict of `mjgait stress`. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and
+    gait.yaml's stability; an earlier simulation is replaced only with `force`."""
+    from mjgait import disturb, validate
 
     _check_walk(steps, perturb, clock)
+    if disturbance is not None and not isinstance(disturbance, disturb.Disturbance):
+        raise cfg.ConfigError(f"disturbance: expected a Disturbance, got "
+                              f"{type(disturbance).__name__}")
     folder = runio.existing_run(run)
-    out = validate.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force)
+    out = validate.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force,
+                                disturbance=disturbance)
     names = (runio.WALKER_XML, runio.SIM_NPZ, runio.SIM_YAML, runio.GAIT_YAML, runio.SIM_RRD)
     summary = out["summary"]
     return SimulationResult(verdict=summary["verdict"], passed=summary["passed"],
                             summary=summary, steps=tuple(out["steps"]),
                             stability=out["stability"], folder=folder,
                             paths=tuple(folder / name for name in names))
+
+
+def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
+                workers: int | None = None, cluster: str | None = None, resume: bool = False,
+                force: bool = False) -> StressResult:
+    """Bracket and bisect each disturbance axis (stress.py) for run folder `run`'s gait, on
+    `workers` local processes (default all cores) or the Dask scheduler `cluster`
+    (tcp://HOST:PORT); writes RUN/stress (stress.yaml, survival.png, logs/AXIS.rrd, cases/).
+    An earlier campaign is completed with `resume`, replaced with `force`, else an error."""
+    from mjgait import stress
+
+    data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,
+                               cluster=cluster, resume=resume, force=force)
+    folder = Path(run).resolve() / stress.FOLDER
+    record = {k: v for k, v in data.items() if k != "wall_time"}
+    logs = tuple(sorted((folder / stress.LOGS).glob("*.rrd")))
+    return StressResult(axes=record["axes"], undisturbed_passes=record["undisturbed_passes"],
+                        cases=record["cases"], wall_time=data["wall_time"], record=record,
+                        folder=folder,
+                        paths=(folder / stress.YAML, folder / stress.FIGURE) + logs)
 
 
 def make_report(run: str | Path) -> ReportResult:

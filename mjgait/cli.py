@@ -1,4 +1,5 @@
-"""Command line: `mjgait config | optimise | simulate | run | report`. Thin: parse, call, print.
+"""Command line: `mjgait config | optimise | simulate | run | stress | report`. Thin: parse, call,
+print.
 
 Bad input (config, run folder) is one line on stderr and exit code 2, no traceback; a failed
 walking verdict is exit code 1.
@@ -55,11 +56,22 @@ def cmd_optimise(args) -> int:
     return 0 if _optimise(args).success else EXIT_FAILED
 
 
+def _disturbance(args):
+    """The Disturbance of the simulate flags, or None without any."""
+    from mjgait import disturb
+
+    given = {k: getattr(args, k) for k in _DISTURBANCE if getattr(args, k, None) is not None}
+    return disturb.Disturbance(**given) if given else None
+
+
+_DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radius", "basin_seed")
+
+
 def _simulate(folder, args, force: bool) -> int:
     from mjgait import validate
 
     result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
-                               force=force)
+                               force=force, disturbance=_disturbance(args))
     validate.print_summary(result.summary, result.stability, result.folder)
     return 0 if result.passed else EXIT_FAILED
 
@@ -74,6 +86,23 @@ def cmd_run(args) -> int:
         print("the optimiser did not meet every constraint; not simulating", file=sys.stderr)
         return EXIT_FAILED
     return _simulate(gait.folder, args, force=True)
+
+
+def cmd_stress(args) -> int:
+    result = api.stress_gait(args.run, quick=args.quick, seed=args.seed, workers=args.workers,
+                             cluster=args.cluster, resume=args.resume, force=args.force)
+    print(f"stress: {result.cases} cases in {result.wall_time:.0f} s; undisturbed walk "
+          f"{'survives' if result.undisturbed_passes else 'FAILS'} the criterion")
+    print(f"  {'axis':14s} {'flag':14s} {'survived':>10s} {'failed':>10s} {'cases':>6s}")
+    for name, a in result.axes.items():
+        print(f"  {name:14s} {a['flag']:14s} {_value(a['survived'])} {_value(a['failed'])} "
+              f"{a['cases']:6d}  {a['unit']}")
+    print(f"  written to {result.folder}/")
+    return 0
+
+
+def _value(v) -> str:
+    return f"{'—' if v is None else format(v, '.4g'):>10s}"
 
 
 def cmd_report(args) -> int:
@@ -117,6 +146,24 @@ def _parser() -> argparse.ArgumentParser:
                             "(no value: the config's simulation.perturb)")
         q.add_argument("--clock", choices=cfg.CLOCKS, help="reference clock (default: config)")
 
+    def disturbance_args(q):
+        g = q.add_argument_group("disturbances (the controller does not know them; with any, the "
+                                 "verdict is `mjgait stress`'s survival criterion)")
+        g.add_argument("--push", type=float, metavar="NS",
+                       help="horizontal impulse on the trunk's centre of mass at mid-stance of "
+                            "step 3 [N·s], + forward")
+        g.add_argument("--mu", type=float, help="floor friction")
+        g.add_argument("--mass-scale", type=float, metavar="S",
+                       help="trunk mass and inertia × S in MuJoCo only")
+        g.add_argument("--step-height", type=float, metavar="M",
+                       help="the floor from step 3's touchdown on raised (+) or lowered (−) [m]")
+        g.add_argument("--delay", type=float, metavar="S",
+                       help="measurement delay of the controller [s], whole physics steps")
+        g.add_argument("--basin", type=float, metavar="R", dest="basin_radius",
+                       help="start offset in the post-impact section, radius R (rad and rad/s)")
+        g.add_argument("--basin-seed", type=int, metavar="N",
+                       help="seed of the --basin direction (default 0)")
+
     o = sub.add_parser("optimise", help="optimise a gait into runs/NAME")
     gait_args(o)
     o.set_defaults(func=cmd_optimise)
@@ -125,12 +172,24 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("run", help="run folder holding gait.yaml and gait.npz")
     s.add_argument("--force", action="store_true", help="replace an earlier simulation's files")
     sim_args(s)
+    disturbance_args(s)
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")
     gait_args(r)
     sim_args(r)
     r.set_defaults(func=cmd_run)
+
+    st = sub.add_parser("stress", help="disturbance campaign: the largest survived on each axis")
+    st.add_argument("run", help="run folder holding gait.yaml and gait.npz")
+    st.add_argument("--quick", action="store_true", help="coarser search, fewer basin samples")
+    st.add_argument("--workers", type=_positive, help="local processes (default: all cores)")
+    st.add_argument("--cluster", metavar="ADDRESS",
+                    help="Dask scheduler tcp://HOST:PORT (needs mjgait[cluster])")
+    st.add_argument("--resume", action="store_true", help="complete a campaign that was stopped")
+    st.add_argument("--force", action="store_true", help="discard an earlier campaign")
+    st.add_argument("--seed", type=int, default=0, help="seed of the basin's directions")
+    st.set_defaults(func=cmd_stress)
 
     rp = sub.add_parser("report", help="figures and report.md of a simulated run")
     rp.add_argument("run")

@@ -200,6 +200,8 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                  cluster: str | None = None, resume: bool = False, force: bool = False) -> dict:
     """Search every axis (module docstring); write RUN/stress; what stress.yaml holds."""
     check_args(seed, workers)
+    if resume and force:
+        raise ConfigError("--resume keeps the campaign and --force discards it: pass one")
     if cluster is not None:
         campaign.check_address(cluster)
     run = runio.existing_run(run).resolve()

@@ -3,7 +3,10 @@
 Writes walker.xml (the exact MJCF), sim.npz (every logged sample and each heel strike), sim.yaml
 (per-step and overall metrics, the verdict, and the Poincaré eigenvalues beside MuJoCo's decay),
 sim.rrd (rerun), and adds `stability` to gait.yaml. An unperturbed run is accompanied by a
-perturbed one (simulation.perturb) whose decay rate is compared with max |λ|.
+perturbed one (simulation.perturb) whose decay rate is compared with max |λ|. A disturbed walk
+(disturb.py) runs on the campaign's engine (batch.py), so its verdict is `mjgait stress`'s on that
+case bit for bit (simulate.simulate is that engine's reference, tests/test_batch.py), and has no
+companion: its verdict is the survival criterion.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import sys
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait import control, metrics, rrlog, runio, stability
+from mjgait import control, disturb, metrics, rrlog, runio, stability
 from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import simulate as sm
@@ -54,17 +57,30 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
             "agree": None if ratio is None else bool(1 / AGREEMENT <= ratio <= AGREEMENT)}
 
 
+def _walk(config, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.SimResult:
+    """The plain loop, or for a disturbance the campaign's engine."""
+    if not dist.active:
+        return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock)
+    from mjgait import batch
+
+    print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
+    return batch.walk(config, gait, [batch.Walk(dist, perturb)], steps=steps, clock=clock)[0]
+
+
 def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
-                 clock: str | None = None, force: bool = False) -> dict:
+                 clock: str | None = None, force: bool = False,
+                 disturbance: disturb.Disturbance | None = None) -> dict:
     """Simulate the run in `folder` (perturb None: the config's); what sim.yaml holds."""
     config, gait, record = load_run(folder)
+    dist = disturbance or disturb.NONE
+    dist.check(config)
     if (folder / runio.SIM_YAML).exists() and not force:
         raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
     clock = clock or config.simulation.clock
     perturb = config.simulation.perturb if perturb is None else perturb
-    result = sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock)
+    result = _walk(config, gait, steps, perturb, clock, dist)
     companion = None
-    if perturb == 0:
+    if perturb == 0 and not dist.active:
         print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates)",
               file=sys.stderr)
         companion = sm.simulate(config, gait, steps=steps, perturb=config.simulation.perturb,
@@ -99,6 +115,13 @@ def print_summary(s: dict, stab: dict, folder: Path) -> None:
     for name, c in s["checks"].items():
         flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
         print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
+    if "survival" in s:
+        v = s["survival"]
+        print(f"  survival (disturbance {', '.join(f'{k} {x}' for k, x in s['disturbance'].items() if x != disturb.NONE.as_dict()[k])}; "
+              f"exempt steps {v['exempt_steps'] or 'none'}):")
+        for name, c in v["checks"].items():
+            flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
+            print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
     if s["steps"]:
         print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
               f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "

@@ -1,0 +1,104 @@
+"""The fast path against the plain one: batchctl.py against control.py on random states, batch.py
+against simulate.simulate on disturbed walks, batchmates that change nothing, and the plain
+loop bit-identical to before issue 8 (its digest)."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjgait import batch, control
+from mjgait import batchctl as bc
+from mjgait import disturb
+from mjgait import model as md
+from mjgait import simulate as sm
+from mjgait.gait import Gait
+
+BASELINE = Path(__file__).parent / "baseline"
+D = disturb.Disturbance
+# sha256 of (t, qpos, qvel, ctrl, foot_force, impact_state, physics) of the default 20-step walk
+# of tests/baseline/gait.npz, measured on this machine with main's loop before issue 8 (platforms
+# that round otherwise will differ: refresh with python -m tests.test_batch on an intended change)
+DIGESTS = {0.0: "9f7c92a731867aaa55e1a1dc15ab98e8de7d8d65cad8a8663ba6febc475efccf",
+           0.1: "65e5076eabdfe8623a89f6546d751acc16057244f0b1bf2562654ba3ca0f5b82"}
+
+
+@pytest.fixture(scope="module")
+def gait() -> Gait:
+    return Gait.load(BASELINE)
+
+
+def digest(result: sm.SimResult) -> str:
+    h = hashlib.sha256()
+    for key in ("t", "qpos", "qvel", "ctrl", "foot_force", "impact_state", "physics"):
+        h.update(np.ascontiguousarray(getattr(result, key)).tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("perturb", sorted(DIGESTS))
+def test_plain_loop_is_bit_identical_to_before(rabbit, gait, perturb):
+    assert digest(sm.simulate(rabbit, gait, perturb=perturb, progress=False)) == DIGESTS[perturb]
+
+
+@pytest.mark.parametrize("clock", ["phase", "time"])
+def test_batched_controller_matches_the_single_state_one(rabbit, gait, clock):
+    model = md.build(rabbit.robot)
+    ctl = control.controller(model, gait, sm.gains(rabbit), clock)
+    tab = bc.tables(ctl)
+    rng = np.random.default_rng(1)
+    n = 120
+    q, dq, _ = gait.sample(rng.uniform(-0.1, gait.T + 0.1, n))  # ends included: the extrapolation
+    q, dq = q + rng.normal(0, 0.05, q.shape), dq + rng.normal(0, 0.3, dq.shape)
+    t0, t = rng.uniform(0, 0.5, n), rng.uniform(-0.05, 0.6, n)
+    corr = bc.correction(ctl, tab, q, dq, t0)
+    corr.s0[::3] = corr.s1[::3] = 0.0  # some rows without a correction
+    cmd = bc.command(ctl, tab, q, dq, t, corr)
+    for i in range(n):
+        one = control.correction(ctl, q[i], dq[i], t0[i])
+        if i % 3 == 0:
+            one = control.NO_CORRECTION
+        else:
+            assert np.allclose(one.y0, corr.y0[i], rtol=1e-13, atol=1e-13)
+        ref = control.command(ctl, q[i], dq[i], t[i], one)
+        assert np.allclose(ref.tau, cmd.tau[i], rtol=1e-11, atol=1e-9), i
+        assert ref.saturated == cmd.saturated[i]
+        assert np.allclose(ref.q_ref, cmd.q_ref[i], rtol=1e-13, atol=1e-13)
+        assert np.allclose(ref.dq_ref, cmd.dq_ref[i], rtol=1e-12, atol=1e-12)
+
+
+WALKS = [batch.Walk(), batch.Walk(perturb=0.1), batch.Walk(D(push=10.0)),
+         batch.Walk(D(push=-20.0)), batch.Walk(D(mu=0.45)), batch.Walk(D(mass_scale=1.4)),
+         batch.Walk(D(step_height=-0.03)), batch.Walk(D(step_height=0.01)),
+         batch.Walk(D(delay=0.002)), batch.Walk(D(basin_radius=0.1, basin_seed=3))]
+
+
+@pytest.fixture(scope="module")
+def fast(rabbit, gait):
+    return batch.walk(rabbit, gait, WALKS, steps=4)
+
+
+@pytest.mark.parametrize("i", range(len(WALKS)))
+def test_fast_walk_matches_the_plain_loop(rabbit, gait, fast, i):
+    """Four steps (the disturbed step 3 and after): the same samples, events and verdict, the
+    states to rounding (the walk amplifies rounding ~4× a step, so not over 20 steps)."""
+    w = WALKS[i]
+    plain = sm.simulate(rabbit, gait, steps=4, perturb=w.perturb, disturbance=w.disturbance,
+                        progress=False)
+    r = fast[i]
+    assert np.array_equal(plain.t, r.t) and np.array_equal(plain.stance, r.stance)
+    assert np.abs(plain.qpos - r.qpos).max() < 1e-7
+    assert np.abs(plain.foot_force - r.foot_force).max() < 1e-3  # N, of ~400
+    assert np.allclose(plain.touchdown_t, r.touchdown_t, atol=1e-10)
+    assert np.allclose(plain.physics, r.physics, atol=1e-6)
+    assert plain.summary["passed"] == r.summary["passed"]
+    assert plain.summary["verdict"] == r.summary["verdict"]
+    assert plain.xml == r.xml
+
+
+def test_a_walker_does_not_depend_on_its_batchmates(rabbit, gait, fast):
+    alone = batch.walk(rabbit, gait, [WALKS[2]], steps=4)[0]
+    for key in ("t", "qpos", "qvel", "ctrl", "foot_force", "impact_state", "physics"):
+        assert np.array_equal(getattr(alone, key), getattr(fast[2], key)), key
