@@ -48,6 +48,7 @@ class _Walkers:
 
     def __init__(self, config: Config, gait: Gait, walks: list[Walk], model: md.Model):
         self.xml, self.m, self.d = [], [], []
+        self.step_at = [disturb.floor_step(config, w.disturbance) for w in walks]
         for w in walks:
             world = disturb.world(config, w.disturbance)
             xml = mjcf.config_xml(world, disturb.floor_step(config, w.disturbance))
@@ -140,6 +141,7 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
     row = np.zeros(n, dtype=int)  # each walker's current physics row (= impacts ended)
     corr = bc.Corrections.none(n)
     lag = np.array([w.disturbance.delay_steps(dt) for w in walks])
+    steps_at = [walkers.step_at[i] for i in range(n)]
     force_push = np.array([disturb.push_force(w.disturbance, dt) for w in walks])
     pending = force_push != 0
     state = walkers.state()  # (n, 2, 7)
@@ -183,7 +185,7 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
         at = sensed[:, _AT]  # (n, 2, 3)
         _tally(physics, row, force, stance, impact, ~impact & ~touch[rows_all, swing],
                t - t_touch > sm.LOAD_SETTLE, sim.min_stance_load, active)
-        height = at[rows_all, swing, 2]
+        height = at[rows_all, swing, 2] - disturb.ground_rows(steps_at, at[rows_all, swing, 0])
         strike = (active & ~impact & touch[rows_all, swing]
                   & (at[rows_all, swing, 0] > at[rows_all, stance, 0]))
         on_grid = t >= next_log - eps

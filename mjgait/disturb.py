@@ -122,6 +122,19 @@ def floor_step(config: Config, d: Disturbance) -> tuple[float, float] | None:
     return ((DISTURBED_STEP - _EDGE) * L, float(d.step_height))
 
 
+def ground(step: tuple[float, float] | None, x: float) -> float:
+    """The floor's height [m] at world x under floor_step `step`: the swing foot's height above
+    it is the Poincaré section's coordinate."""
+    return step[1] if step is not None and x >= step[0] else 0.0
+
+
+def ground_rows(steps: list, x: np.ndarray) -> np.ndarray:
+    """`ground` of each walker's floor step at its x, (n,)."""
+    edge = np.array([np.inf if s is None else s[0] for s in steps])
+    high = np.array([0.0 if s is None else s[1] for s in steps])
+    return np.where(x >= edge, high, 0.0)
+
+
 def _height_gradient(model: md.Model, q: np.ndarray) -> tuple[float, np.ndarray]:
     """(swing foot height, its gradient in q) over the stance foot."""
     height = md.swing_foot(model, q, np.zeros(5))[0][1]

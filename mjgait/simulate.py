@@ -140,7 +140,8 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     ctl = control.controller(model, gait, gains(config), clock)
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
-    log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist)
+    log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist,
+                    disturb.floor_step(config, dist))
     raw = SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                     impact_state=np.array(ev.impact_state).reshape(-1, 10),
                     impact_t=np.array(ev.impact_t).reshape(-1),
@@ -258,7 +259,7 @@ def floor_geoms(m) -> tuple[int, ...]:
 
 
 def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool,
-          dist: disturb.Disturbance = disturb.NONE):
+          dist: disturb.Disturbance = disturb.NONE, step: tuple[float, float] | None = None):
     """Step MuJoCo until the impact of heel strike `steps` is over, or a fall."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
     floor = floor_geoms(m)
@@ -295,7 +296,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
         force = _foot_forces(m, d, foot)
         _tally(ev.physics[-1], force, stance, impact, not impact and not touch[swing],
                t - t_touch > LOAD_SETTLE, sim.min_stance_load)
-        height = float(xpos[foot[swing], 2])
+        height = float(xpos[foot[swing], 2]) - disturb.ground(step, xpos[foot[swing], 0])
         strike = not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0]
         on_grid = t >= next_log - eps
         if impact or strike or last or on_grid:

@@ -1,0 +1,122 @@
+"""Each disturbance does what it says, checked on the physics: the push at mid-stance of step 3
+in the direction of its sign, friction and trunk mass in MuJoCo only, the floor step under the
+landing foot, the controller fed the delayed state, the basin start on the post-impact section."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjgait import control, disturb, metrics, mjcf
+from mjgait import model as md
+from mjgait import simulate as sm
+from mjgait.config import ConfigError
+from mjgait.gait import Gait
+
+BASELINE = Path(__file__).parent / "baseline"
+D = disturb.Disturbance
+
+
+@pytest.fixture(scope="module")
+def gait() -> Gait:
+    return Gait.load(BASELINE)
+
+
+def _walk(config, gait, steps=4, **kw):
+    return sm.simulate(config, gait, steps=steps, progress=False, disturbance=D(**kw))
+
+
+@pytest.fixture(scope="module")
+def nominal(rabbit, gait):
+    return sm.simulate(rabbit, gait, steps=4, progress=False)
+
+
+@pytest.mark.parametrize("push", [5.0, -5.0])
+def test_push_acts_once_at_mid_stance_of_step_3_in_its_direction(rabbit, gait, nominal, push):
+    r = _walk(rabbit, gait, push=push)
+    n = min(len(r.t), len(nominal.t))
+    differ = np.flatnonzero(np.abs(r.qvel[:n] - nominal.qvel[:n]).max(axis=1) > 0)
+    first = differ[0]  # the first sample after the push
+    assert r.touchdown_t[1] < r.t[first] < r.touchdown_t[2]  # within step 3
+    k = first - 1
+    model = md.build(rabbit.robot)
+    hip = md.points(model, r.q[first - 1:first + 1])[:, md.POINTS.index("hip"), 0]
+    assert hip[1] >= 0 > md.points(model, r.q[k - 1:k])[0, md.POINTS.index("hip"), 0] or \
+        hip[0] >= 0  # the hip has just passed over the stance foot
+    dv = r.qvel[first, 0] - nominal.qvel[first, 0]  # the hip's forward velocity
+    assert np.sign(dv) == np.sign(push)
+    assert abs(dv) > 0.5 * abs(push) / metrics.md.build(rabbit.robot).total_mass
+
+
+def test_mu_and_trunk_mass_change_mujoco_only(rabbit, gait):
+    world = disturb.world(rabbit, D(mu=0.4, mass_scale=1.5))
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(world))
+    trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    assert m.body_mass[trunk] == pytest.approx(1.5 * rabbit.robot.trunk.mass)
+    assert m.body_inertia[trunk][1] == pytest.approx(1.5 * rabbit.robot.trunk.inertia)
+    assert m.geom_friction[floor][0] == pytest.approx(0.4)
+    assert world.robot.femur == rabbit.robot.femur and rabbit.robot.trunk.mass == 20.0
+    r = _walk(rabbit, gait, steps=2, mu=0.4)  # friction is judged against the floor's μ
+    f = r.foot_force[r.foot_force[:, :, 1] > 1.0]
+    peak = np.max(np.abs(f[:, 0]) / f[:, 1])
+    assert r.summary["friction_peak_of_mu"] == pytest.approx(peak / 0.4, rel=0.05)
+
+
+@pytest.mark.parametrize("height", [-0.01, 0.008])
+def test_floor_step_is_under_the_landing_of_step_3(rabbit, gait, height):
+    r = _walk(rabbit, gait, steps=4, step_height=height)
+    assert r.summary["verdict"] == "walked"
+    foot = r.stance_foot
+    at = [foot[np.searchsorted(r.t, t) + 2, 1] for t in r.touchdown_t]  # just after each strike
+    assert at[0] == pytest.approx(0.0, abs=1e-3) and at[1] == pytest.approx(0.0, abs=1e-3)
+    assert at[2] == pytest.approx(height, abs=1e-3) and at[3] == pytest.approx(height, abs=1e-3)
+
+
+def test_delay_feeds_the_controller_the_state_of_n_steps_ago(rabbit, gait):
+    r = _walk(rabbit, gait, steps=1, delay=0.001)  # 2 physics steps
+    model = md.build(rabbit.robot)
+    ctl = control.controller(model, gait, sm.gains(rabbit), rabbit.simulation.clock)
+    window = np.flatnonzero(r.t < rabbit.simulation.impact_duration - 1e-6)  # every physics step
+    assert np.allclose(np.diff(r.t[window]), rabbit.simulation.timestep)
+    for k in window[3:]:
+        q, dq = mjcf.to_paper(r.qpos[k - 2], r.qvel[k - 2], "a")
+        cmd = control.command(ctl, q, dq, r.t[k], control.correction(ctl, q, dq, r.t[k]))
+        assert np.allclose(r.ctrl[k], mjcf.torques_to_ctrl(cmd.tau, "a"), atol=1e-9)
+    q, dq = mjcf.to_paper(r.qpos[0], r.qvel[0], "a")  # before the line fills: the start
+    cmd = control.command(ctl, q, dq, r.t[1], control.correction(ctl, q, dq, r.t[1]))
+    assert np.allclose(r.ctrl[1], mjcf.torques_to_ctrl(cmd.tau, "a"), atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_basin_start_is_on_the_section_at_the_radius(rabbit, gait, seed):
+    model = md.build(rabbit.robot)
+    x_plus = metrics.fixed_point(model, gait)
+    x0 = disturb.start(model, x_plus, D(basin_radius=0.05, basin_seed=seed))
+    assert md.swing_foot(model, x0[:5], x0[5:])[0][1] == pytest.approx(0.0, abs=1e-12)
+    assert np.linalg.norm(x0 - x_plus) == pytest.approx(0.05, rel=0.02)
+    again = disturb.start(model, x_plus, D(basin_radius=0.05, basin_seed=seed))
+    assert np.array_equal(x0, again)
+    assert not np.array_equal(x0, disturb.start(model, x_plus, D(basin_radius=0.05,
+                                                                 basin_seed=seed + 1)))
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"push": float("nan")}, "push = nan"), ({"mu": 0.0}, "mu = 0.0"),
+    ({"mass_scale": -1.0}, "mass_scale"), ({"step_height": 2.0}, "step_height"),
+    ({"delay": 0.0007}, "whole number of physics steps"), ({"delay": -0.001}, "delay"),
+    ({"basin_radius": 2.0}, "basin_radius"), ({"basin_seed": -1}, "basin_seed")])
+def test_bad_disturbance_is_one_clear_error(rabbit, kw, message):
+    with pytest.raises(ConfigError, match=message):
+        D(**kw).check(rabbit)
+
+
+def test_survival_exempts_only_the_disturbed_step():
+    assert D(push=1.0).exempt_steps() == (disturb.DISTURBED_STEP,)
+    assert D(step_height=-0.01).exempt_steps() == (disturb.DISTURBED_STEP,)
+    assert D(basin_radius=0.1).exempt_steps() == (disturb.START_STEP,)
+    assert D(mu=0.5, mass_scale=1.2, delay=0.001).exempt_steps() == ()
+    assert not D().active and not D(basin_seed=4).active and D(mu=0.7).active
