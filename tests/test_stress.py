@@ -1,0 +1,99 @@
+"""`mjgait stress` end to end on a small campaign (two axes, a 6-step criterion): the same
+stress.yaml in this process, on a real Dask LocalCluster and after resuming a campaign that lost
+cases; survived and failed reproduced by `simulate` with the axis's flag; bad input one error."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from pathlib import Path
+
+import pytest
+
+from mjgait import api, cli, disturb, runio, stress
+from mjgait import config as cfg
+
+BASELINE = Path(__file__).parent / "baseline"
+
+
+@pytest.fixture()
+def small(monkeypatch):
+    """Two axes, coarse: push forward (bisected) and the basin (two samples)."""
+    monkeypatch.setattr(stress, "AXES", {
+        "push_forward": dataclasses.replace(stress.AXES["push_forward"], first=2.0, top=16.0,
+                                            resolution=1.0),
+        "basin": dataclasses.replace(stress.AXES["basin"], first=0.2, top=0.4, resolution=0.1)})
+    monkeypatch.setattr(stress, "BASIN_SAMPLES", 2)
+
+
+@pytest.fixture()
+def run(tmp_path, rabbit) -> Path:
+    """A run folder of the reference gait whose walks are 6 steps (5 settled)."""
+    folder = tmp_path / "run"
+    folder.mkdir()
+    config = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
+                                                                        steps=6))
+    runio.write_yaml(folder / runio.GAIT_YAML, {"config": cfg.to_dict(config)})
+    shutil.copy(BASELINE / runio.GAIT_NPZ, folder / runio.GAIT_NPZ)
+    return folder
+
+
+def test_local_cluster_and_resumed_campaigns_agree(small, run):
+    distributed = pytest.importorskip("distributed")
+    here = api.stress_gait(run, workers=1)
+    text = (run / stress.FOLDER / stress.YAML).read_text()
+    axes = here.axes
+    assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 1.0
+    assert axes["basin"]["samples"] == 2 and set(axes["basin"]) >= {"flag", "unit", "cases"}
+    assert (run / stress.FOLDER / stress.FIGURE).stat().st_size > 1000
+    assert {p.name for p in (run / stress.FOLDER / stress.LOGS).iterdir()} <= {
+        "push_forward.rrd", "basin.rrd"}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+                                  processes=True) as cluster:
+        api.stress_gait(run, cluster=cluster.scheduler_address, force=True)
+    assert (run / stress.FOLDER / stress.YAML).read_text() == text
+    cases = sorted((run / stress.FOLDER / "cases").glob("*.yaml"))
+    for path in cases[::2]:  # killed before these finished
+        path.unlink()
+    (run / stress.FOLDER / stress.YAML).unlink()
+    with pytest.raises(runio.RunError, match="--resume"):
+        api.stress_gait(run, workers=1)
+    api.stress_gait(run, workers=2, resume=True)
+    assert (run / stress.FOLDER / stress.YAML).read_text() == text
+
+
+def test_survived_and_failed_reproduce_with_the_simulate_flag(small, run):
+    push = api.stress_gait(run, workers=1).axes["push_forward"]
+    assert push["flag"] == "--push" and push["failed"] is not None
+    for value, passes in ((push["survived"], True), (push["failed"], False)):
+        code = cli.main(["simulate", str(run), "--force", "--push", str(value)])
+        assert code == (0 if passes else cli.EXIT_FAILED)
+        summary = runio.read_yaml(run / runio.SIM_YAML)["summary"]
+        assert summary["passed"] is passes
+        assert summary["disturbance"]["push"] == value
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--workers", "0"], "not a positive whole number"),
+    (["--cluster", "localhost"], "tcp://HOST:PORT"),
+    (["--resume", "--force"], "pass one"),
+    (["--seed", "-1"], "seed = -1")])
+def test_bad_input_is_one_line_and_writes_nothing(run, capsys, argv, message):
+    try:
+        code = cli.main(["stress", str(run), *argv])
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    assert code == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (run / stress.FOLDER).exists()
+
+
+def test_an_earlier_campaign_is_not_overwritten(run, capsys):
+    (run / stress.FOLDER).mkdir()
+    (run / stress.FOLDER / "note.txt").write_text("mine")
+    assert cli.main(["stress", str(run)]) == cli.EXIT_BAD_INPUT
+    assert "--resume" in capsys.readouterr().err
+    assert cli.main(["stress", str(run), "--force"]) == cli.EXIT_BAD_INPUT
+    assert "not a stress folder" in capsys.readouterr().err
+    assert (run / stress.FOLDER / "note.txt").read_text() == "mine"
