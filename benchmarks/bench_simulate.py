@@ -3,7 +3,10 @@
 Walks the gait (default: the committed reference, tests/baseline/gait.npz) for N heel strikes
 (default: the config's 20) with the controller in the loop, every physics step, and prints
 simulated seconds per wall-clock second (target ≥ 5× real time), then what the loop's parts cost
-per physics step: MuJoCo's mj_step alone and the controller alone.
+per physics step: MuJoCo's mj_step alone and the controller alone. Then the campaign engine
+(batch.py): BATCH walkers stepped together on this one core, aggregate simulated seconds per
+wall second (issue 8's target ≥ 20× real time per core), against the plain loop measured in the
+same run (the ratio).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from mjgait.gait import Gait
 _DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
 
 
-def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> sm.SimResult:
+def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> float:
+    """The plain loop's real-time factor."""
     best, result = np.inf, None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -37,7 +41,7 @@ def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> sm.S
           f"(target ≥ 5×); {simulated / config.simulation.timestep / best:,.0f} physics steps/s")
     print(f"  verdict {s['verdict']}, passed {s['passed']}, step error (last 5) "
           f"{s['step_error_last5']:.4f}, {len(result.t)} samples")
-    return result
+    return simulated / best
 
 
 def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
@@ -51,15 +55,29 @@ def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
         mujoco.mj_step(m, d)
     step = (time.perf_counter() - start) / n
     sim = config.simulation
-    ctl = control.controller(model, gait, control.Gains(sim.kp, sim.kd, config.problem.tau_max),
-                             sim.clock)
+    ctl = control.controller(model, gait, sm.gains(config), sim.clock)
     q, dq, _ = gait.sample(np.linspace(0, gait.T, n))
     start = time.perf_counter()
     for i in range(n):
-        control.command(ctl, q[i], dq[i], 0.0, False)
+        control.command(ctl, q[i], dq[i], 0.0, control.NO_CORRECTION)
     command = (time.perf_counter() - start) / n
     print(f"  per physics step: mj_step {step * 1e6:.1f} µs ({1 / step:,.0f} steps/s, a falling "
           f"walker), control.command {command * 1e6:.1f} µs")
+
+
+def bench_batch(config: cfg.Config, gait: Gait, steps: int, n: int, plain: float) -> None:
+    """n walkers (rates perturbed by 0…+5 %, so they all walk) in one batch."""
+    from mjgait import batch
+
+    walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
+    start = time.perf_counter()
+    results = batch.walk(config, gait, walks, steps=steps)
+    wall = time.perf_counter() - start
+    simulated = sum(float(r.t[-1]) for r in results)
+    walked = sum(r.summary["verdict"] == "walked" for r in results)
+    print(f"batch of {n} walkers, {steps} steps: {simulated:.1f} s simulated in {wall:.2f} s wall "
+          f"= {simulated / wall:.1f}× real time on one core (target ≥ 20×), "
+          f"{simulated / wall / plain:.2f}× the plain loop; {walked}/{n} walked")
 
 
 if __name__ == "__main__":
@@ -68,8 +86,13 @@ if __name__ == "__main__":
     parser.add_argument("--config", default="rabbit")
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--batch", type=int, nargs="*", default=[16, 32, 64],
+                        help="batch sizes of the campaign engine")
     args = parser.parse_args()
     config = cfg.load(args.config)
     gait = Gait.load(args.gait)
-    bench_walk(config, gait, args.steps or config.simulation.steps, args.repeats)
+    steps = args.steps or config.simulation.steps
+    walk = bench_walk(config, gait, steps, args.repeats)
     bench_parts(config, gait)
+    for n in args.batch:
+        bench_batch(config, gait, steps, n, walk)
