@@ -56,6 +56,7 @@ class Evaluation:
     hit: im.Impact  # the heel strike at T
     dJ: np.ndarray | None = None
     jacobians: dict[str, np.ndarray] | None = None
+    gauss_newton: np.ndarray | None = None  # (D, D): 2 Σ_n w_n ∂τ_nᵀ ∂τ_n, J's Gauss–Newton Hessian
 
 
 def _flat(a: np.ndarray, lead: int) -> np.ndarray:
@@ -197,8 +198,11 @@ def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -
     }
     weights = simpson(np.eye(len(m.t)), x=m.t, axis=-1)
     dJ = np.einsum("n,nk,nkd->d", weights, 2 * ev.tau, Df[:, 1:])
+    root = np.sqrt(2 * weights)[:, None, None] * Df[:, 1:]  # Simpson's weights are positive
+    flat = root.reshape(-1, root.shape[-1])
     names = [*ev.inequalities, *ev.equalities]
-    return dataclasses.replace(ev, dJ=dJ, jacobians={k: jac[k]() for k in names})
+    return dataclasses.replace(ev, dJ=dJ, jacobians={k: jac[k]() for k in names},
+                               gauss_newton=flat.T @ flat)
 
 
 def scales(model: md.Model, problem: Problem) -> dict[str, float]:

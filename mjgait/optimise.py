@@ -90,6 +90,10 @@ class Objective:
         g[bad], h[bad] = -_BIG, _BIG
         return np.where(bad, _BIG, J), g, h
 
+    def gauss_newton(self, x: np.ndarray) -> np.ndarray:
+        """J's Gauss–Newton Hessian 2 Σ w ∂τᵀ∂τ at one x, (D, D) (constraints.Evaluation)."""
+        return self._evaluation(np.asarray(x, dtype=float), derivatives=True).gauss_newton
+
     def jacobians(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Exact (∂J, ∂g, ∂h) at one x (D,): (D,), (m_g, D), (m_h, D), normalised like `evaluate`."""
         ev = self._evaluation(np.asarray(x, dtype=float), derivatives=True)
@@ -224,41 +228,63 @@ class _Cache:
         return self.j
 
 
-def _local_solve(obj: Objective, stage: Stage, x0: np.ndarray):
-    """Level 2: constrained gradient-based solve with exact Jacobians; cost scaled by J(x0)."""
+def _local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool = False):
+    """Level 2: constrained gradient-based solve with exact Jacobians; cost scaled by J(x0).
+    `precondition`: solved in z with x = x0 + S z, S = L⁻ᵀ for the Cholesky factor L of
+    H = H_GN(x0)/J0 + ε·mean(diag)·I (`_GN_REGULARISATION`), so that the quasi-Newton's first
+    guess of the Hessian, the identity in z, is J's Gauss–Newton Hessian at x0 (near an optimum,
+    as a warm start is, most of the curvature: a few iterations instead of ~D)."""
     cache = _Cache(obj)
+    x0 = np.asarray(x0, dtype=float)
     J0 = max(float(cache.values(x0)[0]), 1.0)
-    res = _solve(cache, stage, np.asarray(x0, dtype=float), J0)
-    return res.x, int(res.nit), res.message
+    scaling = _gauss_newton_scaling(obj, x0, J0) if precondition else None
+    res = _solve(cache, stage, x0, J0, scaling)
+    x = res.x if scaling is None else x0 + scaling @ res.x
+    return x, int(res.nit), res.message
 
 
-def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float):
-    """One SLSQP or trust-constr solve."""
-    fun, jac = (lambda x: cache.values(x)[0] / J0), (lambda x: cache.jacobians(x)[0] / J0)
-    g, gjac = (lambda x: cache.values(x)[1]), (lambda x: cache.jacobians(x)[1])
-    h, hjac = (lambda x: cache.values(x)[2]), (lambda x: cache.jacobians(x)[2])
+_GN_REGULARISATION = 1e-5  # ε: H_GN is singular in directions J does not see (e.g. a knot of q1)
+
+
+def _gauss_newton_scaling(obj: Objective, x0: np.ndarray, J0: float) -> np.ndarray:
+    """S = L⁻ᵀ with L Lᵀ = H_GN(x0)/J0 + ε·mean(diag)·I (see `_local_solve`)."""
+    H = obj.gauss_newton(x0) / J0
+    H = H + _GN_REGULARISATION * np.trace(H) / len(H) * np.eye(len(H))
+    return np.linalg.inv(np.linalg.cholesky(H)).T
+
+
+def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float, S: np.ndarray | None):
+    """One SLSQP or trust-constr solve; in z with x = x0 + S z if a scaling S is given."""
+    if S is None:
+        x_of, z0, back = (lambda z: z), x0, (lambda a: a)
+    else:
+        x_of, z0, back = (lambda z: x0 + S @ z), np.zeros_like(x0), (lambda a: a @ S)
+    fun, jac = (lambda z: cache.values(x_of(z))[0] / J0), \
+        (lambda z: back(cache.jacobians(x_of(z))[0]) / J0)
+    g, gjac = (lambda z: cache.values(x_of(z))[1]), (lambda z: back(cache.jacobians(x_of(z))[1]))
+    h, hjac = (lambda z: cache.values(x_of(z))[2]), (lambda z: back(cache.jacobians(x_of(z))[2]))
     if stage.method == "slsqp":
         return optimize.minimize(
-            fun, x0, jac=jac, method="SLSQP",
+            fun, z0, jac=jac, method="SLSQP",
             constraints=[{"type": "ineq", "fun": g, "jac": gjac},
                          {"type": "eq", "fun": h, "jac": hjac}],
             options={"maxiter": stage.maxiter, "ftol": stage.tol * 1e-3})
     flat = lambda x, v: np.zeros((x.size, x.size))  # noqa: E731  constraint curvature ignored
     return optimize.minimize(
-        fun, x0, jac=jac, method="trust-constr", hess=optimize.BFGS(),
+        fun, z0, jac=jac, method="trust-constr", hess=optimize.BFGS(),
         constraints=[optimize.NonlinearConstraint(g, 0.0, np.inf, jac=gjac, hess=flat),
                      optimize.NonlinearConstraint(h, 0.0, 0.0, jac=hjac, hess=flat)],
         options={"maxiter": stage.maxiter, "gtol": 1e-8, "barrier_tol": 1e-8, "xtol": 1e-10,
                  "verbose": 0})
 
 
-def _best_local(obj: Objective, stage: Stage, starts, origins):
+def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: bool = False):
     """Level 2 from each start; the best feasible result wins (else the least violating)."""
     best, fates = None, []
     for k, (x0, origin) in enumerate(zip(starts, origins)):
         t0 = time.perf_counter()
         J_start, g, h = obj.evaluate(np.asarray(x0, float)[None])
-        x, nit, message = _local_solve(obj, stage, np.asarray(x0, float))
+        x, nit, message = _local_solve(obj, stage, np.asarray(x0, float), precondition)
         J, g2, h2 = obj.evaluate(x[None])
         viol = float(obj.violation(g2, h2)[0])
         fates.append({"start": origin, "J_start": float(J_start[0]),
@@ -272,20 +298,23 @@ def _best_local(obj: Objective, stage: Stage, starts, origins):
         if best is None or key < best[0]:
             best = (key, x, nit, message, k)
     _, x, nit, message, k = best
-    return x, nit, message, {"starts": fates, "winner": k + 1}
+    scaling = "Gauss–Newton Hessian of J at each start" if precondition else "none"
+    return x, nit, message, {"starts": fates, "winner": k + 1, "scaling": scaling}
 
 
-def optimise(config: Config, x0: np.ndarray | None = None) -> OptimiseResult:
+def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "given x0",
+             precondition: bool = False) -> OptimiseResult:
     """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
-    `x0`, if given (a neighbour's solution in this layout), centres level 1's search and is its
-    first member, or is level 2's start. Raises ConfigError for a fixed boundary that is not one
-    periodic step."""
+    `x0`, if given (a neighbour's solution in this layout; `origin` says which in the record),
+    centres level 1's search and is its first member, or is level 2's start. `precondition`:
+    level 2 in the Gauss–Newton scaling of `_local_solve`. Raises ConfigError for a fixed
+    boundary that is not one periodic step."""
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
     lay = tj.of_config(config)
     records, start = [], time.perf_counter()
     starts = None if x0 is None else [np.asarray(x0, dtype=float)]
-    origins = None if x0 is None else ["given x0"]
+    origins = None if x0 is None else [origin]
     x = x0
     final = None
     for i, stage in enumerate(config.optimiser.stages):
@@ -302,7 +331,7 @@ def optimise(config: Config, x0: np.ndarray | None = None) -> OptimiseResult:
             if starts is None:
                 starts, origins = [final.start], ["straight line"]
             x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
-                                                        origins[:stage.starts])
+                                                        origins[:stage.starts], precondition)
             nfev = final.nfev
             starts, origins = [x], [f"stage {i + 1}"]
         J, g, h = final.evaluate(np.asarray(x, float)[None])
@@ -315,11 +344,12 @@ def optimise(config: Config, x0: np.ndarray | None = None) -> OptimiseResult:
                           stages=tuple(records), wall_time=time.perf_counter() - start)
 
 
-def refine(config: Config, x0: np.ndarray) -> OptimiseResult:
-    """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout):
-    the config's last gradient-based stage, from that one start."""
+def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> OptimiseResult:
+    """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
+    `origin` names it in the record): the config's last gradient-based stage, from that one
+    start, in the Gauss–Newton scaling at x0 (`_local_solve`)."""
     local = [s for s in config.optimiser.stages if s.method != "differential_evolution"]
     stage = dataclasses.replace(local[-1], starts=1)
     one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                     stages=(stage,)))
-    return optimise(one, x0)
+    return optimise(one, x0, origin=origin, precondition=True)

@@ -20,6 +20,7 @@ is affine in the polynomial parameters, and `motion_jacobian` carries the exact 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -194,61 +195,93 @@ def _rk4(k, q1_0, v1_0, h: float):
     the stage states (..., N − 1, 4) at which F was evaluated (for the derivatives)."""
     nodes = (k[0].shape[-1] + 1) // 2
     batch = np.broadcast_shapes(k[0].shape[:-1], np.shape(q1_0))
+    if math.prod(batch) == 1:  # one rollout: plain floats are several times faster than arrays
+        out = _rk4_one([c.reshape(-1).tolist() for c in k], float(np.reshape(q1_0, -1)[0]),
+                       float(np.reshape(v1_0, -1)[0]), h, nodes)
+        return tuple(np.array(o).reshape(*batch, *np.shape(o)) for o in out)
     q1, v1, a1 = (np.full((*batch, nodes), np.nan) for _ in range(3))
     stage = np.full((2, *batch, nodes - 1, 4), np.nan)
-    if not batch:  # one rollout: plain floats are several times faster than 0-d arrays
-        k0, k1, ks, kc = (c.tolist() for c in k)
-        sin, cos, y, v = math.sin, math.cos, float(q1_0), float(v1_0)
-    else:
-        k0, k1, ks, kc = (np.moveaxis(c, -1, 0) for c in k)
-        sin, cos, y, v = np.sin, np.cos, np.broadcast_to(q1_0, batch), np.broadcast_to(v1_0, batch)
+    k0, k1, ks, kc = (np.moveaxis(c, -1, 0) for c in k)
+    y, v = np.broadcast_to(q1_0, batch), np.broadcast_to(v1_0, batch)
 
     def F(j, y, v):
-        return k0[j] + k1[j] * v + ks[j] * sin(y) + kc[j] * cos(y)
+        return k0[j] + k1[j] * v + ks[j] * np.sin(y) + kc[j] * np.cos(y)
 
     q1[..., 0], v1[..., 0] = y, v
     with np.errstate(over="ignore", invalid="ignore"):
-        try:
-            for n in range(nodes - 1):
-                j = 2 * n
-                a = a1[..., n] = F(j, y, v)
-                y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a
-                b = F(j + 1, y2, v2)
-                y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * b
-                c = F(j + 1, y3, v3)
-                y4, v4 = y + h * v3, v + h * c
-                d = F(j + 2, y4, v4)
-                for i, (sy, sv) in enumerate(((y, v), (y2, v2), (y3, v3), (y4, v4))):
-                    stage[0][..., n, i], stage[1][..., n, i] = sy, sv
-                y, v = y + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a + 2 * b + 2 * c + d)
-                q1[..., n + 1], v1[..., n + 1] = y, v
-            a1[..., -1] = F(2 * nodes - 2, y, v)
-        except (ValueError, OverflowError):  # math.sin(inf): a diverged rollout stays NaN
-            pass
+        for n in range(nodes - 1):
+            j = 2 * n
+            a = a1[..., n] = F(j, y, v)
+            y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a
+            b = F(j + 1, y2, v2)
+            y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * b
+            c = F(j + 1, y3, v3)
+            y4, v4 = y + h * v3, v + h * c
+            d = F(j + 2, y4, v4)
+            for i, (sy, sv) in enumerate(((y, v), (y2, v2), (y3, v3), (y4, v4))):
+                stage[0][..., n, i], stage[1][..., n, i] = sy, sv
+            y, v = y + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a + 2 * b + 2 * c + d)
+            q1[..., n + 1], v1[..., n + 1] = y, v
+        a1[..., -1] = F(2 * nodes - 2, y, v)
     return q1, v1, a1, stage[0], stage[1]
 
 
+def _rk4_one(k, y: float, v: float, h: float, nodes: int):
+    """`_rk4` of one rollout in plain floats, as lists; a diverged rollout's rest is NaN."""
+    k0, k1, ks, kc = k
+    sin, cos, half, sixth = math.sin, math.cos, 0.5 * h, h / 6
+    q1, v1, a1, sy, sv = [y], [v], [], [], []
+    try:
+        for n in range(nodes - 1):
+            j = 2 * n
+            a = k0[j] + k1[j] * v + ks[j] * sin(y) + kc[j] * cos(y)
+            y2, v2 = y + half * v, v + half * a
+            b = k0[j + 1] + k1[j + 1] * v2 + ks[j + 1] * sin(y2) + kc[j + 1] * cos(y2)
+            y3, v3 = y + half * v2, v + half * b
+            c = k0[j + 1] + k1[j + 1] * v3 + ks[j + 1] * sin(y3) + kc[j + 1] * cos(y3)
+            y4, v4 = y + h * v3, v + h * c
+            d = k0[j + 2] + k1[j + 2] * v4 + ks[j + 2] * sin(y4) + kc[j + 2] * cos(y4)
+            a1.append(a), sy.append((y, y2, y3, y4)), sv.append((v, v2, v3, v4))
+            y, v = y + sixth * (v + 2 * v2 + 2 * v3 + v4), v + sixth * (a + 2 * b + 2 * c + d)
+            q1.append(y), v1.append(v)
+        j = 2 * nodes - 2
+        a1.append(k0[j] + k1[j] * v + ks[j] * sin(y) + kc[j] * cos(y))
+    except (ValueError, OverflowError):  # math.sin(inf): a diverged rollout
+        pass
+    nan4 = (math.nan,) * 4
+    pad = lambda rows, n, fill: rows + [fill] * (n - len(rows))  # noqa: E731
+    return (pad(q1, nodes, math.nan), pad(v1, nodes, math.nan), pad(a1, nodes, math.nan),
+            pad(sy, nodes - 1, nan4), pad(sv, nodes - 1, nan4))
+
+
 def _rk4_tangent(dF_q1, dF_v1, dF_x, Y, V, h: float):
-    """The RK4 of `_rk4` differentiated: stage slopes ∂F = dF_q1 δq1 + dF_v1 δq̇1 + dF_x, with
-    dF_* at the stage states (..., N − 1, 4[, D]); (Y, V) (..., D) the initial tangents.
-    Returns the node tangents of q1, q̇1 and q̈1 at the first N − 1 nodes, (..., N[−1], D)."""
-    steps = dF_x.shape[-3]
-    Ys, Vs, As = [Y], [V], []
+    """The RK4 of `_rk4` differentiated, for one rollout: stage slopes
+    ∂F = dF_q1 δq1 + dF_v1 δq̇1 + dF_x, with dF_q1, dF_v1 (N − 1, 4) and dF_x (N − 1, 4, D) at
+    the stage states; (Y, V) (D,) the initial tangents. Returns the node tangents of q1, q̇1
+    (N, D) and of q̈1 at the first N − 1 nodes (N − 1, D).
 
-    def slope(n, i, y, v):
-        return dF_q1[..., n, i, None] * y + dF_v1[..., n, i, None] * v + dF_x[..., n, i, :]
-
-    for n in range(steps):
-        a = slope(n, 0, Y, V)
-        y2, v2 = Y + 0.5 * h * V, V + 0.5 * h * a
-        b = slope(n, 1, y2, v2)
-        y3, v3 = Y + 0.5 * h * v2, V + 0.5 * h * b
-        c = slope(n, 2, y3, v3)
-        y4, v4 = Y + h * v3, V + h * c
-        d = slope(n, 3, y4, v4)
-        Y, V = Y + h / 6 * (V + 2 * v2 + 2 * v3 + v4), V + h / 6 * (a + 2 * b + 2 * c + d)
-        Ys.append(Y), Vs.append(V), As.append(a)
-    return np.stack(Ys, -2), np.stack(Vs, -2), np.stack(As, -2)
+    A step is linear in (δq1, δq̇1) and the four dF_x rows: its coefficients, 6 a stage, are
+    found for all steps at once, leaving the recursion s_{n+1} = Φ_n s_n + Γ_n dF_x[n] on
+    s = (δq1, δq̇1) (2, D)."""
+    p, r = dF_q1[..., None], dF_v1[..., None]  # (N − 1, 4, 1)
+    basis = np.eye(6)  # coefficients on (δq1, δq̇1, dF_x[n, 0…3])
+    y, v = basis[0], basis[1]
+    a = p[:, 0] * y + r[:, 0] * v + basis[2]
+    y2, v2 = y + 0.5 * h * v, v + 0.5 * h * a
+    b = p[:, 1] * y2 + r[:, 1] * v2 + basis[3]
+    y3, v3 = y + 0.5 * h * v2, v + 0.5 * h * b
+    c = p[:, 2] * y3 + r[:, 2] * v3 + basis[4]
+    y4, v4 = y + h * v3, v + h * c
+    d = p[:, 3] * y4 + r[:, 3] * v4 + basis[5]
+    step = np.stack([y + h / 6 * (v + 2 * v2 + 2 * v3 + v4),
+                     v + h / 6 * (a + 2 * b + 2 * c + d)], axis=1)  # (N − 1, 2, 6)
+    phi, forced = step[..., :2], np.einsum("nsk,nkd->nsd", step[..., 2:], dF_x)
+    s = np.empty((len(step) + 1, 2, Y.size))
+    s[0] = Y, V
+    for n in range(len(step)):
+        s[n + 1] = phi[n] @ s[n] + forced[n]
+    A = dF_q1[:, :1] * s[:-1, 0] + dF_v1[:, :1] * s[:-1, 1] + dF_x[:, 0]
+    return s[:, 0], s[:, 1], A
 
 
 def _fine_indices(nodes: int) -> np.ndarray:
@@ -266,14 +299,12 @@ def motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, nodes:
     x = np.asarray(x, dtype=float)
     t = grid(problem, nodes)
     q_end = boundary_configurations(lay, problem, x)[1]
-    d_end = _affine_derivative(lambda X: boundary_configurations(lay, problem, X)[1], x) \
-        if derivatives else None
     if lay.formulation == "paper":
         pm = polynomial_motion(lay, problem, x, t)
         d = None
         if derivatives:
-            d = tuple(_affine_derivative(lambda X: polynomial_motion(lay, problem, X, t), x, 1))
-            d += (d_end,)
+            dp, _, d_end = _linear_jacobians(lay, problem, nodes)
+            d = (*dp, d_end)
         return Motion(t, *pm, q_end, d)
     fine = grid(problem, 2 * nodes - 1)
     pm = polynomial_motion(lay, problem, x, fine)  # (3, ..., 2N−1, 4)
@@ -286,29 +317,44 @@ def motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, nodes:
                   for r, p in zip(rollout[:3], pm))
     if not derivatives:
         return Motion(t, q, dq, ddq, q_end)
-    d = _exact_derivatives(model, lay, problem, x, pm, rollout, h)
-    return Motion(t, q, dq, ddq, q_end, d + (d_end,))
+    d = _exact_derivatives(model, lay, problem, pm, k, rollout, h)
+    return Motion(t, q, dq, ddq, q_end, d + (_linear_jacobians(lay, problem, nodes)[2],))
 
 
-def _exact_derivatives(model, lay, problem, x, pm, rollout, h):
+@functools.lru_cache(maxsize=64)
+def _linear_jacobians(lay: Layout, problem: Problem, samples: int):
+    """The parts of the motion that are affine in x, differentiated once for a layout, a problem
+    and `samples` uniform times (they do not depend on x): ∂(q, q̇, q̈) of the polynomial joints
+    (3, samples, K, D), ∂q(0) and ∂q(T) (5, D) each. Read-only."""
+    zero = np.zeros(lay.size)
+    t = grid(problem, samples)
+    out = (_affine_derivative(lambda X: polynomial_motion(lay, problem, X, t), zero, 1),
+           *(_affine_derivative(lambda X: boundary_configurations(lay, problem, X)[i], zero)
+             for i in (0, 1)))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def _exact_derivatives(model, lay, problem, pm, k, rollout, h):
     """∂q, ∂q̇, ∂q̈ (N, 5, D) of one `exact` motion: the polynomial joints are affine in x; q1
     follows the RK4 tangent, the zero dynamics differentiated at every stage state (and the last
-    node) by the implicit function theorem, ∂q̈1 = −∂f_1 / M_11 with f = M q̈ + C q̇ + G."""
+    node) by the implicit function theorem, ∂q̈1 = −∂f_1 / M_11 with f = M q̈ + C q̇ + G; `k` are
+    the rollout's zero-dynamics coefficients on the fine grid."""
     q1, v1, a1, sq, sv = rollout
     nodes = q1.shape[-1]
-    fine = grid(problem, 2 * nodes - 1)
-    dp = _affine_derivative(lambda X: polynomial_motion(lay, problem, X, fine), x, 1)  # (3, 2N−1, 4, D)
+    dp, d_start, _ = _linear_jacobians(lay, problem, 2 * nodes - 1)  # (3, 2N−1, 4, D)
     idx = np.append(_fine_indices(nodes).reshape(-1), 2 * nodes - 2)
     at = [np.append(sq.reshape(-1), q1[-1]), np.append(sv.reshape(-1), v1[-1])]
-    coef = zero_dynamics_coefficients(model, *(p[idx] for p in pm))
+    coef = [c[idx] for c in k]
     at.append(coef[0] + coef[1] * at[1] + coef[2] * np.sin(at[0]) + coef[3] * np.cos(at[0]))
     state = [np.concatenate([a[:, None], p[idx]], axis=-1) for a, p in zip(at, pm)]
-    M11 = md.mass_matrix(model, state[0])[:, 0, 0, None]
-    rows = [f[:, 0, :] / -M11 for f in md.inverse_dynamics_jacobians(model, *state)]
+    jac = md.inverse_dynamics_jacobians(model, *state)  # the last, ∂f/∂q̈, is M
+    rows = [f[:, 0, :] / -jac[2][:, :1, 0] for f in jac]
     dF_x = sum(np.einsum("pk,pkd->pd", r[:, 1:], dp[i][idx]) for i, r in enumerate(rows))
     dF_q1, dF_v1 = rows[0][:, 0], rows[1][:, 0]
     split = lambda a: a[:-1].reshape(nodes - 1, 4, *a.shape[1:])  # noqa: E731
-    Y0 = _affine_derivative(lambda X: boundary_configurations(lay, problem, X)[0][..., 0], x)
+    Y0 = d_start[0]
     V0 = np.eye(lay.size)[lay.index("dq1(0)")]
     Y, V, A = _rk4_tangent(split(dF_q1), split(dF_v1), split(dF_x), Y0, V0, h)
     A = np.concatenate([A, (dF_q1[-1] * Y[-1] + dF_v1[-1] * V[-1] + dF_x[-1])[None]])
