@@ -1,0 +1,183 @@
+"""`mjgait library`: gaits over speeds at one step length, each a run folder, each walked in MuJoCo.
+
+runs/NAME/ holds one normal run folder per speed (v0.50/, v0.60/, …: gait.yaml, gait.npz and,
+walked, the sim files of `mjgait simulate`), library.yaml (a row per speed: folder, J, MuJoCo's
+cost of transport and peak torque, the verdict, the optimiser's wall time; a failed speed says
+why) and library.png (J, cost of transport and peak torque against speed). The gaits come from
+continuation.py; the walks are cases of campaign.py (a local pool or a Dask cluster), stored in
+runs/NAME/cases/. This module builds the cases and reads the outcomes; it runs nothing itself.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from mjgait import config as cfg
+from mjgait import runio
+
+LIBRARY_YAML, FIGURE = "library.yaml", "library.png"
+DEFAULT_SPEEDS = "0.5:1.4:10"
+_SPEEDS = re.compile(r"\s*([0-9.eE+-]+)\s*:\s*([0-9.eE+-]+)\s*:\s*([0-9]+)\s*")
+MAX_GAITS = 200
+
+
+def parse_speeds(text: str) -> tuple[float, ...]:
+    """LO:HI:N → N speeds from LO to HI m/s, or a one-line ConfigError."""
+    from mjgait import continuation
+
+    match = _SPEEDS.fullmatch(text) if isinstance(text, str) else None
+    try:
+        lo, hi, n = (float(match[1]), float(match[2]), int(match[3])) if match else (0, 0, 0)
+    except ValueError:
+        match = None
+    if not match:
+        raise cfg.ConfigError(f"--speeds {text!r}: expected LO:HI:N, e.g. {DEFAULT_SPEEDS}")
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 10):
+        raise cfg.ConfigError(f"--speeds {text!r}: need 0 < LO ≤ HI ≤ 10 m/s")
+    if not 1 <= n <= MAX_GAITS or (n == 1) != (lo == hi):
+        raise cfg.ConfigError(f"--speeds {text!r}: N must be 1 (with LO = HI) to {MAX_GAITS}")
+    return continuation.speeds(lo, hi, n)
+
+
+def folder_name(speed: float) -> str:
+    return f"v{speed:.2f}" if round(speed, 2) == speed else f"v{speed:.6g}"
+
+
+def check_new(out: str | Path, force: bool) -> None:
+    """A new library folder, or with `force` an earlier library (library.yaml) to replace."""
+    out = Path(out)
+    if out.exists() and not force:
+        raise runio.RunError(f"library folder {str(out)!r} exists; pass --force to overwrite it")
+    if out.exists() and not (out / LIBRARY_YAML).is_file() and (
+            not out.is_dir() or any(out.iterdir())):
+        raise runio.RunError(f"{str(out)!r} is not a gait library (no {LIBRARY_YAML}); "
+                             "not emptying it")
+
+
+@dataclass(frozen=True)
+class WalkCase:
+    """One gait of the library walked in MuJoCo as `mjgait simulate FOLDER --steps STEPS`."""
+
+    folder: str
+    steps: int
+
+
+def walk(case: WalkCase) -> dict:
+    """The walk's verdict and figures (MuJoCo is deterministic: the same case, the same outcome);
+    writes the folder's sim files like `mjgait simulate --force`."""
+    from mjgait import validate
+
+    try:
+        out = validate.simulate_run(Path(case.folder), steps=case.steps, force=True)
+    except (ArithmeticError, RuntimeError, ValueError) as err:
+        return {"passed": False, "verdict": "error", "error": str(err).splitlines()[0]}
+    s = out["summary"]
+    return {"passed": bool(s["passed"]), "verdict": s["verdict"], "error": "",
+            "cot": s["cot"], "torque_peak": s["torque_peak"], "speed": s["speed"],
+            "steps": s["steps"], "friction_peak_of_mu": s["friction_peak_of_mu"],
+            "slip_max": s["slip_max"],
+            "failed": sorted(k for k, c in s["checks"].items() if c["ok"] is False)}
+
+
+def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
+    """Write one solved speed's run folder (if it has a gait); its library.yaml row."""
+    from mjgait import gait as gt
+    from mjgait import solution
+    from mjgait import trajectory as tj
+
+    row = {"speed": solved.speed, "folder": folder_name(solved.speed), "origin": solved.origin,
+           "error": solved.error}
+    if solved.result is None:
+        return row, None
+    config, result = solved.config, solved.result
+    try:
+        gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+    except RuntimeError as err:
+        return {**row, "error": f"dense gait: {err}"}, None
+    record = solution.record(config, result, gait, model)
+    record["continuation"] = {"speed": solved.speed, "start": solved.origin,
+                              "library": str(out)}
+    folder = runio.new_run(out / row["folder"])
+    gait.save(folder)
+    runio.write_yaml(folder / runio.GAIT_YAML, record)
+    peak = record["constraints"]["torque_peak"]["value"]
+    row.update(J=record["J"], feasible=bool(record["feasible"]), torque_peak_gait=peak,
+               wall_time=result.wall_time)
+    if not record["feasible"] and not row["error"]:
+        row["error"] = "a constraint is not met on the dense gait"
+    return row, folder
+
+
+def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPEEDS, *,
+          simulate: bool = True, workers: int | None = None, cluster: str | None = None,
+          force: bool = False, progress: bool = True) -> dict:
+    """The library of `config` (anything api.load_config takes) at `speeds` (a tuple or LO:HI:N)
+    into folder `out`; every argument is checked before anything is written. Returns what
+    library.yaml holds."""
+    from mjgait import api, campaign, continuation, libplot
+    from mjgait import model as md
+
+    config = api.load_config(config)
+    values = parse_speeds(speeds) if isinstance(speeds, str) else tuple(speeds)
+    if workers is not None and (type(workers) is not int or workers < 1):
+        raise runio.RunError(f"workers = {workers!r}: must be a whole number ≥ 1")
+    if cluster is not None:
+        campaign.check_address(cluster)
+    out = Path(out)
+    check_new(out, force)
+    plt = libplot.pyplot()  # before any work: a missing matplotlib is bad input, not a crash
+    start = time.perf_counter()
+    sweep = continuation.sweep(config, values, progress)
+    optimiser_time = time.perf_counter() - start
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    model = md.build(config.robot)
+    rows, folders = zip(*(_gait_folder(out, s, model) for s in sweep))
+    rows = list(rows)
+    walk_time = None
+    if simulate:
+        cases = {i: WalkCase(str(f), config.simulation.steps) for i, f in enumerate(folders)
+                 if f is not None and rows[i]["feasible"]}
+        t0 = time.perf_counter()
+        outcomes = campaign.run(list(cases.values()), walk, out, workers=workers,
+                                cluster=cluster, progress="library walks" if progress else None)
+        walk_time = time.perf_counter() - t0
+        for i, outcome in zip(cases, outcomes):
+            rows[i].update(walk=outcome, cot=outcome.get("cot"),
+                           torque_peak=outcome.get("torque_peak"), verdict=outcome["verdict"],
+                           passed=outcome["passed"])
+    record = {"config": config.name, "step_length": config.problem.step_length,
+              "speeds": list(values), "simulated": simulate,
+              "optimiser_wall_time": optimiser_time, "walk_wall_time": walk_time,
+              "gaits": rows, "failed": [r["speed"] for r in rows if r["error"]
+                                        or r.get("passed") is False]}
+    runio.write_yaml(out / LIBRARY_YAML, record)
+    libplot.library_figure(plt, record, out / FIGURE)
+    if progress:
+        print(f"library: {len(values)} speeds optimised in {optimiser_time:.2f} s"
+              + (f", walked in {walk_time:.1f} s" if walk_time is not None else ""),
+              file=sys.stderr)
+    return record
+
+
+def read(folder: str | Path) -> dict:
+    """library.yaml of a library folder, checked enough to walk it."""
+    folder = Path(folder)
+    path = folder / LIBRARY_YAML
+    if not path.is_file():
+        raise runio.RunError(f"{str(folder)!r} is not a gait library (no {LIBRARY_YAML})")
+    data = runio.read_yaml(path)
+    gaits = runio.need(data, "gaits", path, list)
+    for i, row in enumerate(gaits):
+        if not isinstance(row, dict):
+            raise runio.RunError(f"{path}: gaits[{i}]: expected a mapping")
+        runio.need(row, "speed", path, float, f"gaits[{i}]")
+        runio.need(row, "folder", path, str, f"gaits[{i}]")
+    return data
