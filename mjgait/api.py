@@ -4,6 +4,8 @@
     optimise_gait(config, out)     optimise; with `out`, write the run folder
     simulate_gait(run)             walk a run folder's gait in MuJoCo, write its sim files
     make_report(run)               figures and report.md of a simulated run folder
+    build_library(config, out)     gaits over speeds by continuation, each walked (library.py)
+    walk_schedule(library, speeds) a speed schedule walked through a library (transition.py)
 
 Each returns a frozen result carrying its figures; bad input raises one MjgaitError subclass
 (ConfigError, RunError, ReportError) with the message the CLI prints, never SystemExit.
@@ -146,3 +148,46 @@ def make_report(run: str | Path) -> ReportResult:
     folder = runio.existing_run(run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ, runio.SIM_YAML,
                                             runio.SIM_NPZ))
     return ReportResult(folder=folder, paths=tuple(report.write_report(folder)))
+
+
+@dataclass(frozen=True)
+class LibraryResult:
+    """A gait library: library.yaml's record (a row per speed) and the folder."""
+
+    record: dict
+    folder: Path
+    paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class ScheduleResult:
+    """A speed schedule walked through a library: the verdict and transition.yaml's record."""
+
+    passed: bool
+    record: dict
+    folder: Path  # the library's transition/ folder
+
+
+def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: bool = True,
+                  workers: int | None = None, cluster: str | None = None,
+                  force: bool = False) -> LibraryResult:
+    """Gaits of `config` at `speeds` (LO:HI:N or a tuple, m/s), one run folder each under `out`,
+    each walked in MuJoCo on campaign.py's executor unless not `simulate` (library.py)."""
+    from mjgait import library
+
+    record = library.build(config, out, speeds, simulate=simulate, workers=workers,
+                           cluster=cluster, force=force)
+    folder = Path(out)
+    return LibraryResult(record=record, folder=folder,
+                         paths=(folder / library.LIBRARY_YAML, folder / library.FIGURE))
+
+
+def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str = "ramp",
+                  force: bool = False) -> ScheduleResult:
+    """Walk `schedule` (speeds of the library in folder `run`, '0.6,1.0' or a tuple) with
+    `steps_each` steps a speed, changing gait at heel strikes (transition.py)."""
+    from mjgait import transition
+
+    record = transition.run(run, schedule, steps_each, mode=mode, force=force)
+    return ScheduleResult(passed=record["verdict"]["passed"], record=record,
+                          folder=Path(run) / transition.FOLDER)

@@ -1,4 +1,5 @@
-"""Command line: `mjgait config | optimise | simulate | run | report`. Thin: parse, call, print.
+"""Command line: `mjgait config | optimise | simulate | run | report | library`. Thin: parse, call,
+print.
 
 Bad input (config, run folder) is one line on stderr and exit code 2, no traceback; a failed
 walking verdict is exit code 1.
@@ -65,7 +66,48 @@ def _simulate(folder, args, force: bool) -> int:
 
 
 def cmd_simulate(args) -> int:
+    if args.schedule is not None:
+        return _schedule(args)
     return _simulate(args.run, args, args.force)
+
+
+def _schedule(args) -> int:
+    result = api.walk_schedule(args.run, args.schedule, steps_each=args.steps_each,
+                               mode=args.transition, force=args.force)
+    v = result.record["verdict"]
+    print(f"schedule {result.record['schedule']} m/s, {args.steps_each} steps each, "
+          f"{result.record['mode']} transitions: "
+          + ("fell: " + result.record["reason"] if result.record["fell"] else "walked"))
+    for seg in v["segments"]:
+        got = "n/a" if seg["speed"] is None else f"{seg['speed']:.3f} m/s ({seg['error']:+.1%})"
+        print(f"  {'ok' if seg['ok'] else '!!'} {seg['scheduled']:g} m/s: steps "
+              f"{v['judged_steps'][0]}–{v['judged_steps'][1]} at {got}")
+    print(f"  {'ok' if v['checks']['friction_of_mu'] else '!!'} friction peak "
+          f"{v['friction_peak_of_mu']} of mu (limit {v['friction_limit']:g}); "
+          f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {v['slip_max']} m "
+          f"(limit {v['slip_limit']:g})")
+    print(f"  verdict: {'PASSED' if result.passed else 'FAILED'}; written to {result.folder}/")
+    return 0 if result.passed else EXIT_FAILED
+
+
+def cmd_library(args) -> int:
+    result = api.build_library(args.config, args.out, speeds=args.speeds,
+                               simulate=not args.no_simulate, workers=args.workers,
+                               cluster=args.cluster, force=args.force)
+    rec = result.record
+    print(f"library of {rec['config']}: {len(rec['gaits'])} speeds optimised in "
+          f"{rec['optimiser_wall_time']:.2f} s" + (f", walked in {rec['walk_wall_time']:.1f} s"
+                                                   if rec["walk_wall_time"] else ""))
+    print(f"  {'v m/s':>6} {'J':>9} {'CoT':>7} {'τ peak':>7}  verdict")
+    for r in rec["gaits"]:
+        cot = "" if r.get("cot") is None else f"{r['cot']:.4f}"
+        tau = "" if r.get("torque_peak") is None else f"{r['torque_peak']:.1f}"
+        verdict = r["error"] or ("" if "passed" not in r else
+                                 "passed" if r["passed"] else "FAILED " + ", ".join(
+                                     r["walk"].get("failed", [])) or r["walk"].get("error", ""))
+        print(f"  {r['speed']:6.2f} {r.get('J', float('nan')):9.1f} {cot:>7} {tau:>7}  {verdict}")
+    print(f"  written to {result.folder}/ ({', '.join(p.name for p in result.paths)})")
+    return EXIT_FAILED if rec["failed"] else 0
 
 
 def cmd_run(args) -> int:
@@ -125,12 +167,27 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("run", help="run folder holding gait.yaml and gait.npz")
     s.add_argument("--force", action="store_true", help="replace an earlier simulation's files")
     sim_args(s)
+    s.add_argument("--schedule", help="a gait library's speeds to walk in turn, e.g. 0.6,1.0,1.4")
+    s.add_argument("--steps-each", type=_positive, default=8, help="steps a speed (default 8)")
+    s.add_argument("--transition", choices=("ramp", "direct", "feedback"), default="ramp",
+                   help="how the gait changes between speeds (default ramp; transition.py)")
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")
     gait_args(r)
     sim_args(r)
     r.set_defaults(func=cmd_run)
+
+    lb = sub.add_parser("library", help="gaits over speeds, each walked in MuJoCo")
+    lb.add_argument("config", nargs="?", default="rabbit-library",
+                    help="YAML file or built-in name (default: rabbit-library)")
+    lb.add_argument("--out", required=True, help="library folder, e.g. runs/NAME")
+    lb.add_argument("--speeds", default="0.5:1.4:10", help="LO:HI:N m/s (default 0.5:1.4:10)")
+    lb.add_argument("--no-simulate", action="store_true", help="optimise only")
+    lb.add_argument("--workers", type=_positive, help="local processes (default: all cores)")
+    lb.add_argument("--cluster", help="Dask scheduler tcp://HOST:PORT")
+    lb.add_argument("--force", action="store_true", help="overwrite an earlier library")
+    lb.set_defaults(func=cmd_library)
 
     rp = sub.add_parser("report", help="figures and report.md of a simulated run")
     rp.add_argument("run")

@@ -15,6 +15,10 @@ Entity paths (joint numbering and signs as in the naming header of model.py):
   sim/steps/<metric>                                      per-step numbers (not the t_* times),
                                                           timeline step (and sim_time at t_end)
   sim/summary, world/ground                               static
+  schedule/scheduled, schedule/gait, schedule/measured    a speed schedule (transition.py): the
+                                                          scheduled speed, the gait walked and
+                                                          MuJoCo's step speed [m/s], timeline
+                                                          schedule_step (one row a step)
 rerun's API changes between versions (this is written for rerun-sdk 0.41): keep every call here.
 """
 
@@ -33,6 +37,7 @@ from mjgait import model as md
 from mjgait import runio
 
 GAIT_TIME, SIM_TIME, STEP = "gait_time", "sim_time", "step"
+SCHEDULE_STEP = "schedule_step"  # a speed schedule's steps (transition.py)
 JOINTS = ("stance tibia", "stance knee", "stance hip", "swing hip", "swing knee")  # q1…q5
 ROBOT_DT = 0.01  # s, period of the drawn walker (the plots keep every sample)
 
@@ -349,25 +354,35 @@ def _x_range(model: md.Model, sim) -> tuple[float, float]:
     return (float(x.min()), float(x.max()))
 
 
+def _log_schedule(rec, schedule: dict) -> None:
+    """A speed schedule's steps (module docstring) on their own timeline."""
+    steps = schedule["steps"]
+    index = [rr.TimeColumn(SCHEDULE_STEP, sequence=[s["step"] for s in steps])]
+    for leaf, key in (("scheduled", "scheduled"), ("gait", "gait_speed"), ("measured", "speed")):
+        _scalars(rec, f"schedule/{leaf}", index, [s[key] for s in steps])
+
+
 def write_rrd(path: str | Path, model: md.Model, gait, sim=None, app_id: str = "mjgait",
-              robot_dt: float | None = ROBOT_DT) -> None:
+              robot_dt: float | None = ROBOT_DT, schedule: dict | None = None) -> None:
     """Blueprint, gait and (if given) simulation into one .rrd, written atomically (a temporary
     file in the same folder, then rename). No viewer, no network. Rerun's strict mode is on
     meanwhile, so malformed data raises instead of being dropped with a warning."""
     strict = rr.strict_mode()
     rr.set_strict_mode(True)
     try:
-        _write_rrd(Path(path), model, gait, sim, app_id, robot_dt)
+        _write_rrd(Path(path), model, gait, sim, app_id, robot_dt, schedule)
     finally:
         rr.set_strict_mode(strict)
 
 
-def _write_rrd(path: Path, model: md.Model, gait, sim, app_id: str, robot_dt) -> None:
+def _write_rrd(path: Path, model: md.Model, gait, sim, app_id: str, robot_dt,
+               schedule: dict | None) -> None:
     with runio.replacing(path) as tmp:
-        _record(tmp, path.parent.name or path.stem, model, gait, sim, app_id, robot_dt)
+        _record(tmp, path.parent.name or path.stem, model, gait, sim, app_id, robot_dt, schedule)
 
 
-def _record(tmp: Path, name: str, model: md.Model, gait, sim, app_id: str, robot_dt) -> None:
+def _record(tmp: Path, name: str, model: md.Model, gait, sim, app_id: str, robot_dt,
+            schedule: dict | None = None) -> None:
     rec = rr.RecordingStream(app_id)
     try:
         rec.save(str(tmp))
@@ -379,6 +394,8 @@ def _record(tmp: Path, name: str, model: md.Model, gait, sim, app_id: str, robot
             _world(rec, float(pts.min()) - 0.5, float(pts.max()) + 0.5)
         else:
             log_sim(rec, model, sim, robot_dt=robot_dt)
+        if schedule is not None:
+            _log_schedule(rec, schedule)
         rec.flush()
     finally:
         rec.disconnect()  # closes the file and writes its footer

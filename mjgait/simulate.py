@@ -141,12 +141,41 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist)
-    raw = SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
-                    impact_state=np.array(ev.impact_state).reshape(-1, 10),
-                    impact_t=np.array(ev.impact_t).reshape(-1),
-                    physics=np.array(ev.physics, dtype=float).reshape(-1, 5),
-                    steps=(), summary={}, xml=xml)
-    return judged(raw, config, gait, ev, clock, perturb, steps, dist)
+    return judged(_raw(log, ev, xml), config, gait, ev, clock, perturb, steps, dist)
+
+
+def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True) -> SimResult:
+    """Walk `steps` heel strikes, step k (1-based) under the controller of gait_of_step(k, t) (a
+    Gait; t the time of heel strike k − 1; one controller per distinct gait, the config's clock),
+    from the fixed point of gait_of_step(1, 0): a change of gait at a heel strike. Figures as `judged` against the first
+    gait (those comparing with a gait hold only while it is walked; transition.py judges)."""
+    sim = config.simulation
+    model = md.build(config.robot)
+    xml = mjcf.config_xml(config)
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    controllers: dict[int, control.Controller] = {}
+
+    def plan(k: int, t: float = 0.0) -> control.Controller:
+        gait = gait_of_step(k, t)
+        if id(gait) not in controllers:
+            controllers[id(gait)] = control.controller(model, gait, gains(config), sim.clock)
+        return controllers[id(gait)]
+
+    first = gait_of_step(1, 0.0)
+    x0 = start_state(model, first, 0.0, disturb.NONE)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
+    log, ev = _loop(m, d, plan(1), sim, steps, first.T, progress, plan=plan)
+    return judged(_raw(log, ev, xml), config, first, ev, sim.clock, 0.0, steps, disturb.NONE)
+
+
+def _raw(log: "_Log", ev: "_Events", xml: str) -> SimResult:
+    """The loop's samples and events as a SimResult without figures."""
+    return SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
+                     impact_state=np.array(ev.impact_state).reshape(-1, 10),
+                     impact_t=np.array(ev.impact_t).reshape(-1),
+                     physics=np.array(ev.physics, dtype=float).reshape(-1, 5),
+                     steps=(), summary={}, xml=xml)
 
 
 def judged(raw: SimResult, config: Config, gait: Gait, ev: "_Events", clock: str,
@@ -258,8 +287,10 @@ def floor_geoms(m) -> tuple[int, ...]:
 
 
 def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bool,
-          dist: disturb.Disturbance = disturb.NONE):
-    """Step MuJoCo until the impact of heel strike `steps` is over, or a fall."""
+          dist: disturb.Disturbance = disturb.NONE, plan=None):
+    """Step MuJoCo until the impact of heel strike `steps` is over, or a fall. `plan` (None: ctl
+    throughout) maps (k, t) to the controller of step k ≥ 2, taken at heel strike k − 1 at time
+    t (transition.py)."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
     floor = floor_geoms(m)
     qpos, qvel, ctrl, xpos = d.qpos, d.qvel, d.ctrl, d.geom_xpos
@@ -313,6 +344,9 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             ev.touchdown_t.append(_section(ev, prev, (t, q, dq, height)))
             strikes += 1
             stance, t_touch, impact = swing, t, True
+            if plan is not None:  # the gait of the step this heel strike begins
+                ctl = plan(strikes + 1, t)
+                T = ctl.T
             if progress and (strikes % report == 0 or strikes == steps):
                 print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
                       f"foot at x = {xpos[foot[swing], 0]:.3f} m", file=sys.stderr)

@@ -1,0 +1,180 @@
+"""Speed changes in MuJoCo: a schedule of speeds walked through a gait library, the gait changed
+at heel strikes (`mjgait simulate runs/NAME --schedule 0.6,1.0,1.4,0.8 --steps-each 8`).
+
+Segment i walks `steps_each` steps at the scheduled speed v_i (a speed of the library). How a step
+gets its gait (`mode`):
+  ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
+          walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
+          a step, then v_i;
+  direct  v_i's gait from the segment's first step.
+At a heel strike the controller takes the new gait's virtual constraints; its post-impact
+correction (control.py) absorbs the configuration mismatch, and the new gait's hybrid zero
+dynamics (|λ| < 1) pulls the speed onto the new orbit.
+Verdict: no fall; in each segment the speed over its steps JUDGED (Σ length / Σ duration, section to
+section) within SPEED_TOLERANCE of v_i; the friction (simulation.max_friction_ratio) and slip
+(simulation.max_slip) limits at every step.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from mjgait import config as cfg
+from mjgait import runio
+
+FOLDER, TRANSITION_YAML, FIGURE = "transition", "transition.yaml", "speed.png"
+JUDGED = (5, 8)  # steps of each segment (1-based, inclusive) whose mean speed is judged
+SPEED_TOLERANCE = 0.03
+MODES = ("ramp", "direct", "feedback")
+GAIN = 0.6  # `feedback`: gait speed offset per unit of the last step's speed error
+MAX_CHANGE = 0.4  # m/s: `ramp`'s largest change of gait speed at one heel strike
+_NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
+               "foot_force", "stance_foot", "swing_height", "touchdown_t", "impact_state",
+               "impact_t", "physics")
+
+
+def parse_schedule(text: str) -> tuple[float, ...]:
+    """'0.6,1.0,1.4,0.8' → speeds [m/s], or a one-line ConfigError."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except (AttributeError, ValueError):
+        values = ()
+    if not values or not all(0 < v <= 10 for v in values):
+        raise cfg.ConfigError(f"--schedule {text!r}: expected speeds in m/s, e.g. 0.6,1.0,1.4")
+    return values
+
+
+def plan(schedule: tuple[float, ...], steps_each: int, speeds: list[float],
+         mode: str = "ramp") -> list[tuple[int, float]]:
+    """(segment, gait speed) of every step (module docstring); `speeds` the library's."""
+    out = []
+    for i, v in enumerate(schedule):
+        walked = [v] * steps_each
+        if mode == "ramp" and i:
+            u = schedule[i - 1]
+            n = math.ceil(abs(v - u) / MAX_CHANGE - 1e-9)
+            via = [min(speeds, key=lambda w: abs(w - (u + k * (v - u) / n))) for k in range(1, n)]
+            walked = (via + walked)[:steps_each]
+        out += [(i, w) for w in walked]
+    return out
+
+
+class Chooser:
+    """The gait of each step (module docstring): from the plan, or in `feedback` mode the
+    library gait nearest v_i + GAIN·(v_i − v_last), v_last = L/(duration of the last step)."""
+
+    def __init__(self, schedule, steps_each, speeds, mode, gaits, step_length):
+        self.schedule, self.steps_each, self.speeds, self.mode = schedule, steps_each, speeds, mode
+        self.gaits, self.L = gaits, step_length
+        self.fixed = plan(schedule, steps_each, speeds, "direct" if mode == "feedback" else mode)
+        self.walked, self.times = [], [0.0]
+
+    def __call__(self, k: int, t: float):
+        k = min(k, len(self.fixed))
+        if k > len(self.walked):
+            if k > 1:
+                self.times.append(t)
+            segment, v = self.fixed[k - 1]
+            if self.mode == "feedback" and len(self.times) >= 2:
+                last = self.L / max(self.times[-1] - self.times[-2], 1e-9)
+                v = min(self.speeds, key=lambda w: abs(w - (v + GAIN * (v - last))))
+            self.walked.append((segment, v))
+        return self.gaits[self.walked[k - 1][1]]
+
+
+def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) -> dict:
+    """The verdict of the module docstring from the walk's per-step figures (metrics.per_step)."""
+    segments = []
+    for i, v in enumerate(schedule):
+        judged = [s for s in steps if s["segment"] == i and
+                  JUDGED[0] <= s["segment_step"] <= JUDGED[1]]
+        complete = len(judged) == JUDGED[1] - JUDGED[0] + 1
+        speed = (sum(s["length"] for s in judged) / sum(s["duration"] for s in judged)
+                 if complete else None)
+        error = None if speed is None else speed / v - 1.0
+        segments.append({"scheduled": v, "speed": speed, "error": error,
+                         "ok": error is not None and abs(error) <= SPEED_TOLERANCE})
+    friction = max((s["friction_peak"] for s in steps), default=None)
+    slip = max((s["slip"] for s in steps), default=None)
+    walked = len(steps) == len(schedule) * steps_each
+    checks = {"walked": walked, "speeds": all(s["ok"] for s in segments),
+              "friction_of_mu": friction is not None and friction <= sim.max_friction_ratio,
+              "slip_per_step": slip is not None and slip <= sim.max_slip}
+    return {"passed": all(checks.values()), "checks": checks, "segments": segments,
+            "friction_peak_of_mu": friction, "friction_limit": sim.max_friction_ratio,
+            "slip_max": slip, "slip_limit": sim.max_slip, "speed_tolerance": SPEED_TOLERANCE,
+            "judged_steps": list(JUDGED)}
+
+
+def _gaits(folder: Path, speeds_needed: set[float]):
+    """(config, {speed: Gait}) of the library's gaits at the needed speeds."""
+    from mjgait import gait as gt
+    from mjgait import library
+
+    record = library.read(folder)
+    rows = {round(r["speed"], 6): r for r in record["gaits"]}
+    known = ", ".join(f"{v:g}" for v in sorted(rows))
+    gaits, config = {}, None
+    for v in sorted(speeds_needed):
+        row = rows.get(round(v, 6))
+        if row is None:
+            raise cfg.ConfigError(f"--schedule: {v:g} m/s is not a speed of the library "
+                                  f"{str(folder)!r} (speeds: {known})")
+        if row.get("error") or not (folder / row["folder"] / runio.GAIT_NPZ).is_file():
+            raise runio.RunError(f"{folder / row['folder']}: the library's {v:g} m/s gait "
+                                 f"failed ({row.get('error') or 'no gait.npz'})")
+        config, gaits[v], _ = gt.load_run(folder / row["folder"])
+    return config, gaits, sorted(rows)
+
+
+def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
+        mode: str = "ramp", force: bool = False, progress: bool = True) -> dict:
+    """Walk `schedule` through the library in `folder`; write folder/transition/ (sim.npz,
+    walker.xml, sim.rrd with the schedule's timeline, transition.yaml, speed.png). Returns what
+    transition.yaml holds."""
+    from mjgait import libplot, rrlog
+    from mjgait import model as md
+    from mjgait import simulate as sm
+
+    schedule = parse_schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
+    if type(steps_each) is not int or steps_each < JUDGED[1]:
+        raise cfg.ConfigError(f"--steps-each {steps_each!r}: must be a whole number ≥ "
+                              f"{JUDGED[1]} (the verdict judges steps {JUDGED[0]}–{JUDGED[1]})")
+    if mode not in MODES:
+        raise cfg.ConfigError(f"mode {mode!r}: must be one of {list(MODES)}")
+    folder = Path(folder)
+    out = folder / FOLDER
+    if out.exists() and not force:
+        raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
+    _, _, speeds = _gaits(folder, set())
+    steps_plan = plan(schedule, steps_each, speeds, mode)
+    needed = set(speeds) if mode == "feedback" else {u for _, u in steps_plan}
+    config, gaits, _ = _gaits(folder, needed)
+    plt = libplot.pyplot()
+    chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length)
+    result = sm.walk_plan(config, chooser, len(steps_plan), progress)
+    steps_plan = chooser.walked
+    steps = []
+    for s in result.steps:
+        segment, gait_speed = steps_plan[s["step"] - 1]
+        steps.append({**s, "segment": segment, "segment_step": s["step"] - segment * steps_each,
+                      "scheduled": schedule[segment], "gait_speed": gait_speed,
+                      "speed": s["length"] / s["duration"],
+                      "judged": JUDGED[0] <= s["step"] - segment * steps_each <= JUDGED[1]})
+    verdict = judge(steps, schedule, steps_each, config.simulation)
+    record = {"schedule": list(schedule), "steps_each": steps_each, "mode": mode,
+              "plan": [u for _, u in steps_plan], "verdict": verdict,
+              "fell": result.summary["verdict"] == "fell", "reason": result.summary["reason"],
+              "steps": steps}
+    out.mkdir(exist_ok=True)
+    runio.write_text(out / runio.WALKER_XML, result.xml)
+    runio.write_npz(out / runio.SIM_NPZ, **{k: getattr(result, k) for k in _NPZ_FIELDS})
+    runio.write_yaml(out / TRANSITION_YAML, record)
+    rrlog.write_rrd(out / runio.SIM_RRD, md.build(config.robot), gaits[schedule[0]], result,
+                    schedule=record)
+    libplot.schedule_figure(plt, record, out / FIGURE)
+    if progress:
+        print(f"schedule walked: {'PASSED' if verdict['passed'] else 'FAILED'}", file=sys.stderr)
+    return record
