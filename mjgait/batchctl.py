@@ -20,14 +20,17 @@ class Tables:
     """control.Reference as arrays, with the Hermite blocks split by what they multiply."""
 
     s: np.ndarray  # (N,)
-    table: np.ndarray  # (N − 1, 6, 10)
-    curv: np.ndarray  # (N, 5)
-    rate: np.ndarray  # (N,)
+    table: np.ndarray  # (N − 1, 4, 10)
+    linear: np.ndarray  # (N, 6): h'' (5), ṡ
+
+    @property
+    def rate(self) -> np.ndarray:
+        return self.linear[:, 5]
 
 
 def tables(ctl: control.Controller) -> Tables:
     ref = ctl.ref
-    return Tables(s=np.asarray(ref.s), table=ref.table, curv=ref.curv, rate=ref.rate)
+    return Tables(s=np.asarray(ref.s), table=ref.table, linear=ref.linear)
 
 
 @dataclass
@@ -63,29 +66,27 @@ def phase_state(ctl: control.Controller, q, dq, elapsed):
 
 
 def outputs(tab: Tables, s: np.ndarray):
-    """control.outputs by rows: (h, h', h'') (n, 5) each."""
+    """control.outputs by rows: (h, h', h'') (n, 5) each and ṡ (n,)."""
     n_int = len(tab.s) - 1
     i = np.clip(np.searchsorted(tab.s, s, side="right") - 1, 0, n_int - 1)
     u = (s - tab.s[i]) / (tab.s[i + 1] - tab.s[i])
     u2 = u * u
     u3 = u2 * u
     w = np.stack([2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, 3 * u2 - 2 * u3, u3 - u2], axis=1)
-    hh = np.einsum("nk,nkj->nj", w, tab.table[i, :4])
+    hh = np.einsum("nk,nkj->nj", w, tab.table[i])
     h, h1 = hh[:, :5], hh[:, 5:]
-    h2 = (1 - u)[:, None] * tab.curv[i] + u[:, None] * tab.curv[i + 1]
+    lin = (1 - u)[:, None] * tab.linear[i] + u[:, None] * tab.linear[i + 1]
+    h2, rate = lin[:, :5], lin[:, 5]
     for end, k, outside in ((0, 0, s <= tab.s[0]), (-1, 2, s >= tab.s[-1])):
         if outside.any():
             row = tab.table[end]
             d = (s[outside] - tab.s[end])[:, None]
-            e0, e1, e2 = row[k, :5], row[k, 5:], tab.curv[end]
+            e0, e1, e2 = row[k, :5], row[k, 5:], tab.linear[end, :5]
             h[outside] = e0 + d * e1 + 0.5 * d * d * e2
             h1[outside] = e1 + d * e2
             h2[outside] = e2
-    return h, h1, h2
-
-
-def gait_rate(tab: Tables, s: np.ndarray) -> np.ndarray:
-    return np.interp(s, tab.s, tab.rate)
+            rate[outside] = tab.linear[end, 5]
+    return h, h1, h2, rate
 
 
 def correction_terms(c: Corrections, s: np.ndarray):
@@ -110,7 +111,7 @@ def correction_terms(c: Corrections, s: np.ndarray):
 def correction(ctl: control.Controller, tab: Tables, q, dq, elapsed) -> Corrections:
     """control.correction by rows."""
     s, ds = phase_state(ctl, q, dq, elapsed)[:2]
-    h, h1, _ = outputs(tab, s)
+    h, h1 = outputs(tab, s)[:2]
     ds = np.maximum(ds, 1e-6 * tab.rate[0])
     return Corrections(s0=s, s1=np.maximum(ctl.s_until, s), y0=q[:, 1:] - h[:, 1:],
                        dy0=dq[:, 1:] / ds[:, None] - h1[:, 1:])
@@ -138,7 +139,7 @@ def command(ctl: control.Controller, tab: Tables, q, dq, elapsed, corr: Correcti
     """control.command by rows (the law of control.py's docstring)."""
     g = ctl.gains
     s, ds, j1, j2, djs = phase_state(ctl, q, dq, elapsed)
-    h, h1, h2 = outputs(tab, s)
+    h, h1, h2, rate = outputs(tab, s)
     hc, hc1, hc2 = correction_terms(corr, s)
     p, p1 = h[:, 1:] + hc, h1[:, 1:] + hc1
     v = -g.kp * (q[:, 1:] - p) - g.kd * (dq[:, 1:] - p1 * ds[:, None])
@@ -156,4 +157,4 @@ def command(ctl: control.Controller, tab: Tables, q, dq, elapsed, corr: Correcti
     saturated = np.abs(tau).max(axis=1) > limit
     tau = np.clip(tau, -limit, limit)
     return Commands(tau=tau, saturated=saturated, q_ref=h,
-                    dq_ref=h1 * gait_rate(tab, s)[:, None])
+                    dq_ref=h1 * rate[:, None])
