@@ -115,8 +115,8 @@ def cmd_library(args) -> int:
         cot = "" if r.get("cot") is None else f"{r['cot']:.4f}"
         tau = "" if r.get("torque_peak") is None else f"{r['torque_peak']:.1f}"
         verdict = r["error"] or ("" if "passed" not in r else
-                                 "passed" if r["passed"] else "FAILED " + ", ".join(
-                                     r["walk"].get("failed", [])) or r["walk"].get("error", ""))
+                                 "passed" if r["passed"] else "FAILED " + (", ".join(
+                                     r["walk"].get("failed", [])) or r["walk"].get("error", "")))
         print(f"  {r['speed']:6.2f} {r.get('J', float('nan')):9.1f} {cot:>7} {tau:>7}  {verdict}")
     print(f"  written to {result.folder}/ ({', '.join(p.name for p in result.paths)})")
     return EXIT_FAILED if rec["failed"] else 0

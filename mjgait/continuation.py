@@ -19,6 +19,7 @@ import numpy as np
 
 from mjgait import optimise as op
 from mjgait.config import Config
+from mjgait.errors import MjgaitError
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,8 @@ def sweep(config: Config, values: tuple[float, ...], progress: bool = True) -> l
             x0, origin = None, "the config's stages (the anchor)"
         try:
             result = op.optimise(at) if x0 is None else op.refine(at, x0, origin=origin)
+        except MjgaitError:  # bad input is one error for the whole library, not a failed speed
+            raise
         except (ArithmeticError, RuntimeError, ValueError) as err:
             out[i] = Solved(v, at, None, origin, f"optimiser failed: {err}")
             continue

@@ -49,13 +49,33 @@ def folder_name(speed: float) -> str:
     return f"v{speed:.2f}" if round(speed, 2) == speed else f"v{speed:.6g}"
 
 
+def check_speeds(values) -> tuple[float, ...]:
+    """The speeds of a library: finite, in (0, 10] m/s, increasing, at most MAX_GAITS, each with
+    its own folder name; else a one-line ConfigError."""
+    try:
+        values = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise cfg.ConfigError(f"speeds {values!r}: expected numbers in m/s") from None
+    if not 1 <= len(values) <= MAX_GAITS:
+        raise cfg.ConfigError(f"speeds: {len(values)} of them; 1 to {MAX_GAITS} allowed")
+    if not all(math.isfinite(v) and 0 < v <= 10 for v in values):
+        raise cfg.ConfigError(f"speeds {list(values)}: each must be in (0, 10] m/s")
+    if any(b <= a for a, b in zip(values, values[1:])):
+        raise cfg.ConfigError(f"speeds {list(values)}: must increase")
+    if len({folder_name(v) for v in values}) < len(values):
+        raise cfg.ConfigError(f"speeds {list(values)}: two of them share a folder name "
+                              f"({', '.join(folder_name(v) for v in values)})")
+    return values
+
+
 def check_new(out: str | Path, force: bool) -> None:
     """A new library folder, or with `force` an earlier library (library.yaml) to replace."""
     out = Path(out)
     if out.exists() and not force:
         raise runio.RunError(f"library folder {str(out)!r} exists; pass --force to overwrite it")
-    if out.exists() and not (out / LIBRARY_YAML).is_file() and (
-            not out.is_dir() or any(out.iterdir())):
+    earlier = (out / LIBRARY_YAML).is_file() or (out / "cases").is_dir() or any(
+        out.glob(f"v*/{runio.GAIT_YAML}"))  # a library, or one whose build was stopped
+    if out.exists() and not earlier and (not out.is_dir() or any(out.iterdir())):
         raise runio.RunError(f"{str(out)!r} is not a gait library (no {LIBRARY_YAML}); "
                              "not emptying it")
 
@@ -124,7 +144,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
     from mjgait import model as md
 
     config = api.load_config(config)
-    values = parse_speeds(speeds) if isinstance(speeds, str) else tuple(speeds)
+    values = check_speeds(parse_speeds(speeds) if isinstance(speeds, str) else speeds)
     if workers is not None and (type(workers) is not int or workers < 1):
         raise runio.RunError(f"workers = {workers!r}: must be a whole number ≥ 1")
     if cluster is not None:

@@ -24,7 +24,7 @@ from mjgait import boundary as bd
 from mjgait import constraints as cs
 from mjgait import model as md
 from mjgait import trajectory as tj
-from mjgait.config import Config, Stage
+from mjgait.config import Config, ConfigError, Stage
 
 _BIG = 1e12  # penalty for a candidate whose motion is not finite
 
@@ -349,6 +349,9 @@ def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> Optimise
     `origin` names it in the record): the config's last gradient-based stage, from that one
     start, in the Gauss–Newton scaling at x0 (`_local_solve`)."""
     local = [s for s in config.optimiser.stages if s.method != "differential_evolution"]
+    if not local:
+        raise ConfigError("optimiser.stages: a warm start needs a gradient-based stage "
+                          "(slsqp or trust-constr)")
     stage = dataclasses.replace(local[-1], starts=1)
     one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                     stages=(stage,)))

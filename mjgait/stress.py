@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import campaign, disturb, runio
-from mjgait import gait as gt
+from mjgait import validate
 from mjgait.config import ConfigError
 
 FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"
@@ -42,7 +42,8 @@ class Axis:
     unit: str
     first: float  # a0
     top: float  # largest magnitude tried
-    resolution: float  # the search stops when failed − survived ≤ it (quick: × QUICK_COARSER)
+    resolution: float  # the search stops when failed − survived ≤ it (quick: × QUICK_COARSER;
+    #                    a whole-number axis, physics steps of delay, × QUICK_COARSER / 2)
     whole: bool = False  # magnitudes are whole numbers (physics steps of delay)
 
     def value(self, name: str, a: float, mu0: float, dt: float) -> float:
@@ -97,7 +98,11 @@ def digest(folder: Path) -> str:
 
 @functools.lru_cache(maxsize=4)
 def _load(run: str, digest_: str):
-    config, gait, _ = gt.load_run(run)
+    """The run's config and gait, which must still be the ones the case was made for."""
+    if digest(Path(run)) != digest_:
+        raise runio.RunError(f"{run}: its gait changed since the campaign began; rerun it "
+                             "with --force")
+    config, gait, _ = validate.load_run(Path(run))
     return config, gait
 
 
@@ -205,7 +210,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if cluster is not None:
         campaign.check_address(cluster)
     run = runio.existing_run(run).resolve()
-    config, gait, _ = gt.load_run(run)
+    config, gait, _ = validate.load_run(run)
     _figure_backend()
     folder = prepare(run, resume, force)
     dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep

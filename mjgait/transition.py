@@ -110,8 +110,7 @@ def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) 
 
 def _gaits(folder: Path, speeds_needed: set[float]):
     """(config, {speed: Gait}) of the library's gaits at the needed speeds."""
-    from mjgait import gait as gt
-    from mjgait import library
+    from mjgait import library, validate
 
     record = library.read(folder)
     rows = {round(r["speed"], 6): r for r in record["gaits"]}
@@ -125,8 +124,8 @@ def _gaits(folder: Path, speeds_needed: set[float]):
         if row.get("error") or not (folder / row["folder"] / runio.GAIT_NPZ).is_file():
             raise runio.RunError(f"{folder / row['folder']}: the library's {v:g} m/s gait "
                                  f"failed ({row.get('error') or 'no gait.npz'})")
-        config, gaits[v], _ = gt.load_run(folder / row["folder"])
-    return config, gaits, sorted(rows)
+        config, gaits[v], _ = validate.load_run(folder / row["folder"])
+    return config, gaits, sorted(v for v, r in rows.items() if not r.get("error"))
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
@@ -150,7 +149,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
     _, _, speeds = _gaits(folder, set())
     steps_plan = plan(schedule, steps_each, speeds, mode)
-    needed = set(speeds) if mode == "feedback" else {u for _, u in steps_plan}
+    needed = set(schedule) | (set(speeds) if mode == "feedback" else {u for _, u in steps_plan})
     config, gaits, _ = _gaits(folder, needed)
     plt = libplot.pyplot()
     chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length)

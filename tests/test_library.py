@@ -4,10 +4,15 @@ single-gait simulator bit for bit, and the schedule's own measure of speed."""
 
 from __future__ import annotations
 
+import dataclasses
+import re
+
 import numpy as np
 import pytest
 
 from mjgait import cli, continuation, library, rrlog, runio, transition
+from mjgait import config as cfg
+from mjgait import optimise as op
 from mjgait import gait as gt
 from mjgait import simulate as sm
 
@@ -112,3 +117,33 @@ def test_schedule_walks_changes_speed_and_logs_its_timeline(tmp_path):
         transition.run(out, "0.9,1.0", steps_each=8, progress=False)
     with pytest.raises(Exception, match="not a speed of the library"):
         transition.run(out, "0.9,1.2", steps_each=8, force=True, progress=False)
+    with pytest.raises(Exception, match="not a speed of the library"):  # feedback mode too
+        transition.run(out, "0.9,0.95", steps_each=8, mode="feedback", force=True,
+                       progress=False)
+
+
+@pytest.mark.parametrize("speeds, says", [
+    ((1.0, 0.9), "must increase"), ((1.000001, 1.000002), "share a folder name"),
+    ((0.5, float("nan")), "(0, 10]"), ((), "1 to")])
+def test_bad_speed_lists_write_nothing(speeds, says, tmp_path):
+    out = tmp_path / "lib"
+    with pytest.raises(cfg.ConfigError, match=re.escape(says)):
+        library.build("rabbit-free", out, speeds, simulate=False, progress=False)
+    assert not out.exists()
+
+
+def test_a_stopped_build_can_be_replaced_with_force(tmp_path):
+    out = tmp_path / "lib"
+    (out / "v1.00").mkdir(parents=True)
+    (out / "v1.00" / runio.GAIT_YAML).write_text("config: {}\n")  # as a build killed midway
+    library.check_new(out, force=True)  # a library folder: --force may replace it
+    with pytest.raises(runio.RunError, match="--force"):
+        library.check_new(out, force=False)
+
+
+def test_a_warm_start_needs_a_gradient_stage():
+    config = cfg.load("rabbit-free")
+    only_de = dataclasses.replace(config, optimiser=dataclasses.replace(
+        config.optimiser, stages=config.optimiser.stages[:1]))
+    with pytest.raises(cfg.ConfigError, match="gradient-based stage"):
+        op.refine(only_de, np.zeros(3))

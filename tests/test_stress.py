@@ -97,3 +97,12 @@ def test_an_earlier_campaign_is_not_overwritten(run, capsys):
     assert cli.main(["stress", str(run), "--force"]) == cli.EXIT_BAD_INPUT
     assert "not a stress folder" in capsys.readouterr().err
     assert (run / stress.FOLDER / "note.txt").read_text() == "mine"
+
+
+def test_a_case_of_a_changed_gait_is_refused(run):
+    """A case is keyed by its gait's digest: a worker that finds another gait on disk stops with
+    one error instead of storing that gait's outcome under the old key."""
+    stale = "0" * 16
+    assert stress.digest(run) != stale
+    with pytest.raises(runio.RunError, match="changed since the campaign began"):
+        stress._load(str(run), stale)
