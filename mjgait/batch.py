@@ -95,11 +95,7 @@ def walk(config: Config, gait: Gait, walks: list[Walk], steps: int | None = None
     out = []
     for i, w in enumerate(walks):
         ev = events[i]
-        raw = sm.SimResult(**logs[i], touchdown_t=np.array(ev.touchdown_t).reshape(-1),
-                           impact_state=np.array(ev.impact_state).reshape(-1, 10),
-                           impact_t=np.array(ev.impact_t).reshape(-1),
-                           physics=np.array(ev.physics, dtype=float).reshape(-1, 5),
-                           steps=(), summary={}, xml=walkers.xml[i])
+        raw = sm._raw(logs[i], ev, walkers.xml[i])
         out.append(sm.judged(raw, config, gait, ev, clock, w.perturb, steps, w.disturbance))
     return out
 

@@ -232,7 +232,6 @@ class Command:
     saturated: bool
     q_ref: np.ndarray  # (5,) the gait at the phase (uncorrected)
     dq_ref: np.ndarray  # (5,) the gait's own rates there
-    s: float  # the phase
 
 
 def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
@@ -257,4 +256,4 @@ def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
     saturated = bool(np.abs(tau).max() > limit)
     if saturated:
         tau = np.clip(tau, -limit, limit)
-    return Command(tau=tau, saturated=saturated, q_ref=h, dq_ref=h1 * rate, s=s)
+    return Command(tau=tau, saturated=saturated, q_ref=h, dq_ref=h1 * rate)

@@ -15,7 +15,7 @@
                         basin_seed
 
 Where: `world` (the config MuJoCo simulates: μ, trunk), `floor_step` (the MJCF's step),
-`start` (the basin offset), and in simulate's loop `push_impulse` and the delay line.
+`start` (the basin offset), and in simulate's loop `push_force` and the delay line.
 """
 
 from __future__ import annotations

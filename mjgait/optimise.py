@@ -101,8 +101,9 @@ class Objective:
         return (ev.dJ, self._normalised({k: jac[k].T for k in ev.inequalities}).T,
                 self._normalised({k: jac[k].T for k in ev.equalities}).T)
 
-    def penalty(self, x: np.ndarray, r: float) -> np.ndarray:
-        J, g, h = self.evaluate(x)
+    @staticmethod
+    def penalty(J: np.ndarray, g: np.ndarray, h: np.ndarray, r: float) -> np.ndarray:
+        """F(x, r) = J + r Σ (min(0, g_i)² + h_j²) of an evaluation (J, g, h)."""
         return J + r * (np.sum(np.minimum(g, 0.0) ** 2, -1) + np.sum(h**2, -1))
 
     def violation(self, g: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -171,7 +172,7 @@ def _global_search(config: Config, stage: Stage, x0: np.ndarray, rng: np.random.
     def penalty(X):
         J, g, h = obj.evaluate(X.T)
         pool.offer(X.T, J, obj.scaled_violation(g, h))
-        return J + stage.penalty * (np.sum(np.minimum(g, 0.0) ** 2, -1) + np.sum(h**2, -1))
+        return obj.penalty(J, g, h, stage.penalty)
 
     def callback(intermediate_result):
         history.append(intermediate_result.fun)

@@ -93,6 +93,9 @@ class _Log:
         return out
 
 
+NPZ_FIELDS = _Log.NAMES + ("touchdown_t", "impact_state", "impact_t", "physics")  # sim.npz
+
+
 def _foot_forces(m, d, foot_ids) -> np.ndarray:
     """World (Fx, Fz) on each foot from mj_contactForce, (2, 2)."""
     out = np.zeros((2, 2))
@@ -142,7 +145,7 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist,
                     disturb.floor_step(config, dist))
-    return judged(_raw(log, ev, xml), config, gait, ev, clock, perturb, steps, dist)
+    return judged(_raw(log.arrays(), ev, xml), config, gait, ev, clock, perturb, steps, dist)
 
 
 def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True) -> SimResult:
@@ -167,12 +170,12 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True) -
     x0 = start_state(model, first, 0.0, disturb.NONE)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     log, ev = _loop(m, d, plan(1), sim, steps, first.T, progress, plan=plan)
-    return judged(_raw(log, ev, xml), config, first, ev, sim.clock, 0.0, steps, disturb.NONE)
+    return judged(_raw(log.arrays(), ev, xml), config, first, ev, sim.clock, 0.0, steps, disturb.NONE)
 
 
-def _raw(log: "_Log", ev: "_Events", xml: str) -> SimResult:
-    """The loop's samples and events as a SimResult without figures."""
-    return SimResult(**log.arrays(), touchdown_t=np.array(ev.touchdown_t).reshape(-1),
+def _raw(samples: dict[str, np.ndarray], ev: "_Events", xml: str) -> SimResult:
+    """A loop's samples (_Log.arrays()) and events as a SimResult without figures."""
+    return SimResult(**samples, touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                      impact_state=np.array(ev.impact_state).reshape(-1, 10),
                      impact_t=np.array(ev.impact_t).reshape(-1),
                      physics=np.array(ev.physics, dtype=float).reshape(-1, 5),

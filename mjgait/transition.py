@@ -30,9 +30,6 @@ SPEED_TOLERANCE = 0.03
 MODES = ("ramp", "direct", "feedback")
 GAIN = 0.6  # `feedback`: gait speed offset per unit of the last step's speed error
 MAX_CHANGE = 0.4  # m/s: `ramp`'s largest change of gait speed at one heel strike
-_NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
-               "foot_force", "stance_foot", "swing_height", "touchdown_t", "impact_state",
-               "impact_t", "physics")
 
 
 def parse_schedule(text: str) -> tuple[float, ...]:
@@ -169,7 +166,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
               "steps": steps}
     out.mkdir(exist_ok=True)
     runio.write_text(out / runio.WALKER_XML, result.xml)
-    runio.write_npz(out / runio.SIM_NPZ, **{k: getattr(result, k) for k in _NPZ_FIELDS})
+    runio.write_npz(out / runio.SIM_NPZ, **{k: getattr(result, k) for k in sm.NPZ_FIELDS})
     runio.write_yaml(out / TRANSITION_YAML, record)
     rrlog.write_rrd(out / runio.SIM_RRD, md.build(config.robot), gaits[schedule[0]], result,
                     schedule=record)

@@ -22,9 +22,6 @@ from mjgait import simulate as sm
 from mjgait.gait import Gait
 
 AGREEMENT = 1.25  # decay rate and max |λ| agree within this factor
-_NPZ_FIELDS = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
-               "foot_force", "stance_foot", "swing_height", "touchdown_t", "impact_state",
-               "impact_t", "physics")
 
 
 def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
@@ -100,7 +97,7 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
         out["perturbed"] = {"summary": companion.summary,
                             "step_error": [s["step_error"] for s in companion.steps]}
     runio.write_text(folder / runio.WALKER_XML, result.xml)
-    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(result, k) for k in _NPZ_FIELDS})
+    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(result, k) for k in sm.NPZ_FIELDS})
     runio.write_yaml(folder / runio.SIM_YAML, out)
     runio.write_yaml(folder / runio.GAIT_YAML,
                      {**record, "stability": {"clock": clock, **analysis.as_dict()}})
