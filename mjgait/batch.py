@@ -49,11 +49,10 @@ class _Walkers:
     def __init__(self, config: Config, gait: Gait, walks: list[Walk], model: md.Model):
         self.xml, self.m, self.d = [], [], []
         self.step_at = [disturb.floor_step(config, w.disturbance) for w in walks]
-        for w in walks:
+        for w, step in zip(walks, self.step_at):
             world = disturb.world(config, w.disturbance)
-            xml = mjcf.config_xml(world, disturb.floor_step(config, w.disturbance))
-            m = mujoco.MjModel.from_xml_string(mjcf.config_xml(
-                world, disturb.floor_step(config, w.disturbance), sensors=True))
+            xml = mjcf.config_xml(world, step)
+            m = mujoco.MjModel.from_xml_string(mjcf.config_xml(world, step, sensors=True))
             d = mujoco.MjData(m)
             x0 = sm.start_state(model, gait, w.perturb, w.disturbance)
             d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
@@ -137,7 +136,7 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
     row = np.zeros(n, dtype=int)  # each walker's current physics row (= impacts ended)
     corr = bc.Corrections.none(n)
     lag = np.array([w.disturbance.delay_steps(dt) for w in walks])
-    steps_at = [walkers.step_at[i] for i in range(n)]
+    floor = disturb.FloorRows(walkers.step_at)
     force_push = np.array([disturb.push_force(w.disturbance, dt) for w in walks])
     pending = force_push != 0
     state = walkers.state()  # (n, 2, 7)
@@ -171,8 +170,9 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
         ctrl = np.einsum("nij,nj->ni", _CTRL[stance], cmd.tau)
         physics[rows_all, row, np.where(impact, 4, 3)] += cmd.saturated & active
         swing = 1 - stance
-        push = np.where(pending & (strikes == disturb.DISTURBED_STEP - 1) & ~impact
-                        & (_hip_x(ctl, q) >= 0) & active, force_push, 0.0)
+        push = (np.where(pending & (strikes == disturb.DISTURBED_STEP - 1) & ~impact
+                         & (_hip_x(ctl, q) >= 0) & active, force_push, 0.0)
+                if pending.any() else np.zeros(n))
         pending &= push == 0
         walkers.step(np.flatnonzero(active), ctrl, push, state, sensed)
         touch = sensed[:, _FOUND] > 0
@@ -181,7 +181,7 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
         at = sensed[:, _AT]  # (n, 2, 3)
         _tally(physics, row, force, stance, impact, ~impact & ~touch[rows_all, swing],
                t - t_touch > sm.LOAD_SETTLE, sim.min_stance_load, active)
-        height = at[rows_all, swing, 2] - disturb.ground_rows(steps_at, at[rows_all, swing, 0])
+        height = at[rows_all, swing, 2] - floor.ground(at[rows_all, swing, 0])
         strike = (active & ~impact & touch[rows_all, swing]
                   & (at[rows_all, swing, 0] > at[rows_all, stance, 0]))
         on_grid = t >= next_log - eps

@@ -126,6 +126,12 @@ class _Progress:
               f"{time.monotonic() - self.start:.0f} s", end=end, file=sys.stderr, flush=True)
 
 
+def check_workers(workers) -> None:
+    """None (all cores) or a whole number ≥ 1 of local processes; else a one-line RunError."""
+    if workers is not None and (type(workers) is not int or workers < 1):
+        raise runio.RunError(f"workers = {workers!r}: must be a whole number ≥ 1")
+
+
 def _chunks(items: list, size: int | None, workers: int) -> list[list]:
     """`items` in order, in at most-`size` chunks, at least one per worker while there are items;
     sizes differ by at most one."""
@@ -158,8 +164,7 @@ class Campaign:
     def __init__(self, folder: str | Path, fn: Callable, *, workers: int | None = None,
                  cluster: str | None = None, resume: bool = False,
                  progress: str | None = "campaign", chunk: int | None = None):
-        if workers is not None and (type(workers) is not int or workers < 1):
-            raise runio.RunError(f"workers = {workers!r}: must be a whole number ≥ 1")
+        check_workers(workers)
         if chunk is not None and (type(chunk) is not int or chunk < 1):
             raise ValueError(f"chunk = {chunk!r}: must be a whole number ≥ 1 or None")
         self.folder = Path(folder) / CASES

@@ -84,6 +84,12 @@ def cmd_simulate(args) -> int:
 
 
 def _schedule(args) -> int:
+    ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", *_DISTURBANCE)
+               if getattr(args, k, None) is not None]
+    ignored += ["--perturb"] if args.perturb != 0.0 else []
+    if ignored:
+        raise cfg.ConfigError(f"--schedule walks the library's own plan: {', '.join(ignored)} "
+                              "cannot be combined with it")
     result = api.walk_schedule(args.run, args.schedule, steps_each=args.steps_each,
                                mode=args.transition, force=args.force)
     v = result.record["verdict"]

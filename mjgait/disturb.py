@@ -128,11 +128,16 @@ def ground(step: tuple[float, float] | None, x: float) -> float:
     return step[1] if step is not None and x >= step[0] else 0.0
 
 
-def ground_rows(steps: list, x: np.ndarray) -> np.ndarray:
-    """`ground` of each walker's floor step at its x, (n,)."""
-    edge = np.array([np.inf if s is None else s[0] for s in steps])
-    high = np.array([0.0 if s is None else s[1] for s in steps])
-    return np.where(x >= edge, high, 0.0)
+class FloorRows:
+    """`ground` of each of n walkers' floor steps (None: flat), as arrays made once."""
+
+    def __init__(self, steps: list):
+        self.edge = np.array([np.inf if s is None else s[0] for s in steps])
+        self.high = np.array([0.0 if s is None else s[1] for s in steps])
+
+    def ground(self, x: np.ndarray) -> np.ndarray:
+        """The floor's height under each walker's x, (n,)."""
+        return np.where(x >= self.edge, self.high, 0.0)
 
 
 def _height_gradient(model: md.Model, q: np.ndarray) -> tuple[float, np.ndarray]:

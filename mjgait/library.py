@@ -145,8 +145,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
 
     config = api.load_config(config)
     values = check_speeds(parse_speeds(speeds) if isinstance(speeds, str) else speeds)
-    if workers is not None and (type(workers) is not int or workers < 1):
-        raise runio.RunError(f"workers = {workers!r}: must be a whole number ≥ 1")
+    campaign.check_workers(workers)
     if cluster is not None:
         campaign.check_address(cluster)
     out = Path(out)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait import campaign, disturb, runio
+from mjgait import campaign, disturb, libplot, runio
 from mjgait import validate
 from mjgait.config import ConfigError
 
@@ -181,8 +181,7 @@ def basin_seeds(seed: int, n: int) -> list[int]:
 def check_args(seed, workers) -> None:
     if type(seed) is not int or seed < 0:
         raise ConfigError(f"seed = {seed!r}: must be a whole number ≥ 0")
-    if workers is not None and (type(workers) is not int or workers < 1):
-        raise ConfigError(f"workers = {workers!r}: must be a whole number ≥ 1")
+    campaign.check_workers(workers)
 
 
 def prepare(run: Path, resume: bool, force: bool) -> Path:
@@ -211,7 +210,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
         campaign.check_address(cluster)
     run = runio.existing_run(run).resolve()
     config, gait, _ = validate.load_run(run)
-    _figure_backend()
+    libplot.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
     dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
     coarse = QUICK_COARSER if quick else 1.0
@@ -272,10 +271,3 @@ def _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -
             "cases": len(outcomes),
             "axes": axes}
 
-
-def _figure_backend() -> None:
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise runio.RunError("the survival figure needs matplotlib: "
-                             "pip install 'mjgait[report]'") from None

@@ -52,11 +52,9 @@ def _logs(folder: Path, config, gait, data: dict, outcomes: dict) -> list[Path]:
 
 def figure(path: Path, data: dict) -> Path:
     """Success against magnitude, one panel per axis, the bracket shaded."""
-    import matplotlib
+    from mjgait import libplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = libplot.pyplot()
     axes = data["axes"]
     fig, panels = plt.subplots(2, 4, figsize=(14, 6), constrained_layout=True)
     for ax, (name, entry) in zip(panels.ravel(), axes.items()):
@@ -75,9 +73,7 @@ def figure(path: Path, data: dict) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(f"mjgait stress: {Path(data['run']).name}, seed {data['seed']}"
                  f"{', quick' if data['quick'] else ''} (survival over {data['steps']} steps)")
-    with runio.replacing(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    libplot._save(plt, fig, path)
     return path
 
 

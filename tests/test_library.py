@@ -147,3 +147,9 @@ def test_a_warm_start_needs_a_gradient_stage():
         config.optimiser, stages=config.optimiser.stages[:1]))
     with pytest.raises(cfg.ConfigError, match="gradient-based stage"):
         op.refine(only_de, np.zeros(3))
+
+
+def test_a_schedule_refuses_flags_it_would_ignore(capsys):
+    code = cli.main(["simulate", "runs/none", "--schedule", "0.6,1.0", "--push", "5"])
+    err = capsys.readouterr().err.strip()
+    assert code == cli.EXIT_BAD_INPUT and "--push" in err and len(err.splitlines()) == 1
