@@ -28,8 +28,6 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import simpson
-
 from mjgait import impact as im
 from mjgait import model as md
 from mjgait.config import Problem
@@ -108,9 +106,25 @@ def has_touchdown_bound(problem: Problem) -> bool:
     return problem.touchdown_vx_max is not None or problem.touchdown_vy_min is not None
 
 
+def simpson_weights(t: np.ndarray) -> np.ndarray:
+    """Composite Simpson weights (N,) on the uniform grid t, Cartwright's correction on the last
+    interval for an even N (scipy.integrate.simpson's rule; tested against it): ∫f = w · f."""
+    n = len(t)
+    h = (t[-1] - t[0]) / (n - 1)
+    odd = n if n % 2 else n - 1
+    w = np.zeros(n)
+    w[:odd:2], w[1:odd:2] = 2.0, 4.0
+    w[0] -= 1.0
+    w[odd - 1] -= 1.0
+    w *= h / 3
+    if n % 2 == 0:
+        w[-3:] += np.array([-1.0, 8.0, 5.0]) * h / 12
+    return w
+
+
 def cost(t, tau) -> np.ndarray:
-    """J = ∫ ‖τ‖² dt [N²·m²·s]."""
-    return simpson(np.sum(tau**2, axis=-1), x=t, axis=-1)
+    """J = ∫ ‖τ‖² dt [N²·m²·s] (Simpson)."""
+    return np.sum(tau**2, axis=-1) @ simpson_weights(np.asarray(t))
 
 
 def _linear(f, *tangents):
@@ -196,7 +210,7 @@ def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -
         "configuration": lambda: Dq[-1, :1] - Dend[:1],
         "touchdown": lambda: Dpos,
     }
-    weights = simpson(np.eye(len(m.t)), x=m.t, axis=-1)
+    weights = simpson_weights(m.t)
     dJ = np.einsum("n,nk,nkd->d", weights, 2 * ev.tau, Df[:, 1:])
     root = np.sqrt(2 * weights)[:, None, None] * Df[:, 1:]  # Simpson's weights are positive
     flat = root.reshape(-1, root.shape[-1])

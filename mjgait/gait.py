@@ -94,7 +94,7 @@ def _hermite(p0, m0, p1, m1, s, h):
 
 
 def from_solution(model, lay, problem, x, samples: int = 1001) -> "Gait":
-    """The gait of decision vector x, sampled densely (`exact`: q1 by an adaptive integrator)."""
+    """The gait of decision vector x, sampled densely (`exact`: q1 by RK4 on the fine grid)."""
     t, q, dq, ddq = tj.dense_motion(model, lay, problem, x, samples)
     tau = md.inverse_dynamics(model, q, dq, ddq)[:, 1:]
     return Gait(t=t, q=q, dq=dq, ddq=ddq, tau=tau)

@@ -1,7 +1,8 @@
 """An optimised gait's record: what gait.yaml holds, and the dense re-check of every constraint.
 
 The check evaluates constraints 1–8 on the saved, densely sampled gait (1001 samples; `exact`
-re-integrated by an adaptive solver), not on the optimiser's grid.
+re-integrated on that grid, 20 times finer than the optimiser's, within 1e-9 rad of an adaptive
+DOP853: tests/test_optimise.py), not on the optimiser's grid.
 """
 
 from __future__ import annotations

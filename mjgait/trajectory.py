@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from mjgait import boundary as bd
 from mjgait import model as md
@@ -363,28 +362,11 @@ def _exact_derivatives(model, lay, problem, pm, k, rollout, h):
 
 
 def dense_motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, samples: int):
-    """(t, q, q̇, q̈) of one decision vector on `samples` uniform times; `exact` integrates q1
-    with an adaptive solver (DOP853, rtol 1e-11): the gait that is saved and validated."""
-    t = grid(problem, samples)
-    pq, pdq, pddq = polynomial_motion(lay, problem, np.asarray(x, dtype=float), t)
-    if lay.formulation == "paper":
-        return t, pq, pdq, pddq
-
-    def rhs(time, y):
-        (rq, rdq, rddq) = polynomial_motion(lay, problem, np.asarray(x, float), np.array([time]))
-        q = np.concatenate([[y[0]], rq[0]])
-        dq = np.concatenate([[y[1]], rdq[0]])
-        return [y[1], zero_dynamics_ddq1(model, q, dq, rddq[0])]
-
-    start = [boundary_configurations(lay, problem, x)[0][0], x[lay.index("dq1(0)")]]
-    sol = solve_ivp(rhs, (0.0, problem.T), start, method="DOP853",
-                    t_eval=t, rtol=1e-11, atol=1e-12)
-    if not sol.success or sol.y.shape[1] != samples:
-        raise RuntimeError(f"zero-dynamics integration failed: {sol.message}")
-    q = np.concatenate([sol.y[0][:, None], pq], axis=-1)
-    dq = np.concatenate([sol.y[1][:, None], pdq], axis=-1)
-    ddq1 = zero_dynamics_ddq1(model, q, dq, pddq)
-    return t, q, dq, np.concatenate([ddq1[:, None], pddq], axis=-1)
+    """(t, q, q̇, q̈) of one decision vector on `samples` uniform times, the gait that is saved
+    and validated: `motion` on that fine grid (`exact`: RK4 steps of T/(samples − 1), within
+    1e-10 rad of an adaptive DOP853 at rtol 1e-11 for 1001 samples; tests/test_model.py)."""
+    m = motion(model, lay, problem, np.asarray(x, dtype=float), samples)
+    return m.t, m.q, m.dq, m.ddq
 
 
 def elevate(lay: Layout, problem: Problem, x: np.ndarray, degree: int) -> tuple[Layout, np.ndarray]:

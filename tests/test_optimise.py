@@ -183,3 +183,35 @@ def test_levels_report_their_contribution(rabbit):
     winner = fates[level2.contribution["winner"] - 1]
     assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
     assert abs(result.J - 1923.05) < 0.01
+
+
+@pytest.mark.parametrize("n", [11, 12, 51, 1000, 1001])
+def test_simpson_weights_are_scipys_rule(n):
+    from scipy.integrate import simpson
+
+    t = np.linspace(0.0, 0.5, n)
+    f = np.random.default_rng(n).normal(size=n)
+    assert cs.simpson_weights(t) @ f == pytest.approx(simpson(f, x=t), abs=1e-14)
+
+
+def test_dense_gait_matches_an_adaptive_integrator(rabbit, solved):
+    """The saved gait's q1 (RK4 on the fine grid) against DOP853 at rtol 1e-11: the zero
+    dynamics integrated independently of mjgait's own stepping."""
+    from scipy.integrate import solve_ivp
+
+    result, gait = solved
+    model = md.build(rabbit.robot)
+    lay = tj.of_config(rabbit)
+    poly = lambda time: tj.polynomial_motion(lay, rabbit.problem, result.x,  # noqa: E731
+                                             np.atleast_1d(time))
+
+    def rhs(time, y):
+        pq, pdq, pddq = (a[0] for a in poly(time))
+        q, dq = np.concatenate([[y[0]], pq]), np.concatenate([[y[1]], pdq])
+        return [y[1], tj.zero_dynamics_ddq1(model, q, dq, pddq)]
+
+    sol = solve_ivp(rhs, (0.0, gait.T), [gait.q[0, 0], gait.dq[0, 0]], method="DOP853",
+                    t_eval=gait.t, rtol=1e-11, atol=1e-12)
+    assert sol.success
+    assert np.abs(sol.y[0] - gait.q[:, 0]).max() < 1e-9
+    assert np.abs(sol.y[1] - gait.dq[:, 0]).max() < 1e-8
