@@ -3,11 +3,12 @@
 
 Walks a gait (default: the committed reference, tests/baseline, under the built-in `rabbit`
 config) with one numerical setting changed at a time from the config's: the timestep (1, 0.5,
-0.25, 0.125 ms), the contact's time constant (×1, ×1.5, ×2), impratio (1, 10, 100) and the noslip
+0.25, 0.125, 0.05 ms), the contact's time constant (×1, ×1.5, ×2), impratio (1, 10, 100) and the noslip
 solver's iterations (0, 20). It prints the verdict's figures and, last, each figure's largest
-change from the default row over the rows that only refine the numerics (halving the timestep,
-1.5× softer contact): the figures the issue asks to move by at most 0.02 μ (or 5 %), 0.15 mm and
-0.3 %. MuJoCo needs a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and
+change from the default row over the rows that only refine the numerics (a timestep down to a
+tenth, 1.5× softer contact): the figures the issue asks to move by at most 0.02 μ (or 5 %), 0.15 mm
+and 0.3 %. The impact's per-physics-step friction peak and the touchdown skid are printed but not
+judged (metrics.py): they are the soft contact's transient and creep, not converged figures. MuJoCo needs a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and
 the row says so).
 """
 
@@ -24,22 +25,25 @@ from mjgait.gait import Gait
 _DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
 _FIGURES = {  # summary key → (column title, scale, unit)
     "friction_peak_of_mu": ("friction/μ", 1.0, ""),
+    "friction_single_support_of_mu": ("single/μ", 1.0, ""),
+    "friction_strike_impulse_of_mu": ("impulse/μ", 1.0, ""),
+    "friction_strike_peak_of_mu": ("strike pk/μ", 1.0, ""),
     "slip_max": ("slip", 1e3, "mm"),
     "skid_max": ("skid", 1e3, "mm"),
-    "sliding_max": ("sliding", 1e3, "mm"),
     "unloaded_steps": ("unloaded", 1, ""),
     "duration_error_settled": ("duration", 100.0, "%"),
     "length_error_settled": ("length", 100.0, "%"),
     "orbit_error_dq_settled": ("orbit q̇", 1.0, "rad/s"),
     "step_error_last5": ("step err", 1.0, ""),
 }
-_REFINING = ("timestep 0.25 ms", "solref ×1.5")  # the rows the issue's tolerances are about
+_REFINING = ("timestep 0.25 ms", "timestep 0.125 ms", "timestep 0.05 ms", "solref ×1.5")
+_UNJUDGED = ("friction_strike_peak_of_mu", "skid_max")  # printed, left out of the largest changes
 
 
 def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
     tc, ratio = sim.solref
     out = {"default": sim}
-    for dt in (0.001, 0.0005, 0.00025, 0.000125):
+    for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.00005):
         if dt != sim.timestep:
             solref = (max(tc, 2 * dt), ratio)
             label = f"timestep {dt * 1e3:g} ms" + (" (tc 2 ms)" if solref[0] != tc else "")
@@ -59,7 +63,7 @@ def walk(config: cfg.Config, gait: Gait, steps: int, noslip: bool) -> dict:
     if not noslip:
         return sm.simulate(config, gait, steps=steps, progress=False).summary
     plain = mjcf.config_xml
-    mjcf.config_xml = lambda c: plain(c).replace('solver="Newton"',
+    mjcf.config_xml = lambda *a: plain(*a).replace('solver="Newton"',
                                                  'solver="Newton" noslip_iterations="20"')
     try:
         return sm.simulate(config, gait, steps=steps, progress=False).summary
@@ -95,6 +99,8 @@ def main() -> None:
     base = rows["default"]
     print("largest change from the default over " + ", ".join(_REFINING) + ":")
     for key, (title, scale, unit) in _FIGURES.items():
+        if key in _UNJUDGED:
+            continue
         changes = [abs(rows[r][key] - base[key]) * scale for r in _REFINING
                    if rows[r].get(key) is not None and base.get(key) is not None]
         if changes:

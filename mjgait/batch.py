@@ -179,11 +179,11 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
         other = (sensed[:, _LINKS] > 0).any(axis=1)
         force = -sensed[:, _FORCE]  # on the foot, from the floor: (n, 2 feet, (Fx, Fz))
         at = sensed[:, _AT]  # (n, 2, 3)
-        _tally(physics, row, force, stance, impact, ~impact & ~touch[rows_all, swing],
-               t - t_touch > sm.LOAD_SETTLE, sim.min_stance_load, active)
-        height = at[rows_all, swing, 2] - floor.ground(at[rows_all, swing, 0])
         strike = (active & ~impact & touch[rows_all, swing]
                   & (at[rows_all, swing, 0] > at[rows_all, stance, 0]))
+        _tally(physics, row, force, stance, impact | strike, ~impact & ~touch[rows_all, swing],
+               t - t_touch > sm.LOAD_SETTLE, sim.min_stance_load, active)
+        height = at[rows_all, swing, 2] - floor.ground(at[rows_all, swing, 0])
         on_grid = t >= next_log - eps
         logged = np.flatnonzero(active & (impact | strike | last | on_grid))
         if len(logged):

@@ -240,8 +240,8 @@ class Simulation:
     max_length_error: float  # verdict: |settled step length / the gait's − 1|
     max_orbit_error_q: float  # rad, verdict: settled RMS of q − q_gait(θ)
     max_orbit_error_dq: float  # rad/s, verdict: settled RMS of q̇ − q̇_gait(θ)
-    max_friction_ratio: float  # verdict: peak |Fx/Fz| at any physics step, as a fraction of mu
-    max_slip: float  # m, stance-foot sliding per step (touchdown skid plus stance sliding)
+    max_friction_ratio: float  # verdict, of mu: peak |Fx/Fz| in single support, |∫Fx|/∫Fz of an impact
+    max_slip: float  # m, stance-foot sliding per step in single support (the touchdown skid is reported)
     max_swing_load: float  # N, verdict: peak swing-foot normal force once it has lifted
     min_stance_load: float  # N, verdict: stance Fz in single support after the impact
     min_hip_height: float  # m, below it the walker has fallen

@@ -12,13 +12,19 @@ forces and sliding of that impact are step k's). Measured per step:
   orbit_error_*      q − q_gait and q̇ − q̇_gait at the same phase θ (the gait's own rates, so a
                      walker that is slower or faster than the gait shows it), RMS and peak of the
                      5-vector norm over the logged single support after the impact
-  friction_peak      peak |Fx/Fz| / μ of a loaded foot at any physics step, impact included: the
-                     larger of friction_single_support and friction_strike_peak (the impact's)
-  friction_strike_impulse  |∫Fx| / ∫Fz / μ of the new stance foot over the impact (Coulomb's
-                     condition for an impact, the optimiser's impulse cone)
+  friction_peak      the judged friction: the larger of friction_single_support (peak |Fx/Fz| / μ
+                     of a loaded foot at the physics steps of single support) and
+                     friction_strike_impulse (|∫Fx| / ∫Fz / μ of the new stance foot over the
+                     impact: Coulomb's condition for an impact, the optimiser's impulse cone)
+  friction_strike_peak  peak |Fx/Fz| / μ at the impact's physics steps: reported, not judged. A
+                     soft contact's first instants are a regularised transient (dmin, R) that
+                     reaches the cone for a fast-landing foot at any timestep, while the impulse
+                     converges (README, "Friction and slip at heel strike")
   skid, sliding      path of x_foot − r θ_tibia (the sphere foot's rolling removed): the new
                      stance foot's during the impact (touchdown skid), the stance foot's in
-                     single support; slip = skid + sliding
+                     single support. The skid is the soft contact's creep, ≈ |ẋ_foot⁻| ·
+                     timeconst / 2 once the timestep resolves the impact (under-resolved at 0.5
+                     ms): reported, not judged. slip = sliding, the judged figure
   unloaded_steps     single-support physics steps more than simulate.LOAD_SETTLE after
                      touchdown with the stance foot's Fz below min_stance_load (contact chatter)
   clearance          lowest swing-foot point over s ∈ [0.1, 0.9] of the single support
@@ -140,6 +146,7 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
         orbit_dq = _rms_max(res.dq[single] - res.dq_ref[single])
         skid, sliding = _path(u[b:c + 1, new]), _path(u[a:b + 1, leg])
         physics = res.physics[k - 1]
+        strike_impulse = _impulse_ratio(res.foot_force[b:c, new]) / mu
         step = {
             "step": k, "t_start": float(touchdowns[k - 1]), "t_touchdown": float(touchdowns[k]),
             "t_end": float(res.impact_t[k - 1]),
@@ -153,11 +160,11 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "step_error_dq": float(np.linalg.norm((x - x_prev)[5:])),
             "orbit_error_q_rms": orbit_q[0], "orbit_error_q_max": orbit_q[1],
             "orbit_error_dq_rms": orbit_dq[0], "orbit_error_dq_max": orbit_dq[1],
-            "friction_peak": float(max(physics[0], physics[1])) / mu,
+            "friction_peak": max(float(physics[0]) / mu, strike_impulse),
             "friction_single_support": float(physics[0]) / mu,
             "friction_strike_peak": float(physics[1]) / mu,
-            "friction_strike_impulse": _impulse_ratio(res.foot_force[b:c, new]) / mu,
-            "skid": skid, "sliding": sliding, "slip": skid + sliding,
+            "friction_strike_impulse": strike_impulse,
+            "skid": skid, "sliding": sliding, "slip": sliding,
             "unloaded_steps": int(physics[2]),
             "clearance": float(res.swing_height[single][mid].min(initial=np.inf)),
             "swing_load": float(res.foot_force[a:b, new, 1].max(initial=0.0)),

@@ -11,7 +11,8 @@ The Poincaré section is the touchdown surface, the swing foot's height = 0: imp
 pre-impact state (q, q̇) there, in the labelling of the step it ends, interpolated linearly between
 the two physics steps around the crossing (the state in between is free flight). It compares with
 the gait's (q(T), q̇(T)) and does not depend on how the soft contact spreads the impulse.
-Every physics step adds to its step's friction peak and stance-load count (metrics.py). A fall ends
+Every physics step adds to its step's friction peak, of single support or of the impact (whose first
+physics step is the one that finds the swing foot in contact), and stance-load count (metrics.py). A fall ends
 the run: the hip below `min_hip_height`, anything but a foot on the floor, a non-finite state, or
 no heel strike within _MAX_STEP·T.
 """
@@ -329,10 +330,10 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
         push.after_step()
         touch, other = _contacts(d, foot, floor)
         force = _foot_forces(m, d, foot)
-        _tally(ev.physics[-1], force, stance, impact, not impact and not touch[swing],
+        strike = bool(not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0])
+        _tally(ev.physics[-1], force, stance, impact or strike, not impact and not touch[swing],
                t - t_touch > LOAD_SETTLE, sim.min_stance_load)
         height = float(xpos[foot[swing], 2]) - disturb.ground(step, xpos[foot[swing], 0])
-        strike = not impact and touch[swing] and xpos[foot[swing], 0] > xpos[foot[stance], 0]
         on_grid = t >= next_log - eps
         if impact or strike or last or on_grid:
             log.add(t=t, qpos=state[0], qvel=state[1], ctrl=ctrl.copy(), stance=stance, q=q, dq=dq,

@@ -6,7 +6,7 @@ tests/baseline/sim_baseline.yaml, each within its tolerance in either direction 
 is a change to look at, better or worse). The tolerances are a few times the spread measured
 between runs of this machine and the rounding of the platform (the walk is deterministic: runs on
 one machine agree bit for bit), and each is well below what a deliberate change moves:
-`test_a_deliberate_change_trips_it` walks with impratio 10 and checks that the comparison fails.
+`test_a_deliberate_change_trips_it` walks with kp doubled and checks that the comparison fails.
 After an intended change, refresh the baseline with
     python -m tests.test_regression --refresh
 (from the repository root) and commit the new sim_baseline.yaml.
@@ -91,10 +91,10 @@ def test_figure_matches_the_baseline(current, base, key):
 
 
 def test_a_deliberate_change_trips_it(base, rabbit):
-    """The comparison is sharp enough to see a change of the contact numerics (impratio 10)."""
-    changed = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
-                                                                         impratio=10.0))
-    assert departures(figures(changed), base), "impratio 1 → 10 moved no figure beyond tolerance"
+    """The comparison is sharp enough to see a change of the controller (kp × 2)."""
+    changed = dataclasses.replace(rabbit, simulation=dataclasses.replace(
+        rabbit.simulation, kp=2 * rabbit.simulation.kp))
+    assert departures(figures(changed), base), "kp × 2 moved no figure beyond tolerance"
 
 
 def _refresh() -> None:

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import control, metrics, mjcf
+from mjgait import control, impact, metrics, mjcf
 from mjgait import model as md
 from mjgait import simulate as sm
 from mjgait.gait import Gait
@@ -175,13 +175,36 @@ def test_friction_within_the_cone_margin(walk, rabbit):
     limit = rabbit.simulation.max_friction_ratio
     for s in walk.steps:
         assert s["friction_peak"] <= limit, f"step {s['step']}: {s['friction_peak']:.3f} μ"
-        assert s["friction_strike_impulse"] <= limit, f"step {s['step']}: {s}"
+        assert s["friction_peak"] == max(s["friction_single_support"],
+                                         s["friction_strike_impulse"])
 
 
-def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit):
+def test_heel_strike_impulse_is_the_plastic_impacts(walk, rabbit, rabbit_model, gait):
+    """MuJoCo's |∫Fx| / ∫Fz over each impact against the rigid plastic impact's |Fx/Fy| at the
+    gait's touchdown (impact.py): the soft contact spreads the same impulse over time."""
+    hit = impact.heel_strike(rabbit_model, gait.q[-1], gait.dq[-1])
+    rigid = abs(hit.impulse[0] / hit.impulse[1]) / rabbit.problem.mu
+    for s in walk.steps:
+        assert s["friction_strike_impulse"] == pytest.approx(rigid, rel=0.1), s["step"]
+
+
+def test_judged_friction_converges_with_the_timestep(rabbit, gait):
+    """At a quarter of the timestep the judged figures (single support, the impact's impulse)
+    move by < 0.02 μ; the impact's per-physics-step peak is the soft contact's transient."""
+    coarse, fine = (sm.simulate(_with(rabbit, timestep=dt, log_every=dt), gait, steps=3,
+                                progress=False).steps for dt in (0.0005, 0.000125))
+    for key in ("friction_single_support", "friction_strike_impulse"):
+        for a, b in zip(coarse, fine):
+            assert abs(a[key] - b[key]) < 0.02, (key, a["step"], a[key], b[key])
+
+
+def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit, rabbit_model, gait):
+    creep = abs(md.swing_foot(rabbit_model, gait.q[-1], gait.dq[-1])[1][0]) \
+        * rabbit.simulation.solref[0]  # |ẋ_foot⁻| · timeconst: the soft contact's creep bound
     for s in walk.steps:
         assert s["slip"] <= rabbit.simulation.max_slip, f"step {s['step']}: slip {s['slip']}"
-        assert s["slip"] == pytest.approx(s["skid"] + s["sliding"])
+        assert s["slip"] == s["sliding"]
+        assert s["skid"] <= creep, f"step {s['step']}: skid {s['skid']} > {creep}"
         assert s["unloaded_steps"] == 0, f"step {s['step']}: the stance foot chatters"
         assert s["swing_load"] == 0.0, f"step {s['step']}: the swing foot scuffs"
         assert s["clearance"] > 0.005, f"step {s['step']}: clearance {s['clearance']}"
