@@ -2,14 +2,18 @@
 `python benchmarks/contact_convergence.py [RUN_FOLDER] [--config NAME] [--steps N]`
 
 Walks a gait (default: the committed reference, tests/baseline, under the built-in `rabbit`
-config) with one numerical setting changed at a time from the config's: the timestep (1, 0.5,
-0.25, 0.125, 0.05 ms), the contact's time constant (×1, ×1.5, ×2), impratio (1, 10, 100) and the noslip
-solver's iterations (0, 20). It prints the verdict's figures and, last, each figure's largest
-change from the default row over the rows that only refine the numerics (a timestep down to a
-tenth, 1.5× softer contact): the figures the issue asks to move by at most 0.02 μ (or 5 %), 0.15 mm
-and 0.3 %. The impact's per-physics-step friction peak and the touchdown skid are printed but not
-judged (metrics.py): they are the soft contact's transient and creep, not converged figures. MuJoCo needs a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and
-the row says so).
+config) with the numerics changed from the config's, one row at a time:
+  rigid path   timestep 0.25, 0.125, 0.0625 ms with the contact's time constant kept at two
+               timesteps (the config's 1 ms at 0.5 ms): the contact stiffens with the timestep
+               toward the rigid plastic impact the model assumes, so the figures must converge
+               here (the largest change from the default row is printed last);
+  compliant    timestep 0.125, 0.05 ms at the config's time constant: a finer timestep resolves
+               a 1 ms compliant contact, a different floor, whose creep at heel strike
+               (≈ |ẋ_foot⁻| · timeconst / 2) moves the touchdown skid and, for a fast-landing
+               foot, the step duration;
+  softness     solref ×1.5, ×2; impratio 10, 100; the noslip solver's 20 iterations.
+The impact's per-physics-step friction peak is printed but not judged (metrics.py). MuJoCo needs
+a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and the row says so).
 """
 
 from __future__ import annotations
@@ -36,18 +40,26 @@ _FIGURES = {  # summary key → (column title, scale, unit)
     "orbit_error_dq_settled": ("orbit q̇", 1.0, "rad/s"),
     "step_error_last5": ("step err", 1.0, ""),
 }
-_REFINING = ("timestep 0.25 ms", "timestep 0.125 ms", "timestep 0.05 ms", "solref ×1.5")
-_UNJUDGED = ("friction_strike_peak_of_mu", "skid_max")  # printed, left out of the largest changes
+_REFINING = ("timestep 0.25 ms, tc 0.5 ms", "timestep 0.125 ms, tc 0.25 ms",
+             "timestep 0.0625 ms, tc 0.125 ms")  # the rigid path
+_UNJUDGED = ("friction_strike_peak_of_mu",)  # printed, left out of the largest changes
 
 
 def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
     tc, ratio = sim.solref
     out = {"default": sim}
-    for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.00005):
-        if dt != sim.timestep:
+    for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.0000625):  # the rigid path
+        if dt == sim.timestep:
+            continue
+        if dt > sim.timestep:
             solref = (max(tc, 2 * dt), ratio)
             label = f"timestep {dt * 1e3:g} ms" + (" (tc 2 ms)" if solref[0] != tc else "")
-            out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
+        else:
+            solref = (tc * dt / sim.timestep, ratio)
+            label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms"
+        out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
+    for dt in (0.000125, 0.00005):  # compliant: the config's time constant resolved
+        out[f"compliant {dt * 1e3:g} ms"] = dataclasses.replace(sim, timestep=dt)
     for factor in (1.5, 2.0):
         out[f"solref ×{factor:g}"] = dataclasses.replace(sim, solref=(factor * tc, ratio))
     for impratio in (1.0, 10.0, 100.0):
@@ -97,7 +109,7 @@ def main() -> None:
         print(f"{label:24s} {verdict:8s}" + "".join(
             " " + _cell(s.get(key), scale) for key, (_, scale, _) in _FIGURES.items()), flush=True)
     base = rows["default"]
-    print("largest change from the default over " + ", ".join(_REFINING) + ":")
+    print("largest change from the default along the rigid path (" + "; ".join(_REFINING) + "):")
     for key, (title, scale, unit) in _FIGURES.items():
         if key in _UNJUDGED:
             continue

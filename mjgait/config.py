@@ -106,6 +106,7 @@ class Problem:
     touchdown_vx_max: float | None = None  # m/s, |ẋ| of the swing foot at t = T; None: no bound
     touchdown_vy_min: float | None = None  # m/s, ẏ of the swing foot at t = T ≥ it; None: no bound
     trunk_lean_max: float | None = None  # rad, |θ3| ≤ it at every node; None: no bound
+    stance_load_min: float = 0.0  # N, the stance foot's normal force ≥ it at every node
 
     @property
     def T(self) -> float:
@@ -121,7 +122,7 @@ class Problem:
         for key in ("step_length", "speed", "tau_max", "dq_max", "mu", "knee_max"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
-        for key in ("clearance", "zero_dynamics_tol"):
+        for key in ("clearance", "zero_dynamics_tol", "stance_load_min"):
             if getattr(self, key) < 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
         if not 0 <= self.friction_margin < 1:
@@ -241,7 +242,7 @@ class Simulation:
     max_orbit_error_q: float  # rad, verdict: settled RMS of q − q_gait(θ)
     max_orbit_error_dq: float  # rad/s, verdict: settled RMS of q̇ − q̇_gait(θ)
     max_friction_ratio: float  # verdict, of mu: peak |Fx/Fz| in single support, |∫Fx|/∫Fz of an impact
-    max_slip: float  # m, stance-foot sliding per step in single support (the touchdown skid is reported)
+    max_slip: float  # m, stance-foot sliding per step (touchdown skid plus stance sliding)
     max_swing_load: float  # N, verdict: peak swing-foot normal force once it has lifted
     min_stance_load: float  # N, verdict: stance Fz in single support after the impact
     min_hip_height: float  # m, below it the walker has fallen

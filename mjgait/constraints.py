@@ -37,7 +37,7 @@ from mjgait.trajectory import Motion
 TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
-             "touchdown_velocity": 1e-3, "trunk": 1e-3}
+             "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0}
 _SWING = md.POINTS.index("swing_foot")
 
 
@@ -157,6 +157,8 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         inequalities["touchdown_velocity"] = touchdown_velocity(problem, swing[1])
     if problem.trunk_lean_max is not None:
         inequalities["trunk"] = two_sided(md.theta(q)[..., 2:3], problem.trunk_lean_max)
+    if problem.stance_load_min > 0:
+        inequalities["stance_load"] = F[..., 1] - problem.stance_load_min
     equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
     if formulation == "paper":
         inequalities["zero_dynamics"] = two_sided(residual[..., None], problem.zero_dynamics_tol)
@@ -201,6 +203,7 @@ def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -
         "friction": lambda: _linear(lambda a: friction(problem, a), DF),
         "impulse_cone": lambda: _linear(lambda a: impulse_cone(problem, a), Dz[7:]),
         "lift_off": lambda: Dz[6:7],
+        "stance_load": lambda: DF[:, 1],
         "touchdown_velocity": lambda: _linear(lambda a: touchdown_velocity(problem, a), Dvel),
         "impact_invariance": lambda: Ddq[0] - im.R @ Dz[:5],
         "trunk": lambda: _two_sided_jacobian(md.theta(q)[:, 2:3], problem.trunk_lean_max,
@@ -224,7 +227,8 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
     weight = model.total_mass * model.gravity
     return {"knees": 0.1, "clearance": 0.01, "torques": problem.tau_max, "rates": problem.dq_max,
             "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
-            "touchdown_velocity": 1.0, "trunk": 0.1, "impact_invariance": 0.1, "configuration": 0.01,
+            "touchdown_velocity": 1.0, "trunk": 0.1, "stance_load": 0.1 * weight,
+            "impact_invariance": 0.1, "configuration": 0.01,
             "touchdown": 0.01}
 
 
@@ -234,7 +238,7 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "knee_min": ("rad", 1e-3), "knee_max": ("rad", 1e-3),
            "clearance_margin": ("m", 1e-3), "torque_peak": ("N·m", 0.1),
            "rate_peak": ("rad/s", 0.01), "friction_ratio_peak": ("", 0.005),
-           "normal_force_min": ("N", 0.0), "zero_dynamics_residual": ("N·m", 0.01),
+           "normal_force_min": ("N", 1.0), "zero_dynamics_residual": ("N·m", 0.01),
            "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
@@ -266,7 +270,7 @@ def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
         "rate_peak": (np.abs(dq).max(), problem.dq_max),
         "friction_ratio_peak": ((np.abs(F[:, 0]) / F[:, 1]).max() if F[:, 1].min() > 0
                                 else np.inf, problem.mu_opt),
-        "normal_force_min": (F[:, 1].min(), 0.0),
+        "normal_force_min": (F[:, 1].min(), problem.stance_load_min),
         "zero_dynamics_residual": (np.abs(residual).max(), problem.zero_dynamics_tol),
         "impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0),
         "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1] if hit.impulse[1] > 0

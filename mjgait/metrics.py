@@ -22,9 +22,10 @@ forces and sliding of that impact are step k's). Measured per step:
                      converges (README, "Friction and slip at heel strike")
   skid, sliding      path of x_foot − r θ_tibia (the sphere foot's rolling removed): the new
                      stance foot's during the impact (touchdown skid), the stance foot's in
-                     single support. The skid is the soft contact's creep, ≈ |ẋ_foot⁻| ·
-                     timeconst / 2 once the timestep resolves the impact (under-resolved at 0.5
-                     ms): reported, not judged. slip = sliding, the judged figure
+                     single support; slip = skid + sliding. The skid vanishes as the contact
+                     stiffens toward the rigid impact (timeconst = 2 timesteps → 0); at a fixed
+                     timeconst a finer timestep resolves a compliant contact's creep instead,
+                     ≈ |ẋ_foot⁻| · timeconst / 2 (README, "Friction and slip at heel strike")
   unloaded_steps     single-support physics steps more than simulate.LOAD_SETTLE after
                      touchdown with the stance foot's Fz below min_stance_load (contact chatter)
   clearance          lowest swing-foot point over s ∈ [0.1, 0.9] of the single support
@@ -164,7 +165,7 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "friction_single_support": float(physics[0]) / mu,
             "friction_strike_peak": float(physics[1]) / mu,
             "friction_strike_impulse": strike_impulse,
-            "skid": skid, "sliding": sliding, "slip": sliding,
+            "skid": skid, "sliding": sliding, "slip": skid + sliding,
             "unloaded_steps": int(physics[2]),
             "clearance": float(res.swing_height[single][mid].min(initial=np.inf)),
             "swing_load": float(res.foot_force[a:b, new, 1].max(initial=0.0)),

@@ -20,10 +20,12 @@ from mjgait.gait import Gait
 BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance
 # sha256 of (t, qpos, qvel, ctrl, foot_force, impact_state, physics) of the default 20-step walk
-# of tests/baseline/gait.npz, measured on this machine with main's loop before issue 8 (platforms
-# that round otherwise will differ: refresh with python -m tests.test_batch on an intended change)
-DIGESTS = {0.0: "9f7c92a731867aaa55e1a1dc15ab98e8de7d8d65cad8a8663ba6febc475efccf",
-           0.1: "65e5076eabdfe8623a89f6546d751acc16057244f0b1bf2562654ba3ca0f5b82"}
+# of tests/baseline/gait.npz, measured on this machine. The trajectory is bit-identical to main's
+# loop before issue 8; the physics tallies changed when a heel strike's first physics step became
+# the impact's (platforms that round otherwise will differ: print digest(...) on an intended
+# change and paste it here)
+DIGESTS = {0.0: "47e95b99206d2e8e79649aa998d8a49011ed6472bac0b671bccca1c06a7aa4e2",
+           0.1: "7556564485e7f397f2c78f4db9255b7ea92e53b40c0339dc45d67bd7f680154a"}
 
 
 @pytest.fixture(scope="module")

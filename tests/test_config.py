@@ -61,6 +61,7 @@ _DELETE = object()
     ("problem.q_final", _DELETE, "problem.q_final: missing key (needed with boundary: fixed)"),
     ("problem.q_initial", [0.1, 0.2], "problem.q_initial = [0.1, 0.2]: needs 5 angles"),
     ("problem.touchdown_vx_max", -1.0, "problem.touchdown_vx_max = -1.0: must be positive"),
+    ("problem.stance_load_min", -5.0, "problem.stance_load_min = -5.0: must be ≥ 0"),
     ("optimiser.stages.0.grid", 5, "optimiser.stages[0].grid = 5: must be ≥ 11 nodes"),
 ])
 def test_bad_values_name_the_key(path, value, message):

@@ -98,7 +98,7 @@ def test_fast_rollout_matches_the_plain_one(rabbit, boundary):
 @pytest.mark.parametrize("boundary", ["fixed", "free"])
 def test_every_jacobian_matches_central_differences(rabbit, formulation, boundary):
     problem = dataclasses.replace(rabbit.problem, boundary=boundary, touchdown_vx_max=0.5,
-                                  touchdown_vy_min=-0.3, trunk_lean_max=0.5)
+                                  touchdown_vy_min=-0.3, trunk_lean_max=0.5, stance_load_min=50.0)
     config = dataclasses.replace(rabbit, problem=problem, optimiser=dataclasses.replace(
         rabbit.optimiser, formulation=formulation, grid=21))
     obj = op.Objective(config)
@@ -109,5 +109,5 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
         scale = np.abs(numeric).max()
         assert np.abs(closed - numeric).max() <= 1e-6 * scale, f"∂{part}"
     names = set(obj._evaluation(x[None]).inequalities) | set(obj._evaluation(x[None]).equalities)
-    assert {"touchdown_velocity", "trunk", "impact_invariance"} <= names
+    assert {"touchdown_velocity", "trunk", "stance_load", "impact_invariance"} <= names
     assert ("touchdown" in names) == (boundary == "free")

@@ -63,7 +63,8 @@ def test_mu_and_trunk_mass_change_mujoco_only(rabbit, gait):
     r = _walk(rabbit, gait, steps=2, mu=0.4)  # friction is judged against the floor's μ
     f = r.foot_force[r.foot_force[:, :, 1] > 1.0]
     peak = np.max(np.abs(f[:, 0]) / f[:, 1])
-    assert r.summary["friction_peak_of_mu"] == pytest.approx(peak / 0.4, rel=0.05)
+    tallied = max(r.summary["friction_single_support_of_mu"], r.summary["friction_strike_peak_of_mu"])
+    assert tallied == pytest.approx(peak / 0.4, rel=0.05)
 
 
 @pytest.mark.parametrize("height", [-0.01, 0.008])

@@ -148,7 +148,9 @@ def _solve_and_check(config):
 
 
 def test_free_boundary_reaches_the_free_trajectory_optimum():
-    config = _level2_only(load("rabbit-free"), 6)
+    free = load("rabbit-free")  # the paper's problem: without the config's stance-load margin
+    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
+    config = _level2_only(free, 6)
     result, gait, worst, found = _solve_and_check(config)
     J = float(cs.cost(gait.t, gait.tau))
     assert cs.feasible(worst), {k: v for k, v in cs.judge(worst).items() if not v["met"]}

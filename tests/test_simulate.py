@@ -188,23 +188,25 @@ def test_heel_strike_impulse_is_the_plastic_impacts(walk, rabbit, rabbit_model, 
         assert s["friction_strike_impulse"] == pytest.approx(rigid, rel=0.1), s["step"]
 
 
-def test_judged_friction_converges_with_the_timestep(rabbit, gait):
-    """At a quarter of the timestep the judged figures (single support, the impact's impulse)
-    move by < 0.02 μ; the impact's per-physics-step peak is the soft contact's transient."""
-    coarse, fine = (sm.simulate(_with(rabbit, timestep=dt, log_every=dt), gait, steps=3,
-                                progress=False).steps for dt in (0.0005, 0.000125))
-    for key in ("friction_single_support", "friction_strike_impulse"):
-        for a, b in zip(coarse, fine):
+def test_judged_figures_converge_toward_the_rigid_impact(rabbit, gait):
+    """A quarter of the timestep, the contact's time constant kept at two timesteps (stiffer,
+    toward the rigid plastic impact): the judged friction (single support, the impact's
+    impulse) moves by < 0.02 μ and the touchdown skid shrinks."""
+    tc, ratio = rabbit.simulation.solref
+    coarse, fine = (sm.simulate(_with(rabbit, timestep=dt, log_every=dt,
+                                      solref=(tc * dt / rabbit.simulation.timestep, ratio)),
+                                gait, steps=3, progress=False).steps
+                    for dt in (rabbit.simulation.timestep, rabbit.simulation.timestep / 4))
+    for a, b in zip(coarse, fine):
+        for key in ("friction_single_support", "friction_strike_impulse"):
             assert abs(a[key] - b[key]) < 0.02, (key, a["step"], a[key], b[key])
+        assert b["skid"] < a["skid"], (a["step"], a["skid"], b["skid"])
 
 
-def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit, rabbit_model, gait):
-    creep = abs(md.swing_foot(rabbit_model, gait.q[-1], gait.dq[-1])[1][0]) \
-        * rabbit.simulation.solref[0]  # |ẋ_foot⁻| · timeconst: the soft contact's creep bound
+def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit):
     for s in walk.steps:
         assert s["slip"] <= rabbit.simulation.max_slip, f"step {s['step']}: slip {s['slip']}"
-        assert s["slip"] == s["sliding"]
-        assert s["skid"] <= creep, f"step {s['step']}: skid {s['skid']} > {creep}"
+        assert s["slip"] == pytest.approx(s["skid"] + s["sliding"])
         assert s["unloaded_steps"] == 0, f"step {s['step']}: the stance foot chatters"
         assert s["swing_load"] == 0.0, f"step {s['step']}: the swing foot scuffs"
         assert s["clearance"] > 0.005, f"step {s['step']}: clearance {s['clearance']}"

@@ -68,7 +68,7 @@ simulation:
   max_orbit_error_q: 0.01            # rad, settled RMS of q − q_gait(θ)
   max_orbit_error_dq: 0.1            # rad/s, settled RMS of q̇ − q̇_gait(θ)
   max_friction_ratio: 0.9            # of mu: single support at every physics step, heel strikes by their impulse
-  max_slip: 0.0005                   # m per step: stance-foot sliding in single support
+  max_slip: 0.0005                   # m per step: touchdown skid plus stance sliding
   max_swing_load: 0.0                # N once the swing foot has lifted: no scuffing
   min_stance_load: 1.0               # N: the stance foot stays loaded after the impact
   min_hip_height: 0.4                # m
