@@ -44,6 +44,9 @@ def test_library_gaits_reach_the_free_trajectory_optimum(free_library):
         config, gait, rec = gt.load_run(out / row["folder"])  # a normal run folder
         assert config.problem.speed == row["speed"] and abs(gait.T - 0.5 / row["speed"]) < 1e-12
         assert rec["continuation"]["start"] == row["origin"]
+        load = rec["constraints"]["normal_force_min"]  # the config's stance-load bound, met
+        assert load["bound"] == config.problem.stance_load_min > 0
+        assert load["value"] >= load["bound"] - 1.0, load
     anchor, warm = record["gaits"][1], record["gaits"][0]
     assert "anchor" in anchor["origin"] and "warm start" in warm["origin"]
     stages = runio.read_yaml(out / warm["folder"] / runio.GAIT_YAML)["stages"]
