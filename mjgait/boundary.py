@@ -1,4 +1,5 @@
 """The boundary configurations of a step: is (q(0), q(T)) one periodic step, and a first guess.
+A `transition` step (transition.py) need not be periodic, only one step: both feet down.
 
 A step starts and ends with both feet on the ground, the swing foot landing a step length ahead,
 and relabelling the end gives the start: q(0) = R q(T) (constraint 1). `fixed` boundaries come
@@ -19,10 +20,10 @@ _KNEE_GUESS = 0.3  # rad, both knees of the symmetric-stance guess
 _TRUNK_GUESS = 0.1  # rad, trunk lean θ3 of the guess (forward)
 
 
-def periodicity_error(model: md.Model, q0, qT, step_length: float,
-                      names=("problem.q_initial", "problem.q_final")) -> str | None:
-    """Why (q0, qT) is not one periodic step of length `step_length`, or None: the swing foot on
-    the ground at t = 0 and T, a step length apart, and relabel(qT) = q0. `names` label q0, qT."""
+def placement_error(model: md.Model, q0, qT, step_length: float,
+                    names=("problem.q_initial", "problem.q_final")) -> str | None:
+    """Why (q0, qT) is not one step of length `step_length`, or None: the swing foot on the
+    ground at t = 0 and T, landing a step length ahead. `names` label q0, qT."""
     q0, qT = np.asarray(q0, dtype=float), np.asarray(qT, dtype=float)
     foot = md.POINTS.index("swing_foot")
     for key, q in zip(names, (q0, qT)):
@@ -34,6 +35,17 @@ def periodicity_error(model: md.Model, q0, qT, step_length: float,
     if abs(x_end - step_length) > TOL:
         return (f"{names[1]} = {qT.tolist()}: the swing foot lands at x = {x_end:.4f} m, "
                 f"not at the step length {step_length} m")
+    return None
+
+
+def periodicity_error(model: md.Model, q0, qT, step_length: float,
+                      names=("problem.q_initial", "problem.q_final")) -> str | None:
+    """Why (q0, qT) is not one periodic step of length `step_length`, or None: `placement_error`
+    and relabel(qT) = q0. `names` label q0, qT."""
+    error = placement_error(model, q0, qT, step_length, names)
+    if error:
+        return error
+    q0, qT = np.asarray(q0, dtype=float), np.asarray(qT, dtype=float)
     gap = relabel(qT) - q0
     if np.abs(gap).max() > TOL:
         return (f"{names[1]} = {qT.tolist()}: not periodic, relabel({names[1].split('.')[-1]}) − "
@@ -43,11 +55,15 @@ def periodicity_error(model: md.Model, q0, qT, step_length: float,
 
 
 def check(robot: Robot, p: Problem) -> None:
-    """ConfigError naming the key if a `fixed` boundary is not one periodic step of `robot`."""
+    """ConfigError naming the key if a `fixed` boundary is not one periodic step of `robot`, or
+    a `transition` one not one step (both feet down, a step length apart)."""
+    error = None
     if p.boundary == "fixed":
         error = periodicity_error(md.build(robot), p.q_initial, p.q_final, p.step_length)
-        if error:
-            raise ConfigError(error)
+    elif p.boundary == "transition":
+        error = placement_error(md.build(robot), p.q_initial, p.q_final, p.step_length)
+    if error:
+        raise ConfigError(error)
 
 
 def symmetric_stance(model: md.Model, step_length: float, knee: float = _KNEE_GUESS,
@@ -72,3 +88,14 @@ def guess(model: md.Model, p: Problem) -> np.ndarray:
     if p.q_initial is not None:
         return relabel(np.array(p.q_initial, dtype=float))
     return symmetric_stance(model, p.step_length)
+
+
+def place(model: md.Model, q, step_length: float, iterations: int = 5) -> np.ndarray:
+    """q moved least (Gauss–Newton, minimum-norm steps) so the swing foot is at (step_length, 0):
+    a configuration between two steps' ends made one step's end again."""
+    q = np.array(q, dtype=float)
+    coef = model.point_coef[md.POINTS.index("swing_foot")]
+    for _ in range(iterations):
+        gap = md.points(model, q)[md.POINTS.index("swing_foot")] - [step_length, 0.0]
+        q -= np.linalg.pinv(md.point_jacobian(coef, q)) @ gap
+    return q

@@ -20,7 +20,7 @@ from mjgait.errors import MjgaitError
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
-BOUNDARIES = ("fixed", "free")
+BOUNDARIES = ("fixed", "free", "transition")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
@@ -89,7 +89,8 @@ class Problem:
 
     `boundary`: `fixed` takes q(0), q(T) from `q_initial`, `q_final` (Table 4); `free` makes q(T)
     a decision variable with the swing foot on the ground at (step_length, 0) and q(0) = R q(T),
-    `q_final` (or R `q_initial`) then being only the starting guess."""
+    `q_final` (or R `q_initial`) then being only the starting guess; `transition` is one
+    non-periodic step from (q_initial, dq_initial) to (q_final, dq_final) (transition.py)."""
 
     step_length: float  # m
     speed: float  # m/s; step time T = step_length / speed
@@ -106,6 +107,8 @@ class Problem:
     touchdown_vx_max: float | None = None  # m/s, |ẋ| of the swing foot at t = T; None: no bound
     touchdown_vy_min: float | None = None  # m/s, ẏ of the swing foot at t = T ≥ it; None: no bound
     trunk_lean_max: float | None = None  # rad, |θ3| ≤ it at every node; None: no bound
+    dq_initial: tuple[float, ...] | None = None  # rad/s, q̇(0) of a `transition` boundary
+    dq_final: tuple[float, ...] | None = None  # rad/s, q̇(T) of a `transition` boundary
 
     @property
     def T(self) -> float:
@@ -130,12 +133,18 @@ class Problem:
         if self.boundary not in BOUNDARIES:
             raise ConfigError(
                 f"{where}.boundary = {self.boundary!r}: must be one of {list(BOUNDARIES)}")
-        for key in ("q_initial", "q_final"):
+        for key in ("q_initial", "q_final", "dq_initial", "dq_final"):
             value = getattr(self, key)
-            if value is None and self.boundary == "fixed":
-                raise ConfigError(f"{where}.{key}: missing key (needed with boundary: fixed)")
+            rates = key.startswith("dq")
+            needed = ("transition",) if rates else ("fixed", "transition")
+            if value is None and self.boundary in needed:
+                raise ConfigError(f"{where}.{key}: missing key (needed with boundary: "
+                                  f"{self.boundary})")
+            if value is not None and rates and self.boundary != "transition":
+                raise ConfigError(f"{where}.{key}: only with boundary: transition (or null)")
             if value is not None and len(value) != 5:
-                raise ConfigError(f"{where}.{key} = {list(value)!r}: needs 5 angles")
+                raise ConfigError(f"{where}.{key} = {list(value)!r}: needs 5 "
+                                  f"{'rates' if rates else 'angles'}")
         if self.trunk_lean_max is not None and self.trunk_lean_max <= 0:
             raise ConfigError(
                 f"{where}.trunk_lean_max = {self.trunk_lean_max!r}: must be positive or null")

@@ -11,6 +11,8 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   6 friction        |Fx| ≤ μ' Fy, hence Fy > 0 (Eq. 13), μ' = μ(1 − margin)             N
   7 zero dynamics   row 1 of Eq. 3: |residual| ≤ tol (`paper`; ≡ 0 for `exact`)         N·m
   8 impact          q̇(0) = R Δ(q(T)) q̇(T) (Eq. 26, in extended coordinates)            rad/s
+    boundary rates  `transition` instead of 8: q̇(0) = dq_initial (the polynomial joints;
+                    q̇1(0) is set), q̇(T) = dq_final (all five)                            rad/s
   + impulse cone    heel-strike impulse inside the cone                                 N·s
   + lift-off        the old stance foot leaves the ground upward                        m/s
   + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, ẏ_swing(T) ≥ vy_min             m/s
@@ -37,7 +39,7 @@ from mjgait.trajectory import Motion
 TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
-             "touchdown_velocity": 1e-3, "trunk": 1e-3}
+             "touchdown_velocity": 1e-3, "trunk": 1e-3, "boundary_rates": 1e-3}
 _SWING = md.POINTS.index("swing_foot")
 
 
@@ -102,6 +104,18 @@ def touchdown_velocity(problem: Problem, v) -> np.ndarray:
     return np.stack(parts, axis=-1)
 
 
+def _start_joints(formulation: str) -> list[int]:
+    """The joints whose q̇(0) a transition's equality sets: q̇1(0) of `exact` is given."""
+    return [0, 1, 2, 3, 4] if formulation == "paper" else [1, 2, 3, 4]
+
+
+def boundary_rates(problem: Problem, formulation: str, dq) -> np.ndarray:
+    """A transition's q̇(0) − dq_initial (its polynomial joints) and q̇(T) − dq_final [rad/s]."""
+    start = _start_joints(formulation)
+    return np.concatenate([dq[..., 0, start] - np.array(problem.dq_initial)[start],
+                           dq[..., -1, :] - np.array(problem.dq_final)], axis=-1)
+
+
 def has_touchdown_bound(problem: Problem) -> bool:
     return problem.touchdown_vx_max is not None or problem.touchdown_vy_min is not None
 
@@ -157,7 +171,10 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         inequalities["touchdown_velocity"] = touchdown_velocity(problem, swing[1])
     if problem.trunk_lean_max is not None:
         inequalities["trunk"] = two_sided(md.theta(q)[..., 2:3], problem.trunk_lean_max)
-    equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
+    if problem.boundary == "transition":
+        equalities = {"boundary_rates": boundary_rates(problem, formulation, dq)}
+    else:
+        equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
     if formulation == "paper":
         inequalities["zero_dynamics"] = two_sided(residual[..., None], problem.zero_dynamics_tol)
     else:
@@ -166,7 +183,8 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         equalities["touchdown"] = swing[0] - np.array([problem.step_length, 0.0])
     ev = Evaluation(J=cost(t, tau), inequalities=inequalities, equalities=equalities,
                     residual=residual, tau=tau, hit=hit)
-    return ev if m.d is None else _with_jacobians(model, problem, m, ev, generalised, F)
+    return ev if m.d is None else _with_jacobians(model, problem, formulation, m, ev,
+                                                  generalised, F)
 
 
 def _two_sided_jacobian(value, bound, D) -> np.ndarray:
@@ -174,7 +192,8 @@ def _two_sided_jacobian(value, bound, D) -> np.ndarray:
     return (-value[..., None] / bound * D).reshape(-1, D.shape[-1])
 
 
-def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -> Evaluation:
+def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation, generalised,
+                    F) -> Evaluation:
     """The chain rule for every entry of `ev` (one motion, unbatched)."""
     Dq, Ddq, Dddq, Dend = m.d
     q, dq, ddq = m.q, m.dq, m.ddq
@@ -203,6 +222,7 @@ def _with_jacobians(model, problem, m: Motion, ev: Evaluation, generalised, F) -
         "lift_off": lambda: Dz[6:7],
         "touchdown_velocity": lambda: _linear(lambda a: touchdown_velocity(problem, a), Dvel),
         "impact_invariance": lambda: Ddq[0] - im.R @ Dz[:5],
+        "boundary_rates": lambda: np.concatenate([Ddq[0, _start_joints(formulation)], Ddq[-1]]),
         "trunk": lambda: _two_sided_jacobian(md.theta(q)[:, 2:3], problem.trunk_lean_max,
                                              np.einsum("k,nkd->nd", md.A[2], Dq)[:, None]),
         "zero_dynamics": lambda: _two_sided_jacobian(ev.residual[:, None], problem.zero_dynamics_tol,
@@ -225,7 +245,7 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
     return {"knees": 0.1, "clearance": 0.01, "torques": problem.tau_max, "rates": problem.dq_max,
             "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
             "touchdown_velocity": 1.0, "trunk": 0.1, "impact_invariance": 0.1, "configuration": 0.01,
-            "touchdown": 0.01}
+            "touchdown": 0.01, "boundary_rates": 0.1}
 
 
 # Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
@@ -238,21 +258,31 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
-           "trunk_lean_peak": ("rad", 1e-3)}
+           "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
                   "lift_off_velocity", "touchdown_vy"}
+
+
+def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tuple]:
+    """The report's rate condition at the ends: impact invariance, or a transition's given
+    rates (all five joints at both ends)."""
+    if problem.boundary != "transition":
+        return {"impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0)}
+    rates = np.concatenate([dq[0] - problem.dq_initial, dq[-1] - problem.dq_final])
+    return {"boundary_rates": (np.abs(rates).max(), 0.0)}
 
 
 def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
            residual: np.ndarray) -> dict[str, dict]:
     """Each constraint's worst value on one motion in physical units, with its bound and its
     violation (≥ 0; `judge` holds it against its tolerance); `residual` is the zero-dynamics
-    residual to report [N·m]. A free boundary is checked as found: q(0) = R q(T), feet placed."""
+    residual to report [N·m]. A free boundary is checked as found: q(0) = R q(T), feet placed; a
+    transition's boundary rates all five at both ends, in place of impact invariance."""
     q, dq, ddq = m.q, m.dq, m.ddq
     F = md.ground_reaction(model, q, dq, ddq)
     hit = ev.hit
     knee = q[:, [1, 4]]
-    start = np.array(problem.q_initial) if problem.boundary == "fixed" else im.relabel(m.q_end)
+    start = im.relabel(m.q_end) if problem.boundary == "free" else np.array(problem.q_initial)
     feet = md.points(model, q[[0, -1]])[:, _SWING] - [[-problem.step_length, 0.0],
                                                        [problem.step_length, 0.0]]
     velocity = md.swing_foot(model, q[-1], dq[-1])[1]
@@ -268,7 +298,7 @@ def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
                                 else np.inf, problem.mu_opt),
         "normal_force_min": (F[:, 1].min(), 0.0),
         "zero_dynamics_residual": (np.abs(residual).max(), problem.zero_dynamics_tol),
-        "impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0),
+        **_boundary_rate_entry(problem, ev, dq),
         "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1] if hit.impulse[1] > 0
                           else np.inf, problem.mu_opt),
         "impulse_normal": (hit.impulse[1], 0.0),

@@ -34,7 +34,7 @@ def zero_dynamics_residual(model: md.Model, gait: Gait) -> np.ndarray:
 def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, dict]:
     """Worst value of every constraint on the dense gait (physical units, own tolerances); a
     free boundary is the gait's own q(T)."""
-    q_end = np.array(problem.q_final if problem.boundary == "fixed" else gait.q[-1], dtype=float)
+    q_end = np.array(gait.q[-1] if problem.boundary == "free" else problem.q_final, dtype=float)
     m = tj.Motion(gait.t, gait.q, gait.dq, gait.ddq, q_end)
     ev = cs.evaluate(model, problem, formulation, m)
     return cs.report(model, problem, ev, m, zero_dynamics_residual(model, gait))

@@ -12,7 +12,9 @@ Formulations (config `optimiser.formulation`):
          q̈1 = −(Σ_{j≥2} M_1j q̈_j + (C q̇ + G)_1) / M_11 from q1(0) and a free q̇1(0),
          so row 1 holds to integrator tolerance; q1(T) = q1_final becomes an equality.
 Boundaries (config `problem.boundary`): `fixed` takes q0, qT from the config; `free` adds q1(T)…q5(T)
-to the decision vector and sets q0 = R qT (the swing foot's touchdown is a constraint).
+to the decision vector and sets q0 = R qT (the swing foot's touchdown is a constraint);
+`transition` takes q0, qT and q̇1(0) from the config (one gait's start, another's end: transition.py),
+so its decision vector is the knots alone, and its boundary rates are equalities (constraints.py).
 The decision vector is packed and unpacked by name (`Layout`), batched over candidates. The motion
 is affine in the polynomial parameters, and `motion_jacobian` carries the exact derivatives of the
 `exact` formulation's RK4 rollout (forward mode).
@@ -67,7 +69,7 @@ class Layout:
 def layout(formulation: str, degree: int, boundary: str = "fixed") -> Layout:
     joints = (1, 2, 3, 4, 5) if formulation == "paper" else (2, 3, 4, 5)
     names = tuple(f"q{k}(s={i}/{degree})" for k in joints for i in range(1, degree))
-    if formulation == "exact":
+    if formulation == "exact" and boundary != "transition":
         names += ("dq1(0)",)
     if boundary == "free":
         names += tuple(f"q{k}(T)" for k in range(1, 6))
@@ -90,7 +92,8 @@ def pack(lay: Layout, values: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def boundary_configurations(lay: Layout, problem: Problem, x: np.ndarray):
-    """(q(0), q(T)) of decision vectors x, (..., 5) each: the config's, or q(0) = R q(T) free."""
+    """(q(0), q(T)) of decision vectors x, (..., 5) each: the config's (fixed, transition), or
+    q(0) = R q(T) free."""
     if lay.boundary == "free":
         qT = x[..., lay.end]
         return relabel(qT), qT
@@ -283,6 +286,13 @@ def _rk4_tangent(dF_q1, dF_v1, dF_x, Y, V, h: float):
     return s[:, 0], s[:, 1], A
 
 
+def initial_ankle_rate(lay: Layout, problem: Problem, x: np.ndarray) -> np.ndarray:
+    """q̇1(0) of `exact` decision vectors (...): a decision variable, or a transition's given."""
+    if lay.boundary == "transition":
+        return np.full(x.shape[:-1], problem.dq_initial[0])
+    return x[..., lay.index("dq1(0)")]
+
+
 def _fine_indices(nodes: int) -> np.ndarray:
     """Fine-grid index of each RK4 stage, (N − 1, 4)."""
     n = 2 * np.arange(nodes - 1)[:, None]
@@ -310,7 +320,7 @@ def motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, nodes:
     h = problem.T / (nodes - 1)
     k = zero_dynamics_coefficients(model, *pm)
     q1_0 = boundary_configurations(lay, problem, x)[0][..., 0]
-    rollout = _rk4(k, q1_0, x[..., lay.index("dq1(0)")], h)
+    rollout = _rk4(k, q1_0, initial_ankle_rate(lay, problem, x), h)
     node = slice(0, None, 2)
     q, dq, ddq = (np.concatenate([r[..., None], p[..., node, :]], axis=-1)
                   for r, p in zip(rollout[:3], pm))
@@ -354,7 +364,8 @@ def _exact_derivatives(model, lay, problem, pm, k, rollout, h):
     dF_q1, dF_v1 = rows[0][:, 0], rows[1][:, 0]
     split = lambda a: a[:-1].reshape(nodes - 1, 4, *a.shape[1:])  # noqa: E731
     Y0 = d_start[0]
-    V0 = np.eye(lay.size)[lay.index("dq1(0)")]
+    V0 = (np.zeros(lay.size) if lay.boundary == "transition"
+          else np.eye(lay.size)[lay.index("dq1(0)")])
     Y, V, A = _rk4_tangent(split(dF_q1), split(dF_v1), split(dF_x), Y0, V0, h)
     A = np.concatenate([A, (dF_q1[-1] * Y[-1] + dF_v1[-1] * V[-1] + dF_x[-1])[None]])
     node = slice(0, None, 2)

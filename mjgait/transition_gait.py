@@ -1,0 +1,187 @@
+"""Transition gaits: one optimised, non-periodic step from library gait A (speed u) onto gait B (w).
+
+The problem is the library's (same robot, polynomials, `exact` zero dynamics and every inequality
+constraint) with boundary `transition` (trajectory.py, constraints.py):
+  q(0), q̇(0) = x_A⁺ = R Δ(q_A(T), q̇_A(T)), A's post-impact fixed point (q̇1(0) set, q̇_a(0) equalities),
+  q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
+so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
+transitions ends on B's orbit.
+Duration: T = L/u, L/((u + w)/2) or L/w, the feasible one of least J. T is not free in the
+polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
+infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
+Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end state: A's own knots
+solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
+B's and the chosen T in HOMOTOPY steps, each solved from the last (the interpolated end
+configuration put back on the floor by boundary.place). From A's or B's knots directly, SLSQP
+stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
+(solution.check) and a phase θ that increases through the step (control.reference).
+Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
+feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import boundary as bd
+from mjgait import config as cfg
+from mjgait import runio
+
+FOLDER = "transitions"
+HOMOTOPY = 4  # steps from A's end state to B's
+EXTRA_DEGREE = 2  # the rates fixed at both ends take 2 knots a joint: the library's freedom kept
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A solved transition u → w [m/s]: its run folder, config, gait and dense verdict."""
+
+    u: float
+    w: float
+    folder: Path
+    config: cfg.Config
+    gait: object  # gait.Gait
+    J: float
+    feasible: bool
+    why: str  # "" if feasible, else the unmet constraints or the phase's problem
+
+
+def folder_name(u: float, w: float) -> str:
+    from mjgait import library
+
+    return f"{library.folder_name(u)}-{library.folder_name(w)}"
+
+
+def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float) -> cfg.Config:
+    """`config` with the transition boundary from post-impact state `start` to pre-impact state
+    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher."""
+    opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE)
+    p = dataclasses.replace(
+        config.problem, boundary="transition", speed=config.problem.step_length / T,
+        q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
+        q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
+    return dataclasses.replace(config, problem=p, optimiser=opt)
+
+
+def _knots(run: Path, config: cfg.Config) -> np.ndarray:
+    """The polynomial knots of a library gait's decision vector (gait.yaml), raised by
+    EXTRA_DEGREE (trajectory.elevate: the same trajectories)."""
+    from mjgait import trajectory as tj
+
+    lay = tj.of_config(config)
+    decision = runio.need(runio.read_yaml(run / runio.GAIT_YAML), "decision", run, dict)
+    x = np.array([decision[name] for name in lay.names])
+    raised, x = tj.elevate(lay, config.problem, x, lay.degree + EXTRA_DEGREE)
+    return x[raised.knots]
+
+
+def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
+    """Level 2 through HOMOTOPY end states from A's to B's (module docstring) → (config, result)."""
+    from mjgait import optimise as op
+
+    L = config_a.problem.step_length
+    end_a = np.concatenate([gait_a.q[-1], gait_a.dq[-1]])
+    end_b = np.concatenate([gait_b.q[-1], gait_b.dq[-1]])
+    x = knots
+    for lam in np.linspace(0.0, 1.0, HOMOTOPY + 1)[1:]:
+        end = (1 - lam) * end_a + lam * end_b
+        end[:5] = bd.place(model, end[:5], L)
+        config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
+        with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
+            result = op.refine(config, x, origin=f"homotopy step {lam:.2f} from A's knots")
+        x = result.x
+    return config, result
+
+
+def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
+    """gait.yaml's record, and whether the transition is usable (module docstring) and why not."""
+    from mjgait import control, solution
+
+    record = solution.record(config, result, gait, model)
+    unmet = [k for k, v in record["tolerances"].items() if not v["met"]]
+    why = f"constraints not met on the dense gait: {', '.join(unmet)}" if unmet else ""
+    try:
+        control.reference(model, gait, "phase")
+    except ValueError as err:
+        why = why or str(err)
+    return record, not why, why
+
+
+def solve(library_folder: Path, u: float, w: float, rows: dict, force: bool = False) -> Transition:
+    """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
+    folder or solved and written there."""
+    from mjgait import gait as gt
+    from mjgait import impact as im
+    from mjgait import model as md
+    from mjgait import trajectory as tj
+
+    out = library_folder / FOLDER / folder_name(u, w)
+    if (out / runio.GAIT_YAML).is_file() and not force:
+        return _read(out, u, w)
+    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
+    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
+    model = md.build(config_a.robot)
+    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
+    knots = _knots(library_folder / rows[u]["folder"], config_a)
+    L = config_a.problem.step_length
+    best = None
+    for T in (L / u, 2 * L / (u + w), L / w):
+        config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
+        gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+        record, ok, why = _verdict(model, config, result, gait)
+        key = (not ok, record["J"] if ok else record["max_violation"])
+        if best is None or key < best[0]:
+            best = (key, config, gait, record, ok, why)
+    _, config, gait, record, ok, why = best
+    record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
+                            "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
+    folder = runio.new_run(out, force=True)
+    gait.save(folder)
+    runio.write_yaml(folder / runio.GAIT_YAML, record)
+    return Transition(u, w, folder, config, gait, record["J"], ok, why)
+
+
+def _read(out: Path, u: float, w: float) -> Transition:
+    from mjgait import gait as gt
+
+    config, gait, record = gt.load_run(out)
+    info = runio.need(record, "transition", out / runio.GAIT_YAML, dict)
+    return Transition(u, w, out, config, gait, float(record["J"]), bool(info["feasible"]),
+                      str(info["why"]))
+
+
+def chain(library_folder: Path, u: float, w: float, rows: dict,
+          progress: bool = True) -> list[Transition]:
+    """Transitions from u to w through library speeds: at each speed the direct one to w if
+    feasible, else to the next-but-one library speed toward w, else to the neighbour; a RunError
+    if none of them is feasible."""
+    import sys
+
+    speeds = sorted(rows)
+    here, target, out = speeds.index(u), speeds.index(w), []
+    while here != target:
+        way = 1 if target > here else -1
+        tried = []
+        for hop in dict.fromkeys((target, here + 2 * way, here + way)):
+            if (hop - here) * way <= 0 or (hop - target) * way > 0:
+                continue
+            t = solve(library_folder, speeds[here], speeds[hop], rows)
+            tried.append(t)
+            if t.feasible:
+                break
+        else:
+            raise runio.RunError(f"{library_folder}: no feasible transition gait from "
+                                 f"{speeds[here]:g} m/s toward {w:g} m/s "
+                                 f"({'; '.join(f'{x.u:g} → {x.w:g}: {x.why}' for x in tried)})")
+        if progress:
+            print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
+                  file=sys.stderr, flush=True)
+        out.append(t)
+        here = speeds.index(t.w)
+    return out
