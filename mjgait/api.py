@@ -222,7 +222,7 @@ def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: boo
                          paths=(folder / library.LIBRARY_YAML, folder / library.FIGURE))
 
 
-def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str = "ramp",
+def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str = "gaits",
                   force: bool = False) -> ScheduleResult:
     """Walk `schedule` (speeds of the library in folder `run`, '0.6,1.0' or a tuple) with
     `steps_each` steps a speed, changing gait at heel strikes (transition.py)."""

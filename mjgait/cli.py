@@ -104,6 +104,8 @@ def _schedule(args) -> int:
           f"{v['friction_peak_of_mu']} of mu (limit {v['friction_limit']:g}); "
           f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {v['slip_max']} m "
           f"(limit {v['slip_limit']:g})")
+    print(f"     friction in single support {v['friction_single_support_of_mu']} of mu, heel-strike "
+          f"impulse ratio {v['friction_strike_impulse_of_mu']} of mu (not judged)")
     print(f"  verdict: {'PASSED' if result.passed else 'FAILED'}; written to {result.folder}/")
     return 0 if result.passed else EXIT_FAILED
 
@@ -223,8 +225,9 @@ def _parser() -> argparse.ArgumentParser:
     disturbance_args(s)
     s.add_argument("--schedule", help="a gait library's speeds to walk in turn, e.g. 0.6,1.0,1.4")
     s.add_argument("--steps-each", type=_positive, default=8, help="steps a speed (default 8)")
-    s.add_argument("--transition", choices=("ramp", "direct", "feedback"), default="ramp",
-                   help="how the gait changes between speeds (default ramp; transition.py)")
+    s.add_argument("--transition", choices=("gaits", "ramp", "direct", "feedback"),
+                   default="gaits", help="how the gait changes between speeds (default gaits: "
+                   "optimised transition gaits; transition.py)")
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")

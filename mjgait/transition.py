@@ -3,16 +3,27 @@ at heel strikes (`mjgait simulate runs/NAME --schedule 0.6,1.0,1.4,0.8 --steps-e
 
 Segment i walks `steps_each` steps at the scheduled speed v_i (a speed of the library). How a step
 gets its gait (`mode`):
+  gaits   (default) optimised transition gaits (transition_gait.py): each a step from one library
+          gait's post-impact fixed point to another's pre-impact state, so its heel strike lands
+          on the next gait's orbit. The change v_{i−1} → v_i walks the chain of them (direct, else
+          through library speeds, at most two apart), one a step, then v_i's gait; they are
+          solved on first use and cached in the library's transitions/ (run folders vU-vW/).
+          Where no transition gait is feasible the chain stops and the walk changes to v_i's
+          gait there, as `direct` does (transition.yaml's `unreached` says where and why);
   ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
           walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
           a step, then v_i;
   direct  v_i's gait from the segment's first step.
-At a heel strike the controller takes the new gait's virtual constraints; its post-impact
-correction (control.py) absorbs the configuration mismatch, and the new gait's hybrid zero
-dynamics (|λ| < 1) pulls the speed onto the new orbit.
+At a heel strike the controller takes the new gait's virtual constraints (control.py builds them
+from any gait's samples, a transition gait's too); its post-impact correction absorbs the
+configuration mismatch. Without transition gaits the new gait's hybrid zero dynamics (|λ| ≈
+0.6–0.75 a step) pulls the speed onto the new orbit; a transition gait starts on the old orbit and
+ends on the new one.
 Verdict: no fall; in each segment the speed over its steps JUDGED (Σ length / Σ duration, section to
 section) within SPEED_TOLERANCE of v_i; the friction (simulation.max_friction_ratio) and slip
-(simulation.max_slip) limits at every step.
+(simulation.max_slip) limits at every step. Besides, for a verdict that judges the heel strike by
+its impulse, the largest friction per step in single support and the impulse ratio of each heel
+strike (metrics.per_step's friction_single_support, friction_strike_impulse).
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ from mjgait import runio
 FOLDER, TRANSITION_YAML, FIGURE = "transition", "transition.yaml", "speed.png"
 JUDGED = (5, 8)  # steps of each segment (1-based, inclusive) whose mean speed is judged
 SPEED_TOLERANCE = 0.03
-MODES = ("ramp", "direct", "feedback")
+MODES = ("gaits", "ramp", "direct", "feedback")
 GAIN = 0.6  # `feedback`: gait speed offset per unit of the last step's speed error
 MAX_CHANGE = 0.4  # m/s: `ramp`'s largest change of gait speed at one heel strike
 
@@ -44,11 +55,15 @@ def parse_schedule(text: str) -> tuple[float, ...]:
 
 
 def plan(schedule: tuple[float, ...], steps_each: int, speeds: list[float],
-         mode: str = "ramp") -> list[tuple[int, float]]:
-    """(segment, gait speed) of every step (module docstring); `speeds` the library's."""
+         mode: str = "gaits", chains: dict | None = None) -> list[tuple[int, float | tuple]]:
+    """(segment, gait) of every step (module docstring): a library speed, or (u, w) for the
+    transition gait u → w; `speeds` the library's, `chains` {(v_{i−1}, v_i): [(u, w), …]} the
+    transition gaits of each change (mode `gaits`)."""
     out = []
     for i, v in enumerate(schedule):
         walked = [v] * steps_each
+        if mode == "gaits" and i:
+            walked = (list(chains[schedule[i - 1], v]) + walked)[:steps_each]
         if mode == "ramp" and i:
             u = schedule[i - 1]
             n = math.ceil(abs(v - u) / MAX_CHANGE - 1e-9)
@@ -62,10 +77,11 @@ class Chooser:
     """The gait of each step (module docstring): from the plan, or in `feedback` mode the
     library gait nearest v_i + GAIN·(v_i − v_last), v_last = L/(duration of the last step)."""
 
-    def __init__(self, schedule, steps_each, speeds, mode, gaits, step_length):
+    def __init__(self, schedule, steps_each, speeds, mode, gaits, step_length, chains=None):
         self.schedule, self.steps_each, self.speeds, self.mode = schedule, steps_each, speeds, mode
         self.gaits, self.L = gaits, step_length
-        self.fixed = plan(schedule, steps_each, speeds, "direct" if mode == "feedback" else mode)
+        self.fixed = plan(schedule, steps_each, speeds, "direct" if mode == "feedback" else mode,
+                          chains)
         self.walked, self.times = [], [0.0]
 
     def __call__(self, k: int, t: float):
@@ -99,14 +115,18 @@ def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) 
     checks = {"walked": walked, "speeds": all(s["ok"] for s in segments),
               "friction_of_mu": friction is not None and friction <= sim.max_friction_ratio,
               "slip_per_step": slip is not None and slip <= sim.max_slip}
+    single = max((s["friction_single_support"] for s in steps), default=None)
+    strike = max((s["friction_strike_impulse"] for s in steps), default=None)
     return {"passed": all(checks.values()), "checks": checks, "segments": segments,
             "friction_peak_of_mu": friction, "friction_limit": sim.max_friction_ratio,
+            "friction_single_support_of_mu": single, "friction_strike_impulse_of_mu": strike,
             "slip_max": slip, "slip_limit": sim.max_slip, "speed_tolerance": SPEED_TOLERANCE,
             "judged_steps": list(JUDGED)}
 
 
 def _gaits(folder: Path, speeds_needed: set[float]):
-    """(config, {speed: Gait}) of the library's gaits at the needed speeds."""
+    """(config, {speed: Gait}, the good speeds, {speed: library.yaml row}) of the library's gaits
+    at the needed speeds."""
     from mjgait import library, validate
 
     record = library.read(folder)
@@ -122,17 +142,28 @@ def _gaits(folder: Path, speeds_needed: set[float]):
             raise runio.RunError(f"{folder / row['folder']}: the library's {v:g} m/s gait "
                                  f"failed ({row.get('error') or 'no gait.npz'})")
         config, gaits[v], _ = validate.load_run(folder / row["folder"])
-    return config, gaits, sorted(v for v, r in rows.items() if not r.get("error"))
+    good = {v: r for v, r in rows.items() if not r.get("error")}
+    return config, gaits, sorted(good), good
+
+
+def _label(key) -> str:
+    """A plan entry's gait by its folder name: v1.00, or v0.60-v0.80 for a transition gait."""
+    from mjgait import library, transition_gait
+
+    return (transition_gait.folder_name(*key) if isinstance(key, tuple)
+            else library.folder_name(key))
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
-        mode: str = "ramp", force: bool = False, progress: bool = True) -> dict:
+        mode: str = "gaits", force: bool = False, progress: bool = True) -> dict:
     """Walk `schedule` through the library in `folder`; write folder/transition/ (sim.npz,
-    walker.xml, sim.rrd with the schedule's timeline, transition.yaml, speed.png). Returns what
-    transition.yaml holds."""
+    walker.xml, sim.rrd with the schedule's timeline, transition.yaml, speed.png) and, in mode
+    `gaits`, the transition gaits it lacks into folder/transitions/. Returns what transition.yaml
+    holds."""
     from mjgait import libplot, rrlog
     from mjgait import model as md
     from mjgait import simulate as sm
+    from mjgait import transition_gait
 
     schedule = parse_schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
     if type(steps_each) is not int or steps_each < JUDGED[1]:
@@ -144,24 +175,41 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     out = folder / FOLDER
     if out.exists() and not force:
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
-    _, _, speeds = _gaits(folder, set())
-    steps_plan = plan(schedule, steps_each, speeds, mode)
-    needed = set(schedule) | (set(speeds) if mode == "feedback" else {u for _, u in steps_plan})
-    config, gaits, _ = _gaits(folder, needed)
+    _, _, speeds, rows = _gaits(folder, set(schedule))
     plt = libplot.pyplot()
-    chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length)
+    chains, unreached = {}, []
+    if mode == "gaits":
+        for u, v in zip(schedule, schedule[1:]):
+            if (u, v) not in chains:
+                chains[u, v], why = transition_gait.chain(folder, u, v, rows, progress)
+                unreached += [{"from": u, "to": v, "why": why}] if why else []
+    solved = {(t.u, t.w): t for chain in chains.values() for t in chain}
+    chains = {key: [(t.u, t.w) for t in chain] for key, chain in chains.items()}
+    steps_plan = plan(schedule, steps_each, speeds, mode, chains)
+    needed = set(schedule) | (set(speeds) if mode == "feedback" else
+                              {u for _, u in steps_plan if not isinstance(u, tuple)})
+    config, gaits, _, _ = _gaits(folder, needed)
+    gaits.update({key: t.gait for key, t in solved.items()})
+    chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length,
+                      chains)
     result = sm.walk_plan(config, chooser, len(steps_plan), progress)
     steps_plan = chooser.walked
     steps = []
     for s in result.steps:
-        segment, gait_speed = steps_plan[s["step"] - 1]
+        segment, key = steps_plan[s["step"] - 1]
+        gait_speed = (key if not isinstance(key, tuple)
+                      else round(config.problem.step_length / gaits[key].T, 6))
         steps.append({**s, "segment": segment, "segment_step": s["step"] - segment * steps_each,
                       "scheduled": schedule[segment], "gait_speed": gait_speed,
+                      "gait": _label(key),
                       "speed": s["length"] / s["duration"],
                       "judged": JUDGED[0] <= s["step"] - segment * steps_each <= JUDGED[1]})
     verdict = judge(steps, schedule, steps_each, config.simulation)
     record = {"schedule": list(schedule), "steps_each": steps_each, "mode": mode,
-              "plan": [u for _, u in steps_plan], "verdict": verdict,
+              "plan": [_label(u) for _, u in steps_plan], "verdict": verdict,
+              "transition_gaits": [{"from": t.u, "to": t.w, "J": t.J, "duration": t.gait.T,
+                                    "folder": str(t.folder)} for t in solved.values()],
+              "unreached": unreached,
               "fell": result.summary["verdict"] == "fell", "reason": result.summary["reason"],
               "steps": steps}
     out.mkdir(exist_ok=True)

@@ -6,7 +6,7 @@ constraint) with boundary `transition` (trajectory.py, constraints.py):
   q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
 so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
 transitions ends on B's orbit.
-Duration: T = L/u, L/((u + w)/2) or L/w, the feasible one of least J. T is not free in the
+Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible. T is not free in the
 polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
 infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
 Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end state: A's own knots
@@ -35,6 +35,7 @@ from mjgait import runio
 
 FOLDER = "transitions"
 HOMOTOPY = 4  # steps from A's end state to B's
+MAXITER = 60  # SLSQP iterations a homotopy step (a feasible step takes 4–15)
 EXTRA_DEGREE = 2  # the rates fixed at both ends take 2 knots a joint: the library's freedom kept
 
 
@@ -61,7 +62,10 @@ def folder_name(u: float, w: float) -> str:
 def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float) -> cfg.Config:
     """`config` with the transition boundary from post-impact state `start` to pre-impact state
     `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher."""
-    opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE)
+    stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
+                   for s in config.optimiser.stages)
+    opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
+                              stages=stages)
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
@@ -82,7 +86,8 @@ def _knots(run: Path, config: cfg.Config) -> np.ndarray:
 
 
 def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
-    """Level 2 through HOMOTOPY end states from A's to B's (module docstring) → (config, result)."""
+    """Level 2 through HOMOTOPY end states from A's to B's (module docstring) → (config, result);
+    it stops at the first step that is not met on the grid."""
     from mjgait import optimise as op
 
     L = config_a.problem.step_length
@@ -96,6 +101,8 @@ def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: f
         with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
             result = op.refine(config, x, origin=f"homotopy step {lam:.2f} from A's knots")
         x = result.x
+        if result.max_violation > 1.0:
+            break
     return config, result
 
 
@@ -130,15 +137,12 @@ def solve(library_folder: Path, u: float, w: float, rows: dict, force: bool = Fa
     x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
     knots = _knots(library_folder / rows[u]["folder"], config_a)
     L = config_a.problem.step_length
-    best = None
-    for T in (L / u, 2 * L / (u + w), L / w):
+    for T in (2 * L / (u + w), L / u, L / w):
         config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
         gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
         record, ok, why = _verdict(model, config, result, gait)
-        key = (not ok, record["J"] if ok else record["max_violation"])
-        if best is None or key < best[0]:
-            best = (key, config, gait, record, ok, why)
-    _, config, gait, record, ok, why = best
+        if ok:
+            break
     record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
                             "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
     folder = runio.new_run(out, force=True)
@@ -157,10 +161,10 @@ def _read(out: Path, u: float, w: float) -> Transition:
 
 
 def chain(library_folder: Path, u: float, w: float, rows: dict,
-          progress: bool = True) -> list[Transition]:
+          progress: bool = True) -> tuple[list[Transition], str]:
     """Transitions from u to w through library speeds: at each speed the direct one to w if
-    feasible, else to the next-but-one library speed toward w, else to the neighbour; a RunError
-    if none of them is feasible."""
+    feasible, else to the next-but-one library speed toward w, else to the neighbour. Returns
+    them and "" or, if at some speed none is feasible, those up to it and why."""
     import sys
 
     speeds = sorted(rows)
@@ -176,12 +180,14 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
             if t.feasible:
                 break
         else:
-            raise runio.RunError(f"{library_folder}: no feasible transition gait from "
-                                 f"{speeds[here]:g} m/s toward {w:g} m/s "
-                                 f"({'; '.join(f'{x.u:g} → {x.w:g}: {x.why}' for x in tried)})")
+            why = "; ".join(f"{x.u:g} → {x.w:g} m/s: {x.why}" for x in tried)
+            if progress:
+                print(f"no feasible transition gait from {speeds[here]:g} m/s toward {w:g} m/s:"
+                      f" the walk changes to {w:g} m/s's gait there ({why})", file=sys.stderr)
+            return out, f"no feasible transition gait from {speeds[here]:g} m/s ({why})"
         if progress:
             print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
                   file=sys.stderr, flush=True)
         out.append(t)
         here = speeds.index(t.w)
-    return out
+    return out, ""

@@ -95,10 +95,12 @@ def test_fast_rollout_matches_the_plain_one(rabbit, boundary):
 
 
 @pytest.mark.parametrize("formulation", ["exact", "paper"])
-@pytest.mark.parametrize("boundary", ["fixed", "free"])
+@pytest.mark.parametrize("boundary", ["fixed", "free", "transition"])
 def test_every_jacobian_matches_central_differences(rabbit, formulation, boundary):
+    rates = {"dq_initial": (0.5, -1.0, 0.3, 0.2, -0.4), "dq_final": (1.0, 0.5, -0.3, 2.0, 0.1)}
     problem = dataclasses.replace(rabbit.problem, boundary=boundary, touchdown_vx_max=0.5,
-                                  touchdown_vy_min=-0.3, trunk_lean_max=0.5)
+                                  touchdown_vy_min=-0.3, trunk_lean_max=0.5,
+                                  **(rates if boundary == "transition" else {}))
     config = dataclasses.replace(rabbit, problem=problem, optimiser=dataclasses.replace(
         rabbit.optimiser, formulation=formulation, grid=21))
     obj = op.Objective(config)
@@ -109,5 +111,6 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
         scale = np.abs(numeric).max()
         assert np.abs(closed - numeric).max() <= 1e-6 * scale, f"∂{part}"
     names = set(obj._evaluation(x[None]).inequalities) | set(obj._evaluation(x[None]).equalities)
-    assert {"touchdown_velocity", "trunk", "impact_invariance"} <= names
+    rate = "boundary_rates" if boundary == "transition" else "impact_invariance"
+    assert {"touchdown_velocity", "trunk", rate} <= names
     assert ("touchdown" in names) == (boundary == "free")

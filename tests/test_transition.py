@@ -1,0 +1,141 @@
+"""Transition gaits (transition_gait.py): one optimised step from a library gait's fixed point onto
+another gait's orbit, checked against the physics independently of the optimiser's own expressions
+(boundary states, the passive ankle, every limit, the heel strike), and walked in MuJoCo."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjgait import cli, library, runio, transition, transition_gait
+from mjgait import config as cfg
+from mjgait import gait as gt
+from mjgait import impact as im
+from mjgait import model as md
+from mjgait import solution
+
+U, W = 0.6, 0.8  # m/s: the library's ends; the direct transition between them is feasible
+
+
+@pytest.fixture(scope="module")
+def small_library(tmp_path_factory):
+    """A 3-gait library (rabbit-free, degree 6, no walks) and its transition U → W."""
+    out = tmp_path_factory.mktemp("transition") / "lib"
+    record = library.build("rabbit-free", out, f"{U}:{W}:3", simulate=False, progress=False)
+    rows = {r["speed"]: r for r in record["gaits"]}
+    chain, why = transition_gait.chain(out, U, W, rows, progress=False)
+    return out, rows, chain, why
+
+
+def _ends(out, rows):
+    (_, a, _), (config, b, _) = (gt.load_run(out / rows[v]["folder"]) for v in (U, W))
+    return config, a, b
+
+
+def test_the_transition_starts_on_a_and_ends_on_b(small_library):
+    out, rows, chain, why = small_library
+    assert why == "" and [(t.u, t.w) for t in chain] == [(U, W)]  # direct: one step
+    t = chain[0]
+    config, a, b = _ends(out, rows)
+    model = md.build(config.robot)
+    x_a = im.next_state(model, a.q[-1], a.dq[-1])[0]  # A's post-impact fixed point
+    assert np.abs(t.gait.q[0] - x_a[:5]).max() < 1e-9  # set, not optimised
+    assert np.abs(t.gait.dq[0] - x_a[5:]).max() < 1e-3
+    assert np.abs(t.gait.q[-1] - b.q[-1]).max() < 1e-3
+    assert np.abs(t.gait.dq[-1] - b.dq[-1]).max() < 1e-3
+    L = config.problem.step_length  # T from the first feasible candidate
+    assert any(abs(t.gait.T - L / v) < 1e-9 for v in (0.5 * (U + W), U, W))
+
+
+def test_its_heel_strike_lands_on_b_s_fixed_point(small_library):
+    out, rows, chain, _ = small_library
+    config, a, b = _ends(out, rows)
+    model = md.build(config.robot)
+    after = im.next_state(model, chain[0].gait.q[-1], chain[0].gait.dq[-1])[0]
+    b_start = im.next_state(model, b.q[-1], b.dq[-1])[0]
+    assert np.abs(after - b_start).max() < 5e-3  # rad, rad/s
+    assert np.abs(after - np.concatenate([b.q[0], b.dq[0]])).max() < 5e-3
+
+
+def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library):
+    out, rows, chain, _ = small_library
+    t = chain[0]
+    p, model, g = t.config.problem, md.build(t.config.robot), t.gait
+    residual = solution.zero_dynamics_residual(model, g)  # q̈ differentiated from samples
+    assert np.abs(residual).max() < 0.05  # N·m, against torques of ~50 N·m
+    assert np.abs(g.tau).max() <= p.tau_max and np.abs(g.dq).max() <= p.dq_max + 0.01
+    F = md.ground_reaction(model, g.q, g.dq, g.ddq)
+    assert F[:, 1].min() > 0 and (np.abs(F[:, 0]) / F[:, 1]).max() <= p.mu_opt + 0.005
+    knees = g.q[:, [1, 4]]
+    assert knees.min() >= -1e-3 and knees.max() <= p.knee_max + 1e-3
+    foot = md.points(model, g.q)[:, md.POINTS.index("swing_foot")]
+    s = g.t / g.T
+    assert (foot[1:-1, 1] >= p.clearance * 4 * s[1:-1] * (1 - s[1:-1]) - 1e-3).all()
+    hit = im.heel_strike(model, g.q[-1], g.dq[-1])
+    assert abs(hit.impulse[0]) <= p.mu_opt * hit.impulse[1] + 0.005 * hit.impulse[1]
+    assert np.abs(md.theta(g.q)[:, 2]).max() <= p.trunk_lean_max + 1e-3
+    record = runio.read_yaml(t.folder / runio.GAIT_YAML)  # the dense report agrees
+    assert record["feasible"] and record["transition"]["feasible"]
+    assert record["constraints"]["boundary_rates"]["value"] < 1e-3
+    assert "impact_invariance" not in record["constraints"]
+
+
+def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):
+    out, rows, chain, _ = small_library
+    again = transition_gait.solve(out, U, W, rows)
+    assert again.folder == chain[0].folder == out / transition_gait.FOLDER / "v0.60-v0.80"
+    assert again.J == chain[0].J and np.array_equal(again.gait.q, chain[0].gait.q)
+    config, _, _ = gt.load_run(again.folder)
+    assert config.problem.boundary == "transition"
+
+
+def test_a_schedule_through_the_transition_meets_its_speeds_in_mujoco(small_library):
+    out, _, _, _ = small_library
+    record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
+    steps, verdict = record["steps"], record["verdict"]
+    assert not record["fell"] and record["mode"] == "gaits"
+    assert steps[8]["gait"] == "v0.60-v0.80" and steps[9]["gait"] == "v0.80"
+    for seg in verdict["segments"]:
+        assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
+    assert steps[9]["speed"] == pytest.approx(W, rel=0.03)  # on B's orbit from its first step
+    assert verdict["friction_strike_impulse_of_mu"] == max(
+        s["friction_strike_impulse"] for s in steps)
+
+
+def test_a_transition_boundary_needs_its_rates():
+    data = cfg.to_dict(cfg.load("rabbit"))
+    data["problem"]["boundary"] = "transition"
+    with pytest.raises(cfg.ConfigError, match="problem.dq_initial: missing key"):
+        cfg.from_dict(data)
+    data = cfg.to_dict(cfg.load("rabbit"))
+    data["problem"]["dq_final"] = [0.0] * 5
+    with pytest.raises(cfg.ConfigError, match="only with boundary: transition"):
+        cfg.from_dict(data)
+
+
+def test_a_bad_schedule_is_one_error_line(small_library, capsys):
+    out, _, _, _ = small_library
+    for argv, says in ((["--schedule", "0.6,0.75"], "not a speed of the library"),
+                       (["--schedule", "0.6,x"], "expected speeds")):
+        code = cli.main(["simulate", str(out), *argv, "--force"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == cli.EXIT_BAD_INPUT and len(err) == 1 and says in err[0]
+    with pytest.raises(SystemExit):
+        cli.main(["simulate", str(out), "--schedule", "0.6,0.8", "--transition", "bad"])
+    assert "invalid choice" in capsys.readouterr().err
+    with pytest.raises(cfg.ConfigError, match="mode 'bad'"):
+        transition.run(out, "0.6,0.8", mode="bad", force=True, progress=False)
+
+
+def test_the_problem_is_the_library_s_with_the_transition_boundary():
+    config = cfg.load("rabbit-free")
+    x = np.arange(10.0)
+    t = transition_gait.problem(config, x, x + 1, 0.4)
+    assert t.problem.boundary == "transition" and t.problem.T == pytest.approx(0.4)
+    assert t.problem.dq_initial == tuple(x[5:]) and t.problem.q_final == tuple(x[:5] + 1)
+    assert t.optimiser.degree == config.optimiser.degree + transition_gait.EXTRA_DEGREE
+    same = dataclasses.replace(t.problem, boundary="free", q_initial=None, q_final=None,
+                               dq_initial=None, dq_final=None, speed=config.problem.speed)
+    assert same == config.problem  # every limit the library's
