@@ -8,8 +8,9 @@ gets its gait (`mode`):
           on the next gait's orbit. The change v_{i−1} → v_i walks the chain of them (direct, else
           through library speeds, at most two apart), one a step, then v_i's gait; they are
           solved on first use and cached in the library's transitions/ (run folders vU-vW/).
-          Where no transition gait is feasible the chain stops and the walk changes to v_i's
-          gait there, as `direct` does (transition.yaml's `unreached` says where and why);
+          At a speed with no feasible transition gait toward v_i the chain walks one step of
+          the library gait next-but-one toward v_i, as `ramp` does, and goes on from there
+          (transition.yaml's `ramped` says where and why);
   ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
           walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
           a step, then v_i;
@@ -146,12 +147,16 @@ def _gaits(folder: Path, speeds_needed: set[float]):
     return config, gaits, sorted(good), good
 
 
+def _is_speed(key) -> bool:
+    """A plan entry that is a library gait (a speed), not a transition gait."""
+    return isinstance(key, (int, float))
+
+
 def _label(key) -> str:
     """A plan entry's gait by its folder name: v1.00, or v0.60-v0.80 for a transition gait."""
     from mjgait import library, transition_gait
 
-    return (transition_gait.folder_name(*key) if isinstance(key, tuple)
-            else library.folder_name(key))
+    return library.folder_name(key) if _is_speed(key) else transition_gait.folder_name(*key)
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
@@ -177,17 +182,18 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
     _, _, speeds, rows = _gaits(folder, set(schedule))
     plt = libplot.pyplot()
-    chains, unreached = {}, []
+    chains, ramps = {}, []
     if mode == "gaits":
         for u, v in zip(schedule, schedule[1:]):
             if (u, v) not in chains:
                 chains[u, v], why = transition_gait.chain(folder, u, v, rows, progress)
-                unreached += [{"from": u, "to": v, "why": why}] if why else []
-    solved = {(t.u, t.w): t for chain in chains.values() for t in chain}
-    chains = {key: [(t.u, t.w) for t in chain] for key, chain in chains.items()}
+                ramps += [{"from": u, "to": v, "why": w} for w in why]
+    solved = {(t.u, t.w): t for chain in chains.values() for t in chain if not _is_speed(t)}
+    chains = {key: [t if _is_speed(t) else (t.u, t.w) for t in chain]
+              for key, chain in chains.items()}
     steps_plan = plan(schedule, steps_each, speeds, mode, chains)
     needed = set(schedule) | (set(speeds) if mode == "feedback" else
-                              {u for _, u in steps_plan if not isinstance(u, tuple)})
+                              {u for _, u in steps_plan if _is_speed(u)})
     config, gaits, _, _ = _gaits(folder, needed)
     gaits.update({key: t.gait for key, t in solved.items()})
     chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length,
@@ -197,7 +203,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     steps = []
     for s in result.steps:
         segment, key = steps_plan[s["step"] - 1]
-        gait_speed = (key if not isinstance(key, tuple)
+        gait_speed = (key if _is_speed(key)
                       else round(config.problem.step_length / gaits[key].T, 6))
         steps.append({**s, "segment": segment, "segment_step": s["step"] - segment * steps_each,
                       "scheduled": schedule[segment], "gait_speed": gait_speed,
@@ -209,7 +215,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
               "plan": [_label(u) for _, u in steps_plan], "verdict": verdict,
               "transition_gaits": [{"from": t.u, "to": t.w, "J": t.J, "duration": t.gait.T,
                                     "folder": str(t.folder)} for t in solved.values()],
-              "unreached": unreached,
+              "ramped": ramps,
               "fell": result.summary["verdict"] == "fell", "reason": result.summary["reason"],
               "steps": steps}
     out.mkdir(exist_ok=True)

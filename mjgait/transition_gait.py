@@ -1,11 +1,15 @@
 """Transition gaits: one optimised, non-periodic step from library gait A (speed u) onto gait B (w).
 
-The problem is the library's (same robot, polynomials, `exact` zero dynamics and every inequality
-constraint) with boundary `transition` (trajectory.py, constraints.py):
-  q(0), q̇(0) = x_A⁺ = R Δ(q_A(T), q̇_A(T)), A's post-impact fixed point (q̇1(0) set, q̇_a(0) equalities),
+The problem is the library's (same robot, `exact` zero dynamics, every inequality constraint)
+with boundary `transition` (trajectory.py, constraints.py):
+  q(0), q̇(0) = x_A⁺ = R Δ(q_A(T), q̇_A(T)), A's post-impact fixed point (q̇1(0) set, q̇_a(0)
+               equalities),
   q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
 so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
-transitions ends on B's orbit.
+transitions ends on B's orbit. Its polynomials are EXTRA_DEGREE higher than the library's (the
+rates fixed at both ends take two knots a joint: the same freedom of shape is left), and its grid
+GRID_REFINE times finer (on the library's grid, 1.4 → 1.3 m/s met every limit at the nodes and
+exceeded τmax between them; 0.6 → 0.8 m/s on `rabbit-library` is feasible only on the finer one).
 Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible. T is not free in the
 polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
 infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
@@ -15,6 +19,8 @@ B's and the chosen T in HOMOTOPY steps, each solved from the last (the interpola
 configuration put back on the floor by boundary.place). From A's or B's knots directly, SLSQP
 stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
 (solution.check) and a phase θ that increases through the step (control.reference).
+Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
+to a library speed at most two away; from a speed with none feasible, one step of a library gait.
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
 feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library.
 """
@@ -35,8 +41,9 @@ from mjgait import runio
 
 FOLDER = "transitions"
 HOMOTOPY = 4  # steps from A's end state to B's
+GRID_REFINE = 2  # the library's grid intervals halved (module docstring)
 MAXITER = 60  # SLSQP iterations a homotopy step (a feasible step takes 4–15)
-EXTRA_DEGREE = 2  # the rates fixed at both ends take 2 knots a joint: the library's freedom kept
+EXTRA_DEGREE = 2  # polynomial degree above the library's (module docstring)
 
 
 @dataclass(frozen=True)
@@ -65,7 +72,7 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float) ->
     stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
                    for s in config.optimiser.stages)
     opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
-                              stages=stages)
+                              grid=GRID_REFINE * (config.optimiser.grid - 1) + 1, stages=stages)
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
@@ -161,33 +168,38 @@ def _read(out: Path, u: float, w: float) -> Transition:
 
 
 def chain(library_folder: Path, u: float, w: float, rows: dict,
-          progress: bool = True) -> tuple[list[Transition], str]:
-    """Transitions from u to w through library speeds: at each speed the direct one to w if
-    feasible, else to the next-but-one library speed toward w, else to the neighbour. Returns
-    them and "" or, if at some speed none is feasible, those up to it and why."""
+          progress: bool = True) -> tuple[list, list[str]]:
+    """The steps from u to w through library speeds: at each speed the transition gait straight
+    to w if feasible, else to the next-but-one library speed toward w, else to the neighbour;
+    if none is feasible, one step of the library gait next-but-one toward w (a periodic gait
+    switched to, as transition.py's `ramp`), and on from there. Returns the steps (a Transition,
+    or a library speed) and why each such ramp step was needed."""
     import sys
 
     speeds = sorted(rows)
-    here, target, out = speeds.index(u), speeds.index(w), []
+    here, target, out, ramps = speeds.index(u), speeds.index(w), [], []
     while here != target:
         way = 1 if target > here else -1
+        hops = [h for h in dict.fromkeys((target, here + 2 * way, here + way))
+                if 0 < (h - here) * way and (h - target) * way <= 0]
         tried = []
-        for hop in dict.fromkeys((target, here + 2 * way, here + way)):
-            if (hop - here) * way <= 0 or (hop - target) * way > 0:
-                continue
-            t = solve(library_folder, speeds[here], speeds[hop], rows)
-            tried.append(t)
-            if t.feasible:
+        for hop in hops:
+            tried.append(solve(library_folder, speeds[here], speeds[hop], rows))
+            if tried[-1].feasible:
                 break
-        else:
-            why = "; ".join(f"{x.u:g} → {x.w:g} m/s: {x.why}" for x in tried)
+        if tried[-1].feasible:
+            t = tried[-1]
+            out.append(t)
+            here = speeds.index(t.w)
             if progress:
-                print(f"no feasible transition gait from {speeds[here]:g} m/s toward {w:g} m/s:"
-                      f" the walk changes to {w:g} m/s's gait there ({why})", file=sys.stderr)
-            return out, f"no feasible transition gait from {speeds[here]:g} m/s ({why})"
+                print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
+                      file=sys.stderr, flush=True)
+            continue
+        here = hops[1] if len(hops) > 1 else hops[0]
+        out.append(speeds[here])
+        why = "; ".join(f"{x.u:g} → {x.w:g} m/s: {x.why}" for x in tried)
+        ramps.append(f"no feasible transition gait from {tried[0].u:g} m/s: one step of the "
+                     f"{speeds[here]:g} m/s gait ({why})")
         if progress:
-            print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
-                  file=sys.stderr, flush=True)
-        out.append(t)
-        here = speeds.index(t.w)
-    return out, ""
+            print(ramps[-1], file=sys.stderr, flush=True)
+    return out, ramps

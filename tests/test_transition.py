@@ -36,7 +36,7 @@ def _ends(out, rows):
 
 def test_the_transition_starts_on_a_and_ends_on_b(small_library):
     out, rows, chain, why = small_library
-    assert why == "" and [(t.u, t.w) for t in chain] == [(U, W)]  # direct: one step
+    assert why == [] and [(t.u, t.w) for t in chain] == [(U, W)]  # direct: one step
     t = chain[0]
     config, a, b = _ends(out, rows)
     model = md.build(config.robot)
@@ -139,3 +139,24 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     same = dataclasses.replace(t.problem, boundary="free", q_initial=None, q_final=None,
                                dq_initial=None, dq_final=None, speed=config.problem.speed)
     assert same == config.problem  # every limit the library's
+
+
+def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(monkeypatch):
+    speeds = [round(0.8 + 0.1 * i, 1) for i in range(7)]  # 0.8 … 1.4
+    feasible = {(1.2, 1.0), (1.0, 0.8)}  # nothing leaves 1.4; 1.2 → 0.8 is not feasible
+    asked = []
+
+    def solve(folder, u, w, rows):
+        asked.append((u, w))
+        ok = (u, w) in feasible
+        return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
+
+    monkeypatch.setattr(transition_gait, "solve", solve)
+    steps, ramps = transition_gait.chain(None, 1.4, 0.8, {v: {} for v in speeds}, progress=False)
+    assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
+                                                                            (1.0, 0.8)]
+    assert asked[:3] == [(1.4, 0.8), (1.4, 1.2), (1.4, 1.3)] and len(ramps) == 1
+    assert asked[3:] == [(1.2, 0.8), (1.2, 1.0), (1.0, 0.8)]
+    plan = transition.plan((1.4, 0.8), 8, speeds, "gaits", {(1.4, 0.8): [1.2, (1.2, 1.0),
+                                                                          (1.0, 0.8)]})
+    assert [g for _, g in plan][8:12] == [1.2, (1.2, 1.0), (1.0, 0.8), 0.8]
