@@ -8,9 +8,10 @@ gets its gait (`mode`):
           on the next gait's orbit. The change v_{i−1} → v_i walks the chain of them (direct, else
           through library speeds, at most two apart), one a step, then v_i's gait; they are
           solved on first use and cached in the library's transitions/ (run folders vU-vW/).
-          At a speed with no feasible transition gait toward v_i the chain walks one step of
-          the library gait next-but-one toward v_i, as `ramp` does, and goes on from there
-          (transition.yaml's `ramped` says where and why);
+          At a speed with no feasible transition gait toward v_i, a speed-up switches to v_i's
+          gait there (as `direct`) and a slow-down walks one step of the library gait
+          next-but-one toward v_i (as `ramp`) and goes on (transition_gait.chain;
+          transition.yaml's `ramped` says where and why);
   ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
           walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
           a step, then v_i;

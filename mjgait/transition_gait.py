@@ -20,7 +20,12 @@ configuration put back on the floor by boundary.place). From A's or B's knots di
 stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
 (solution.check) and a phase θ that increases through the step (control.reference).
 Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
-to a library speed at most two away; from a speed with none feasible, one step of a library gait.
+to a library speed at most two away. From a speed with none feasible (measured: out of 1.2–1.4
+m/s, τmax or the friction cone binds), a speed-up switches to the target's gait, whose zero
+dynamics converges on it (the accelerations of README's `direct` pass), and a slow-down walks one
+step of the library gait next-but-one toward the target and goes on from there (a direct
+switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour leaves too few
+steps: both measured).
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
 feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library.
 """
@@ -170,10 +175,11 @@ def _read(out: Path, u: float, w: float) -> Transition:
 def chain(library_folder: Path, u: float, w: float, rows: dict,
           progress: bool = True) -> tuple[list, list[str]]:
     """The steps from u to w through library speeds: at each speed the transition gait straight
-    to w if feasible, else to the next-but-one library speed toward w, else to the neighbour;
-    if none is feasible, one step of the library gait next-but-one toward w (a periodic gait
-    switched to, as transition.py's `ramp`), and on from there. Returns the steps (a Transition,
-    or a library speed) and why each such ramp step was needed."""
+    to w if feasible, else to the next-but-one library speed toward w, else to the neighbour.
+    At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
+    as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
+    w (as `ramp`), and on from there (module docstring). Returns the steps (a Transition, or a
+    library speed) and why each stop or ramp step was needed."""
     import sys
 
     speeds = sorted(rows)
@@ -195,11 +201,16 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
                 print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
                       file=sys.stderr, flush=True)
             continue
-        here = hops[1] if len(hops) > 1 else hops[0]
-        out.append(speeds[here])
         why = "; ".join(f"{x.u:g} → {x.w:g} m/s: {x.why}" for x in tried)
-        ramps.append(f"no feasible transition gait from {tried[0].u:g} m/s: one step of the "
-                     f"{speeds[here]:g} m/s gait ({why})")
+        if way > 0:
+            ramps.append(f"no feasible transition gait from {speeds[here]:g} m/s: the "
+                         f"{w:g} m/s gait from there ({why})")
+            here = target
+        else:
+            here = hops[1] if len(hops) > 1 else hops[0]
+            out.append(speeds[here])
+            ramps.append(f"no feasible transition gait from {tried[0].u:g} m/s: one step of "
+                         f"the {speeds[here]:g} m/s gait ({why})")
         if progress:
             print(ramps[-1], file=sys.stderr, flush=True)
     return out, ramps

@@ -160,3 +160,14 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
     plan = transition.plan((1.4, 0.8), 8, speeds, "gaits", {(1.4, 0.8): [1.2, (1.2, 1.0),
                                                                           (1.0, 0.8)]})
     assert [g for _, g in plan][8:12] == [1.2, (1.2, 1.0), (1.0, 0.8), 0.8]
+
+
+def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypatch):
+    def solve(folder, u, w, rows):
+        ok = (u, w) == (0.8, 0.9)
+        return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
+
+    monkeypatch.setattr(transition_gait, "solve", solve)
+    steps, why = transition_gait.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
+                                       progress=False)
+    assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
