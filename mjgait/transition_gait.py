@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,16 +133,17 @@ def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
     return record, not why, why
 
 
-def solve(library_folder: Path, u: float, w: float, rows: dict, force: bool = False) -> Transition:
+def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
-    folder or solved and written there."""
+    folder or solved and written there; a solve that breaks down (a diverged rollout) is an
+    infeasible transition, not cached."""
     from mjgait import gait as gt
     from mjgait import impact as im
     from mjgait import model as md
     from mjgait import trajectory as tj
 
     out = library_folder / FOLDER / folder_name(u, w)
-    if (out / runio.GAIT_YAML).is_file() and not force:
+    if (out / runio.GAIT_YAML).is_file():
         return _read(out, u, w)
     config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
     _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
@@ -150,11 +152,17 @@ def solve(library_folder: Path, u: float, w: float, rows: dict, force: bool = Fa
     knots = _knots(library_folder / rows[u]["folder"], config_a)
     L = config_a.problem.step_length
     for T in (2 * L / (u + w), L / u, L / w):
-        config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
-        gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+        try:
+            config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
+            gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
+        except (ArithmeticError, RuntimeError, ValueError) as err:
+            config, gait, ok, why = None, None, False, f"the solve broke down: {err}"
+            continue
         record, ok, why = _verdict(model, config, result, gait)
         if ok:
             break
+    if gait is None:
+        return Transition(u, w, out, config_a, None, float("nan"), False, why)
     record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
                             "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
     folder = runio.new_run(out, force=True)
@@ -180,8 +188,6 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
     as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
     w (as `ramp`), and on from there (module docstring). Returns the steps (a Transition, or a
     library speed) and why each stop or ramp step was needed."""
-    import sys
-
     speeds = sorted(rows)
     here, target, out, ramps = speeds.index(u), speeds.index(w), [], []
     while here != target:

@@ -100,7 +100,7 @@ def test_plan_ramps_through_library_gaits():
 def test_schedule_walks_changes_speed_and_logs_its_timeline(tmp_path):
     out = tmp_path / "lib"
     library.build("rabbit-library", out, "0.9:1.0:2", simulate=False, progress=False)
-    record = transition.run(out, "0.9,1.0", steps_each=8, progress=False)
+    record = transition.run(out, "0.9,1.0", steps_each=8, mode="ramp", progress=False)
     steps, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and len(steps) == 16
     assert [s["gait_speed"] for s in steps] == [0.9] * 8 + [1.0] * 8
