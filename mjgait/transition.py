@@ -179,9 +179,9 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
         raise cfg.ConfigError(f"mode {mode!r}: must be one of {list(MODES)}")
     folder = Path(folder)
     out = folder / FOLDER
+    _, _, speeds, rows = _gaits(folder, set(schedule))
     if out.exists() and not force:
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
-    _, _, speeds, rows = _gaits(folder, set(schedule))
     plt = libplot.pyplot()
     chains, ramps = {}, []
     if mode == "gaits":
