@@ -23,7 +23,9 @@ U, W = 0.6, 0.8  # m/s: the library's ends; the direct transition between them i
 def small_library(tmp_path_factory):
     """A 3-gait library (rabbit-free, degree 6, no walks) and its transition U → W."""
     out = tmp_path_factory.mktemp("transition") / "lib"
-    record = library.build("rabbit-free", out, f"{U}:{W}:3", simulate=False, progress=False)
+    free = cfg.load("rabbit-free")  # the paper's problem (its stance-load bound: U → W in 2 steps)
+    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
+    record = library.build(free, out, f"{U}:{W}:3", simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
     chain, why = transition_gait.chain(out, U, W, rows, progress=False)
     return out, rows, chain, why
