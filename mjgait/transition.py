@@ -23,9 +23,8 @@ configuration mismatch. Without transition gaits the new gait's hybrid zero dyna
 ends on the new one.
 Verdict: no fall; in each segment the speed over its steps JUDGED (Σ length / Σ duration, section to
 section) within SPEED_TOLERANCE of v_i; the friction (simulation.max_friction_ratio) and slip
-(simulation.max_slip) limits at every step. Besides, for a verdict that judges the heel strike by
-its impulse, the largest friction per step in single support and the impulse ratio of each heel
-strike (metrics.per_step's friction_single_support, friction_strike_impulse).
+(simulation.max_slip) limits at every step (metrics.per_step's friction_peak: single support at
+every physics step, each heel strike by its impulse), each part also reported.
 """
 
 from __future__ import annotations
