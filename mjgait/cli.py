@@ -101,11 +101,11 @@ def _schedule(args) -> int:
         print(f"  {'ok' if seg['ok'] else '!!'} {seg['scheduled']:g} m/s: steps "
               f"{v['judged_steps'][0]}–{v['judged_steps'][1]} at {got}")
     print(f"  {'ok' if v['checks']['friction_of_mu'] else '!!'} friction peak "
-          f"{v['friction_peak_of_mu']} of mu (limit {v['friction_limit']:g}); "
-          f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {v['slip_max']} m "
+          f"{v['friction_peak_of_mu']:.3g} of mu (limit {v['friction_limit']:g}: single support "
+          f"{v['friction_single_support_of_mu']:.3g}, heel-strike impulse "
+          f"{v['friction_strike_impulse_of_mu']:.3g}); "
+          f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {v['slip_max']:.3g} m "
           f"(limit {v['slip_limit']:g})")
-    print(f"     friction in single support {v['friction_single_support_of_mu']} of mu, heel-strike "
-          f"impulse ratio {v['friction_strike_impulse_of_mu']} of mu (not judged)")
     print(f"  verdict: {'PASSED' if result.passed else 'FAILED'}; written to {result.folder}/")
     return 0 if result.passed else EXIT_FAILED
 
