@@ -83,6 +83,11 @@ def cmd_simulate(args) -> int:
     return _simulate(args.run, args, args.force)
 
 
+
+def _g(value) -> str:
+    """A figure to three digits, or n/a."""
+    return "n/a" if value is None else f"{value:.3g}"
+
 def _schedule(args) -> int:
     ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", *_DISTURBANCE)
                if getattr(args, k, None) is not None]
@@ -101,10 +106,10 @@ def _schedule(args) -> int:
         print(f"  {'ok' if seg['ok'] else '!!'} {seg['scheduled']:g} m/s: steps "
               f"{v['judged_steps'][0]}–{v['judged_steps'][1]} at {got}")
     print(f"  {'ok' if v['checks']['friction_of_mu'] else '!!'} friction peak "
-          f"{v['friction_peak_of_mu']:.3g} of mu (limit {v['friction_limit']:g}: single support "
-          f"{v['friction_single_support_of_mu']:.3g}, heel-strike impulse "
-          f"{v['friction_strike_impulse_of_mu']:.3g}); "
-          f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {v['slip_max']:.3g} m "
+          f"{_g(v['friction_peak_of_mu'])} of mu (limit {v['friction_limit']:g}: single support "
+          f"{_g(v['friction_single_support_of_mu'])}, heel-strike impulse "
+          f"{_g(v['friction_strike_impulse_of_mu'])}); "
+          f"{'ok' if v['checks']['slip_per_step'] else '!!'} slip max {_g(v['slip_max'])} m "
           f"(limit {v['slip_limit']:g})")
     print(f"  verdict: {'PASSED' if result.passed else 'FAILED'}; written to {result.folder}/")
     return 0 if result.passed else EXIT_FAILED
