@@ -21,7 +21,6 @@ from mjgait.errors import MjgaitError
 CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
 BOUNDARIES = ("fixed", "free", "transition")
-TRANSITION_ENDS = ("state", "speed")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
 CLOCKS = ("phase", "time")
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
@@ -111,8 +110,6 @@ class Problem:
     stance_load_min: float = 0.0  # N, the stance foot's normal force ≥ it at every node
     dq_initial: tuple[float, ...] | None = None  # rad/s, q̇(0) of a `transition` boundary
     dq_final: tuple[float, ...] | None = None  # rad/s, q̇(T) of a `transition` boundary
-    transition_end: str = "state"  # a transition ends at (q_final, dq_final), or "speed": at
-    #                                q_final and the hip speed after its heel strike that dq_final gives
 
     @property
     def T(self) -> float:
@@ -137,9 +134,6 @@ class Problem:
         if self.boundary not in BOUNDARIES:
             raise ConfigError(
                 f"{where}.boundary = {self.boundary!r}: must be one of {list(BOUNDARIES)}")
-        if self.transition_end not in TRANSITION_ENDS:
-            raise ConfigError(f"{where}.transition_end = {self.transition_end!r}: must be one "
-                              f"of {list(TRANSITION_ENDS)}")
         for key in ("q_initial", "q_final", "dq_initial", "dq_final"):
             value = getattr(self, key)
             rates = key.startswith("dq")

@@ -40,7 +40,7 @@ TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
              "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3}
-_SWING, _HIP = md.POINTS.index("swing_foot"), md.POINTS.index("hip")
+_SWING = md.POINTS.index("swing_foot")
 
 
 @dataclass(frozen=True)
@@ -109,27 +109,11 @@ def _start_joints(formulation: str) -> list[int]:
     return [0, 1, 2, 3, 4] if formulation == "paper" else [1, 2, 3, 4]
 
 
-def landing_speed(model: md.Model, q, dq_plus) -> np.ndarray:
-    """ẋ of the hip just after a heel strike at configuration q (old labelling), from the
-    relabelled post-impact rates: the next step's zero-dynamics speed, the phase rate θ̇⁺."""
-    J = md.point_jacobian(model.point_coef[_HIP], im.relabel(q))
-    return np.einsum("...j,...j->...", J[..., 0, :], dq_plus)
-
-
-def boundary_rates(model: md.Model, problem: Problem, formulation: str, dq, hit) -> np.ndarray:
-    """A transition's q̇(0) − dq_initial (its polynomial joints) [rad/s], then with
-    `transition_end` "state" q̇(T) − dq_final [rad/s], with "speed" its landing speed − B's [m/s]
-    (B's zero-dynamics speed at B's configuration; the actuated rates' mismatch is left to the
-    post-impact correction, control.py)."""
+def boundary_rates(problem: Problem, formulation: str, dq) -> np.ndarray:
+    """A transition's q̇(0) − dq_initial (its polynomial joints) and q̇(T) − dq_final [rad/s]."""
     start = _start_joints(formulation)
-    q_b, dq_b = np.array(problem.q_final), np.array(problem.dq_final)
-    if problem.transition_end == "state":
-        end = dq[..., -1, :] - dq_b
-    else:
-        target = landing_speed(model, q_b, im.heel_strike(model, q_b, dq_b).dq_relabelled)
-        end = (landing_speed(model, np.broadcast_to(q_b, dq.shape[:-2] + (5,)),
-                             hit.dq_relabelled) - target)[..., None]
-    return np.concatenate([dq[..., 0, start] - np.array(problem.dq_initial)[start], end], axis=-1)
+    return np.concatenate([dq[..., 0, start] - np.array(problem.dq_initial)[start],
+                           dq[..., -1, :] - np.array(problem.dq_final)], axis=-1)
 
 
 def has_touchdown_bound(problem: Problem) -> bool:
@@ -190,7 +174,7 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
     if problem.stance_load_min > 0:
         inequalities["stance_load"] = F[..., 1] - problem.stance_load_min
     if problem.boundary == "transition":
-        equalities = {"boundary_rates": boundary_rates(model, problem, formulation, dq, hit)}
+        equalities = {"boundary_rates": boundary_rates(problem, formulation, dq)}
     else:
         equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
     if formulation == "paper":
@@ -241,11 +225,7 @@ def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation,
         "stance_load": lambda: DF[:, 1],
         "touchdown_velocity": lambda: _linear(lambda a: touchdown_velocity(problem, a), Dvel),
         "impact_invariance": lambda: Ddq[0] - im.R @ Dz[:5],
-        "boundary_rates": lambda: np.concatenate([
-            Ddq[0, _start_joints(formulation)],
-            Ddq[-1] if problem.transition_end == "state" else
-            md.point_jacobian(model.point_coef[_HIP], im.relabel(np.array(problem.q_final)))[0:1]
-            @ im.R @ Dz[:5]]),
+        "boundary_rates": lambda: np.concatenate([Ddq[0, _start_joints(formulation)], Ddq[-1]]),
         "trunk": lambda: _two_sided_jacobian(md.theta(q)[:, 2:3], problem.trunk_lean_max,
                                              np.einsum("k,nkd->nd", md.A[2], Dq)[:, None]),
         "zero_dynamics": lambda: _two_sided_jacobian(ev.residual[:, None], problem.zero_dynamics_tol,
@@ -282,19 +262,17 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
-           "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s, m/s", 1e-3)}
+           "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
                   "lift_off_velocity", "touchdown_vy"}
 
 
 def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tuple]:
     """The report's rate condition at the ends: impact invariance, or a transition's given
-    q̇(0) (all five joints) and q̇(T) or landing speed (`boundary_rates`)."""
+    rates (all five joints at both ends)."""
     if problem.boundary != "transition":
         return {"impact_invariance": (np.abs(ev.equalities["impact_invariance"]).max(), 0.0)}
-    end = (dq[-1] - problem.dq_final if problem.transition_end == "state"
-           else ev.equalities["boundary_rates"][-1:])
-    rates = np.concatenate([dq[0] - problem.dq_initial, end])
+    rates = np.concatenate([dq[0] - problem.dq_initial, dq[-1] - problem.dq_final])
     return {"boundary_rates": (np.abs(rates).max(), 0.0)}
 
 

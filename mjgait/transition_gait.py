@@ -4,22 +4,14 @@ The problem is the library's (same robot, `exact` zero dynamics, every inequalit
 with boundary `transition` (trajectory.py, constraints.py):
   q(0), q̇(0) = x_A⁺ = R Δ(q_A(T), q̇_A(T)), A's post-impact fixed point (q̇1(0) set, q̇_a(0)
                equalities),
-  q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities;
-               or, End below, the landing speed in place of the rates),
+  q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
 so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
 transitions ends on B's orbit. Its polynomials are EXTRA_DEGREE higher than the library's (the
 rates fixed at both ends take two knots a joint: the same freedom of shape is left), and its grid
 GRID_REFINE times finer (on the library's grid, 1.4 → 1.3 m/s met every limit at the nodes and
 exceeded τmax between them; 0.6 → 0.8 m/s on `rabbit-library` is feasible only on the finer one).
-End (problem.transition_end): B's whole pre-impact state ("state"), else only B's configuration
-and the hip speed its heel strike leaves, the next step's zero-dynamics speed ("speed"; the
-actuated rates' mismatch is the post-impact correction's). "state" lands on B's orbit in the
-model; at 1.2–1.4 m/s only "speed" is feasible (measured: out of 1.4 and into 1.3–1.4 m/s
-τmax, the rate limit or the friction cone bind), and its first step on B's gait walks ~4 % off
-B's speed (0.6 → 0.8 m/s with "speed" forced: 0.831 m/s) before B's zero dynamics pulls it
-in.
-Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible, "state" first.
-T is not free in the polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
+Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible. T is not free in the
+polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
 infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
 Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end state: A's own knots
 solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
@@ -43,7 +35,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import itertools
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,11 +72,9 @@ def folder_name(u: float, w: float) -> str:
     return f"{library.folder_name(u)}-{library.folder_name(w)}"
 
 
-def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
-            landing: str = "state") -> cfg.Config:
+def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float) -> cfg.Config:
     """`config` with the transition boundary from post-impact state `start` to pre-impact state
-    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher; `landing` the
-    problem's transition_end ("state", or "speed": end's configuration and landing speed)."""
+    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher."""
     stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
                    for s in config.optimiser.stages)
     opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
@@ -93,8 +82,7 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
-        q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])),
-        transition_end=landing)
+        q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
     return dataclasses.replace(config, problem=p, optimiser=opt)
 
 
@@ -110,8 +98,7 @@ def _knots(run: Path, config: cfg.Config) -> np.ndarray:
     return x[raised.knots]
 
 
-def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model,
-              landing: str):
+def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
     """Level 2 through HOMOTOPY end states from A's to B's (module docstring) → (config, result);
     it stops at the first step that is not met on the grid."""
     from mjgait import optimise as op
@@ -123,7 +110,7 @@ def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: f
     for lam in np.linspace(0.0, 1.0, HOMOTOPY + 1)[1:]:
         end = (1 - lam) * end_a + lam * end_b
         end[:5] = bd.place(model, end[:5], L)
-        config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T, landing)
+        config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
         with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
             result = op.refine(config, x, origin=f"homotopy step {lam:.2f} from A's knots")
         x = result.x
@@ -164,9 +151,9 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
     knots = _knots(library_folder / rows[u]["folder"], config_a)
     L = config_a.problem.step_length
-    for landing, T in itertools.product(cfg.TRANSITION_ENDS, (2 * L / (u + w), L / u, L / w)):
+    for T in (2 * L / (u + w), L / u, L / w):
         try:
-            config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model, landing)
+            config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
             gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
         except (ArithmeticError, RuntimeError, ValueError) as err:
             config, gait, ok, why = None, None, False, f"the solve broke down: {err}"
@@ -177,7 +164,6 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     if gait is None:
         return Transition(u, w, out, config_a, None, float("nan"), False, why)
     record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
-                            "end": config.problem.transition_end,
                             "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
     folder = runio.new_run(out, force=True)
     gait.save(folder)

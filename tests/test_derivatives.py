@@ -95,11 +95,9 @@ def test_fast_rollout_matches_the_plain_one(rabbit, boundary):
 
 
 @pytest.mark.parametrize("formulation", ["exact", "paper"])
-@pytest.mark.parametrize("boundary", ["fixed", "free", "transition", "transition-speed"])
+@pytest.mark.parametrize("boundary", ["fixed", "free", "transition"])
 def test_every_jacobian_matches_central_differences(rabbit, formulation, boundary):
     rates = {"dq_initial": (0.5, -1.0, 0.3, 0.2, -0.4), "dq_final": (1.0, 0.5, -0.3, 2.0, 0.1)}
-    if boundary == "transition-speed":  # ending on B's landing speed, not its rates
-        boundary, rates = "transition", {**rates, "transition_end": "speed"}
     problem = dataclasses.replace(rabbit.problem, boundary=boundary, touchdown_vx_max=0.5,
                                   touchdown_vy_min=-0.3, trunk_lean_max=0.5, stance_load_min=50.0,
                                   **(rates if boundary == "transition" else {}))

@@ -15,7 +15,6 @@ from mjgait import gait as gt
 from mjgait import impact as im
 from mjgait import model as md
 from mjgait import solution
-from mjgait import trajectory as tj
 
 U, W = 0.6, 0.8  # m/s: the library's ends; the direct transition between them is feasible
 
@@ -47,31 +46,19 @@ def test_the_transition_starts_on_a_and_ends_on_b(small_library):
     assert np.abs(t.gait.q[0] - x_a[:5]).max() < 1e-9  # set, not optimised
     assert np.abs(t.gait.dq[0] - x_a[5:]).max() < 1e-3
     assert np.abs(t.gait.q[-1] - b.q[-1]).max() < 1e-3
-    assert t.config.problem.transition_end == "state"  # feasible with B's whole state here
     assert np.abs(t.gait.dq[-1] - b.dq[-1]).max() < 1e-3
     L = config.problem.step_length  # T from the first feasible candidate
     assert any(abs(t.gait.T - L / v) < 1e-9 for v in (0.5 * (U + W), U, W))
 
 
-def _hip_speed(model, q, dq, eps=1e-6) -> float:
-    """ẋ of the hip by central differences of its position along q̇ (independent of
-    constraints.landing_speed)."""
-    hip = md.POINTS.index("hip")
-    return float((md.points(model, q + eps * dq)[hip, 0]
-                  - md.points(model, q - eps * dq)[hip, 0]) / (2 * eps))
-
-
-def test_its_heel_strike_lands_on_b_s_configuration_and_speed(small_library):
-    """After its heel strike the walker is at B's post-impact configuration with B's hip speed
-    (the zero dynamics' speed); the actuated rates are left to the post-impact correction."""
+def test_its_heel_strike_lands_on_b_s_fixed_point(small_library):
     out, rows, chain, _ = small_library
     config, a, b = _ends(out, rows)
     model = md.build(config.robot)
     after = im.next_state(model, chain[0].gait.q[-1], chain[0].gait.dq[-1])[0]
     b_start = im.next_state(model, b.q[-1], b.dq[-1])[0]
-    assert np.abs(after[:5] - b_start[:5]).max() < 1e-3  # rad
-    assert abs(_hip_speed(model, after[:5], after[5:])
-               - _hip_speed(model, b_start[:5], b_start[5:])) < 2e-3  # m/s
+    assert np.abs(after - b_start).max() < 5e-3  # rad, rad/s
+    assert np.abs(after - np.concatenate([b.q[0], b.dq[0]])).max() < 5e-3
 
 
 def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library):
@@ -186,21 +173,3 @@ def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypat
     steps, why = transition_gait.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
                                        progress=False)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
-
-
-def test_a_transition_ending_on_b_s_speed_lands_at_it(small_library):
-    """transition_end "speed" (the fast end's only feasible kind): B's configuration and hip
-    speed after the heel strike, by central differences of the hip's position."""
-    out, rows, _, _ = small_library
-    config, a, b = _ends(out, rows)
-    model = md.build(config.robot)
-    x_a = im.next_state(model, a.q[-1], a.dq[-1])[0]
-    knots = transition_gait._knots(out / rows[U]["folder"], config)
-    solved, result = transition_gait._homotopy(config, a, b, x_a, knots, a.T, model, "speed")
-    assert solved.problem.transition_end == "speed" and result.max_violation < 1.0
-    g = gt.from_solution(model, tj.of_config(solved), solved.problem, result.x)
-    after = im.next_state(model, g.q[-1], g.dq[-1])[0]
-    b_start = im.next_state(model, b.q[-1], b.dq[-1])[0]
-    assert np.abs(after[:5] - b_start[:5]).max() < 1e-3
-    assert abs(_hip_speed(model, after[:5], after[5:])
-               - _hip_speed(model, b_start[:5], b_start[5:])) < 2e-3
