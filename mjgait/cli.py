@@ -14,7 +14,7 @@ from pathlib import Path
 
 from mjgait import api
 from mjgait import config as cfg
-from mjgait import runio
+from mjgait import runio, transition
 from mjgait.errors import MjgaitError
 
 EXIT_BAD_INPUT, EXIT_FAILED = 2, 1
@@ -83,10 +83,10 @@ def cmd_simulate(args) -> int:
     return _simulate(args.run, args, args.force)
 
 
-
 def _g(value) -> str:
     """A figure to three digits, or n/a."""
     return "n/a" if value is None else f"{value:.3g}"
+
 
 def _schedule(args) -> int:
     ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", *_DISTURBANCE)
@@ -230,9 +230,9 @@ def _parser() -> argparse.ArgumentParser:
     disturbance_args(s)
     s.add_argument("--schedule", help="a gait library's speeds to walk in turn, e.g. 0.6,1.0,1.4")
     s.add_argument("--steps-each", type=_positive, default=8, help="steps a speed (default 8)")
-    s.add_argument("--transition", choices=("gaits", "ramp", "direct", "feedback"),
-                   default="gaits", help="how the gait changes between speeds (default gaits: "
-                   "optimised transition gaits; transition.py)")
+    s.add_argument("--transition", choices=transition.MODES, default="gaits",
+                   help="how the gait changes between speeds (default gaits: optimised "
+                   "transition gaits; transition.py)")
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")

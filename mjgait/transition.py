@@ -178,7 +178,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
         raise cfg.ConfigError(f"mode {mode!r}: must be one of {list(MODES)}")
     folder = Path(folder)
     out = folder / FOLDER
-    _, _, speeds, rows = _gaits(folder, set(schedule))
+    config, gaits, speeds, rows = _gaits(folder, set(schedule))
     if out.exists() and not force:
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
     plt = libplot.pyplot()
@@ -194,7 +194,8 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     steps_plan = plan(schedule, steps_each, speeds, mode, chains)
     needed = set(schedule) | (set(speeds) if mode == "feedback" else
                               {u for _, u in steps_plan if _is_speed(u)})
-    config, gaits, _, _ = _gaits(folder, needed)
+    _, more, _, _ = _gaits(folder, needed - set(gaits))
+    gaits.update(more)
     gaits.update({key: t.gait for key, t in solved.items()})
     chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length,
                       chains)
