@@ -124,7 +124,13 @@ def dynamics(ctl: control.Controller, q, dq):
     diff = th[:, :, None] - th[:, None, :]
     M = AT @ (ctl.B * np.cos(diff) + ctl.inertia) @ A
     inner = np.einsum("nij,nj->ni", ctl.B * np.sin(diff), dth * dth) - ctl.gw * np.sin(th)
-    return M, inner @ A
+    h = inner @ A
+    roll = (ctl.rw * np.cos(th)) @ A  # r c_w
+    M[:, 0] += roll
+    M[:, :, 0] += roll
+    M[:, 0, 0] += ctl.mr2
+    h[:, 0] -= (ctl.rw * np.sin(th) * dth * dth).sum(axis=1)
+    return M, h
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,8 @@ NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes
 MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the MJCF rounds to 1e-9)
 _LINK_LIMITS = {"mass": (1e3, "kg"), "inertia": (1e3, "kg·m²"), "length": (10.0, "m")}
 _GRAVITY = (0.1, 100.0)  # m/s²
+_FOOT_RADIUS = 0.02  # m: the foot sphere stays below the shin's capsule (mjcf._SHIN_GAP)
+_MOVED = {"simulation.foot_radius": "robot.foot_radius"}  # old key → its home now
 
 
 class ConfigError(MjgaitError, ValueError):
@@ -63,16 +65,21 @@ class Link:
 
 @dataclass(frozen=True)
 class Robot:
-    """The planar 5-link biped: two identical legs (tibia, femur) and a trunk."""
+    """The planar 5-link biped: two identical legs (tibia, femur) and a trunk, on rolling feet
+    (model.py: a sphere of `foot_radius` centred on each ankle, in the MJCF as in the dynamics)."""
 
     tibia: Link
     femur: Link
     trunk: Link
     gravity: float  # m/s²
+    foot_radius: float  # m
 
     def check(self, where: str) -> None:
         for name in ("tibia", "femur", "trunk"):
             getattr(self, name).check(f"{where}.{name}")
+        if not 0 < self.foot_radius <= _FOOT_RADIUS:
+            raise ConfigError(f"{where}.foot_radius = {self.foot_radius!r}: must be in (0, "
+                              f"{_FOOT_RADIUS:g}] m (MuJoCo's foot sphere; the dynamics rolls on it)")
         if not _GRAVITY[0] <= self.gravity <= _GRAVITY[1]:
             raise ConfigError(f"{where}.gravity = {self.gravity!r}: must be in "
                               f"[{_GRAVITY[0]:g}, {_GRAVITY[1]:g}] m/s²")
@@ -239,7 +246,6 @@ class Simulation:
     kd: float  # 1/s
     correction_until: float  # fraction of the step by which the post-impact correction is gone
     perturb: float  # relative change of the initial joint rates for --perturb
-    foot_radius: float  # m
     impratio: float
     solref: tuple[float, ...]  # (timeconst s, dampratio) of the foot contact
     solimp: tuple[float, ...]  # (dmin, dmax, width m) of the foot contact
@@ -259,7 +265,7 @@ class Simulation:
     #                               design's − 1| within it (issue 8), besides not falling
 
     def check(self, where: str) -> None:
-        for key in ("timestep", "kp", "kd", "foot_radius", "impratio", "log_every",
+        for key in ("timestep", "kp", "kd", "impratio", "log_every",
                     "impact_duration", "max_step_error", "max_duration_error",
                     "max_length_error", "max_orbit_error_q", "max_orbit_error_dq",
                     "max_friction_ratio", "max_slip", "min_hip_height", "survival_error"):
@@ -322,6 +328,9 @@ def _build(cls, data, where: str):
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(map(str, set(data) - set(fields)))
+    moved = [k for k in unknown if f"{where}.{k}" in _MOVED]
+    if moved:
+        raise ConfigError(f"{where}.{moved[0]}: moved to {_MOVED[f'{where}.{moved[0]}']}")
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
     values = {}

@@ -77,6 +77,8 @@ class Controller:
     B: np.ndarray  # (5, 5) model.B
     gw: np.ndarray  # (5,) g·w
     inertia: np.ndarray  # (5, 5) diag(I)
+    rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
+    mr2: float  # m r²
     hip_coef: tuple[float, float]  # the hip = c1 e1 + c2 e2
 
 
@@ -153,7 +155,8 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
     return Controller(gains=gains, clock=clock, ref=ref, T=gait.T,
                       s_until=float(np.interp(gains.correction_until * gait.T, ref.t, ref.s)),
                       A=md.A.copy(), AT=md.A.T.copy(), B=model.B, gw=model.gravity * model.w,
-                      inertia=np.diag(model.inertia),
+                      inertia=np.diag(model.inertia), rw=model.foot_radius * model.w,
+                      mr2=model.total_mass * model.foot_radius**2,
                       hip_coef=(float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])))
 
 
@@ -223,6 +226,11 @@ def dynamics(ctl: Controller, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
     diff = np.subtract.outer(th, th)
     M = AT @ (ctl.B * np.cos(diff) + ctl.inertia) @ A
     h = AT @ ((ctl.B * np.sin(diff)) @ (dth * dth) - ctl.gw * np.sin(th))
+    roll = (ctl.rw * np.cos(th)) @ A  # r c_w
+    M[0] += roll
+    M[:, 0] += roll
+    M[0, 0] += ctl.mr2
+    h[0] -= ctl.rw @ (np.sin(th) * dth * dth)
     return M, h
 
 

@@ -7,6 +7,7 @@ stance foot, its single support, and heel strike k (whose impact ends at impact_
 forces and sliding of that impact are step k's). Measured per step:
   duration, length   section to section, and stance foot to stance foot (the sphere foot's
                      rolling included); their errors relative to the gait's T and step length
+                     (`gait_step_length`: its rolling included too)
   impact_error       ‖x_k − x*‖, x* = (q(T), q̇(T)) of the gait: the same section
   step_error         ‖x_k − x_{k−1}‖ (rad and rad/s together, a 10-vector)
   orbit_error_*      q − q_gait and q̇ − q̇_gait at the same phase θ (the gait's own rates, so a
@@ -80,7 +81,10 @@ def section_point(gait: Gait) -> np.ndarray:
 
 
 def gait_step_length(model: md.Model, gait: Gait) -> float:
-    return float(md.swing_foot(model, gait.q[-1], gait.dq[-1])[0][0])
+    """Contact point to contact point [m]: the swing ankle's x at T plus the stance ankle's roll
+    r (q1(T) − q1(0)) (model.py)."""
+    roll = model.foot_radius * (gait.q[-1, 0] - gait.q[0, 0])
+    return float(md.swing_foot(model, gait.q[-1], gait.dq[-1])[0][0] + roll)
 
 
 def _windows(res, start_t: float) -> list[tuple[int, int, int]]:
@@ -131,7 +135,7 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
     length_gait = gait_step_length(model, gait)
     mu = config.problem.mu
     weight = model.total_mass * model.gravity
-    u = _rolling_free(res, model, config.simulation.foot_radius)
+    u = _rolling_free(res, model, model.foot_radius)
     sections = np.vstack([outcome.start_state[None], res.impact_state])
     touchdowns = np.concatenate([[0.0], res.touchdown_t])
     out = []

@@ -10,8 +10,9 @@ its link at zero joint angle, +z pointing up the link, so θ_femur = θ3 + hip a
 and the motor torques follow by virtual work (`torques_to_ctrl`). World z is the model's y; the
 floor is lowered by the foot radius, so a foot point at z = 0 touches it.
 
-`pinned_xml` is the same chain hinged to the world at the stance foot: the tests' oracle for M and
-C q̇ + G, whose qpos is a constant signed copy of q (no root velocities to map).
+`pinned_xml` is the same chain hinged to the world at the stance ankle, on a slide along x: the
+tests' oracle for M and C q̇ + G, whose qpos = S q (`pinned_map`) is constant in q: the slide
+x = r q1 (the rolling foot, model.py) and the hinges a signed copy of q.
 
 Regenerate the committed model with `python -m mjgait.mjcf` (writes mjcf/rabbit.xml).
 """
@@ -66,11 +67,13 @@ def to_paper(qpos: np.ndarray, qvel: np.ndarray, stance: str) -> tuple[np.ndarra
 
 def from_paper(model: md.Model, q: np.ndarray, dq: np.ndarray, stance: str,
                foot_xy) -> tuple[np.ndarray, np.ndarray]:
-    """The paper's (q, q̇) (..., 5) → walker (qpos, qvel) (..., 7), the stance foot at rest at
-    foot_xy = (x, z): hip = foot + p_hip(q), hip velocity = J_hip(q) q̇."""
+    """The paper's (q, q̇) (..., 5) → walker (qpos, qvel) (..., 7), the stance ankle at
+    foot_xy = (x, z), rolling (its contact point at rest): hip = foot + p_hip(q), hip velocity
+    = J_hip(q) q̇ + (r q̇1, 0)."""
     X = _FROM_Q[stance]
     hip = np.asarray(foot_xy) + md.points(model, q)[..., _HIP, :]
-    hip_vel = np.einsum("...cj,...j->...c", md.point_jacobian(model.point_coef[_HIP], q), dq)
+    hip_vel = (np.einsum("...cj,...j->...c", md.point_jacobian(model.point_coef[_HIP], q), dq)
+               + md.ankle_velocity(model, dq))
     return (np.concatenate([hip, q @ X.T], axis=-1),
             np.concatenate([hip_vel, dq @ X.T], axis=-1))
 
@@ -149,7 +152,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
                sensors: bool = False) -> str:
     """The floating planar walker: motors ±tau_max [N·m], floor friction mu, from config `name`;
     a floor step (x_edge, height) [m] if given; the sensors of `_sensors` if asked."""
-    trunk, r_foot, cap = robot.trunk, sim.foot_radius, _f(_LINK_RADIUS)
+    trunk, r_foot, cap = robot.trunk, robot.foot_radius, _f(_LINK_RADIUS)
     solref, solimp = _vec(*sim.solref), _vec(*sim.solimp)
     legs = _leg("a", robot) + _leg("b", robot)
     motors = "\n".join(f'    <motor name="{j}" joint="{j}" gear="1" ctrllimited="true" '
@@ -203,15 +206,25 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
 """
 
 
+def pinned_map(robot: Robot) -> np.ndarray:
+    """S (6, 5): qpos of `pinned_xml` = S q, (x, θ1, θ2 − θ1, …, θ5 − θ4) = (r q1, q1, −q2, −q3,
+    −q4, q5); its qvel and qacc are S q̇ and S q̈, and generalised forces map back by Sᵀ."""
+    S = np.zeros((6, 5))
+    S[0, 0] = robot.foot_radius
+    S[1:] = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])
+    return S
+
+
 def pinned_xml(robot: Robot) -> str:
-    """The chain of the model's single-support phase, its stance foot hinged to the world: the
-    dynamics oracle of the tests. qpos = (θ1, θ2 − θ1, …, θ5 − θ4) = (q1, −q2, −q3, −q4, q5)."""
+    """The chain of the model's single-support phase, its stance ankle hinged on a slide along x
+    (`pinned_map`): the dynamics oracle of the tests."""
     tibia, femur, trunk = robot.tibia, robot.femur, robot.trunk
     return f"""<mujoco model="pinned">
   <option gravity="0 0 {_f(-robot.gravity)}"/>
   <default><joint type="hinge" axis="0 1 0"/></default>
   <worldbody>
     <body name="stance_tibia">
+      <joint name="ankle_x" type="slide" axis="1 0 0"/>
       <joint name="ankle"/>
       {_inertial(tibia, tibia.length - tibia.com)}
       <body name="stance_femur" pos="0 0 {_f(tibia.length)}">

@@ -1,4 +1,4 @@
-"""Single-support dynamics of the planar 5-link biped with a passive point-foot ankle (Lagrange).
+"""Single-support dynamics of the planar 5-link biped with a passive ankle on a rolling foot (Lagrange).
 
 Naming (used everywhere in mjgait):
   links 1…5   stance tibia, stance femur, trunk, swing femur, swing tibia
@@ -15,8 +15,19 @@ Naming (used everywhere in mjgait):
 With every point a constant combination p = Σ_j a_j e_j, the absolute-angle Lagrangian gives
   M_θ[i,j] = B_ij cos(θ_i − θ_j) + δ_ij I_i,  C_θ[i,j] = B_ij sin(θ_i − θ_j) θ̇_j,
   G_θ[j] = −g w_j sin θ_j,  B_ij = Σ_k m_k a_ki a_kj,  w_j = Σ_k m_k a_kj,
-and, θ = A q being linear, M = Aᵀ M_θ A, C = Aᵀ C_θ A, G = Aᵀ G_θ. All functions take a batch of
-states (..., 5) and are plain numpy; nothing of any particular robot is hard-coded.
+and, θ = A q being linear, M = Aᵀ M_θ A, C = Aᵀ C_θ A, G = Aᵀ G_θ: the chain with its stance
+ankle fixed (subscript c below; `extended_mass_matrix` adds the ankle's position (x, y)).
+
+The foot (robot.foot_radius r; r = 0 is the paper's point foot) is a disc centred on the ankle, as
+the MJCF's foot sphere, and rolls without slipping: the stance ankle stays at height r and moves
+x = r θ1 (its contact point at rest). That is the extended model under the constant map
+q_e = P q, P = [I; r e1ᵀ; 0], so M = Pᵀ M_e P and C q̇ + G = Pᵀ(C_e q̇_e + G_e) (Ṗ = 0):
+  M = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ,   c_w = ∂x_w/∂q = Aᵀ (w ∘ cos θ),
+  C = C_c − r e1 (w ∘ sin θ ∘ θ̇)ᵀ A,   G = G_c,
+  f = M q̈ + C q̇ + G = f_c + r (q̈1 c_w + e1 F_x),   F_x = m ẍ_com, the ground reaction's x,
+with x_w = Σ_j w_j sin θ_j (m times the centre of mass ahead of the ankle). Points are given
+relative to the stance ankle. All functions take a batch of states (..., 5) and are plain numpy;
+nothing of any particular robot is hard-coded.
 """
 
 from __future__ import annotations
@@ -53,6 +64,7 @@ class Model:
     w: np.ndarray  # (5,)
     K_M: np.ndarray  # (25, 25): vec(Aᵀ X A) = K_M vec(X) for X = B ∘ (anything)
     M_const: np.ndarray  # (25,): vec(Aᵀ diag(I) A)
+    foot_radius: float  # r [m]: the stance foot rolls, x_ankle = r θ1 (header)
 
     @property
     def total_mass(self) -> float:
@@ -88,7 +100,8 @@ def build(robot: Robot) -> Model:
     K = np.kron(A.T, A.T)  # vec(Aᵀ X A) = (Aᵀ ⊗ Aᵀ) vec(X), row-major vec
     return Model(m=m, inertia=inertia, length=length, gravity=robot.gravity,
                  com_coef=com_coef, point_coef=point_coef, B=B, w=w,
-                 K_M=K * B.reshape(1, 25), M_const=K @ np.diag(inertia).reshape(25))
+                 K_M=K * B.reshape(1, 25), M_const=K @ np.diag(inertia).reshape(25),
+                 foot_radius=robot.foot_radius)
 
 
 def theta(q: np.ndarray) -> np.ndarray:
@@ -101,12 +114,27 @@ def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a[..., :, None] * b[..., None, :]).reshape(*a.shape[:-1], 25)
 
 
-def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
-    """M(q), (..., 5, 5), symmetric positive definite; cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
+def _chain_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
+    """M_c(q), the chain's with its ankle fixed, (..., 5, 5); cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
     th = theta(q)
     s, c = np.sin(th), np.cos(th)
     vec = (_outer(c, c) + _outer(s, s)) @ model.K_M.T + model.M_const
     return vec.reshape(*q.shape[:-1], 5, 5)
+
+
+def _rolling_coupling(model: Model, th: np.ndarray) -> np.ndarray:
+    """c_w = ∂x_w/∂q = Aᵀ (w ∘ cos θ), (..., 5)."""
+    return (model.w * np.cos(th)) @ A
+
+
+def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
+    """M(q) = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ, (..., 5, 5), symmetric positive definite."""
+    M, r = _chain_mass_matrix(model, q), model.foot_radius
+    roll = r * _rolling_coupling(model, theta(q))
+    M[..., 0, :] += roll
+    M[..., :, 0] += roll
+    M[..., 0, 0] += model.total_mass * r * r
+    return M
 
 
 def coriolis(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -114,7 +142,9 @@ def coriolis(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     th, dth = theta(q), theta(dq)
     s, c = np.sin(th), np.cos(th)
     vec = (_outer(s, c * dth) - _outer(c, s * dth)) @ model.K_M.T
-    return vec.reshape(*q.shape[:-1], 5, 5)
+    C = vec.reshape(*q.shape[:-1], 5, 5)
+    C[..., 0, :] -= model.foot_radius * ((model.w * s * dth) @ A)
+    return C
 
 
 def gravity(model: Model, q: np.ndarray) -> np.ndarray:
@@ -128,7 +158,9 @@ def bias(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     s, c = np.sin(th), np.cos(th)
     v2 = dth**2  # Σ_j B_ij sin(θi − θj) θ̇j² = sᵢ Σ_j B_ij cⱼθ̇ⱼ² − cᵢ Σ_j B_ij sⱼθ̇ⱼ²
     c_theta = s * ((c * v2) @ model.B) - c * ((s * v2) @ model.B)
-    return (c_theta - model.gravity * model.w * s) @ A
+    b = (c_theta - model.gravity * model.w * s) @ A
+    b[..., 0] -= model.foot_radius * (model.w * s * v2).sum(axis=-1)
+    return b
 
 
 def inverse_dynamics(model: Model, q, dq, ddq) -> np.ndarray:
@@ -143,7 +175,7 @@ def forward_dynamics(model: Model, q, dq, tau) -> np.ndarray:
 
 
 def energy(model: Model, q, dq) -> np.ndarray:
-    """Kinetic plus potential energy [J], (...)."""
+    """Kinetic plus potential energy [J], (...), the potential's zero at the stance ankle's height."""
     kinetic = 0.5 * np.einsum("...i,...ij,...j->...", dq, mass_matrix(model, q), dq)
     return kinetic + model.gravity * np.cos(theta(q)) @ model.w
 
@@ -153,7 +185,7 @@ def _unit(th):
 
 
 def points(model: Model, q: np.ndarray) -> np.ndarray:
-    """Positions of POINTS relative to the stance foot, (..., 6, 2)."""
+    """Positions of POINTS relative to the stance ankle, (..., 6, 2)."""
     return np.einsum("pj,...jc->...pc", model.point_coef, _unit(theta(q)))
 
 
@@ -170,25 +202,30 @@ def point_jacobian(coef: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def swing_foot(model: Model, q, dq) -> tuple[np.ndarray, np.ndarray]:
-    """Swing-foot position and velocity relative to the stance foot, (..., 2) each."""
+    """Swing-ankle position and velocity relative to the stance ankle, (..., 2) each."""
     coef = model.point_coef[POINTS.index("swing_foot")]
     pos = np.einsum("j,...jc->...c", coef, _unit(theta(q)))
     vel = np.einsum("...cj,...j->...c", point_jacobian(coef, q), dq)
     return pos, vel
 
 
+def ankle_velocity(model: Model, dq: np.ndarray) -> np.ndarray:
+    """The rolling stance ankle's velocity (r q̇1, 0) [m/s], (..., 2)."""
+    return np.stack([model.foot_radius * dq[..., 0], np.zeros_like(dq[..., 0])], axis=-1)
+
+
 def ground_reaction(model: Model, q, dq, ddq) -> np.ndarray:
-    """Stance-foot reaction (Fx, Fy) [N] = m p̈_com + (0, m g), (..., 2)."""
+    """Stance-foot reaction (Fx, Fy) [N] = m p̈_com + (0, m g), the ankle's r q̈1 in ẍ, (..., 2)."""
     th, dth, ddth = theta(q), theta(dq), theta(ddq)
     s, c = np.sin(th), np.cos(th)
-    fx = (ddth * c - dth**2 * s) @ model.w
+    fx = (ddth * c - dth**2 * s) @ model.w + model.total_mass * model.foot_radius * ddq[..., 0]
     fy = (-ddth * s - dth**2 * c) @ model.w + model.total_mass * model.gravity
     return np.stack([fx, fy], axis=-1)
 
 
 def extended_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
-    """M_e for (q, x_foot, y_foot): the chain with its stance foot free, (..., 7, 7)."""
-    M = mass_matrix(model, q)
+    """M_e for (q, x, y), (x, y) the stance ankle: the chain with its stance foot free, (..., 7, 7)."""
+    M = _chain_mass_matrix(model, q)
     coupling = point_jacobian(model.w, q)  # Σ_k m_k ∂p_Gk/∂q, (..., 2, 5)
     top = np.concatenate([M, np.swapaxes(coupling, -1, -2)], axis=-1)
     mI = np.broadcast_to(model.total_mass * np.eye(2), (*q.shape[:-1], 2, 2))
@@ -217,19 +254,24 @@ def _to_q(X_theta: np.ndarray) -> np.ndarray:
 
 
 def inverse_dynamics_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ...]:
-    """∂f/∂q, ∂f/∂q̇, ∂f/∂q̈ of f = M q̈ + C q̇ + G (`inverse_dynamics`), (..., 5, 5) each."""
+    """∂f/∂q, ∂f/∂q̇, ∂f/∂q̈ of f = M q̈ + C q̇ + G (`inverse_dynamics`), (..., 5, 5) each: the
+    chain's above plus the rolling foot's r (q̈1 ∂c_w/∂q + e1 ∂F_x), ∂c_w/∂q = Aᵀ diag(−w ∘ sin θ) A."""
     th, dth, ddth = theta(q), theta(dq), theta(ddq)
     Cm, Sm = _cos_sin_products(model, th)
     v2 = dth**2
     diag = (-Sm @ ddth[..., None] + Cm @ v2[..., None])[..., 0] - model.gravity * model.w * np.cos(th)
     d_theta = _diag(diag) + Sm * ddth[..., None, :] - Cm * v2[..., None, :]
-    d_rate = 2 * Sm * dth[..., None, :]
-    M_theta = Cm + np.diag(model.inertia)
-    return _to_q(d_theta), _to_q(d_rate), _to_q(M_theta)
+    d_q, d_rate = _to_q(d_theta), _to_q(2 * Sm * dth[..., None, :])
+    r = model.foot_radius
+    dF_q, dF_rate, _ = ground_reaction_jacobians(model, q, dq, ddq)
+    d_q += r * ddq[..., 0, None, None] * _to_q(_diag(-model.w * np.sin(th)))
+    d_q[..., 0, :] += r * dF_q[..., 0, :]
+    d_rate[..., 0, :] += r * dF_rate[..., 0, :]
+    return d_q, d_rate, mass_matrix(model, q)
 
 
-def mass_product_jacobian(model: Model, q, a) -> np.ndarray:
-    """∂(M(q) a)/∂q for a fixed vector a, (..., 5, 5)."""
+def chain_mass_product_jacobian(model: Model, q, a) -> np.ndarray:
+    """∂(M_c(q) a)/∂q for a fixed vector a, M_c the chain's (the q block of M_e), (..., 5, 5)."""
     ath = theta(a)
     _, Sm = _cos_sin_products(model, theta(q))
     return _to_q(_diag(-(Sm @ ath[..., None])[..., 0]) + Sm * ath[..., None, :])
@@ -259,5 +301,6 @@ def ground_reaction_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ...
     s, c, w = np.sin(th), np.cos(th), model.w
     d_theta = np.stack([w * (-ddth * s - dth**2 * c), w * (-ddth * c + dth**2 * s)], axis=-2)
     d_rate = np.stack([-2 * w * dth * s, -2 * w * dth * c], axis=-2)
-    d_acc = np.stack([w * c, -w * s], axis=-2)
-    return d_theta @ A, d_rate @ A, d_acc @ A
+    d_acc = np.stack([w * c, -w * s], axis=-2) @ A
+    d_acc[..., 0, 0] += model.total_mass * model.foot_radius
+    return d_theta @ A, d_rate @ A, d_acc

@@ -22,6 +22,7 @@ is affine in the polynomial parameters, and `motion_jacobian` carries the exact 
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -147,22 +148,51 @@ def zero_dynamics_ddq1(model: md.Model, q, dq, ddq_rest) -> np.ndarray:
 
 
 def zero_dynamics_coefficients(model: md.Model, pq, pdq, pddq) -> tuple[np.ndarray, ...]:
-    """(k0, k1, ks, kc) with q̈1 = k0 + k1 q̇1 + ks sin q1 + kc cos q1 given q2…q5 and their rates
-    (row 1 of M q̈ + C q̇ + G = 0, as in `zero_dynamics_ddq1`).
+    """k = (n0, n1, s0, s1, s2, c0, c1, c2, ds, dc) of the zero dynamics given q2…q5 and their
+    rates (row 1 of M q̈ + C q̇ + G = 0, as in `zero_dynamics_ddq1`), in `ankle_acceleration`'s
+    form: q̈1 = N(q1, q̇1) / D(q1).
 
-    The zero dynamics is affine in q̇1 and in (sin q1, cos q1): M and the velocity terms depend only
-    on differences θi − θj (q1 adds to every θ), gravity on sin θ, and the q̇1² term is
-    Σ_ij B_ij sin(θi − θj) = 0. M once and the bias at four (q1, q̇1) give the coefficients."""
+    The chain's part (the model at r = 0) is affine in q̇1 and in (sin q1, cos q1): its M and
+    velocity terms depend only on differences θi − θj (q1 adds to every θ), gravity on sin θ, and
+    the q̇1² term is Σ_ij B_ij sin(θi − θj) = 0; M once and the bias at four (q1, q̇1) give it,
+    N_c = M_c,11 (k0 + k1 q̇1 + ks sin q1 + kc cos q1). The rolling foot adds (model.py)
+    r (q̈1 c_w,1 + F_x) to row 1, with θ_j = q1 + φ_j: D = M_c,11 + m r² + 2r (α cos q1 − β sin q1)
+    and N = N_c + r [sin q1 (Q + α₂ + 2α₁ q̇1 + α q̇1²) + cos q1 (β₂ − P + 2β₁ q̇1 + β q̇1²)],
+    (α, β)ₙ = Σ_j w_j φ̇_jⁿ (cos, sin) φ_j, (P, Q) = Σ_j w_j φ̈_j (cos, sin) φ_j; all / D's constant."""
+    chain = dataclasses.replace(model, foot_radius=0.0)
     one = np.ones_like(pq[..., :1])
-    M = md.mass_matrix(model, np.concatenate([0 * one, pq], -1))
+    M = md.mass_matrix(chain, np.concatenate([0 * one, pq], -1))
 
     def ddq1(q1, v1):
-        b = md.bias(model, np.concatenate([q1 * one, pq], -1), np.concatenate([v1 * one, pdq], -1))
+        b = md.bias(chain, np.concatenate([q1 * one, pq], -1), np.concatenate([v1 * one, pdq], -1))
         return -(np.einsum("...j,...j->...", M[..., 0, 1:], pddq) + b[..., 0]) / M[..., 0, 0]
 
     f0, f_pi, f_half, f_rate = ddq1(0.0, 0.0), ddq1(np.pi, 0.0), ddq1(np.pi / 2, 0.0), ddq1(0.0, 1.0)
     k0 = 0.5 * (f0 + f_pi)
-    return k0, f_rate - f0, f_half - k0, 0.5 * (f0 - f_pi)
+    k = (k0, f_rate - f0, f_half - k0, 0.5 * (f0 - f_pi))
+    r, w = model.foot_radius, model.w
+    phi, dphi, ddphi = (md.A[:, 1:] @ p[..., None] for p in (pq, pdq, pddq))  # (..., 5, 1)
+    cos, sin = np.cos(phi[..., 0]), np.sin(phi[..., 0])
+
+    def sums(rate):
+        return (w * rate * cos).sum(-1), (w * rate * sin).sum(-1)
+
+    (a, b), (a1, b1), (a2, b2) = (sums(dphi[..., 0] ** n) for n in (0, 1, 2))
+    P, Q = sums(ddphi[..., 0])
+    m11 = M[..., 0, 0]
+    d0 = m11 + model.total_mass * r * r
+    n0, n1, s0, c0 = (m11 * c for c in k)
+    return tuple(c / d0 for c in (n0, n1, s0 + r * (Q + a2), 2 * r * a1, r * a, c0 + r * (b2 - P),
+                                  2 * r * b1, r * b, -2 * r * b, 2 * r * a))
+
+
+def ankle_acceleration(k, sin_q1, cos_q1, dq1):
+    """q̈1 = (n0 + n1 q̇1 + (s0 + s1 q̇1 + s2 q̇1²) sin q1 + (c0 + c1 q̇1 + c2 q̇1²) cos q1)
+    / (1 + ds sin q1 + dc cos q1), k as `zero_dynamics_coefficients` gives (arrays or floats)."""
+    n0, n1, s0, s1, s2, c0, c1, c2, ds, dc = k
+    v = dq1
+    return ((n0 + n1 * v + (s0 + (s1 + s2 * v) * v) * sin_q1 + (c0 + (c1 + c2 * v) * v) * cos_q1)
+            / (1.0 + ds * sin_q1 + dc * cos_q1))
 
 
 def grid(problem: Problem, nodes: int) -> np.ndarray:
@@ -192,9 +222,9 @@ def _affine_derivative(f, x: np.ndarray, batch_axis: int = 0) -> np.ndarray:
 
 
 def _rk4(k, q1_0, v1_0, h: float):
-    """Classical RK4 of q̈1 = F(j, q1, q̇1) = k0 + k1 q̇1 + ks sin q1 + kc cos q1 at fine index j,
-    one step per grid interval (nodes at even j). Returns node values q1, q̇1, q̈1 (..., N) and
-    the stage states (..., N − 1, 4) at which F was evaluated (for the derivatives)."""
+    """Classical RK4 of q̈1 = F(j, q1, q̇1) (`ankle_acceleration` of the coefficients k at fine
+    index j), one step per grid interval (nodes at even j). Returns node values q1, q̇1, q̈1
+    (..., N) and the stage states (..., N − 1, 4) at which F was evaluated (for the derivatives)."""
     nodes = (k[0].shape[-1] + 1) // 2
     batch = np.broadcast_shapes(k[0].shape[:-1], np.shape(q1_0))
     if math.prod(batch) == 1:  # one rollout: plain floats are several times faster than arrays
@@ -203,11 +233,11 @@ def _rk4(k, q1_0, v1_0, h: float):
         return tuple(np.array(o).reshape(*batch, *np.shape(o)) for o in out)
     q1, v1, a1 = (np.full((*batch, nodes), np.nan) for _ in range(3))
     stage = np.full((2, *batch, nodes - 1, 4), np.nan)
-    k0, k1, ks, kc = (np.moveaxis(c, -1, 0) for c in k)
+    kj = [np.moveaxis(c, -1, 0) for c in k]
     y, v = np.broadcast_to(q1_0, batch), np.broadcast_to(v1_0, batch)
 
     def F(j, y, v):
-        return k0[j] + k1[j] * v + ks[j] * np.sin(y) + kc[j] * np.cos(y)
+        return ankle_acceleration([c[j] for c in kj], np.sin(y), np.cos(y), v)
 
     q1[..., 0], v1[..., 0] = y, v
     with np.errstate(over="ignore", invalid="ignore"):
@@ -230,25 +260,24 @@ def _rk4(k, q1_0, v1_0, h: float):
 
 def _rk4_one(k, y: float, v: float, h: float, nodes: int):
     """`_rk4` of one rollout in plain floats, as lists; a diverged rollout's rest is NaN."""
-    k0, k1, ks, kc = k
-    sin, cos, half, sixth = math.sin, math.cos, 0.5 * h, h / 6
+    kj = list(zip(*k))  # the coefficients at each fine index
+    sin, cos, half, sixth, F = math.sin, math.cos, 0.5 * h, h / 6, ankle_acceleration
     q1, v1, a1, sy, sv = [y], [v], [], [], []
     try:
         for n in range(nodes - 1):
             j = 2 * n
-            a = k0[j] + k1[j] * v + ks[j] * sin(y) + kc[j] * cos(y)
+            a = F(kj[j], sin(y), cos(y), v)
             y2, v2 = y + half * v, v + half * a
-            b = k0[j + 1] + k1[j + 1] * v2 + ks[j + 1] * sin(y2) + kc[j + 1] * cos(y2)
+            b = F(kj[j + 1], sin(y2), cos(y2), v2)
             y3, v3 = y + half * v2, v + half * b
-            c = k0[j + 1] + k1[j + 1] * v3 + ks[j + 1] * sin(y3) + kc[j + 1] * cos(y3)
+            c = F(kj[j + 1], sin(y3), cos(y3), v3)
             y4, v4 = y + h * v3, v + h * c
-            d = k0[j + 2] + k1[j + 2] * v4 + ks[j + 2] * sin(y4) + kc[j + 2] * cos(y4)
+            d = F(kj[j + 2], sin(y4), cos(y4), v4)
             a1.append(a), sy.append((y, y2, y3, y4)), sv.append((v, v2, v3, v4))
             y, v = y + sixth * (v + 2 * v2 + 2 * v3 + v4), v + sixth * (a + 2 * b + 2 * c + d)
             q1.append(y), v1.append(v)
-        j = 2 * nodes - 2
-        a1.append(k0[j] + k1[j] * v + ks[j] * sin(y) + kc[j] * cos(y))
-    except (ValueError, OverflowError):  # math.sin(inf): a diverged rollout
+        a1.append(F(kj[2 * nodes - 2], sin(y), cos(y), v))
+    except (ValueError, OverflowError, ZeroDivisionError):  # math.sin(inf): a diverged rollout
         pass
     nan4 = (math.nan,) * 4
     pad = lambda rows, n, fill: rows + [fill] * (n - len(rows))  # noqa: E731
@@ -355,8 +384,7 @@ def _exact_derivatives(model, lay, problem, pm, k, rollout, h):
     dp, d_start, _ = _linear_jacobians(lay, problem, 2 * nodes - 1)  # (3, 2N−1, 4, D)
     idx = np.append(_fine_indices(nodes).reshape(-1), 2 * nodes - 2)
     at = [np.append(sq.reshape(-1), q1[-1]), np.append(sv.reshape(-1), v1[-1])]
-    coef = [c[idx] for c in k]
-    at.append(coef[0] + coef[1] * at[1] + coef[2] * np.sin(at[0]) + coef[3] * np.cos(at[0]))
+    at.append(ankle_acceleration([c[idx] for c in k], np.sin(at[0]), np.cos(at[0]), at[1]))
     state = [np.concatenate([a[:, None], p[idx]], axis=-1) for a, p in zip(at, pm)]
     jac = md.inverse_dynamics_jacobians(model, *state)  # the last, ∂f/∂q̈, is M
     rows = [f[:, 0, :] / -jac[2][:, :1, 0] for f in jac]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,8 +17,14 @@ def rabbit():
     return load("rabbit")
 
 
-@pytest.fixture(scope="session", params=["rabbit", "rabbit-hardware"])
+BIG_FOOT = 0.05  # m: a rolling foot 25 times the configs', so its terms in the dynamics show
+
+
+@pytest.fixture(scope="session", params=["rabbit", "rabbit-hardware", "big-foot"])
 def robot(request) -> Robot:
+    """The robots of the physics tests: two configs' and RABBIT on feet of radius BIG_FOOT."""
+    if request.param == "big-foot":
+        return dataclasses.replace(load("rabbit").robot, foot_radius=BIG_FOOT)
     return load(request.param).robot
 
 

@@ -38,7 +38,7 @@ def test_readme_example_runs_as_written(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     lines = out.stdout.splitlines()
     J = float(re.match(r"J = ([\d.]+) N²·m²·s", lines[0]).group(1))
-    assert J == pytest.approx(2425.06, rel=0.01) and "feasible: True" in lines[0]
+    assert J == pytest.approx(2430.31, rel=0.01) and "feasible: True" in lines[0]
     assert lines[1].startswith("walked True max |λ| = 0.7")
     folder = tmp_path / "runs" / "notebook"
     assert yaml.safe_load((folder / "sim.yaml").read_text())["summary"]["steps"] == 10

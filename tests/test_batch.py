@@ -20,12 +20,11 @@ from mjgait.gait import Gait
 BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance
 # sha256 of (t, qpos, qvel, ctrl, foot_force, impact_state, physics) of the default 20-step walk
-# of tests/baseline/gait.npz, measured on this machine. The trajectory is bit-identical to main's
-# loop before issue 8; the physics tallies changed when a heel strike's first physics step became
-# the impact's (platforms that round otherwise will differ: print digest(...) on an intended
-# change and paste it here)
-DIGESTS = {0.0: "47e95b99206d2e8e79649aa998d8a49011ed6472bac0b671bccca1c06a7aa4e2",
-           0.1: "7556564485e7f397f2c78f4db9255b7ea92e53b40c0339dc45d67bd7f680154a"}
+# of tests/baseline/gait.npz, measured on this machine, remeasured when the model's feet began to
+# roll (a new reference gait and controller); platforms that round otherwise will differ: print
+# digest(...) on an intended change and paste it here
+DIGESTS = {0.0: "59c666fe841abc025a8013cc24f65b7b8856d3f5252cf7b07213ddcd0ef04a52",
+           0.1: "b2d9cfbbeca2c1d14bd33cb1913e4ce280b84668e8fcdf212bb71c123b522a0d"}
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +91,7 @@ def test_fast_walk_matches_the_plain_loop(rabbit, gait, fast, i):
     r = fast[i]
     assert np.array_equal(plain.t, r.t) and np.array_equal(plain.stance, r.stance)
     assert np.abs(plain.qpos - r.qpos).max() < 1e-7
-    assert np.abs(plain.foot_force - r.foot_force).max() < 1e-3  # N, of ~400
+    assert np.abs(plain.foot_force - r.foot_force).max() < 3e-3  # N, of ~400: rounding × k ≈ m/tc²
     assert np.allclose(plain.touchdown_t, r.touchdown_t, atol=1e-10)
     assert np.allclose(plain.physics, r.physics, atol=1e-6)
     assert plain.summary["passed"] == r.summary["passed"]

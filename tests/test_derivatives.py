@@ -54,10 +54,10 @@ def test_heel_strike_derivatives(model, states):
 def test_zero_dynamics_coefficients_are_the_zero_dynamics(model, states):
     q, dq = states
     ddq_rest = np.linspace(-3, 3, 4) * np.ones((len(q), 1))
-    k0, k1, ks, kc = tj.zero_dynamics_coefficients(model, q[:, 1:], dq[:, 1:], ddq_rest)
+    k = tj.zero_dynamics_coefficients(model, q[:, 1:], dq[:, 1:], ddq_rest)
     direct = tj.zero_dynamics_ddq1(model, q, dq, ddq_rest)
-    assert np.allclose(k0 + k1 * dq[:, 0] + ks * np.sin(q[:, 0]) + kc * np.cos(q[:, 0]), direct,
-                       atol=1e-10)
+    fast = tj.ankle_acceleration(k, np.sin(q[:, 0]), np.cos(q[:, 0]), dq[:, 0])
+    assert np.allclose(fast, direct, atol=1e-10), np.abs(fast - direct).max()
 
 
 def _plain_rk4(model, lay, problem, x, nodes):

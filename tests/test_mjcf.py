@@ -78,7 +78,8 @@ def test_round_trip(model, states, stance):
 @pytest.mark.parametrize("stance", mjcf.STANCES)
 def test_kinematics_match_model(model, walker, states, stance):
     """MuJoCo's foot, knee and hip positions and link centres of mass are the model's, the stance
-    foot at FOOT; the stance foot is at rest and the swing foot moves as model.swing_foot says."""
+    ankle at FOOT; the stance foot's contact point is at rest (it rolls), its ankle moves at
+    model.ankle_velocity and the swing ankle at that plus model.swing_foot's."""
     m, d = walker
     swing = "b" if stance == "a" else "a"
     geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY
@@ -107,9 +108,15 @@ def test_kinematics_match_model(model, walker, states, stance):
         for side in mjcf.STANCES:
             mujoco.mj_jacGeom(m, d, jacp, None, _id(m, geom, f"foot_{side}"))
             velocity[side] = _xz(jacp @ d.qvel)
-        assert np.allclose(velocity[stance], 0, atol=1e-12), \
-            f"stance foot moves at {velocity[stance]} m/s after from_paper"
-        want = md.swing_foot(model, q, dq)[1]
+        foot = _id(m, geom, f"foot_{stance}")
+        mujoco.mj_jac(m, d, jacp, None, d.geom_xpos[foot] - [0, 0, model.foot_radius],
+                      m.geom_bodyid[foot])
+        assert np.allclose(_xz(jacp @ d.qvel), 0, atol=1e-12), \
+            f"stance foot's contact point moves at {_xz(jacp @ d.qvel)} m/s after from_paper"
+        ankle = md.ankle_velocity(model, dq)
+        assert np.allclose(velocity[stance], ankle, atol=1e-12), \
+            f"stance ankle at {velocity[stance]} m/s, the model's {ankle}"
+        want = md.swing_foot(model, q, dq)[1] + ankle
         assert np.allclose(velocity[swing], want, atol=1e-12), \
             f"swing foot velocity {velocity[swing]} in MuJoCo, {want} in the model"
 
@@ -165,6 +172,6 @@ def test_a_fall_is_a_link_contact(model, walker):
     """The trunk lying on the floor makes a trunk/floor contact."""
     m, d = walker
     d.qpos = 0
-    d.qpos[1], d.qpos[2] = 0.01, np.pi / 2  # hip 1 cm up, trunk horizontal
+    d.qpos[1], d.qpos[2] = 0.01 - model.foot_radius, np.pi / 2  # 1 cm above the floor, horizontal
     mujoco.mj_forward(m, d)
     assert ("floor", "trunk") in _contacts(m, d), f"contacts: {list(_contacts(m, d))}"

@@ -12,8 +12,6 @@ from mjgait import mjcf
 from mjgait import model as md
 from mjgait.impact import R, heel_strike, relabel
 
-# qpos of mjcf.pinned_xml = S q: (θ1, θ2 − θ1, θ3 − θ2, θ4 − θ3, θ5 − θ4) = (q1, −q2, −q3, −q4, q5)
-S_PINNED = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])
 SWING_FOOT = md.POINTS.index("swing_foot")
 
 
@@ -42,18 +40,20 @@ def test_mass_matrix_symmetric_positive_definite(model, states):
 
 
 def test_matches_mujoco_pinned_chain(robot, model, states):
-    """M = Sᵀ M_mj S and C q̇ + G = Sᵀ qfrc_bias for MuJoCo's chain hinged at the stance foot."""
+    """M = Sᵀ M_mj S and C q̇ + G = Sᵀ qfrc_bias for MuJoCo's chain hinged at the stance ankle on
+    a slide (mjcf.pinned_map: x = r q1, the rolling foot)."""
+    S = mjcf.pinned_map(robot)
     m = mujoco.MjModel.from_xml_string(mjcf.pinned_xml(robot))
     d = mujoco.MjData(m)
-    M_mj = np.zeros((5, 5))
+    M_mj = np.zeros((6, 6))
     for q, dq in zip(*states):
-        d.qpos, d.qvel = S_PINNED @ q, S_PINNED @ dq
+        d.qpos, d.qvel = S @ q, S @ dq
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, M_mj)
         M, b = md.mass_matrix(model, q), md.bias(model, q, dq)
-        assert np.allclose(M, S_PINNED @ M_mj @ S_PINNED, rtol=1e-10, atol=1e-10), \
-            f"M differs from MuJoCo's at q = {q}: {_worst(M, S_PINNED @ M_mj @ S_PINNED)}"
-        b_mj = S_PINNED @ d.qfrc_bias
+        assert np.allclose(M, S.T @ M_mj @ S, rtol=1e-10, atol=1e-10), \
+            f"M differs from MuJoCo's at q = {q}: {_worst(M, S.T @ M_mj @ S)}"
+        b_mj = S.T @ d.qfrc_bias
         assert np.allclose(b, b_mj, rtol=1e-10, atol=1e-9), \
             f"C q̇ + G differs from qfrc_bias at q = {q}, q̇ = {dq}: {_worst(b, b_mj)}"
 
@@ -108,6 +108,7 @@ def test_extended_mass_matrix_matches_mujoco_walker(robot, model, rabbit, states
     for q in states[0][:10]:
         for i in range(5):  # column i: qvel for q̇ = e_i (from_paper's qvel is linear in q̇)
             S[:, i] = mjcf.from_paper(model, q, np.eye(5)[i], stance, (0.0, 0.0))[1]
+        S[:, 0] -= model.foot_radius * S[:, 5]  # from_paper's ankle rolls; here it is free
         d.qpos = mjcf.from_paper(model, q, np.zeros(5), stance, (0.0, 0.0))[0]
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, M_mj)
@@ -118,7 +119,7 @@ def test_extended_mass_matrix_matches_mujoco_walker(robot, model, rabbit, states
 
 @pytest.mark.parametrize("stance", mjcf.STANCES)
 def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
-    """Stance foot fixed, zero ankle torque: mj_inverse's root slide forces are the ground reaction
+    """Stance foot rolling, zero ankle torque: mj_inverse's root slide forces are the ground reaction
     and its hinge forces, less the ground force's Jᵀ F, are the motors' torques_to_ctrl(τ)."""
     m = _walker(robot, rabbit)
     d = mujoco.MjData(m)
@@ -140,8 +141,9 @@ def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
                 for t in (h, -h)]
         d.qacc = (qvel[0] - qvel[1]) / (2 * h)
         mujoco.mj_inverse(m, d)
-        mujoco.mj_jacGeom(m, d, jacp, None, foot_id)
-        ground = jacp[[0, 2]].T @ F  # generalised force of the ground reaction (Fx, Fz) at the foot
+        contact = d.geom_xpos[foot_id] - [0.0, 0.0, model.foot_radius]  # below the rolling ankle
+        mujoco.mj_jac(m, d, jacp, None, contact, m.geom_bodyid[foot_id])
+        ground = jacp[[0, 2]].T @ F  # generalised force of the ground reaction (Fx, Fz) there
 
         assert np.allclose(d.qfrc_inverse[:2], F, rtol=1e-7, atol=1e-6), \
             f"root slide forces {d.qfrc_inverse[:2]} ≠ ground reaction {F} at q = {q}"
@@ -198,16 +200,28 @@ def _impact_states(rabbit):
 
 
 def test_heel_strike_conserves_momentum_and_stops_the_foot(robot, model, rabbit):
+    """The new stance foot's contact point (the material point of its sphere below the ankle) stops;
+    momentum about it is conserved and the linear momentum changes by the impulse. The ankles
+    roll: before the impact the old stance ankle moves at (r q̇1⁻, 0)."""
+    r = robot.foot_radius
     qs, dqs = _impact_states(rabbit)
     hit = heel_strike(model, qs, dqs)
     for q, dq_minus, dq_plus, impulse, lift in zip(qs, dqs, hit.dq_plus, hit.impulse,
                                                    hit.lift_velocity):
-        _, _, foot = _links(robot, q)
-        foot_vel = _rates(robot, q, dq_plus)[2] + lift
-        assert np.allclose(foot_vel, 0, atol=1e-7), \
-            f"new stance foot moves at {foot_vel} m/s after the impact at q = {q}"
-        p_minus, h_minus = _momenta(robot, q, dq_minus, np.zeros(2), foot)
-        p_plus, h_plus = _momenta(robot, q, dq_plus, lift, foot)
+        th, _, foot = _links(robot, q)
+
+        def contact(qq):  # the swing tibia's material point now at foot − (0, r)
+            d5 = _links(robot, qq)[0][4] - th[4]
+            return _links(robot, qq)[2] + r * np.array([-np.sin(d5), -np.cos(d5)])
+
+        h = 1e-6
+        ankle_plus = lift + [r * dq_plus[0], 0.0]  # the old stance ankle: its contact point + roll
+        contact_vel = (contact(q + h * dq_plus) - contact(q - h * dq_plus)) / (2 * h) + ankle_plus
+        assert np.allclose(contact_vel, 0, atol=1e-7), \
+            f"new stance foot's contact point moves at {contact_vel} m/s after the impact at q = {q}"
+        point = foot - [0.0, r]
+        p_minus, h_minus = _momenta(robot, q, dq_minus, np.array([r * dq_minus[0], 0.0]), point)
+        p_plus, h_plus = _momenta(robot, q, dq_plus, ankle_plus, point)
         assert np.isclose(h_plus, h_minus, rtol=1e-7, atol=1e-7), \
             f"angular momentum about the impact point {h_minus} → {h_plus} at q = {q}"
         assert np.allclose(p_plus - p_minus, impulse, rtol=1e-7, atol=1e-6), \

@@ -26,13 +26,12 @@ from mjgait.config import load
 from mjgait.impact import relabel
 
 J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same problem (issue 2)
-_S = np.diag([1.0, -1.0, -1.0, -1.0, 1.0])  # pinned qpos = S q (mjcf.pinned_xml)
 
 
 @pytest.fixture(scope="module")
 def rabbit():
-    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1923.05, 1.06 J*) are its;
-    the default `rabbit` adds the touchdown-velocity bound."""
+    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1926.57 on its 2 mm
+    rolling feet, 1.06 J*) are its; the default `rabbit` adds the touchdown-velocity bound."""
     return load("rabbit-paper")
 
 
@@ -48,16 +47,18 @@ def _pinned_inverse(robot, gait):
     """(generalised forces in q order (N, 5), ground reaction (N, 2), swing foot xz (N, 2))."""
     m = mujoco.MjModel.from_xml_string(mjcf.pinned_xml(robot))
     d = mujoco.MjData(m)
+    S = mjcf.pinned_map(robot)
     forces, reaction, foot = [], [], []
     tip = np.array([0.0, 0.0, -robot.tibia.length])
     for q, dq, ddq in zip(gait.q, gait.dq, gait.ddq):
-        d.qpos[:], d.qvel[:], d.qacc[:] = _S @ q, _S @ dq, _S @ ddq
+        d.qpos[:], d.qvel[:], d.qacc[:] = S @ q, S @ dq, S @ ddq
         mujoco.mj_inverse(m, d)
         mujoco.mj_rnePostConstraint(m, d)
-        forces.append(_S @ d.qfrc_inverse)
+        forces.append(S.T @ d.qfrc_inverse)
         reaction.append(d.cfrc_int[1][[3, 5]])  # force of the world on the stance tibia
         b = m.body("swing_tibia").id
-        foot.append((d.xpos[b] + d.xmat[b].reshape(3, 3) @ tip)[[0, 2]])
+        ankle = d.xpos[m.body("stance_tibia").id]  # the slide's roll, r q1
+        foot.append((d.xpos[b] + d.xmat[b].reshape(3, 3) @ tip - ankle)[[0, 2]])
     return np.array(forces), np.array(reaction), np.array(foot)
 
 
@@ -87,7 +88,8 @@ def test_default_gait_meets_every_constraint(rabbit, solved):
 
 
 def _mujoco_heel_strike(config, q, dq):
-    """Plastic impact computed on MuJoCo's floating walker (leg a stance, foot at the origin)."""
+    """Plastic impact computed on MuJoCo's floating walker (leg a stance, its ankle at the origin,
+    rolling): the impulse acts at, and stops, foot b's contact point, r below its ankle."""
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config))
     d = mujoco.MjData(m)
     model = md.build(config.robot)
@@ -97,7 +99,8 @@ def _mujoco_heel_strike(config, q, dq):
     mujoco.mj_fullM(m, d, M)
     jacp = np.zeros((3, m.nv))
     foot = m.geom("foot_b")
-    mujoco.mj_jac(m, d, jacp, None, d.geom_xpos[foot.id], foot.bodyid[0])
+    contact = d.geom_xpos[foot.id] - [0.0, 0.0, config.robot.foot_radius]
+    mujoco.mj_jac(m, d, jacp, None, contact, foot.bodyid[0])
     E = jacp[[0, 2]]
     kkt = np.block([[M, -E.T], [E, np.zeros((2, 2))]])
     sol = np.linalg.solve(kkt, np.concatenate([M @ d.qvel, np.zeros(2)]))
@@ -131,6 +134,7 @@ def test_same_seed_same_gait(rabbit):
 
 
 J_STAR_FREE = 1033.3  # N²·m²·s, free-trajectory collocation with a free boundary (issue 9)
+POINT_FOOT = 1e-6  # m: a foot radius at which the rolling terms are nil, J*'s problem
 
 
 def _level2_only(config, degree):
@@ -148,8 +152,11 @@ def _solve_and_check(config):
 
 
 def test_free_boundary_reaches_the_free_trajectory_optimum():
-    free = load("rabbit-free")  # the paper's problem: without the config's stance-load margin
-    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
+    """J* is the paper's problem's: point feet, no stance-load margin (rabbit-free's 2 mm rolling
+    feet change it: README's Results)."""
+    free = load("rabbit-free")
+    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0),
+                               robot=dataclasses.replace(free.robot, foot_radius=POINT_FOOT))
     config = _level2_only(free, 6)
     result, gait, worst, found = _solve_and_check(config)
     J = float(cs.cost(gait.t, gait.tau))
@@ -184,7 +191,7 @@ def test_levels_report_their_contribution(rabbit):
     assert len(fates) == rabbit.optimiser.stages[1].starts
     winner = fates[level2.contribution["winner"] - 1]
     assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
-    assert abs(result.J - 1923.05) < 0.01
+    assert abs(result.J - 1926.57) < 0.01  # README: the paper's problem on 2 mm rolling feet
 
 
 @pytest.mark.parametrize("n", [11, 12, 51, 1000, 1001])

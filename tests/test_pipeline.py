@@ -39,7 +39,7 @@ def test_run_writes_every_file(run):
                  runio.WALKER_XML):
         assert (folder / name).stat().st_size > 0, name
     gait = runio.read_yaml(folder / runio.GAIT_YAML)
-    assert gait["feasible"] and gait["J"] == pytest.approx(2425.06, abs=0.5)  # rabbit: touchdown bound
+    assert gait["feasible"] and gait["J"] == pytest.approx(2430.31, abs=0.5)  # rabbit: touchdown bound
     assert gait["stability"]["stable"] and gait["stability"]["max_abs"] < 1
     sim = runio.read_yaml(folder / runio.SIM_YAML)
     assert sim["summary"]["verdict"] == "walked" and sim["summary"]["passed"]

@@ -8,6 +8,7 @@ robot:
   tibia: {mass: 3.2, inertia: 0.93, length: 0.4, com: 0.128}
   femur: {mass: 6.8, inertia: 1.08, length: 0.4, com: 0.163}
   trunk: {mass: 20.0, inertia: 2.22, length: 0.625, com: 0.2}
+  foot_radius: 0.002                # m: the feet are spheres that roll (model.py)
 problem:
   step_length: 0.5                   # m (Table 3)
   speed: 1.0                         # m/s → step time 0.5 s
@@ -56,7 +57,6 @@ simulation:
   kd: 50.0                           # 1/s: damping ratio 1
   correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
-  foot_radius: 0.002                 # m
   impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
   solref: [0.001, 3.0]               # s, damping ratio: an overdamped, plastic foot contact
   solimp: [0.7, 0.95, 0.00003]       # impedance 0.7 → 0.95 over 30 µm of penetration

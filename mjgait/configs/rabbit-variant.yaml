@@ -8,6 +8,7 @@ robot:
   tibia: {mass: 4.0, inertia: 0.30, length: 0.4, com: 0.20}
   femur: {mass: 8.5, inertia: 0.60, length: 0.4, com: 0.15}
   trunk: {mass: 15.0, inertia: 1.80, length: 0.625, com: 0.26}
+  foot_radius: 0.002                # m: the feet are spheres that roll (model.py)
 problem:
   step_length: 0.5                   # m (Table 3)
   speed: 0.8                         # m/s → step time 0.625 s
@@ -56,7 +57,6 @@ simulation:
   kd: 50.0                           # 1/s: damping ratio 1
   correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
-  foot_radius: 0.002                 # m
   impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
   solref: [0.001, 3.0]               # s, damping ratio: an overdamped, plastic foot contact
   solimp: [0.7, 0.95, 0.00003]       # impedance 0.7 → 0.95 over 30 µm of penetration
