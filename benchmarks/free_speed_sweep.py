@@ -1,6 +1,8 @@
-"""Free-boundary J over speeds, by continuation: `python benchmarks/free_speed_sweep.py [DEGREE]`.
+"""Free-boundary J over speeds, by continuation:
+`python benchmarks/free_speed_sweep.py [DEGREE] [FOOT_RADIUS]`.
 
-L = 0.5 m, v = 0.5 … 1.4 m/s, `rabbit-free` at DEGREE (default 6). The first speed (1.0 m/s) is
+L = 0.5 m, v = 0.5 … 1.4 m/s, `rabbit-free` at DEGREE (default 6), its feet of FOOT_RADIUS m
+(default the config's 2 mm; 1e-6 gives the point feet of J*'s problem). The first speed (1.0 m/s) is
 solved with both levels; every other speed is level 2 alone (`optimise.refine`) warm-started from
 its neighbour's optimum, walking out from 1.0 m/s. Prints J against issue 9's free-trajectory
 reference J* (issue 10's target: J ≤ 1.03 J* at degree 6), the dense constraint check and wall
@@ -29,9 +31,13 @@ def at_speed(config: cfg.Config, speed: float) -> cfg.Config:
     return dataclasses.replace(config, problem=dataclasses.replace(config.problem, speed=speed))
 
 
-def main(degree: int = 6) -> None:
+def main(degree: int = 6, foot_radius: float | None = None) -> None:
     base = cfg.load("rabbit-free")
     base = dataclasses.replace(base, optimiser=dataclasses.replace(base.optimiser, degree=degree))
+    if foot_radius is not None:
+        base = dataclasses.replace(base, robot=dataclasses.replace(base.robot,
+                                                                   foot_radius=foot_radius))
+    print(f"rabbit-free, degree {degree}, foot radius {base.robot.foot_radius:g} m")
     model = md.build(base.robot)
     order = [1.0, 1.1, 1.2, 1.3, 1.4, 0.9, 0.8, 0.7, 0.6, 0.5]
     solved, total = {}, 0.0
@@ -54,4 +60,4 @@ def main(degree: int = 6) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:]))
+    main(*(int(a) if i == 0 else float(a) for i, a in enumerate(sys.argv[1:])))
