@@ -92,8 +92,8 @@ def heel_strike_jacobians(model: md.Model, q: np.ndarray, dq_minus: np.ndarray):
     kkt, Me, dqe_minus, sol = _solve(model, q, dq_minus)
     u, F, v = dqe_minus - sol[..., :7], sol[..., 7:], sol[..., :5]
     w, swing = model.w, model.point_coef[md.POINTS.index("swing_foot")]
-    top = (md.chain_mass_product_jacobian(model, q, u[..., :5]) + md.point_force_jacobian(w, q, u[..., 5:])
-           + md.point_force_jacobian(swing, q, F))
+    top = (md.chain_mass_product_jacobian(model, q, u[..., :5])
+           + md.point_force_jacobian(w, q, u[..., 5:]) + md.point_force_jacobian(swing, q, F))
     middle = md.point_velocity_jacobian(w, q, u[..., :5])
     bottom = -md.point_velocity_jacobian(swing, q, v)
     rhs_q = np.concatenate([top, middle, bottom], axis=-2)

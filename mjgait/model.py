@@ -1,4 +1,4 @@
-"""Single-support dynamics of the planar 5-link biped with a passive ankle on a rolling foot (Lagrange).
+"""Single-support dynamics of the planar 5-link biped, a passive ankle on a rolling foot (Lagrange).
 
 Naming (used everywhere in mjgait):
   links 1…5   stance tibia, stance femur, trunk, swing femur, swing tibia
