@@ -30,7 +30,8 @@ optimiser:
   seed: 0
   stages:
     - method: differential_evolution # level 1: global search on F(x, r), Table 2's operators
-      population: 30                 # (Table 2: 300) a coarse search that only hands starts on
+      population: 60                 # (Table 2: 300) a coarse search that only hands starts on;
+                                     # at 30 seeds 0–3 gave 2 of 4 infeasible or a local J 629
       grid: 21                       # time nodes of level 1's coarse grid
       knot_range: 0.8                # rad: box of the knot deviations (replaces [-12, 12] on α)
       rate_range: 5.0                # rad/s: box of q̇1(0)
@@ -38,7 +39,7 @@ optimiser:
       recombination: 0.8             # Table 2's crossover fraction
       mutation: [0.5, 1.0]
       stall_generations: 20
-      max_evaluations: 1500
+      max_evaluations: 3000             # with population 60: seeds 0–3 all reach J 471.9–472.2
       penalty: 10000.0
       feasible_ish: 1.0              # a start: worst violation ≤ 1 solver unit (constraints.scales)
       distinct: 0.1                  # starts differ by > 10 % of the box in some coordinate
