@@ -28,7 +28,8 @@ MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the
 _LINK_LIMITS = {"mass": (1e3, "kg"), "inertia": (1e3, "kg·m²"), "length": (10.0, "m")}
 _GRAVITY = (0.1, 100.0)  # m/s²
 _FOOT_RADIUS = 0.02  # m: the foot sphere stays below the shin's capsule (mjcf._SHIN_GAP)
-_MOVED = {"simulation.foot_radius": "robot.foot_radius"}  # old key → its home now
+_MOVED = {"simulation.foot_radius": ("robot.foot_radius", "the model's feet roll on it since; "
+                                     "re-optimise a gait made before")}  # old key → (home, why)
 
 
 class ConfigError(MjgaitError, ValueError):
@@ -328,9 +329,6 @@ def _build(cls, data, where: str):
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(map(str, set(data) - set(fields)))
-    moved = [k for k in unknown if f"{where}.{k}" in _MOVED]
-    if moved:
-        raise ConfigError(f"{where}.{moved[0]}: moved to {_MOVED[f'{where}.{moved[0]}']}")
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
     values = {}
@@ -384,6 +382,10 @@ def _short(value) -> str:
 def from_dict(data: dict) -> Config:
     """A checked Config from a parsed YAML mapping. Only the data is checked here; whether the
     boundary configurations are one periodic step is physics (`boundary.check`)."""
+    for old, (new, why) in _MOVED.items():
+        section, key = old.split(".")
+        if isinstance(data, dict) and isinstance(data.get(section), dict) and key in data[section]:
+            raise ConfigError(f"{old}: moved to {new} ({why})")
     config = _build(Config, data, "")
     config.check()
     return config

@@ -63,6 +63,9 @@ _DELETE = object()
     ("problem.touchdown_vx_max", -1.0, "problem.touchdown_vx_max = -1.0: must be positive"),
     ("problem.stance_load_min", -5.0, "problem.stance_load_min = -5.0: must be ≥ 0"),
     ("optimiser.stages.0.grid", 5, "optimiser.stages[0].grid = 5: must be ≥ 11 nodes"),
+    ("robot.foot_radius", 0.0, "robot.foot_radius = 0.0: must be in (0, 0.02] m"),
+    ("robot.foot_radius", 0.05, "robot.foot_radius = 0.05: must be in (0, 0.02] m"),
+    ("simulation.foot_radius", 0.002, "simulation.foot_radius: moved to robot.foot_radius"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     with pytest.raises(cfg.ConfigError) as err:
