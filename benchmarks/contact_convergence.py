@@ -3,17 +3,18 @@
 
 Walks a gait (default: the committed reference, tests/baseline, under the built-in `rabbit`
 config) with the numerics changed from the config's, one row at a time:
-  rigid path   timestep 0.25, 0.125, 0.0625 ms with the contact's time constant kept at two
-               timesteps (the config's 1 ms at 0.5 ms): the contact stiffens with the timestep
-               toward the rigid plastic impact the model assumes, so the figures must converge
-               here (the largest change from the default row is printed last);
-  compliant    timestep 0.125, 0.05 ms at the config's time constant: a finer timestep resolves
-               a 1 ms compliant contact, a different floor, whose creep at heel strike
+  rigid path   timestep 1, 0.5, 0.25, 0.125, 0.0625 ms with the contact's time constant in the
+               config's ratio to the timestep (two timesteps: 1 ms at 0.5 ms): the contact
+               stiffens with the timestep toward the rigid plastic impact the model assumes, so
+               the figures must converge here (the largest change from the default row over the
+               finer rows is printed last);
+  compliant    a quarter and a tenth of the config's timestep at its time constant: it resolves
+               the config's compliant contact, a different floor, whose creep at heel strike
                (≈ |ẋ_foot⁻| · timeconst / 2) moves the touchdown skid and, for a fast-landing
                foot, the step duration;
   softness     solref ×1.5, ×2; impratio 10, 100; the noslip solver's 20 iterations.
 The impact's per-physics-step friction peak is printed but not judged (metrics.py). MuJoCo needs
-a time constant of at least two timesteps: at 1 ms it is raised to 2 ms (and the row says so).
+a time constant of at least two timesteps, which every row keeps.
 """
 
 from __future__ import annotations
@@ -40,25 +41,22 @@ _FIGURES = {  # summary key → (column title, scale, unit)
     "orbit_error_dq_settled": ("orbit q̇", 1.0, "rad/s"),
     "step_error_last5": ("step err", 1.0, ""),
 }
-_REFINING = ("timestep 0.25 ms, tc 0.5 ms", "timestep 0.125 ms, tc 0.25 ms",
-             "timestep 0.0625 ms, tc 0.125 ms")  # the rigid path
 _UNJUDGED = ("friction_strike_peak_of_mu",)  # printed, left out of the largest changes
 
 
-def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
+def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str, ...]]:
+    """The settings to walk, and the rigid path's rows finer than the config's."""
     tc, ratio = sim.solref
-    out = {"default": sim}
-    for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.0000625):  # the rigid path
+    out, finer = {"default": sim}, []
+    for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.0000625):  # the rigid path: tc/dt kept
         if dt == sim.timestep:
             continue
-        if dt > sim.timestep:
-            solref = (max(tc, 2 * dt), ratio)
-            label = f"timestep {dt * 1e3:g} ms" + (" (tc 2 ms)" if solref[0] != tc else "")
-        else:
-            solref = (tc * dt / sim.timestep, ratio)
-            label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms"
+        solref = (max(tc * dt / sim.timestep, 2 * dt), ratio)
+        label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms"
         out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
-    for dt in (0.000125, 0.00005):  # compliant: the config's time constant resolved
+        if dt < sim.timestep:
+            finer.append(label)
+    for dt in (sim.timestep / 4, sim.timestep / 10):  # compliant: the config's tc resolved
         out[f"compliant {dt * 1e3:g} ms"] = dataclasses.replace(sim, timestep=dt)
     for factor in (1.5, 2.0):
         out[f"solref ×{factor:g}"] = dataclasses.replace(sim, solref=(factor * tc, ratio))
@@ -66,7 +64,7 @@ def variants(sim: cfg.Simulation) -> dict[str, cfg.Simulation]:
         if impratio != sim.impratio:
             out[f"impratio {impratio:g}"] = dataclasses.replace(sim, impratio=impratio)
     out["noslip 20"] = sim  # the MJCF gets noslip_iterations below
-    return out
+    return out, tuple(finer)
 
 
 def walk(config: cfg.Config, gait: Gait, steps: int, noslip: bool) -> dict:
@@ -100,8 +98,8 @@ def main() -> None:
           f"solimp {list(config.simulation.solimp)}, impratio {config.simulation.impratio:g}")
     print(f"{'setting':24s} {'verdict':8s}" + "".join(
         f"{title + (' ' + unit if unit else ''):>11s}" for title, _, unit in _FIGURES.values()))
-    rows = {}
-    for label, sim in variants(config.simulation).items():
+    rows, (settings, finer) = {}, variants(config.simulation)
+    for label, sim in settings.items():
         s = walk(dataclasses.replace(config, simulation=sim), gait, args.steps,
                  noslip=label.startswith("noslip"))
         rows[label] = s
@@ -109,11 +107,11 @@ def main() -> None:
         print(f"{label:24s} {verdict:8s}" + "".join(
             " " + _cell(s.get(key), scale) for key, (_, scale, _) in _FIGURES.items()), flush=True)
     base = rows["default"]
-    print("largest change from the default along the rigid path (" + "; ".join(_REFINING) + "):")
+    print("largest change from the default along the rigid path (" + "; ".join(finer) + "):")
     for key, (title, scale, unit) in _FIGURES.items():
         if key in _UNJUDGED:
             continue
-        changes = [abs(rows[r][key] - base[key]) * scale for r in _REFINING
+        changes = [abs(rows[r][key] - base[key]) * scale for r in finer
                    if rows[r].get(key) is not None and base.get(key) is not None]
         if changes:
             print(f"  {title:10s} {max(changes):.4g} {unit}")
