@@ -51,7 +51,7 @@ optimiser:
       maxiter: 200
       starts: 2                      # from level 1's 2 starts
 simulation:
-  timestep: 0.0005                   # s (benchmarks/contact_convergence.py: figures converged)
+  timestep: 0.000125                 # s: rabbit-free's numerics (its comments say why)
   steps: 20
   clock: phase                       # phase: hip over the stance foot; time: since heel strike
   kp: 625.0                          # 1/s² on the outputs y = q_a − h(θ): ω = 25 rad/s
@@ -59,8 +59,8 @@ simulation:
   correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
   impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
-  solref: [0.001, 3.0]               # s, damping ratio: an overdamped, plastic foot contact
-  solimp: [0.7, 0.95, 0.00003]       # impedance 0.7 → 0.95 over 30 µm of penetration
+  solref: [0.00025, 3.0]             # s, damping ratio: an overdamped, plastic foot contact
+  solimp: [0.5, 0.95, 0.00003]       # impedance 0.5 → 0.95 over 30 µm of penetration
   impact_duration: 0.003             # s: the soft contact has absorbed the impact
   log_every: 0.002                   # s
   max_step_error: 0.01               # rad and rad/s, mean of the last 5 steps
