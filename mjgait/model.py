@@ -114,12 +114,11 @@ def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a[..., :, None] * b[..., None, :]).reshape(*a.shape[:-1], 25)
 
 
-def _chain_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
-    """M_c(q), the chain's with its ankle fixed, (..., 5, 5); cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
-    th = theta(q)
+def _chain_mass_matrix(model: Model, th: np.ndarray) -> np.ndarray:
+    """M_c at angles θ, the chain's with its ankle fixed, (..., 5, 5); cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
     s, c = np.sin(th), np.cos(th)
     vec = (_outer(c, c) + _outer(s, s)) @ model.K_M.T + model.M_const
-    return vec.reshape(*q.shape[:-1], 5, 5)
+    return vec.reshape(*th.shape[:-1], 5, 5)
 
 
 def _rolling_coupling(model: Model, th: np.ndarray) -> np.ndarray:
@@ -129,8 +128,8 @@ def _rolling_coupling(model: Model, th: np.ndarray) -> np.ndarray:
 
 def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
     """M(q) = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ, (..., 5, 5), symmetric positive definite."""
-    M, r = _chain_mass_matrix(model, q), model.foot_radius
-    roll = r * _rolling_coupling(model, theta(q))
+    th, r = theta(q), model.foot_radius
+    M, roll = _chain_mass_matrix(model, th), r * _rolling_coupling(model, th)
     M[..., 0, :] += roll
     M[..., :, 0] += roll
     M[..., 0, 0] += model.total_mass * r * r
@@ -225,7 +224,7 @@ def ground_reaction(model: Model, q, dq, ddq) -> np.ndarray:
 
 def extended_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
     """M_e for (q, x, y), (x, y) the stance ankle: the chain with its stance foot free, (..., 7, 7)."""
-    M = _chain_mass_matrix(model, q)
+    M = _chain_mass_matrix(model, theta(q))
     coupling = point_jacobian(model.w, q)  # Σ_k m_k ∂p_Gk/∂q, (..., 2, 5)
     top = np.concatenate([M, np.swapaxes(coupling, -1, -2)], axis=-1)
     mI = np.broadcast_to(model.total_mass * np.eye(2), (*q.shape[:-1], 2, 2))
