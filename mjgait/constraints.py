@@ -3,7 +3,7 @@
 Every inequality returns a margin g in physical units, satisfied when g ≥ 0; every equality a
 residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times over [0, T].
   1 configuration   q(0), q(T) (eliminated for polynomial joints; q1(T) for `exact`)   rad
-    touchdown       free boundary: swing foot at (L, 0) at t = T                       m
+    touchdown       free, chained boundary: swing foot at (L, 0) at t = T              m
   2 knees           0 ≤ q2, q5 ≤ knee_max (Eq. 9; the paper's q4 is a typo for q5)    rad
   3 clearance       y_swing ≥ c·4s(1 − s), s = t/T (Eq. 10 with a margin)              m
   4 torques         |τ| ≤ τmax (Eq. 11)                                                 N·m
@@ -13,6 +13,7 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   8 impact          q̇(0) = R Δ(q(T)) q̇(T) (Eq. 26, in extended coordinates)            rad/s
     boundary rates  `transition` instead of 8: q̇(0) = dq_initial (the polynomial joints;
                     q̇1(0) is set), q̇(T) = dq_final (all five)                            rad/s
+                    `chained`: neither; multistep.py joins the steps (8 across them)
   + impulse cone    heel-strike impulse inside the cone                                 N·s
   + lift-off        the old stance foot leaves the ground upward                        m/s
   + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, ẏ_swing(T) ≥ vy_min             m/s
@@ -175,13 +176,15 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         inequalities["stance_load"] = F[..., 1] - problem.stance_load_min
     if problem.boundary == "transition":
         equalities = {"boundary_rates": boundary_rates(problem, formulation, dq)}
+    elif problem.boundary == "chained":
+        equalities = {}
     else:
         equalities = {"impact_invariance": dq[..., 0, :] - hit.dq_relabelled}
     if formulation == "paper":
         inequalities["zero_dynamics"] = two_sided(residual[..., None], problem.zero_dynamics_tol)
     else:
         equalities["configuration"] = q[..., -1, :1] - m.q_end[..., :1]
-    if problem.boundary == "free":
+    if problem.boundary in ("free", "chained"):
         equalities["touchdown"] = swing[0] - np.array([problem.step_length, 0.0])
     ev = Evaluation(J=cost(t, tau), inequalities=inequalities, equalities=equalities,
                     residual=residual, tau=tau, hit=hit)

@@ -14,7 +14,9 @@ Formulations (config `optimiser.formulation`):
 Boundaries (config `problem.boundary`): `fixed` takes q0, qT from the config; `free` adds q1(T)…q5(T)
 to the decision vector and sets q0 = R qT (the swing foot's touchdown is a constraint);
 `transition` takes q0, qT and q̇1(0) from the config (one gait's start, another's end: transition.py),
-so its decision vector is the knots alone, and its boundary rates are equalities (constraints.py).
+so its decision vector is the knots alone, and its boundary rates are equalities (constraints.py);
+`chained` (a step of a multi-step transition, multistep.py; not a config boundary) adds q̇1(0),
+q1(0)…q5(0) and q1(T)…q5(T) to the knots, the steps being joined by multistep.py's equalities.
 The decision vector is packed and unpacked by name (`Layout`), batched over candidates. The motion
 is affine in the polynomial parameters, and `motion_jacobian` carries the exact derivatives of the
 `exact` formulation's RK4 rollout (forward mode).
@@ -61,8 +63,13 @@ class Layout:
         return slice(0, len(self.polynomial_joints) * (self.degree - 1))
 
     @property
+    def start(self) -> slice:
+        """q1(0)…q5(0) of a chained boundary."""
+        return slice(self.index("q1(0)"), self.index("q5(0)") + 1)
+
+    @property
     def end(self) -> slice:
-        """q1(T)…q5(T) of a free boundary."""
+        """q1(T)…q5(T) of a free or chained boundary."""
         return slice(self.index("q1(T)"), self.index("q5(T)") + 1)
 
 
@@ -71,7 +78,9 @@ def layout(formulation: str, degree: int, boundary: str = "fixed") -> Layout:
     names = tuple(f"q{k}(s={i}/{degree})" for k in joints for i in range(1, degree))
     if formulation == "exact" and boundary != "transition":
         names += ("dq1(0)",)
-    if boundary == "free":
+    if boundary == "chained":
+        names += tuple(f"q{k}(0)" for k in range(1, 6))
+    if boundary in ("free", "chained"):
         names += tuple(f"q{k}(T)" for k in range(1, 6))
     return Layout(formulation, degree, boundary, names)
 
@@ -92,11 +101,13 @@ def pack(lay: Layout, values: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def boundary_configurations(lay: Layout, problem: Problem, x: np.ndarray):
-    """(q(0), q(T)) of decision vectors x, (..., 5) each: the config's (fixed, transition), or
-    q(0) = R q(T) free."""
+    """(q(0), q(T)) of decision vectors x, (..., 5) each: the config's (fixed, transition),
+    q(0) = R q(T) free, or both decided (chained)."""
     if lay.boundary == "free":
         qT = x[..., lay.end]
         return relabel(qT), qT
+    if lay.boundary == "chained":
+        return x[..., lay.start], x[..., lay.end]
     shape = (*x.shape[:-1], 5)
     return (np.broadcast_to(np.array(problem.q_initial, dtype=float), shape),
             np.broadcast_to(np.array(problem.q_final, dtype=float), shape))

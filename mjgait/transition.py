@@ -6,8 +6,9 @@ gets its gait (`mode`):
   gaits   (default) optimised transition gaits (transition_gait.py): each a step from one library
           gait's post-impact fixed point to another's pre-impact state, so its heel strike lands
           on the next gait's orbit. The change v_{i−1} → v_i walks the chain of them (direct, else
-          through library speeds, at most two apart), one a step, then v_i's gait; they are
-          solved on first use and cached in the library's transitions/ (run folders vU-vW/).
+          through library speeds, at most two apart; each one step, else 2–3 steps solved
+          jointly, multistep.py), one a step, then v_i's gait; they are solved on first use and
+          cached in the library's transitions/ (run folders vU-vW/, vU-vW-Ksteps/stepk/).
           At a speed with no feasible transition gait toward v_i, a speed-up switches to v_i's
           gait there (as `direct`) and a slow-down walks one step of the library gait
           next-but-one toward v_i (as `ramp`) and goes on (transition_gait.chain;
@@ -156,7 +157,7 @@ def _label(key) -> str:
     """A plan entry's gait by its folder name: v1.00, or v0.60-v0.80 for a transition gait."""
     from mjgait import library, transition_gait
 
-    return library.folder_name(key) if _is_speed(key) else transition_gait.folder_name(*key)
+    return library.folder_name(key) if _is_speed(key) else transition_gait.label(key)
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
@@ -188,8 +189,8 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
             if (u, v) not in chains:
                 chains[u, v], why = transition_gait.chain(folder, u, v, rows, progress)
                 ramps += [{"from": u, "to": v, "why": w} for w in why]
-    solved = {(t.u, t.w): t for chain in chains.values() for t in chain if not _is_speed(t)}
-    chains = {key: [t if _is_speed(t) else (t.u, t.w) for t in chain]
+    solved = {t.key: t for chain in chains.values() for t in chain if not _is_speed(t)}
+    chains = {key: [t if _is_speed(t) else t.key for t in chain]
               for key, chain in chains.items()}
     steps_plan = plan(schedule, steps_each, speeds, mode, chains)
     needed = set(schedule) | (set(speeds) if mode == "feedback" else
@@ -214,7 +215,8 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     verdict = judge(steps, schedule, steps_each, config.simulation)
     record = {"schedule": list(schedule), "steps_each": steps_each, "mode": mode,
               "plan": [_label(u) for _, u in steps_plan], "verdict": verdict,
-              "transition_gaits": [{"from": t.u, "to": t.w, "J": t.J, "duration": t.gait.T,
+              "transition_gaits": [{"from": t.u, "to": t.w, "step": list(t.step), "J": t.J,
+                                    "duration": t.gait.T,
                                     "folder": str(t.folder)} for t in solved.values()],
               "ramped": ramps,
               "fell": result.summary["verdict"] == "fell", "reason": result.summary["reason"],

@@ -20,9 +20,10 @@ configuration put back on the floor by boundary.place). From A's or B's knots di
 stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
 (solution.check) and a phase θ that increases through the step (control.reference).
 Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
-to a library speed at most two away. From a speed with none feasible (measured: out of 1.2–1.4
-m/s, τmax or the friction cone binds), a speed-up switches to the target's gait, whose zero
-dynamics converges on it (the accelerations of README's `direct` pass), and a slow-down walks one
+to a library speed at most two away, each tried as one step and then as multistep.py's chains of
+2 or 3 steps solved jointly (one step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or the
+friction cone, measured). From a speed with none feasible, a speed-up switches to the target's
+gait, whose zero dynamics converges on it (the accelerations of README's `direct` pass), and a slow-down walks one
 step of the library gait next-but-one toward the target and goes on from there (a direct
 switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour leaves too few
 steps: both measured).
@@ -64,6 +65,12 @@ class Transition:
     J: float
     feasible: bool
     why: str  # "" if feasible, else the unmet constraints or the phase's problem
+    step: tuple[int, int] = (1, 1)  # (k, K): step k of a K-step transition (multistep.py)
+
+    @property
+    def key(self) -> tuple:
+        """The plan's name of this step: (u, w), or (u, w, k, K) of a multi-step transition."""
+        return (self.u, self.w) if self.step == (1, 1) else (self.u, self.w, *self.step)
 
 
 def folder_name(u: float, w: float) -> str:
@@ -72,15 +79,25 @@ def folder_name(u: float, w: float) -> str:
     return f"{library.folder_name(u)}-{library.folder_name(w)}"
 
 
-def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float) -> cfg.Config:
+def label(key: tuple) -> str:
+    """A Transition.key's folder under transitions/: vU-vW, or vU-vW-Ksteps/stepk."""
+    from mjgait import multistep
+
+    return folder_name(*key) if len(key) == 2 else multistep.folder_name(*key)
+
+
+def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
+            refine: int = GRID_REFINE, stance_load: float = 0.0) -> cfg.Config:
     """`config` with the transition boundary from post-impact state `start` to pre-impact state
-    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher."""
+    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher, its grid intervals
+    `refine` times finer, its stance load at least `stance_load` N."""
     stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
                    for s in config.optimiser.stages)
     opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
-                              grid=GRID_REFINE * (config.optimiser.grid - 1) + 1, stages=stages)
+                              grid=refine * (config.optimiser.grid - 1) + 1, stages=stages)
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
+        stance_load_min=max(config.problem.stance_load_min, stance_load),
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
         q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
     return dataclasses.replace(config, problem=p, optimiser=opt)
@@ -171,13 +188,13 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     return Transition(u, w, folder, config, gait, record["J"], ok, why)
 
 
-def _read(out: Path, u: float, w: float) -> Transition:
+def _read(out: Path, u: float, w: float, step: tuple[int, int] = (1, 1)) -> Transition:
     from mjgait import gait as gt
 
     config, gait, record = gt.load_run(out)
     info = runio.need(record, "transition", out / runio.GAIT_YAML, dict)
     return Transition(u, w, out, config, gait, float(record["J"]), bool(info["feasible"]),
-                      str(info["why"]))
+                      str(info["why"]), step)
 
 
 def chain(library_folder: Path, u: float, w: float, rows: dict,
@@ -186,8 +203,11 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
     to w if feasible, else to the next-but-one library speed toward w, else to the neighbour.
     At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
     as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
-    w (as `ramp`), and on from there (module docstring). Returns the steps (a Transition, or a
-    library speed) and why each stop or ramp step was needed."""
+    w (as `ramp`), and on from there (module docstring). Each hop is tried as one step, then as
+    a chain of multistep.STEPS steps. Returns the steps (a Transition, or a library speed) and
+    why each stop or ramp step was needed."""
+    from mjgait import multistep
+
     speeds = sorted(rows)
     here, target, out, ramps = speeds.index(u), speeds.index(w), [], []
     while here != target:
@@ -196,18 +216,23 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
                 if 0 < (h - here) * way and (h - target) * way <= 0]
         tried = []
         for hop in hops:
-            tried.append(solve(library_folder, speeds[here], speeds[hop], rows))
+            for K in (1, *multistep.STEPS):
+                steps = ([solve(library_folder, speeds[here], speeds[hop], rows)] if K == 1
+                         else multistep.solve(library_folder, speeds[here], speeds[hop], rows, K))
+                tried.append(steps[0])
+                if steps[0].feasible:
+                    break
             if tried[-1].feasible:
                 break
         if tried[-1].feasible:
-            t = tried[-1]
-            out.append(t)
-            here = speeds.index(t.w)
+            out += steps
+            here = speeds.index(steps[0].w)
             if progress:
-                print(f"transition gait {t.u:g} → {t.w:g} m/s: J = {t.J:.1f} ({t.folder})",
-                      file=sys.stderr, flush=True)
+                for t in steps:
+                    print(f"transition gait {t.u:g} → {t.w:g} m/s (step {t.step[0]} of "
+                          f"{t.step[1]}): J = {t.J:.1f} ({t.folder})", file=sys.stderr, flush=True)
             continue
-        why = "; ".join(f"{x.u:g} → {x.w:g} m/s: {x.why}" for x in tried)
+        why = "; ".join(f"{x.u:g} → {x.w:g} m/s in {x.step[1]}: {x.why}" for x in tried)
         if way > 0:
             ramps.append(f"no feasible transition gait from {speeds[here]:g} m/s: the "
                          f"{w:g} m/s gait from there ({why})")

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjgait import cli, library, runio, transition, transition_gait
+from mjgait import cli, library, multistep, runio, transition, transition_gait
 from mjgait import config as cfg
 from mjgait import gait as gt
 from mjgait import impact as im
@@ -143,6 +143,12 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     assert same == config.problem  # every limit the library's
 
 
+def _no_chain(folder, u, w, rows, K):
+    """multistep.solve with no K-step transition feasible."""
+    return [transition_gait.Transition(u, w, folder, None, None, 1.0, False, "no", (k, K))
+            for k in range(1, K + 1)]
+
+
 def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(monkeypatch):
     speeds = [round(0.8 + 0.1 * i, 1) for i in range(7)]  # 0.8 … 1.4
     feasible = {(1.2, 1.0), (1.0, 0.8)}  # nothing leaves 1.4; 1.2 → 0.8 is not feasible
@@ -154,6 +160,7 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
         return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(multistep, "solve", _no_chain)
     steps, ramps = transition_gait.chain(None, 1.4, 0.8, {v: {} for v in speeds}, progress=False)
     assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
                                                                             (1.0, 0.8)]
@@ -170,6 +177,29 @@ def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypat
         return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(multistep, "solve", _no_chain)
     steps, why = transition_gait.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
                                        progress=False)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
+
+
+def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_hop(monkeypatch):
+    asked = []
+
+    def solve(folder, u, w, rows):
+        asked.append((u, w, 1))
+        return transition_gait.Transition(u, w, folder, None, None, 1.0, False, "no")
+
+    def steps(folder, u, w, rows, K):
+        asked.append((u, w, K))
+        ok = (u, w, K) == (1.4, 1.2, 3)
+        return [transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
+                for k in range(1, K + 1)]
+
+    monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(multistep, "solve", steps)
+    walked, ramps = transition_gait.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
+                                          progress=False)
+    assert asked == [(1.4, 1.2, 1), (1.4, 1.2, 2), (1.4, 1.2, 3)] and ramps == []
+    assert [t.key for t in walked] == [(1.4, 1.2, 1, 3), (1.4, 1.2, 2, 3), (1.4, 1.2, 3, 3)]
+    assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-3steps/step2"

@@ -1,0 +1,285 @@
+"""Multi-step transition gaits: K consecutive steps from library gait A (speed u) onto gait B (w),
+optimised jointly, for the changes no one-step transition gait (transition_gait.py) can make.
+
+A one-step transition meets all of B's pre-impact state in one step; out of and into the fast
+gaits that exceeds the limits (1.4 → 1.3 m/s on `rabbit-library`: τ 156 N·m > τmax 150, q̇ 5.03
+rad/s). Here the intermediate pre-impact states are free, so the change is spread over K steps.
+Step k is the library's problem with boundary `chained` (trajectory.py: q(0), q̇1(0), q(T)
+decided with the knots; every inequality, its own heel strike's impulse cone and lift-off
+included; its swing foot at (L, 0) at T), and equalities join the steps:
+  start  q_1(0) = q_A⁺, q̇_1(0) = q̇_A⁺                               A's post-impact fixed point
+  link   q_{k+1}(0) = R q_k(T), q̇_{k+1}(0) = R Δ(q_k(T)) q̇_k(T)     Eq. 26 across the heel strike
+  end    q_K(T) = q_B(T), q̇_K(T) = q̇_B(T)                           B's pre-impact state
+Its grid is GRID_REFINE times finer than the library's and its stance load at least STANCE_LOAD
+(or the config's bound): measured on `rabbit-library`, 1.4 → 1.3 m/s in two steps otherwise
+lets the load fall to 1.1 N, where the cone met at every node is exceeded between them (1.9×);
+with 30 N on transition_gait's grid (twice the library's) it is still exceeded by 1 % between
+nodes (0.565 against 0.56), on the 4× grid it is met. The library's own 1.4 m/s gait has 29.6 N.
+Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links' through
+impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
+Solve: transition_gait's homotopy from K copies of the faster gait's: from A's (A's end and T)
+the end state and the durations move to the chain's in HOMOTOPY steps, SLSQP (level 2) each;
+from B's, the start moves to A's fixed point; if that stops, from the other. Measured on
+`rabbit-library`: from the slower gait the homotopy stalls at its first step (1.0 → 1.2 m/s in
+two steps: SLSQP's line search fails with the durations shortened, and succeeds with the end
+state moved alone), and 1.2 → 1.4 m/s in two steps is feasible from B's gait.
+Each solved step is then a one-step transition between the chain's states (boundary
+`transition`) and is checked on its dense gait and saved as transition_gait.py's are, in
+LIB/transitions/vU-vW-Ksteps/step1/ …; the chain is feasible if every step is.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import time
+
+import numpy as np
+
+from mjgait import boundary as bd
+from mjgait import constraints as cs
+from mjgait import impact as im
+from mjgait import model as md
+from mjgait import runio
+from mjgait import trajectory as tj
+from mjgait import transition_gait as tg
+
+STEPS = (2, 3)  # the chains tried, shortest first, where no one-step transition is feasible
+GRID_REFINE = 4  # the library's grid intervals quartered (module docstring)
+STANCE_LOAD = 30.0  # N: every step's stance load at least this (module docstring)
+_BIG = 1e12  # a candidate whose motion is not finite (as optimise.py's)
+
+
+class Objective:
+    """The chained problem in optimise's terms (optimise._local_solve): batched (J, g, h) with
+    margins normalised by constraints.scales, violations in tolerances, exact Jacobians at one x.
+    x is the K steps' `chained` decision vectors end to end."""
+
+    def __init__(self, config, start: np.ndarray, end: np.ndarray, durations):
+        self.model = md.build(config.robot)
+        L = config.problem.step_length
+        base = dataclasses.replace(config.problem, boundary="chained", q_initial=None,
+                                   q_final=None, dq_initial=None, dq_final=None)
+        self.problems = [dataclasses.replace(base, speed=L / T) for T in durations]
+        self.layout = tj.layout(config.optimiser.formulation, config.optimiser.degree, "chained")
+        self.nodes = config.optimiser.grid
+        self.scale = cs.scales(self.model, config.problem)
+        self.start, self.end = np.asarray(start, float), np.asarray(end, float)
+        self.size = len(self.problems) * self.layout.size
+        _, g, h = self._terms(np.zeros((1, self.size)))
+        self.g_tol = self._rows(g, lambda k: cs.TOLERANCE[k] / self.scale[k])
+        self.h_tol = self._rows(h, lambda k: cs.TOLERANCE[k] / self.scale[k])
+
+    @staticmethod
+    def _rows(terms, per_name) -> np.ndarray:
+        return np.concatenate([np.full(v.shape[-1], per_name(k)) for k, v, _ in terms])
+
+    def step(self, x: np.ndarray, k: int) -> np.ndarray:
+        """Step k's decision vector of x (..., K·D)."""
+        D = self.layout.size
+        return x[..., k * D:(k + 1) * D]
+
+    def _block(self, k: int, jac: np.ndarray) -> np.ndarray:
+        """Step k's Jacobian (m, D) in the columns of the whole x (m, K·D)."""
+        out = np.zeros((jac.shape[0], self.size))
+        out[:, k * self.layout.size:(k + 1) * self.layout.size] = jac
+        return out
+
+    def steps(self, x: np.ndarray, derivatives: bool = False):
+        """(motion, evaluation) of each step of x on the grid."""
+        out = []
+        for k, p in enumerate(self.problems):
+            m = tj.motion(self.model, self.layout, p, self.step(x, k), self.nodes, derivatives)
+            with np.errstate(all="ignore"):
+                out.append((m, cs.evaluate(self.model, p, self.layout.formulation, m)))
+        return out
+
+    def _terms(self, x: np.ndarray, derivatives: bool = False):
+        """J (...), and the inequalities and equalities as (name, value (..., m), Jacobian
+        (m, K·D) or None), in the module docstring's order."""
+        lay, K, steps = self.layout, len(self.problems), self.steps(x, derivatives)
+        d = derivatives
+        pick = np.eye(lay.size)
+        g, h = [], []
+        for k, (m, ev) in enumerate(steps):
+            g += [(n, v, self._block(k, ev.jacobians[n]) if d else None)
+                  for n, v in ev.inequalities.items()]
+            h += [(n, v, self._block(k, ev.jacobians[n]) if d else None)
+                  for n, v in ev.equalities.items() if not (k == K - 1 and n == "touchdown")]
+            q0, dq0 = m.q[..., 0, :], m.dq[..., 0, :]
+            if k == 0:
+                h += [("configuration", q0 - self.start[:5],
+                       self._block(0, pick[lay.start]) if d else None),
+                      ("boundary_rates", dq0 - self.start[5:],
+                       self._block(0, m.d[1][0]) if d else None)]
+                continue
+            before, hit = self.step(x, k - 1)[..., lay.end], steps[k - 1][1].hit
+            h += [("configuration", q0 - im.relabel(before),
+                   self._block(k, pick[lay.start]) - self._block(k - 1, im.R @ pick[lay.end])
+                   if d else None),
+                  ("boundary_rates", dq0 - hit.dq_relabelled,
+                   self._block(k, m.d[1][0]) - self._block(k - 1, im.R @ self._strike(
+                       steps[k - 1][0])) if d else None)]
+        m = steps[-1][0]
+        h += [("configuration", m.q_end - self.end[:5],
+               self._block(K - 1, pick[lay.end]) if d else None),
+              ("boundary_rates", m.dq[..., -1, :] - self.end[5:],
+               self._block(K - 1, m.d[1][-1]) if d else None)]
+        J = sum(ev.J for _, ev in steps)
+        if d:
+            self._dJ = np.concatenate([ev.dJ for _, ev in steps])
+            self._gn = [ev.gauss_newton for _, ev in steps]
+        return J, g, h
+
+    def _strike(self, m) -> np.ndarray:
+        """∂q̇⁺/∂x (5, D) of a step's heel strike at T (impact.heel_strike_jacobians)."""
+        Dq, Ddq = m.d[0][-1], m.d[1][-1]
+        _, dz_q, dz_v = im.heel_strike_jacobians(self.model, m.q[-1], m.dq[-1])
+        return (dz_q @ Dq + dz_v @ Ddq)[:5]
+
+    def _normalised(self, terms, jacobian: bool = False) -> np.ndarray:
+        if jacobian:
+            return np.concatenate([j / self.scale[n] for n, _, j in terms])
+        return np.concatenate([v / self.scale[n] for n, v, _ in terms], axis=-1)
+
+    def evaluate(self, x: np.ndarray):
+        """(J, g, h) of a batch x (P, K·D), as optimise.Objective.evaluate."""
+        J, g, h = self._terms(x)
+        J, g, h = J, self._normalised(g), self._normalised(h)
+        bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
+        g[bad], h[bad] = -_BIG, _BIG
+        return np.where(bad, _BIG, J), g, h
+
+    def jacobians(self, x: np.ndarray):
+        """Exact (∂J, ∂g, ∂h) at one x, normalised like `evaluate`."""
+        _, g, h = self._terms(np.asarray(x, dtype=float), derivatives=True)
+        return self._dJ, self._normalised(g, True), self._normalised(h, True)
+
+    def gauss_newton(self, x: np.ndarray) -> np.ndarray:
+        """Σ_k J_k's Gauss–Newton Hessian at one x: block diagonal, a block a step."""
+        self._terms(np.asarray(x, dtype=float), derivatives=True)
+        from scipy.linalg import block_diag
+
+        return block_diag(*self._gn)
+
+    def violation(self, g: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Worst violation in tolerances (≤ 1: every grid constraint met), (P,)."""
+        return np.maximum(np.max(-g / self.g_tol, -1, initial=0.0),
+                          np.max(np.abs(h) / self.h_tol, -1, initial=0.0))
+
+
+def durations(L: float, u: float, w: float, K: int) -> list[float]:
+    """T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K [s] (module docstring)."""
+    v = u + (w - u) * np.arange(K + 1) / K
+    return [float(2 * L / (a + b)) for a, b in zip(v, v[1:])]
+
+
+def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
+    """Level 2 through tg.HOMOTOPY problems from `origin`'s gait (0: A, 1: B) to the chain's
+    (module docstring) → (objective, x, solver record); it stops at the first homotopy step not
+    met on the grid. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
+    and grid. From A the end state moves to B's; from B the start moves to A's (the pre-impact
+    state before it interpolated, placed and struck: impact.next_state)."""
+    from mjgait import optimise as op
+
+    L, K = config.problem.step_length, len(Ts)
+    stage = [s for s in config.optimiser.stages if s.method != "differential_evolution"][-1]
+    ends = [np.concatenate([g.q[-1], g.dq[-1]]) for g in gaits]
+    lay = tj.layout(config.optimiser.formulation, config.optimiser.degree, "chained")
+    x_o = im.next_state(model, *np.split(ends[origin], 2))[0]
+    one = np.zeros(lay.size)
+    one[lay.knots], one[lay.index("dq1(0)")] = knots, x_o[5]
+    one[lay.start], one[lay.end] = x_o[:5], ends[origin][:5]
+    x, fates = np.tile(one, K), []
+    for lam in np.linspace(0.0, 1.0, tg.HOMOTOPY + 1)[1:]:
+        state = (1 - lam) * ends[origin] + lam * ends[1 - origin]
+        state[:5] = bd.place(model, state[:5], L)
+        before, end = (ends[0], state) if origin == 0 else (state, ends[1])
+        start = im.next_state(model, *np.split(before, 2))[0]
+        obj = Objective(config, start, end, [(1 - lam) * gaits[origin].T + lam * T for T in Ts])
+        t0 = time.perf_counter()
+        with contextlib.redirect_stderr(io.StringIO()):
+            x, nit, message = op._local_solve(obj, stage, x, precondition=True)
+        J, g, h = obj.evaluate(x[None])
+        violation = float(obj.violation(g, h)[0])
+        fates.append({"from": "AB"[origin], "homotopy": float(lam), "J": float(J[0]),
+                      "violation": violation, "iterations": nit, "message": str(message),
+                      "wall_time": time.perf_counter() - t0})
+        if violation > 1.0:
+            break
+    return obj, x, fates
+
+
+def folder_name(u: float, w: float, k: int, K: int) -> str:
+    """transitions/ subfolder of step k (1-based) of the K-step transition u → w."""
+    return f"{tg.folder_name(u, w)}-{K}steps/step{k}"
+
+
+def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
+    """The K steps (transition_gait.Transition each) of the K-step transition u → w of the
+    library, read from their cache folders or solved and written there; feasible only if every
+    step is (each Transition's `feasible` is the chain's, its `why` names the failing steps)."""
+    from mjgait import gait as gt
+    from mjgait import optimise as op
+
+    root = library_folder / tg.FOLDER
+    outs = [root / folder_name(u, w, k, K) for k in range(1, K + 1)]
+    if all((o / runio.GAIT_YAML).is_file() for o in outs):
+        return [tg._read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
+    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
+    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
+    model = md.build(config_a.robot)
+    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
+    Ts = durations(config_a.problem.step_length, u, w, K)
+    raised = tg.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
+                        GRID_REFINE, STANCE_LOAD)
+    t0, fates = time.perf_counter(), []
+    try:
+        for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
+            speed = (u, w)[origin]
+            knots = tg._knots(library_folder / rows[speed]["folder"], config_a)
+            obj, x, tried = homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin)
+            fates += tried
+            if tried[-1]["homotopy"] == 1.0 and tried[-1]["violation"] <= 1.0:
+                break
+        steps = obj.steps(x)
+    except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError) as err:
+        why = f"the solve broke down: {err}"
+        return [tg.Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
+                for k, o in enumerate(outs, 1)]
+    wall = time.perf_counter() - t0
+    parts, whys = [], []
+    for k, (m, ev) in enumerate(steps):
+        xk = obj.step(x, k)
+        start = np.concatenate([m.q[0], m.dq[0]])
+        end = np.concatenate([m.q_end, m.dq[-1]])
+        config = tg.problem(config_a, start, end, obj.problems[k].T, GRID_REFINE, STANCE_LOAD)
+        knots_k = xk[obj.layout.knots]
+        gait = gt.from_solution(model, tj.of_config(config), config.problem, knots_k)
+        stage = op.StageRecord(method="slsqp", nfev=0, nit=sum(f["iterations"] for f in fates),
+                               J=float(ev.J), max_violation=fates[-1]["violation"],
+                               success=fates[-1]["violation"] <= 1.0,
+                               message=fates[-1]["message"], wall_time=wall,
+                               contribution={"chain": f"step {k + 1} of {K}, solved jointly",
+                                             "homotopy": fates})
+        result = op.OptimiseResult(x=knots_k, J=float(ev.J), max_violation=stage.max_violation,
+                                   stages=(stage,), wall_time=wall)
+        record, ok, why = tg._verdict(model, config, result, gait)
+        if fates[-1]["homotopy"] < 1.0 or fates[-1]["violation"] > 1.0:
+            ok, why = False, why or (f"homotopy stopped at {fates[-1]['homotopy']:.2f}, worst "
+                                     f"violation {fates[-1]['violation']:.3g} tolerances")
+        parts.append((config, gait, record, ok, why))
+        whys += [f"step {k + 1}: {why}"] if why else []
+    ok = all(p[3] for p in parts)
+    why = "; ".join(whys)
+    out = []
+    for k, (o, (config, gait, record, _, _)) in enumerate(zip(outs, parts), 1):
+        record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
+                                "step": k, "steps": K,
+                                "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
+        folder = runio.new_run(o, force=True)
+        gait.save(folder)
+        runio.write_yaml(folder / runio.GAIT_YAML, record)
+        out.append(tg.Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
+    return out

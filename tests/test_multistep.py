@@ -1,0 +1,100 @@
+"""Multi-step transition gaits (multistep.py): K steps solved jointly from a library gait's fixed
+point onto another's pre-impact state, checked against the physics independently of the
+optimiser's own expressions (each heel strike by impact.next_state, every limit on the dense
+gaits), and the chained problem's Jacobians against central differences."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjgait import library, multistep, runio, solution, transition_gait
+from mjgait import config as cfg
+from mjgait import gait as gt
+from mjgait import impact as im
+from mjgait import model as md
+
+U, W = 0.8, 0.6  # m/s: a slow-down over the small library's ends
+
+
+@pytest.fixture(scope="module")
+def two_steps(tmp_path_factory):
+    """A 3-gait library (rabbit-free without its stance-load bound, no walks) and its 2-step
+    transition U → W."""
+    out = tmp_path_factory.mktemp("multistep") / "lib"
+    free = cfg.load("rabbit-free")
+    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
+    record = library.build(free, out, f"{W}:{U}:3", simulate=False, progress=False)
+    rows = {r["speed"]: r for r in record["gaits"]}
+    return out, rows, multistep.solve(out, U, W, rows, 2)
+
+
+def _gaits(out, rows):
+    (config, a, _), (_, b, _) = (gt.load_run(out / rows[v]["folder"]) for v in (U, W))
+    return md.build(config.robot), a, b
+
+
+def test_the_chain_starts_on_a_lands_each_step_on_the_next_and_ends_on_b(two_steps):
+    out, rows, steps = two_steps
+    assert [t.key for t in steps] == [(U, W, 1, 2), (U, W, 2, 2)]
+    assert all(t.feasible for t in steps), steps[0].why
+    model, a, b = _gaits(out, rows)
+    x_a = im.next_state(model, a.q[-1], a.dq[-1])[0]
+    first, second = (t.gait for t in steps)
+    assert np.abs(np.concatenate([first.q[0], first.dq[0]]) - x_a).max() < 1e-3
+    after = im.next_state(model, first.q[-1], first.dq[-1])[0]  # the middle heel strike
+    assert np.abs(after - np.concatenate([second.q[0], second.dq[0]])).max() < 5e-3
+    assert np.abs(second.q[-1] - b.q[-1]).max() < 1e-3
+    assert np.abs(second.dq[-1] - b.dq[-1]).max() < 1e-3
+    L = steps[0].config.problem.step_length
+    foot = md.points(model, first.q[-1])[md.POINTS.index("swing_foot")]
+    assert np.abs(foot - [L, 0.0]).max() < 1e-3  # the middle step lands a step length on
+    assert [t.gait.T for t in steps] == pytest.approx(multistep.durations(L, U, W, 2))
+
+
+def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two_steps):
+    _, _, steps = two_steps
+    for t in steps:
+        p, model, g = t.config.problem, md.build(t.config.robot), t.gait
+        assert p.stance_load_min == multistep.STANCE_LOAD
+        assert np.abs(solution.zero_dynamics_residual(model, g)).max() < 0.05  # N·m
+        assert np.abs(g.tau).max() <= p.tau_max + 0.1 and np.abs(g.dq).max() <= p.dq_max + 0.01
+        F = md.ground_reaction(model, g.q, g.dq, g.ddq)
+        assert F[:, 1].min() >= p.stance_load_min - 1.0
+        assert (np.abs(F[:, 0]) / F[:, 1]).max() <= p.mu_opt + 0.005
+        hit = im.heel_strike(model, g.q[-1], g.dq[-1])
+        assert abs(hit.impulse[0]) <= (p.mu_opt + 0.005) * hit.impulse[1]
+        assert hit.lift_velocity[1] >= -1e-3
+        record = runio.read_yaml(t.folder / runio.GAIT_YAML)
+        assert record["feasible"] and record["transition"]["steps"] == 2
+
+
+def test_a_solved_chain_is_read_back_from_its_run_folders(two_steps):
+    out, rows, steps = two_steps
+    again = multistep.solve(out, U, W, rows, 2)
+    assert [t.folder for t in again] == [
+        out / transition_gait.FOLDER / f"v0.80-v0.60-2steps/step{k}" for k in (1, 2)]
+    assert [t.key for t in again] == [t.key for t in steps]
+    assert np.array_equal(again[1].gait.q, steps[1].gait.q)
+
+
+def test_the_chained_jacobians_are_the_central_differences(two_steps):
+    out, rows, _ = two_steps
+    model, a, b = _gaits(out, rows)
+    config = gt.load_run(out / rows[U]["folder"])[0]
+    x_a = im.next_state(model, a.q[-1], a.dq[-1])[0]
+    end = np.concatenate([b.q[-1], b.dq[-1]])
+    coarse = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser, grid=11))
+    obj = multistep.Objective(coarse, x_a, end, multistep.durations(0.5, U, W, 2))
+    lay = obj.layout
+    one = np.zeros(lay.size)
+    one[lay.index("dq1(0)")], one[lay.start], one[lay.end] = x_a[5], x_a[:5], a.q[-1]
+    x = np.tile(one, 2) + 1e-2 * np.random.default_rng(0).standard_normal(obj.size)
+    dJ, dg, dh = obj.jacobians(x)
+    eps = 1e-6
+    plus, minus = (obj.evaluate(x + s * eps * np.eye(obj.size)) for s in (1, -1))
+    for exact, p, m in zip((dJ, dg.T, dh.T), plus, minus):
+        central = (p - m) / (2 * eps)
+        assert np.abs(central - exact).max() <= 1e-5 * max(1.0, np.abs(exact).max())
