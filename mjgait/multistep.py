@@ -15,6 +15,11 @@ Its grid is GRID_REFINE times finer than the library's and its stance load at le
 lets the load fall to 1.1 N, where the cone met at every node is exceeded between them (1.9×);
 with 30 N on transition_gait's grid (twice the library's) it is still exceeded by 1 % between
 nodes (0.565 against 0.56), on the 4× grid it is met. The library's own 1.4 m/s gait has 29.6 N.
+The friction cone of every step but the last keeps FRICTION_MARGIN (or the config's): on
+`rabbit-free` (cone 0.9 μ, the verdict's limit) MuJoCo's single support reached 1.0 μ just after
+the first heel strike of 1.0 → 1.4 m/s and 0.94 μ in the second step of 1.4 → 0.8 m/s, the
+walker being a little off the designed states. The last step keeps the library's cone: its heel
+strike is B's own (B's impulse ratio, 0.9 μ at 1.4 m/s on `rabbit-free`).
 Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links' through
 impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
 Solve: transition_gait's homotopy from K copies of the faster gait's: from A's (A's end and T)
@@ -36,11 +41,13 @@ import io
 import time
 
 import numpy as np
+from scipy.linalg import block_diag
 
 from mjgait import boundary as bd
 from mjgait import constraints as cs
 from mjgait import impact as im
 from mjgait import model as md
+from mjgait import optimise as op
 from mjgait import runio
 from mjgait import trajectory as tj
 from mjgait import transition_gait as tg
@@ -48,7 +55,7 @@ from mjgait import transition_gait as tg
 STEPS = (2, 3)  # the chains tried, shortest first, where no one-step transition is feasible
 GRID_REFINE = 4  # the library's grid intervals quartered (module docstring)
 STANCE_LOAD = 30.0  # N: every step's stance load at least this (module docstring)
-_BIG = 1e12  # a candidate whose motion is not finite (as optimise.py's)
+FRICTION_MARGIN = 0.2  # the cone of every step but the last at most μ(1 − this) (docstring)
 
 
 class Objective:
@@ -61,13 +68,16 @@ class Objective:
         L = config.problem.step_length
         base = dataclasses.replace(config.problem, boundary="chained", q_initial=None,
                                    q_final=None, dq_initial=None, dq_final=None)
-        self.problems = [dataclasses.replace(base, speed=L / T) for T in durations]
+        inner = max(base.friction_margin, FRICTION_MARGIN)
+        self.problems = [dataclasses.replace(base, speed=L / T, friction_margin=inner)
+                         for T in durations[:-1]]
+        self.problems.append(dataclasses.replace(base, speed=L / durations[-1]))
         self.layout = tj.layout(config.optimiser.formulation, config.optimiser.degree, "chained")
         self.nodes = config.optimiser.grid
         self.scale = cs.scales(self.model, config.problem)
         self.start, self.end = np.asarray(start, float), np.asarray(end, float)
         self.size = len(self.problems) * self.layout.size
-        _, g, h = self._terms(np.zeros((1, self.size)))
+        _, g, h, _ = self._terms(np.zeros((1, self.size)))
         self.g_tol = self._rows(g, lambda k: cs.TOLERANCE[k] / self.scale[k])
         self.h_tol = self._rows(h, lambda k: cs.TOLERANCE[k] / self.scale[k])
 
@@ -96,8 +106,8 @@ class Objective:
         return out
 
     def _terms(self, x: np.ndarray, derivatives: bool = False):
-        """J (...), and the inequalities and equalities as (name, value (..., m), Jacobian
-        (m, K·D) or None), in the module docstring's order."""
+        """J (...), the inequalities and equalities as (name, value (..., m), Jacobian (m, K·D)
+        or None) in the module docstring's order, and the steps' (motion, evaluation)."""
         lay, K, steps = self.layout, len(self.problems), self.steps(x, derivatives)
         d = derivatives
         pick = np.eye(lay.size)
@@ -126,11 +136,7 @@ class Objective:
                self._block(K - 1, pick[lay.end]) if d else None),
               ("boundary_rates", m.dq[..., -1, :] - self.end[5:],
                self._block(K - 1, m.d[1][-1]) if d else None)]
-        J = sum(ev.J for _, ev in steps)
-        if d:
-            self._dJ = np.concatenate([ev.dJ for _, ev in steps])
-            self._gn = [ev.gauss_newton for _, ev in steps]
-        return J, g, h
+        return sum(ev.J for _, ev in steps), g, h, steps
 
     def _strike(self, m) -> np.ndarray:
         """∂q̇⁺/∂x (5, D) of a step's heel strike at T (impact.heel_strike_jacobians)."""
@@ -145,28 +151,24 @@ class Objective:
 
     def evaluate(self, x: np.ndarray):
         """(J, g, h) of a batch x (P, K·D), as optimise.Objective.evaluate."""
-        J, g, h = self._terms(x)
-        J, g, h = J, self._normalised(g), self._normalised(h)
+        J, g, h, _ = self._terms(x)
+        g, h = self._normalised(g), self._normalised(h)
         bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
-        g[bad], h[bad] = -_BIG, _BIG
-        return np.where(bad, _BIG, J), g, h
+        g[bad], h[bad] = -op._BIG, op._BIG
+        return np.where(bad, op._BIG, J), g, h
 
     def jacobians(self, x: np.ndarray):
         """Exact (∂J, ∂g, ∂h) at one x, normalised like `evaluate`."""
-        _, g, h = self._terms(np.asarray(x, dtype=float), derivatives=True)
-        return self._dJ, self._normalised(g, True), self._normalised(h, True)
+        _, g, h, steps = self._terms(np.asarray(x, dtype=float), derivatives=True)
+        dJ = np.concatenate([ev.dJ for _, ev in steps])
+        return dJ, self._normalised(g, True), self._normalised(h, True)
 
     def gauss_newton(self, x: np.ndarray) -> np.ndarray:
         """Σ_k J_k's Gauss–Newton Hessian at one x: block diagonal, a block a step."""
-        self._terms(np.asarray(x, dtype=float), derivatives=True)
-        from scipy.linalg import block_diag
+        steps = self.steps(np.asarray(x, dtype=float), derivatives=True)
+        return block_diag(*(ev.gauss_newton for _, ev in steps))
 
-        return block_diag(*self._gn)
-
-    def violation(self, g: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Worst violation in tolerances (≤ 1: every grid constraint met), (P,)."""
-        return np.maximum(np.max(-g / self.g_tol, -1, initial=0.0),
-                          np.max(np.abs(h) / self.h_tol, -1, initial=0.0))
+    violation = op.Objective.violation  # worst violation in tolerances, from g_tol, h_tol
 
 
 def durations(L: float, u: float, w: float, K: int) -> list[float]:
@@ -181,10 +183,8 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
     met on the grid. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
     and grid. From A the end state moves to B's; from B the start moves to A's (the pre-impact
     state before it interpolated, placed and struck: impact.next_state)."""
-    from mjgait import optimise as op
-
     L, K = config.problem.step_length, len(Ts)
-    stage = [s for s in config.optimiser.stages if s.method != "differential_evolution"][-1]
+    stage = _stage(config)
     ends = [np.concatenate([g.q[-1], g.dq[-1]]) for g in gaits]
     lay = tj.layout(config.optimiser.formulation, config.optimiser.degree, "chained")
     x_o = im.next_state(model, *np.split(ends[origin], 2))[0]
@@ -211,6 +211,11 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
     return obj, x, fates
 
 
+def _stage(config):
+    """The config's last gradient-based stage (as optimise.refine's)."""
+    return [s for s in config.optimiser.stages if s.method != "differential_evolution"][-1]
+
+
 def folder_name(u: float, w: float, k: int, K: int) -> str:
     """transitions/ subfolder of step k (1-based) of the K-step transition u → w."""
     return f"{tg.folder_name(u, w)}-{K}steps/step{k}"
@@ -221,7 +226,6 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
     library, read from their cache folders or solved and written there; feasible only if every
     step is (each Transition's `feasible` is the chain's, its `why` names the failing steps)."""
     from mjgait import gait as gt
-    from mjgait import optimise as op
 
     root = library_folder / tg.FOLDER
     outs = [root / folder_name(u, w, k, K) for k in range(1, K + 1)]
@@ -249,30 +253,10 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
         return [tg.Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
                 for k, o in enumerate(outs, 1)]
     wall = time.perf_counter() - t0
-    parts, whys = [], []
-    for k, (m, ev) in enumerate(steps):
-        xk = obj.step(x, k)
-        start = np.concatenate([m.q[0], m.dq[0]])
-        end = np.concatenate([m.q_end, m.dq[-1]])
-        config = tg.problem(config_a, start, end, obj.problems[k].T, GRID_REFINE, STANCE_LOAD)
-        knots_k = xk[obj.layout.knots]
-        gait = gt.from_solution(model, tj.of_config(config), config.problem, knots_k)
-        stage = op.StageRecord(method="slsqp", nfev=0, nit=sum(f["iterations"] for f in fates),
-                               J=float(ev.J), max_violation=fates[-1]["violation"],
-                               success=fates[-1]["violation"] <= 1.0,
-                               message=fates[-1]["message"], wall_time=wall,
-                               contribution={"chain": f"step {k + 1} of {K}, solved jointly",
-                                             "homotopy": fates})
-        result = op.OptimiseResult(x=knots_k, J=float(ev.J), max_violation=stage.max_violation,
-                                   stages=(stage,), wall_time=wall)
-        record, ok, why = tg._verdict(model, config, result, gait)
-        if fates[-1]["homotopy"] < 1.0 or fates[-1]["violation"] > 1.0:
-            ok, why = False, why or (f"homotopy stopped at {fates[-1]['homotopy']:.2f}, worst "
-                                     f"violation {fates[-1]['violation']:.3g} tolerances")
-        parts.append((config, gait, record, ok, why))
-        whys += [f"step {k + 1}: {why}"] if why else []
-    ok = all(p[3] for p in parts)
-    why = "; ".join(whys)
+    parts = [_check(model, config_a, obj, x, k, m, ev, fates, wall)
+             for k, (m, ev) in enumerate(steps)]
+    whys = [f"step {k + 1}: {why}" for k, (*_, why) in enumerate(parts) if why]
+    ok, why = all(p[3] for p in parts), "; ".join(whys)
     out = []
     for k, (o, (config, gait, record, _, _)) in enumerate(zip(outs, parts), 1):
         record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
@@ -283,3 +267,30 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
         runio.write_yaml(folder / runio.GAIT_YAML, record)
         out.append(tg.Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
     return out
+
+
+def _check(model, config_a, obj: Objective, x, k: int, m, ev, fates: list, wall: float):
+    """Step k of the solved chain as a one-step transition between its states (module
+    docstring): (config, dense gait, gait.yaml record, usable, why not)."""
+    from mjgait import gait as gt
+
+    start, end = np.concatenate([m.q[0], m.dq[0]]), np.concatenate([m.q_end, m.dq[-1]])
+    config = tg.problem(config_a, start, end, obj.problems[k].T, GRID_REFINE, STANCE_LOAD,
+                        obj.problems[k].friction_margin)
+    knots = obj.step(x, k)[obj.layout.knots]
+    gait = gt.from_solution(model, tj.of_config(config), config.problem, knots)
+    last = fates[-1]
+    met = last["homotopy"] == 1.0 and last["violation"] <= 1.0
+    stage = op.StageRecord(method=_stage(config).method, nfev=0,
+                           nit=sum(f["iterations"] for f in fates), J=float(ev.J),
+                           max_violation=last["violation"], success=met,
+                           message=last["message"], wall_time=wall,
+                           contribution={"chain": f"step {k + 1} of {len(obj.problems)}, "
+                                                  "solved jointly", "homotopy": fates})
+    result = op.OptimiseResult(x=knots, J=float(ev.J), max_violation=last["violation"],
+                               stages=(stage,), wall_time=wall)
+    record, ok, why = tg._verdict(model, config, result, gait)
+    if not met:
+        ok, why = False, why or (f"homotopy stopped at {last['homotopy']:.2f}, worst violation "
+                                 f"{last['violation']:.3g} tolerances")
+    return config, gait, record, ok, why

@@ -23,12 +23,13 @@ Chains (`chain`): a speed change walks transitions through library speeds, each 
 to a library speed at most two away, each tried as one step and then as multistep.py's chains of
 2 or 3 steps solved jointly (one step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or the
 friction cone, measured). From a speed with none feasible, a speed-up switches to the target's
-gait, whose zero dynamics converges on it (the accelerations of README's `direct` pass), and a slow-down walks one
-step of the library gait next-but-one toward the target and goes on from there (a direct
-switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour leaves too few
-steps: both measured).
+gait, whose zero dynamics converges on it (the accelerations of README's `direct` pass), and a
+slow-down walks one step of the library gait next-but-one toward the target and goes on from
+there (a direct switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour
+leaves too few steps: both measured).
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
-feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library.
+feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library;
+a K-step transition's steps are vU-vW-Ksteps/step1/ … (multistep.py).
 """
 
 from __future__ import annotations
@@ -87,10 +88,12 @@ def label(key: tuple) -> str:
 
 
 def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
-            refine: int = GRID_REFINE, stance_load: float = 0.0) -> cfg.Config:
+            refine: int = GRID_REFINE, stance_load: float = 0.0,
+            friction_margin: float = 0.0) -> cfg.Config:
     """`config` with the transition boundary from post-impact state `start` to pre-impact state
     `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher, its grid intervals
-    `refine` times finer, its stance load at least `stance_load` N."""
+    `refine` times finer, its stance load at least `stance_load` N and its friction margin at
+    least `friction_margin`."""
     stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
                    for s in config.optimiser.stages)
     opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
@@ -98,6 +101,7 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
         stance_load_min=max(config.problem.stance_load_min, stance_load),
+        friction_margin=max(config.problem.friction_margin, friction_margin),
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
         q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
     return dataclasses.replace(config, problem=p, optimiser=opt)
@@ -229,8 +233,9 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
             here = speeds.index(steps[0].w)
             if progress:
                 for t in steps:
-                    print(f"transition gait {t.u:g} → {t.w:g} m/s (step {t.step[0]} of "
-                          f"{t.step[1]}): J = {t.J:.1f} ({t.folder})", file=sys.stderr, flush=True)
+                    part = f" (step {t.step[0]} of {t.step[1]})" if t.step[1] > 1 else ""
+                    print(f"transition gait {t.u:g} → {t.w:g} m/s{part}: J = {t.J:.1f} "
+                          f"({t.folder})", file=sys.stderr, flush=True)
             continue
         why = "; ".join(f"{x.u:g} → {x.w:g} m/s in {x.step[1]}: {x.why}" for x in tried)
         if way > 0:

@@ -55,7 +55,10 @@ def test_the_chain_starts_on_a_lands_each_step_on_the_next_and_ends_on_b(two_ste
 
 
 def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two_steps):
-    _, _, steps = two_steps
+    out, rows, steps = two_steps
+    library_margin = gt.load_run(out / rows[U]["folder"])[0].problem.friction_margin
+    assert [t.config.problem.friction_margin for t in steps] == [
+        max(library_margin, multistep.FRICTION_MARGIN), library_margin]  # the last: B's strike
     for t in steps:
         p, model, g = t.config.problem, md.build(t.config.robot), t.gait
         assert p.stance_load_min == multistep.STANCE_LOAD
