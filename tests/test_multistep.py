@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjgait import library, multistep, runio, solution, transition_gait
+from mjgait import library, multistep, runio, solution, transition, transition_gait
 from mjgait import config as cfg
 from mjgait import gait as gt
 from mjgait import impact as im
@@ -101,3 +101,22 @@ def test_the_chained_jacobians_are_the_central_differences(two_steps):
     for exact, p, m in zip((dJ, dg.T, dh.T), plus, minus):
         central = (p - m) / (2 * eps)
         assert np.abs(central - exact).max() <= 1e-5 * max(1.0, np.abs(exact).max())
+
+
+def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monkeypatch):
+    out, _, steps = two_steps
+
+    def no_one_step(folder, u, w, rows):  # the walk is to take the 2-step chain
+        return transition_gait.Transition(u, w, folder, None, None, float("nan"), False, "no")
+
+    monkeypatch.setattr(transition_gait, "solve", no_one_step)
+    record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
+    walked, verdict = record["steps"], record["verdict"]
+    assert not record["fell"] and record["ramped"] == []
+    assert [s["gait"] for s in walked[8:11]] == ["v0.80-v0.60-2steps/step1",
+                                                 "v0.80-v0.60-2steps/step2", "v0.60"]
+    for s, t in zip(walked[8:10], steps):  # each step walks its design's speed
+        assert s["speed"] == pytest.approx(t.config.problem.step_length / t.gait.T, rel=0.02)
+    assert walked[10]["speed"] == pytest.approx(W, rel=0.01)  # on B's orbit at once
+    for seg in verdict["segments"]:
+        assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
