@@ -114,22 +114,19 @@ def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a[..., :, None] * b[..., None, :]).reshape(*a.shape[:-1], 25)
 
 
-def _chain_mass_matrix(model: Model, th: np.ndarray) -> np.ndarray:
-    """M_c at angles θ, the chain's with its ankle fixed, (..., 5, 5); cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
-    s, c = np.sin(th), np.cos(th)
+def _chain_mass_matrix(model: Model, s: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """M_c at (sin θ, cos θ), the chain's with its ankle fixed, (..., 5, 5);
+    cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
     vec = (_outer(c, c) + _outer(s, s)) @ model.K_M.T + model.M_const
-    return vec.reshape(*th.shape[:-1], 5, 5)
-
-
-def _rolling_coupling(model: Model, th: np.ndarray) -> np.ndarray:
-    """c_w = ∂x_w/∂q = Aᵀ (w ∘ cos θ), (..., 5)."""
-    return (model.w * np.cos(th)) @ A
+    return vec.reshape(*s.shape[:-1], 5, 5)
 
 
 def mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
-    """M(q) = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ, (..., 5, 5), symmetric positive definite."""
+    """M(q) = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ, (..., 5, 5), symmetric positive definite;
+    c_w = Aᵀ (w ∘ cos θ)."""
     th, r = theta(q), model.foot_radius
-    M, roll = _chain_mass_matrix(model, th), r * _rolling_coupling(model, th)
+    s, c = np.sin(th), np.cos(th)
+    M, roll = _chain_mass_matrix(model, s, c), (r * model.w * c) @ A
     M[..., 0, :] += roll
     M[..., :, 0] += roll
     M[..., 0, 0] += model.total_mass * r * r
@@ -224,7 +221,8 @@ def ground_reaction(model: Model, q, dq, ddq) -> np.ndarray:
 
 def extended_mass_matrix(model: Model, q: np.ndarray) -> np.ndarray:
     """M_e for (q, x, y), (x, y) the stance ankle: the chain with its stance foot free, (..., 7, 7)."""
-    M = _chain_mass_matrix(model, theta(q))
+    th = theta(q)
+    M = _chain_mass_matrix(model, np.sin(th), np.cos(th))
     coupling = point_jacobian(model.w, q)  # Σ_k m_k ∂p_Gk/∂q, (..., 2, 5)
     top = np.concatenate([M, np.swapaxes(coupling, -1, -2)], axis=-1)
     mI = np.broadcast_to(model.total_mass * np.eye(2), (*q.shape[:-1], 2, 2))
