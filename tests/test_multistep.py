@@ -110,6 +110,7 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
         return transition_gait.Transition(u, w, folder, None, None, float("nan"), False, "no")
 
     monkeypatch.setattr(transition_gait, "solve", no_one_step)
+    monkeypatch.setattr(multistep, "STEPS", (2,))  # the fixture's chain
     record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []

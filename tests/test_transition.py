@@ -192,7 +192,7 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
 
     def steps(folder, u, w, rows, K):
         asked.append((u, w, K))
-        ok = (u, w, K) == (1.4, 1.2, 3)
+        ok = (u, w, K) == (1.4, 1.2, 2)  # only the last chain tried is feasible
         return [transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
                 for k in range(1, K + 1)]
 
@@ -200,6 +200,7 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
     monkeypatch.setattr(multistep, "solve", steps)
     walked, ramps = transition_gait.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
                                           progress=False)
-    assert asked == [(1.4, 1.2, 1), (1.4, 1.2, 2), (1.4, 1.2, 3)] and ramps == []
-    assert [t.key for t in walked] == [(1.4, 1.2, 1, 3), (1.4, 1.2, 2, 3), (1.4, 1.2, 3, 3)]
-    assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-3steps/step2"
+    assert multistep.STEPS == (3, 2)  # the longest chain first (multistep.STEPS' comment)
+    assert asked == [(1.4, 1.2, 1), (1.4, 1.2, 3), (1.4, 1.2, 2)] and ramps == []
+    assert [t.key for t in walked] == [(1.4, 1.2, 1, 2), (1.4, 1.2, 2, 2)]
+    assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"
