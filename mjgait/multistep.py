@@ -52,11 +52,13 @@ from mjgait import runio
 from mjgait import trajectory as tj
 from mjgait import transition_gait as tg
 
-STEPS = (3, 2)  # the chains tried where no one-step transition is feasible: the longest that
-#                 leaves a segment's judged steps 5–8 on B's orbit first, the change then spread
-#                 thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free`
-#                 asks 0.8 μ at 162 N just after its first heel strike and slides in MuJoCo; in 3
-#                 the schedule passes)
+STEPS = (3, 2)  # the chains tried where no one-step transition is feasible, for a hop straight
+#                 to the target: the longer first, the change spread thinnest (measured on rolling
+#                 feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free` asks 0.8 μ at 162 N just after
+#                 its first heel strike and slides in MuJoCo; in 3 the schedule passes)
+STEPS_VIA = (2, 3)  # for a hop to a speed on the way: the shorter first, so that two hops
+#                     (rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on
+#                     the target's orbit (measured: 3 + 3 left 0.8 m/s +7.7 %)
 GRID_REFINE = 4  # the library's grid intervals quartered (module docstring)
 STANCE_LOAD = 30.0  # N: every step's stance load at least this (module docstring)
 FRICTION_MARGIN = 0.2  # the cone of every step but the last at most μ(1 − this) (docstring)

@@ -208,8 +208,8 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
     At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
     as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
     w (as `ramp`), and on from there (module docstring). Each hop is tried as one step, then as
-    a chain of multistep.STEPS steps. Returns the steps (a Transition, or a library speed) and
-    why each stop or ramp step was needed."""
+    a chain of multistep.STEPS steps (to w) or STEPS_VIA steps (to a speed on the way). Returns
+    the steps (a Transition, or a library speed) and why each stop or ramp step was needed."""
     from mjgait import multistep
 
     speeds = sorted(rows)
@@ -220,7 +220,7 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
                 if 0 < (h - here) * way and (h - target) * way <= 0]
         tried = []
         for hop in hops:
-            for K in (1, *multistep.STEPS):
+            for K in (1, *(multistep.STEPS if hop == target else multistep.STEPS_VIA)):
                 steps = ([solve(library_folder, speeds[here], speeds[hop], rows)] if K == 1
                          else multistep.solve(library_folder, speeds[here], speeds[hop], rows, K))
                 tried.append(steps[0])

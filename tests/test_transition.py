@@ -200,7 +200,7 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
     monkeypatch.setattr(multistep, "solve", steps)
     walked, ramps = transition_gait.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
                                           progress=False)
-    assert multistep.STEPS == (3, 2)  # the longest chain first (multistep.STEPS' comment)
+    assert multistep.STEPS == (3, 2)  # to the target the longer chain first (its comment)
     assert asked == [(1.4, 1.2, 1), (1.4, 1.2, 3), (1.4, 1.2, 2)] and ramps == []
     assert [t.key for t in walked] == [(1.4, 1.2, 1, 2), (1.4, 1.2, 2, 2)]
     assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"
