@@ -96,12 +96,12 @@ def _windows(res, start_t: float) -> list[tuple[int, int, int]]:
     return [(int(a), int(b), int(c)) for a, b, c in zip(ends[:-1], touches, ends[1:])]
 
 
-def _rolling_free(res, model: md.Model, radius: float) -> np.ndarray:
+def _rolling_free(res, model: md.Model) -> np.ndarray:
     """x − r θ_tibia of each foot (K, 2: legs a, b): constant while a sphere foot rolls [m]."""
     p = md.points(model, res.q)
     hip = res.qpos[:, 0] - p[:, md.POINTS.index("hip"), 0]
     own = np.stack([hip, hip + p[:, md.POINTS.index("swing_foot"), 0]], axis=1)
-    own = own - radius * np.stack([res.q[:, 0], md.theta(res.q)[:, 4]], axis=1)
+    own = own - model.foot_radius * np.stack([res.q[:, 0], md.theta(res.q)[:, 4]], axis=1)
     legs = np.empty_like(own)  # columns stance, swing → legs a, b
     rows = np.arange(len(res.t))
     legs[rows, res.stance], legs[rows, 1 - res.stance] = own[:, 0], own[:, 1]
@@ -135,7 +135,7 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
     length_gait = gait_step_length(model, gait)
     mu = config.problem.mu
     weight = model.total_mass * model.gravity
-    u = _rolling_free(res, model, model.foot_radius)
+    u = _rolling_free(res, model)
     sections = np.vstack([outcome.start_state[None], res.impact_state])
     touchdowns = np.concatenate([[0.0], res.touchdown_t])
     out = []

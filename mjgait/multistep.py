@@ -158,10 +158,7 @@ class Objective:
     def evaluate(self, x: np.ndarray):
         """(J, g, h) of a batch x (P, K·D), as optimise.Objective.evaluate."""
         J, g, h, _ = self._terms(x)
-        g, h = self._normalised(g), self._normalised(h)
-        bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
-        g[bad], h[bad] = -op._BIG, op._BIG
-        return np.where(bad, op._BIG, J), g, h
+        return op.penalise_non_finite(J, self._normalised(g), self._normalised(h))
 
     def jacobians(self, x: np.ndarray):
         """Exact (∂J, ∂g, ∂h) at one x, normalised like `evaluate`."""

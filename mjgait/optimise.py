@@ -29,6 +29,14 @@ from mjgait.config import Config, ConfigError, Stage
 _BIG = 1e12  # penalty for a candidate whose motion is not finite
 
 
+def penalise_non_finite(J: np.ndarray, g: np.ndarray, h: np.ndarray):
+    """(J, g, h) of a batch with every candidate that has a non-finite value set to J = BIG,
+    g = −BIG, h = BIG (g, h modified in place)."""
+    bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
+    g[bad], h[bad] = -_BIG, _BIG
+    return np.where(bad, _BIG, J), g, h
+
+
 @dataclass(frozen=True)
 class StageRecord:
     method: str
@@ -85,10 +93,8 @@ class Objective:
         """(J, g, h) for a batch x (P, D): g ≥ 0 and h = 0 normalised, non-finite → −BIG."""
         self.nfev += x.shape[0]
         ev = self._evaluation(x)
-        J, g, h = ev.J, self._normalised(ev.inequalities), self._normalised(ev.equalities)
-        bad = ~(np.isfinite(J) & np.isfinite(g).all(-1) & np.isfinite(h).all(-1))
-        g[bad], h[bad] = -_BIG, _BIG
-        return np.where(bad, _BIG, J), g, h
+        return penalise_non_finite(ev.J, self._normalised(ev.inequalities),
+                                   self._normalised(ev.equalities))
 
     def gauss_newton(self, x: np.ndarray) -> np.ndarray:
         """J's Gauss–Newton Hessian 2 Σ w ∂τᵀ∂τ at one x, (D, D) (constraints.Evaluation)."""
