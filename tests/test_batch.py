@@ -1,11 +1,14 @@
 """The fast path against the plain one: batchctl.py against control.py on random states, batch.py
 against simulate.simulate on disturbed walks, batchmates that change nothing, and the plain
-loop bit-identical to before issue 8 (its digest)."""
+loop bit-identical to before issue 8 (its digest, where one is recorded for the versions; over 20
+steps on every platform: tests/test_regression.py::test_the_engine_matches_the_plain_loop)."""
 
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+
+from test_regression import versions
 
 import numpy as np
 import pytest
@@ -20,11 +23,24 @@ from mjgait.gait import Gait
 BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance
 # sha256 of (t, qpos, qvel, ctrl, foot_force, impact_state, physics) of the default 20-step walk
-# of tests/baseline/gait.npz, measured on this machine, remeasured when the model's feet began to
-# roll (a new reference gait and controller); platforms that round otherwise will differ: print
-# digest(...) on an intended change and paste it here
-DIGESTS = {0.0: "59c666fe841abc025a8013cc24f65b7b8856d3f5252cf7b07213ddcd0ef04a52",
-           0.1: "b2d9cfbbeca2c1d14bd33cb1913e4ce280b84668e8fcdf212bb71c123b522a0d"}
+# of tests/baseline/gait.npz (perturb 0 and 0.1), by what its rounding depends on: (mujoco, numpy,
+# machine, numpy's OpenBLAS kernel). Measured on an AMD EPYC (2026-05): each of mujoco 4.0.1 and
+# 4.1.0 gives its own, and so does each kernel (OPENBLAS_CORETYPE=Sandybridge or Prescott on
+# 4.1.0: two more pairs). On an intended change of the plain loop, print digest(...) for each key
+# and paste it here.
+DIGESTS = {
+    ("4.1.0", "2.4.6", "x86_64", "Haswell"): {
+        0.0: "4082444be4b0c730711f9b969a4f762d2f9ce231018ea0011efc9f679a6802e2",
+        0.1: "088ed92f4afb2cadca0b4a4d361f81e472c091df9f449e1eb027ba9e97c00e6a"},
+    ("4.0.1", "2.4.6", "x86_64", "Haswell"): {
+        0.0: "db268b971a3ac991d4cd8390b0c22a2240b4895cefb018e67779f093eaf9abf5",
+        0.1: "ee660ab895e49cd73161058931f34fb07453c0ab6cd98b5d6ded864f443b4ba2"},
+}
+
+
+def digest_key() -> tuple:
+    v = versions()
+    return v["mujoco"], v["numpy"], v["machine"], v["blas"]
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +55,13 @@ def digest(result: sm.SimResult) -> str:
     return h.hexdigest()
 
 
-@pytest.mark.parametrize("perturb", sorted(DIGESTS))
+@pytest.mark.parametrize("perturb", [0.0, 0.1])
 def test_plain_loop_is_bit_identical_to_before(rabbit, gait, perturb):
-    assert digest(sm.simulate(rabbit, gait, perturb=perturb, progress=False)) == DIGESTS[perturb]
+    key = digest_key()
+    if key not in DIGESTS:
+        pytest.skip(f"no digest for (mujoco, numpy, machine, BLAS) = {key}; recorded for "
+                    f"{sorted(DIGESTS)}. test_regression.py compares engine and plain loop here")
+    assert digest(sm.simulate(rabbit, gait, perturb=perturb, progress=False)) == DIGESTS[key][perturb]
 
 
 @pytest.mark.parametrize("clock", ["phase", "time"])
