@@ -61,7 +61,8 @@ def test_plain_loop_is_bit_identical_to_before(rabbit, gait, perturb):
     if key not in DIGESTS:
         pytest.skip(f"no digest for (mujoco, numpy, machine, BLAS) = {key}; recorded for "
                     f"{sorted(DIGESTS)}. test_regression.py compares engine and plain loop here")
-    assert digest(sm.simulate(rabbit, gait, perturb=perturb, progress=False)) == DIGESTS[key][perturb]
+    walk = sm.simulate(rabbit, gait, perturb=perturb, progress=False)
+    assert digest(walk) == DIGESTS[key][perturb]
 
 
 @pytest.mark.parametrize("clock", ["phase", "time"])
