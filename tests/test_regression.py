@@ -138,7 +138,8 @@ def walk_figures(res: sm.SimResult, config: cfg.Config, gait: Gait) -> dict:
                                                                         **STRICT))
     return {key: s[key] for key in TOLERANCES["walk"]} | {
         "checks": {key: {"value": c["value"], "ok": c["ok"]} for key, c in s["checks"].items()},
-        "strict": {key: c["ok"] for key, c in rejudged(res, strict, gait).summary["checks"].items()}}
+        "strict": {key: c["ok"]
+                   for key, c in rejudged(res, strict, gait).summary["checks"].items()}}
 
 
 def perturbed_figures(res: sm.SimResult) -> dict:
