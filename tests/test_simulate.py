@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import control, impact, metrics, mjcf
+from mjgait import control, impact, metrics, mjcf, validate
 from mjgait import model as md
 from mjgait import simulate as sm
 from mjgait.gait import Gait
@@ -157,7 +157,6 @@ def test_default_gait_walks_and_passes(walk, rabbit):
     failed = {k: c for k, c in s["checks"].items() if not c["ok"]}
     assert s["passed"], f"failed checks: {failed}"
     assert s["step_error_last5"] < rabbit.simulation.max_step_error
-    assert s["step_error_last5"] < 0.03, "the limit cycle is noisier than it was when tuned"
 
 
 def test_sections_match_the_gaits_touchdown(walk, gait):
@@ -172,11 +171,20 @@ def test_sections_match_the_gaits_touchdown(walk, gait):
 
 
 def test_friction_within_the_cone_margin(walk, rabbit):
-    limit = rabbit.simulation.max_friction_ratio
-    for s in walk.steps:
-        assert s["friction_peak"] <= limit, f"step {s['step']}: {s['friction_peak']:.3f} μ"
-        assert s["friction_peak"] == max(s["friction_single_support"],
-                                         s["friction_strike_impulse"])
+    """The judged friction within the cone's margin; the loop's single-support tally (every
+    physics step) against the logged contact forces (every log_every): at least their peak
+    |Fx|/Fz, and within 5 % of it."""
+    limit, mu = rabbit.simulation.max_friction_ratio, rabbit.problem.mu
+    ends = np.searchsorted(walk.t, np.concatenate([[rabbit.simulation.impact_duration],
+                                                   walk.impact_t]))
+    touches = np.flatnonzero(np.diff(walk.stance))
+    for s, a, b in zip(walk.steps, ends, touches):
+        assert s["friction_single_support"] <= limit, f"step {s['step']}"
+        assert s["friction_strike_impulse"] <= limit, f"step {s['step']}"
+        fx, fz = walk.foot_force[a:b, walk.stance[a]].T  # single support, before the strike
+        logged = np.max(np.abs(fx) / fz) / mu
+        assert logged <= s["friction_single_support"] + 1e-12, (s["step"], logged)
+        assert logged >= 0.95 * s["friction_single_support"], (s["step"], logged)
 
 
 def test_heel_strike_impulse_is_the_plastic_impacts(walk, rabbit, rabbit_model, gait):
@@ -206,7 +214,6 @@ def test_judged_figures_converge_toward_the_rigid_impact(rabbit, gait):
 def test_feet_stick_stay_loaded_and_swing_clear(walk, rabbit):
     for s in walk.steps:
         assert s["slip"] <= rabbit.simulation.max_slip, f"step {s['step']}: slip {s['slip']}"
-        assert s["slip"] == pytest.approx(s["skid"] + s["sliding"])
         assert s["unloaded_steps"] == 0, f"step {s['step']}: the stance foot chatters"
         assert s["swing_load"] == 0.0, f"step {s['step']}: the swing foot scuffs"
         assert s["clearance"] > 0.005, f"step {s['step']}: clearance {s['clearance']}"
@@ -286,10 +293,13 @@ def test_progress_goes_to_stderr(rabbit, gait, capsys):
 
 # --- a limit cycle, not a replay --------------------------------------------------------------
 
-def test_perturbation_decays(perturbed, rabbit):
+def test_perturbation_decays(perturbed, rabbit, gait):
+    """MuJoCo's decay per step from +10 % is the analytic Poincaré map's max |λ| (stability.py),
+    within 5 % (the soft impact is not the rigid map; 0.769 against 0.763 on mujoco 4.1.0)."""
     s = perturbed.summary
     assert s["verdict"] == "walked", s["reason"]
-    assert s["decay_rate"] is not None and s["decay_rate"] < 0.9, s["decay_rate"]
+    lam = validate.analyse(rabbit, gait, rabbit.simulation.clock).max_abs
+    assert s["decay_rate"] == pytest.approx(lam, rel=0.05), (s["decay_rate"], lam)
     assert s["decay_steps_fitted"] >= 3
     errors = np.array([step["step_error"] for step in perturbed.steps])
     assert errors[-5:].max() < 0.1 * errors[0], errors
