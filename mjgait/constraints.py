@@ -22,7 +22,9 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
 Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3, Simpson's rule.
 With the motion's derivatives (`trajectory.Motion.d`) every value comes with its exact Jacobian
 with respect to the decision vector, by the chain rule through model.py's closed forms.
-Feasibility is judged per constraint in its own unit (`TOLERANCE`, `report`).
+Feasibility is judged per constraint in its own unit (`TOLERANCE`, `report`). On the dense gait
+the zero-dynamics residual is bounded by `zero_dynamics_tol` for `paper` and by EXACT_RESIDUAL
+for `exact` (`residual_bound`).
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
              "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3}
 _SWING = md.POINTS.index("swing_foot")
+EXACT_RESIDUAL = 0.05  # N·m: an `exact` gait's dense residual (integration and differencing error)
+#                        is 0.0005–0.0069 on good gaits (measured: the default's 0.0037, library,
+#                        transition and chained gaits, tall-biped, rabbit-hardware); the default
+#                        gait's samples on a robot with a 1 % heavier trunk give 0.116, 5 %: 0.58
 
 
 @dataclass(frozen=True)
@@ -279,7 +285,14 @@ def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tupl
     return {"boundary_rates": (np.abs(rates).max(), 0.0)}
 
 
-def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
+def residual_bound(problem: Problem, formulation: str) -> float:
+    """The bound of the dense gait's |zero-dynamics residual| [N·m]: `paper`'s zero_dynamics_tol
+    (its polynomial ankle), `exact`'s EXACT_RESIDUAL (the ankle is unactuated: only numerical
+    error is left)."""
+    return problem.zero_dynamics_tol if formulation == "paper" else EXACT_RESIDUAL
+
+
+def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, m: Motion,
            residual: np.ndarray) -> dict[str, dict]:
     """Each constraint's worst value on one motion in physical units, with its bound and its
     violation (≥ 0; `judge` holds it against its tolerance); `residual` is the zero-dynamics
@@ -304,7 +317,7 @@ def report(model: md.Model, problem: Problem, ev: Evaluation, m: Motion,
         "friction_ratio_peak": ((np.abs(F[:, 0]) / F[:, 1]).max() if F[:, 1].min() > 0
                                 else np.inf, problem.mu_opt),
         "normal_force_min": (F[:, 1].min(), problem.stance_load_min),
-        "zero_dynamics_residual": (np.abs(residual).max(), problem.zero_dynamics_tol),
+        "zero_dynamics_residual": (np.abs(residual).max(), residual_bound(problem, formulation)),
         **_boundary_rate_entry(problem, ev, dq),
         "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1] if hit.impulse[1] > 0
                           else np.inf, problem.mu_opt),

@@ -37,7 +37,7 @@ def check(model: md.Model, problem, formulation: str, gait: Gait) -> dict[str, d
     q_end = np.array(gait.q[-1] if problem.boundary == "free" else problem.q_final, dtype=float)
     m = tj.Motion(gait.t, gait.q, gait.dq, gait.ddq, q_end)
     ev = cs.evaluate(model, problem, formulation, m)
-    return cs.report(model, problem, ev, m, zero_dynamics_residual(model, gait))
+    return cs.report(model, problem, formulation, ev, m, zero_dynamics_residual(model, gait))
 
 
 def found_boundary(model: md.Model, problem, gait: Gait) -> dict:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mjgait import constraints as cs
 from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import optimise as op
@@ -88,3 +89,20 @@ def test_elevate_keeps_the_trajectories(rabbit, formulation):
             assert y[-1] == x[-1], "q̇1(0) is carried over"
     with pytest.raises(ValueError, match="cannot lower degree"):
         tj.elevate(tj.layout(formulation, 6), p, np.zeros(tj.layout(formulation, 6).size), 4)
+
+
+def test_exact_residual_bound_fails_a_gait_checked_on_the_wrong_robot(rabbit):
+    """The committed default gait meets the `exact` bound on its own robot (0.0037 N·m); its
+    samples on a robot with a 1 % heavier trunk leave 0.116 N·m at the unactuated ankle, which
+    the `paper` bound (zero_dynamics_tol, 2 N·m) would pass and the `exact` bound fails."""
+    gait = gt.Gait.load(BASELINE)
+    heavy = dataclasses.replace(rabbit.robot, trunk=dataclasses.replace(
+        rabbit.robot.trunk, mass=1.01 * rabbit.robot.trunk.mass))
+    verdicts = []
+    for robot in (rabbit.robot, heavy):
+        worst = solution.check(md.build(robot), rabbit.problem, "exact", gait)
+        entry = worst["zero_dynamics_residual"]
+        assert entry["unit"] == "N·m" and entry["bound"] < rabbit.problem.zero_dynamics_tol
+        assert entry["value"] < rabbit.problem.zero_dynamics_tol  # the paper's bound: both pass
+        verdicts.append(cs.judge(worst)["zero_dynamics_residual"]["met"])
+    assert verdicts == [True, False]
