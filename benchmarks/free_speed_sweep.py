@@ -17,6 +17,7 @@ import time
 
 from mjgait import config as cfg
 from mjgait import constraints as cs
+from mjgait import continuation
 from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import optimise as op
@@ -25,10 +26,6 @@ from mjgait import trajectory as tj
 
 J_STAR = {0.5: 130.3, 0.6: 231.4, 0.7: 368.5, 0.8: 544.4, 0.9: 764.3, 1.0: 1033.3, 1.1: 1357.8,
           1.2: 1745.3, 1.3: 2200.5, 1.4: 2726.9}  # N²·m²·s, issue 9
-
-
-def at_speed(config: cfg.Config, speed: float) -> cfg.Config:
-    return dataclasses.replace(config, problem=dataclasses.replace(config.problem, speed=speed))
 
 
 def main(degree: int = 6, foot_radius: float | None = None) -> None:
@@ -43,7 +40,7 @@ def main(degree: int = 6, foot_radius: float | None = None) -> None:
     solved, total = {}, 0.0
     print(f"{'v m/s':>6} {'J':>9} {'J*':>8} {'J/J*':>7} {'met':>5} {'wall s':>7}  start")
     for v in order:
-        config = at_speed(base, v)
+        config = continuation.at_speed(base, v)
         neighbour = min(solved, key=lambda u: abs(u - v)) if solved else None
         start = time.perf_counter()
         result = op.optimise(config) if neighbour is None else op.refine(config, solved[neighbour])
