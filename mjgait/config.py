@@ -1,4 +1,5 @@
-"""YAML → frozen dataclasses: the robot, the gait problem, the optimiser stages, the simulation.
+"""YAML → frozen dataclasses: the robot, the gait problem, the optimiser stages, the simulation,
+the transition gaits between a library's speeds.
 
 Every key is checked: unknown or missing keys, wrong types, non-finite numbers and values out of
 their physical or numerical range raise `ConfigError` naming the key and the value. Built-in configs live in `mjgait/configs/`.
@@ -301,12 +302,50 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Transitions:
+    """Transition gaits between library speeds (transition_gait.py: one step; multistep.py: K
+    steps solved jointly); their module docstrings give the measurements behind each default."""
+
+    steps: tuple[int, ...] = (3, 2)  # chains tried, in order, for a hop straight to the target
+    steps_via: tuple[int, ...] = (2, 3)  # chains tried, in order, for a hop to a speed on the way
+    homotopy: int = 4  # homotopy steps from the origin gait's end state (and T) to the target's
+    extra_degree: int = 2  # polynomial degree above the library's (the end rates take 2 knots)
+    grid_refine: int = 2  # a one-step transition's grid: the library's intervals divided by this
+    chain_grid_refine: int = 4  # a multi-step chain's grid: the library's intervals divided by this
+    maxiter: int = 60  # SLSQP iterations a homotopy step at most (the library stage's if fewer)
+    stance_load: float = 30.0  # N: every chained step's stance load at least this
+    friction_margin: float = 0.2  # every chained step but the last: cone μ(1 − this) at most
+
+    def check(self, where: str) -> None:
+        for key in ("steps", "steps_via"):
+            value = getattr(self, key)
+            if any(not _CHAIN[0] <= k <= _CHAIN[1] for k in value) or len(set(value)) < len(value):
+                raise ConfigError(f"{where}.{key} = {list(value)!r}: must be distinct step counts "
+                                  f"in [{_CHAIN[0]}, {_CHAIN[1]}] (one step is always tried first)")
+        for key, (lo, hi) in _TRANSITION_INTS.items():
+            if not lo <= getattr(self, key) <= hi:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in "
+                                  f"[{lo}, {hi}]")
+        if self.stance_load < 0:
+            raise ConfigError(f"{where}.stance_load = {self.stance_load!r}: must be ≥ 0 N")
+        if not 0 <= self.friction_margin < 1:
+            raise ConfigError(
+                f"{where}.friction_margin = {self.friction_margin!r}: must be in [0, 1)")
+
+
+_CHAIN = (2, 6)  # steps of a multi-step transition
+_TRANSITION_INTS = {"homotopy": (1, 100), "extra_degree": (0, 4), "grid_refine": (1, 8),
+                    "chain_grid_refine": (1, 8), "maxiter": (1, 1000)}
+
+
+@dataclass(frozen=True)
 class Config:
     name: str
     robot: Robot
     problem: Problem
     optimiser: Optimiser
     simulation: Simulation
+    transitions: Transitions = Transitions()
 
     def check(self) -> None:
         if not NAME.fullmatch(self.name):
@@ -316,6 +355,7 @@ class Config:
         self.problem.check("problem")
         self.optimiser.check("optimiser")
         self.simulation.check("simulation")
+        self.transitions.check("transitions")
         reach = self.robot.tibia.length + self.robot.femur.length
         if self.simulation.min_hip_height >= reach:
             raise ConfigError(f"simulation.min_hip_height = {self.simulation.min_hip_height!r}: "

@@ -66,6 +66,16 @@ _DELETE = object()
     ("robot.foot_radius", 0.0, "robot.foot_radius = 0.0: must be in (0, 0.02] m"),
     ("robot.foot_radius", 0.05, "robot.foot_radius = 0.05: must be in (0, 0.02] m"),
     ("simulation.foot_radius", 0.002, "simulation.foot_radius: moved to robot.foot_radius"),
+    ("transitions.steps", [1, 2], "transitions.steps = [1, 2]: must be distinct step counts in [2, 6]"),
+    ("transitions.steps_via", [2, 2], "transitions.steps_via = [2, 2]: must be distinct"),
+    ("transitions.steps", [2.0], "transitions.steps[0] = 2.0: expected int"),
+    ("transitions.homotopy", 0, "transitions.homotopy = 0: must be in [1, 100]"),
+    ("transitions.grid_refine", 0, "transitions.grid_refine = 0: must be in [1, 8]"),
+    ("transitions.maxiter", 0, "transitions.maxiter = 0: must be in [1, 1000]"),
+    ("transitions.stance_load", -1.0, "transitions.stance_load = -1.0: must be ≥ 0 N"),
+    ("transitions.stance_load", float("nan"), "transitions.stance_load = nan: must be a finite"),
+    ("transitions.friction_margin", 1.0, "transitions.friction_margin = 1.0: must be in [0, 1)"),
+    ("transitions.sweeps", 2, "transitions.sweeps: unknown key"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     with pytest.raises(cfg.ConfigError) as err:
@@ -149,3 +159,14 @@ def test_cli_config_prints_loadable_yaml(tmp_path):
     path = tmp_path / "copy.yaml"
     path.write_text(out.stdout)
     assert cfg.load(path) == cfg.load("rabbit-hardware")
+
+
+def test_transition_settings_default_to_the_measured_ones_and_are_recorded():
+    """A config without a `transitions` section (a run folder made before it) gets the defaults;
+    the section is recorded with the rest (gait.yaml's `config`) and read back."""
+    data = _default()
+    del data["transitions"]
+    config = cfg.from_dict(data)
+    assert config.transitions == cfg.load("rabbit").transitions
+    data = _edit("transitions.steps", [2])
+    assert cfg.from_dict(cfg.to_dict(cfg.from_dict(data))).transitions.steps == (2,)

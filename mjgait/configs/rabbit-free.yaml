@@ -78,3 +78,13 @@ simulation:
   min_hip_height: 0.4                # m
   survival_error: 0.02               # a disturbed walk survives: settled duration and length
                                      # within 2 % of the design (issue 8; `mjgait stress`)
+transitions:                         # transition gaits between a library's speeds (`--schedule`)
+  steps: [3, 2]                      # chains tried for a hop straight to the target, in order
+  steps_via: [2, 3]                  # ... for a hop to a library speed on the way
+  homotopy: 4                        # homotopy steps from the origin gait's end state to the target's
+  extra_degree: 2                    # polynomial degree above the library's (the end rates take 2 knots)
+  grid_refine: 2                     # a one-step transition's grid: the library's intervals halved
+  chain_grid_refine: 4               # a multi-step chain's grid: the library's intervals quartered
+  maxiter: 60                        # SLSQP iterations a homotopy step at most
+  stance_load: 30.0                  # N: a chained step's stance load at least this
+  friction_margin: 0.2               # every chained step but the last: cone mu·(1 − margin) at most
