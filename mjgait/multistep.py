@@ -10,12 +10,14 @@ included; its swing foot at (L, 0) at T), and equalities join the steps:
   start  q_1(0) = q_A⁺, q̇_1(0) = q̇_A⁺                               A's post-impact fixed point
   link   q_{k+1}(0) = R q_k(T), q̇_{k+1}(0) = R Δ(q_k(T)) q̇_k(T)     Eq. 26 across the heel strike
   end    q_K(T) = q_B(T), q̇_K(T) = q̇_B(T)                           B's pre-impact state
-Its grid is GRID_REFINE times finer than the library's and its stance load at least STANCE_LOAD
-(or the config's bound): measured on `rabbit-library`, 1.4 → 1.3 m/s in two steps otherwise
-lets the load fall to 1.1 N, where the cone met at every node is exceeded between them (1.9×);
-with 30 N on transition_gait's grid (twice the library's) it is still exceeded by 1 % between
-nodes (0.565 against 0.56), on the 4× grid it is met. The library's own 1.4 m/s gait has 29.6 N.
-The friction cone of every step but the last keeps FRICTION_MARGIN (or the config's): on
+Its grid is `transitions.chain_grid_refine` (4) times finer than the library's and its stance
+load at least `transitions.stance_load` (30 N; config.Transitions), or the problem's bound:
+measured on `rabbit-library`, 1.4 → 1.3 m/s in two steps otherwise lets the load fall to 1.1 N,
+where the cone met at every node is exceeded between them (1.9×); with 30 N on transition_gait's
+grid (twice the library's) it is still exceeded by 1 % between nodes (0.565 against 0.56), on
+the 4× grid it is met. The library's own 1.4 m/s gait has 29.6 N.
+The friction cone of every step but the last keeps `transitions.friction_margin` (0.2), or the
+problem's if larger: on
 `rabbit-free` (cone 0.9 μ, the verdict's limit) MuJoCo's single support reached 1.0 μ just after
 the first heel strike of 1.0 → 1.4 m/s and 0.94 μ in the second step of 1.4 → 0.8 m/s, the
 walker being a little off the designed states. The last step keeps the library's cone: its heel
@@ -23,14 +25,22 @@ strike is B's own (B's impulse ratio, 0.9 μ at 1.4 m/s on `rabbit-free`).
 Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links' through
 impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
 Solve: transition_gait's homotopy from K copies of the faster gait's: from A's (A's end and T)
-the end state and the durations move to the chain's in HOMOTOPY steps, SLSQP (level 2) each;
+the end state and the durations move to the chain's in `transitions.homotopy` steps, SLSQP
+(level 2, the config's last gradient-based stage) each (transition_gait.homotopy);
 from B's, the start moves to A's fixed point; if that stops, from the other. Measured on
 `rabbit-library`: from the slower gait the homotopy stalls at its first step (1.0 → 1.2 m/s in
 two steps: SLSQP's line search fails with the durations shortened, and succeeds with the end
 state moved alone), and 1.2 → 1.4 m/s in two steps is feasible from B's gait.
 Each solved step is then a one-step transition between the chain's states (boundary
 `transition`) and is checked on its dense gait and saved as transition_gait.py's are, in
-LIB/transitions/vU-vW-Ksteps/step1/ …; the chain is feasible if every step is.
+LIB/transitions/vU-vW-Ksteps/step1/ …, each with the chain's key (transition_gait.cache_key);
+the chain is feasible if every step is.
+Chains tried (transition_gait.chain): `transitions.steps` (3, 2) for a hop straight to the target,
+the longer first, the change spread thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps
+on `rabbit-free` asks 0.8 μ at 162 N just after its first heel strike and slides in MuJoCo; in 3
+the schedule passes); `transitions.steps_via` (2, 3) for a hop to a speed on the way, the shorter
+first, so that two hops (rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on
+the target's orbit (measured: 3 + 3 left 0.8 m/s +7.7 %).
 """
 
 from __future__ import annotations
@@ -43,7 +53,6 @@ import time
 import numpy as np
 from scipy.linalg import block_diag
 
-from mjgait import boundary as bd
 from mjgait import constraints as cs
 from mjgait import impact as im
 from mjgait import model as md
@@ -52,29 +61,19 @@ from mjgait import runio
 from mjgait import trajectory as tj
 from mjgait import transition_gait as tg
 
-STEPS = (3, 2)  # the chains tried where no one-step transition is feasible, for a hop straight
-#                 to the target: the longer first, the change spread thinnest (measured on rolling
-#                 feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free` asks 0.8 μ at 162 N just after
-#                 its first heel strike and slides in MuJoCo; in 3 the schedule passes)
-STEPS_VIA = (2, 3)  # for a hop to a speed on the way: the shorter first, so that two hops
-#                     (rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on
-#                     the target's orbit (measured: 3 + 3 left 0.8 m/s +7.7 %)
-GRID_REFINE = 4  # the library's grid intervals quartered (module docstring)
-STANCE_LOAD = 30.0  # N: every step's stance load at least this (module docstring)
-FRICTION_MARGIN = 0.2  # the cone of every step but the last at most μ(1 − this) (docstring)
-
-
 class Objective:
     """The chained problem in optimise's terms (optimise._local_solve): batched (J, g, h) with
     margins normalised by constraints.scales, violations in tolerances, exact Jacobians at one x.
-    x is the K steps' `chained` decision vectors end to end."""
+    x is the K steps' `chained` decision vectors end to end. optimise.Objective's twin for K
+    steps joined by heel strikes (their shared parts are optimise's functions; a 1-step chain is
+    checked against it: tests/test_multistep.py)."""
 
     def __init__(self, config, start: np.ndarray, end: np.ndarray, durations):
         self.model = md.build(config.robot)
         L = config.problem.step_length
         base = dataclasses.replace(config.problem, boundary="chained", q_initial=None,
                                    q_final=None, dq_initial=None, dq_final=None)
-        inner = max(base.friction_margin, FRICTION_MARGIN)
+        inner = max(base.friction_margin, config.transitions.friction_margin)
         self.problems = [dataclasses.replace(base, speed=L / T, friction_margin=inner)
                          for T in durations[:-1]]
         self.problems.append(dataclasses.replace(base, speed=L / durations[-1]))
@@ -84,12 +83,8 @@ class Objective:
         self.start, self.end = np.asarray(start, float), np.asarray(end, float)
         self.size = len(self.problems) * self.layout.size
         _, g, h, _ = self._terms(np.zeros((1, self.size)))
-        self.g_tol = self._rows(g, lambda k: cs.TOLERANCE[k] / self.scale[k])
-        self.h_tol = self._rows(h, lambda k: cs.TOLERANCE[k] / self.scale[k])
-
-    @staticmethod
-    def _rows(terms, per_name) -> np.ndarray:
-        return np.concatenate([np.full(v.shape[-1], per_name(k)) for k, v, _ in terms])
+        self.g_tol = op.tolerance_rows(((k, v) for k, v, _ in g), self.scale)
+        self.h_tol = op.tolerance_rows(((k, v) for k, v, _ in h), self.scale)
 
     def step(self, x: np.ndarray, k: int) -> np.ndarray:
         """Step k's decision vector of x (..., K·D)."""
@@ -152,8 +147,8 @@ class Objective:
 
     def _normalised(self, terms, jacobian: bool = False) -> np.ndarray:
         if jacobian:
-            return np.concatenate([j / self.scale[n] for n, _, j in terms])
-        return np.concatenate([v / self.scale[n] for n, v, _ in terms], axis=-1)
+            return op.normalised(((n, j) for n, _, j in terms), self.scale, axis=0)
+        return op.normalised(((n, v) for n, v, _ in terms), self.scale)
 
     def evaluate(self, x: np.ndarray):
         """(J, g, h) of a batch x (P, K·D), as optimise.Objective.evaluate."""
@@ -181,42 +176,39 @@ def durations(L: float, u: float, w: float, K: int) -> list[float]:
 
 
 def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
-    """Level 2 through tg.HOMOTOPY problems from `origin`'s gait (0: A, 1: B) to the chain's
-    (module docstring) → (objective, x, solver record); it stops at the first homotopy step not
-    met on the grid. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
+    """Level 2 through `transitions.homotopy` problems from `origin`'s gait (0: A, 1: B) to the
+    chain's (module docstring; transition_gait.homotopy) → (objective, x, solver record) of the
+    last step solved. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
     and grid. From A the end state moves to B's; from B the start moves to A's (the pre-impact
     state before it interpolated, placed and struck: impact.next_state)."""
-    L, K = config.problem.step_length, len(Ts)
-    stage = _stage(config)
+    K = len(Ts)
+    stage = op.local_stage(config)
     ends = [np.concatenate([g.q[-1], g.dq[-1]]) for g in gaits]
     lay = tj.layout(config.optimiser.formulation, config.optimiser.degree, "chained")
     x_o = im.next_state(model, *np.split(ends[origin], 2))[0]
     one = np.zeros(lay.size)
     one[lay.knots], one[lay.index("dq1(0)")] = knots, x_o[5]
     one[lay.start], one[lay.end] = x_o[:5], ends[origin][:5]
-    x, fates = np.tile(one, K), []
-    for lam in np.linspace(0.0, 1.0, tg.HOMOTOPY + 1)[1:]:
-        state = (1 - lam) * ends[origin] + lam * ends[1 - origin]
-        state[:5] = bd.place(model, state[:5], L)
+    last, fates = {"x": np.tile(one, K)}, []
+
+    def solve(lam, state):
         before, end = (ends[0], state) if origin == 0 else (state, ends[1])
         start = im.next_state(model, *np.split(before, 2))[0]
         obj = Objective(config, start, end, [(1 - lam) * gaits[origin].T + lam * T for T in Ts])
         t0 = time.perf_counter()
         with contextlib.redirect_stderr(io.StringIO()):
-            x, nit, message = op._local_solve(obj, stage, x, precondition=True)
+            x, nit, message = op._local_solve(obj, stage, last["x"], precondition=True)
         J, g, h = obj.evaluate(x[None])
         violation = float(obj.violation(g, h)[0])
         fates.append({"from": "AB"[origin], "homotopy": float(lam), "J": float(J[0]),
                       "violation": violation, "iterations": nit, "message": str(message),
                       "wall_time": time.perf_counter() - t0})
-        if violation > 1.0:
-            break
-    return obj, x, fates
+        last.update(obj=obj, x=x)
+        return violation
 
-
-def _stage(config):
-    """The config's last gradient-based stage (as optimise.refine's)."""
-    return [s for s in config.optimiser.stages if s.method != "differential_evolution"][-1]
+    tg.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
+                config.transitions.homotopy, solve)
+    return last["obj"], last["x"], fates
 
 
 def folder_name(u: float, w: float, k: int, K: int) -> str:
@@ -226,21 +218,24 @@ def folder_name(u: float, w: float, k: int, K: int) -> str:
 
 def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
     """The K steps (transition_gait.Transition each) of the K-step transition u → w of the
-    library, read from their cache folders or solved and written there; feasible only if every
-    step is (each Transition's `feasible` is the chain's, its `why` names the failing steps)."""
+    library, read from their cache folders if their key is today's (transition_gait.cache_key)
+    or solved and written there; feasible only if every step is (each Transition's `feasible` is
+    the chain's, its `why` names the failing steps)."""
     from mjgait import gait as gt
 
     root = library_folder / tg.FOLDER
     outs = [root / folder_name(u, w, k, K) for k in range(1, K + 1)]
-    if all((o / runio.GAIT_YAML).is_file() for o in outs):
+    key = tg.cache_key(library_folder, rows, u, w, K)
+    if all(tg.cached(o, key["key"]) for o in outs):
         return [tg._read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
     config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
     _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
     model = md.build(config_a.robot)
     x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
     Ts = durations(config_a.problem.step_length, u, w, K)
+    settings = config_a.transitions
     raised = tg.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
-                        GRID_REFINE, STANCE_LOAD)
+                        settings.chain_grid_refine, settings.stance_load)
     t0, fates = time.perf_counter(), []
     try:
         for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
@@ -264,7 +259,8 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
     for k, (o, (config, gait, record, _, _)) in enumerate(zip(outs, parts), 1):
         record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
                                 "step": k, "steps": K,
-                                "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
+                                "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"],
+                                **key}
         folder = runio.new_run(o, force=True)
         gait.save(folder)
         runio.write_yaml(folder / runio.GAIT_YAML, record)
@@ -278,13 +274,14 @@ def _check(model, config_a, obj: Objective, x, k: int, m, ev, fates: list, wall:
     from mjgait import gait as gt
 
     start, end = np.concatenate([m.q[0], m.dq[0]]), np.concatenate([m.q_end, m.dq[-1]])
-    config = tg.problem(config_a, start, end, obj.problems[k].T, GRID_REFINE, STANCE_LOAD,
-                        obj.problems[k].friction_margin)
+    settings = config_a.transitions
+    config = tg.problem(config_a, start, end, obj.problems[k].T, settings.chain_grid_refine,
+                        settings.stance_load, obj.problems[k].friction_margin)
     knots = obj.step(x, k)[obj.layout.knots]
     gait = gt.from_solution(model, tj.of_config(config), config.problem, knots)
     last = fates[-1]
     met = last["homotopy"] == 1.0 and last["violation"] <= 1.0
-    stage = op.StageRecord(method=_stage(config).method, nfev=0,
+    stage = op.StageRecord(method=op.local_stage(config).method, nfev=0,
                            nit=sum(f["iterations"] for f in fates), J=float(ev.J),
                            max_violation=last["violation"], success=met,
                            message=last["message"], wall_time=wall,

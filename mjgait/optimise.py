@@ -37,6 +37,18 @@ def penalise_non_finite(J: np.ndarray, g: np.ndarray, h: np.ndarray):
     return np.where(bad, _BIG, J), g, h
 
 
+def tolerance_rows(parts, scale: dict[str, float]) -> np.ndarray:
+    """Each row's tolerance in the solver's units, TOLERANCE[k]/scale[k], of the constraints
+    `parts` ((name, value (..., m)) in order)."""
+    return np.concatenate([np.full(v.shape[-1], cs.TOLERANCE[k] / scale[k]) for k, v in parts])
+
+
+def normalised(parts, scale: dict[str, float], axis: int = -1) -> np.ndarray:
+    """The values (or Jacobians, axis 0) of `parts` ((name, array)) divided by their scales
+    (constraints.scales), joined in order."""
+    return np.concatenate([v / scale[k] for k, v in parts], axis=axis)
+
+
 @dataclass(frozen=True)
 class StageRecord:
     method: str
@@ -72,13 +84,9 @@ class Objective:
         self.start = tj.straight_line(self.model, self.layout, config.problem)
         self.nfev = 0
         ev = self._evaluation(self.start[None])
-        self.g_tol = self._rows(ev.inequalities, lambda k: cs.TOLERANCE[k] / self.scale[k])
-        self.h_tol = self._rows(ev.equalities, lambda k: cs.TOLERANCE[k] / self.scale[k])
+        self.g_tol = tolerance_rows(ev.inequalities.items(), self.scale)
+        self.h_tol = tolerance_rows(ev.equalities.items(), self.scale)
         self.nfev = 0
-
-    @staticmethod
-    def _rows(parts: dict, per_name) -> np.ndarray:
-        return np.concatenate([np.full(v.shape[-1], per_name(k)) for k, v in parts.items()])
 
     def _evaluation(self, x: np.ndarray, derivatives: bool = False) -> cs.Evaluation:
         p = self.config.problem
@@ -86,15 +94,12 @@ class Objective:
         with np.errstate(all="ignore"):
             return cs.evaluate(self.model, p, self.layout.formulation, m)
 
-    def _normalised(self, parts: dict[str, np.ndarray]) -> np.ndarray:
-        return np.concatenate([v / self.scale[k] for k, v in parts.items()], axis=-1)
-
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J, g, h) for a batch x (P, D): g ≥ 0 and h = 0 normalised, non-finite → −BIG."""
         self.nfev += x.shape[0]
         ev = self._evaluation(x)
-        return penalise_non_finite(ev.J, self._normalised(ev.inequalities),
-                                   self._normalised(ev.equalities))
+        return penalise_non_finite(ev.J, normalised(ev.inequalities.items(), self.scale),
+                                   normalised(ev.equalities.items(), self.scale))
 
     def gauss_newton(self, x: np.ndarray) -> np.ndarray:
         """J's Gauss–Newton Hessian 2 Σ w ∂τᵀ∂τ at one x, (D, D) (constraints.Evaluation)."""
@@ -104,8 +109,8 @@ class Objective:
         """Exact (∂J, ∂g, ∂h) at one x (D,): (D,), (m_g, D), (m_h, D), normalised like `evaluate`."""
         ev = self._evaluation(np.asarray(x, dtype=float), derivatives=True)
         jac = ev.jacobians
-        return (ev.dJ, self._normalised({k: jac[k].T for k in ev.inequalities}).T,
-                self._normalised({k: jac[k].T for k in ev.equalities}).T)
+        return (ev.dJ, normalised(((k, jac[k]) for k in ev.inequalities), self.scale, axis=0),
+                normalised(((k, jac[k]) for k in ev.equalities), self.scale, axis=0))
 
     @staticmethod
     def penalty(J: np.ndarray, g: np.ndarray, h: np.ndarray, r: float) -> np.ndarray:
@@ -351,15 +356,21 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
                           stages=tuple(records), wall_time=time.perf_counter() - start)
 
 
-def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> OptimiseResult:
-    """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
-    `origin` names it in the record): the config's last gradient-based stage, from that one
-    start, in the Gauss–Newton scaling at x0 (`_local_solve`)."""
+def local_stage(config: Config) -> Stage:
+    """The config's last gradient-based stage (slsqp or trust-constr): a warm start's level 2
+    (`refine`, multistep.py's homotopy)."""
     local = [s for s in config.optimiser.stages if s.method != "differential_evolution"]
     if not local:
         raise ConfigError("optimiser.stages: a warm start needs a gradient-based stage "
                           "(slsqp or trust-constr)")
-    stage = dataclasses.replace(local[-1], starts=1)
+    return local[-1]
+
+
+def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> OptimiseResult:
+    """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
+    `origin` names it in the record): the config's last gradient-based stage, from that one
+    start, in the Gauss–Newton scaling at x0 (`_local_solve`)."""
+    stage = dataclasses.replace(local_stage(config), starts=1)
     one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                     stages=(stage,)))
     return optimise(one, x0, origin=origin, precondition=True)

@@ -187,7 +187,8 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     if mode == "gaits":
         for u, v in zip(schedule, schedule[1:]):
             if (u, v) not in chains:
-                chains[u, v], why = transition_gait.chain(folder, u, v, rows, progress)
+                chains[u, v], why = transition_gait.chain(folder, u, v, rows,
+                                                          config.transitions, progress)
                 ramps += [{"from": u, "to": v, "why": w} for w in why]
     solved = {t.key: t for chain in chains.values() for t in chain if not _is_speed(t)}
     chains = {key: [t if _is_speed(t) else t.key for t in chain]

@@ -6,17 +6,18 @@ with boundary `transition` (trajectory.py, constraints.py):
                equalities),
   q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
 so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
-transitions ends on B's orbit. Its polynomials are EXTRA_DEGREE higher than the library's (the
-rates fixed at both ends take two knots a joint: the same freedom of shape is left), and its grid
-GRID_REFINE times finer (on the library's grid, 1.4 → 1.3 m/s met every limit at the nodes and
-exceeded τmax between them; 0.6 → 0.8 m/s on `rabbit-library` is feasible only on the finer one).
+transitions ends on B's orbit. Its polynomials are `transitions.extra_degree` higher than the
+library's (the rates fixed at both ends take two knots a joint: the same freedom of shape is left),
+and its grid `transitions.grid_refine` times finer (config.Transitions; on the library's grid,
+1.4 → 1.3 m/s met every limit at the nodes and exceeded τmax between them; 0.6 → 0.8 m/s on
+`rabbit-library` is feasible only on the finer one).
 Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible. T is not free in the
 polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
 infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
 Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end state: A's own knots
 solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
-B's and the chosen T in HOMOTOPY steps, each solved from the last (the interpolated end
-configuration put back on the floor by boundary.place). From A's or B's knots directly, SLSQP
+B's and the chosen T in `transitions.homotopy` steps, each solved from the last (the
+interpolated end configuration put back on the floor by boundary.place: `homotopy`). From A's or B's knots directly, SLSQP
 stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
 (solution.check) and a phase θ that increases through the step (control.reference).
 Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
@@ -28,15 +29,20 @@ slow-down walks one step of the library gait next-but-one toward the target and 
 there (a direct switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour
 leaves too few steps: both measured).
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
-feasible, why; gait.npz), infeasible pairs included, so each pair is solved once per library;
-a K-step transition's steps are vU-vW-Ksteps/step1/ … (multistep.py).
+feasible, why, key, depends_on; gait.npz), infeasible pairs included; a K-step transition's steps
+are vU-vW-Ksteps/step1/ … (multistep.py). A cached solve is read only if its `key` is the digest
+of what it depends on now (`cache_key`: the two library gaits' files, which hold their config
+with its `transitions` section, the solve's source modules, numpy's and scipy's versions);
+else it is solved again and replaced.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import io
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,10 +54,8 @@ from mjgait import config as cfg
 from mjgait import runio
 
 FOLDER = "transitions"
-HOMOTOPY = 4  # steps from A's end state to B's
-GRID_REFINE = 2  # the library's grid intervals halved (module docstring)
-MAXITER = 60  # SLSQP iterations a homotopy step (a feasible step takes 4–15)
-EXTRA_DEGREE = 2  # polynomial degree above the library's (module docstring)
+_CODE = ("boundary", "config", "constraints", "control", "gait", "impact", "model", "multistep",
+         "optimise", "solution", "trajectory", "transition_gait")  # the modules a solve runs
 
 
 @dataclass(frozen=True)
@@ -88,15 +92,19 @@ def label(key: tuple) -> str:
 
 
 def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
-            refine: int = GRID_REFINE, stance_load: float = 0.0,
+            refine: int | None = None, stance_load: float = 0.0,
             friction_margin: float = 0.0) -> cfg.Config:
-    """`config` with the transition boundary from post-impact state `start` to pre-impact state
-    `end` ((q, q̇) (10,) each) in T s, its polynomials EXTRA_DEGREE higher, its grid intervals
-    `refine` times finer, its stance load at least `stance_load` N and its friction margin at
-    least `friction_margin`."""
-    stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, MAXITER))
+    """`config` (a library gait's) with the transition boundary from post-impact state `start` to
+    pre-impact state `end` ((q, q̇) (10,) each) in T s, its polynomials `transitions.extra_degree`
+    higher, its grid intervals `refine` (else `transitions.grid_refine`) times finer, its stages'
+    SLSQP iterations at most `transitions.maxiter`, its stance load at least `stance_load` N and
+    its friction margin at least `friction_margin`."""
+    settings = config.transitions
+    refine = settings.grid_refine if refine is None else refine
+    stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, settings.maxiter))
                    for s in config.optimiser.stages)
-    opt = dataclasses.replace(config.optimiser, degree=config.optimiser.degree + EXTRA_DEGREE,
+    opt = dataclasses.replace(config.optimiser,
+                              degree=config.optimiser.degree + settings.extra_degree,
                               grid=refine * (config.optimiser.grid - 1) + 1, stages=stages)
     p = dataclasses.replace(
         config.problem, boundary="transition", speed=config.problem.step_length / T,
@@ -109,35 +117,75 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
 
 def _knots(run: Path, config: cfg.Config) -> np.ndarray:
     """The polynomial knots of a library gait's decision vector (gait.yaml), raised by
-    EXTRA_DEGREE (trajectory.elevate: the same trajectories)."""
+    `transitions.extra_degree` (trajectory.elevate: the same trajectories)."""
     from mjgait import trajectory as tj
 
     lay = tj.of_config(config)
     decision = runio.need(runio.read_yaml(run / runio.GAIT_YAML), "decision", run, dict)
     x = np.array([decision[name] for name in lay.names])
-    raised, x = tj.elevate(lay, config.problem, x, lay.degree + EXTRA_DEGREE)
+    raised, x = tj.elevate(lay, config.problem, x, lay.degree + config.transitions.extra_degree)
     return x[raised.knots]
 
 
+def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int, solve) -> None:
+    """The homotopy of the module docstring (and multistep.py's): for λ = 1/steps, …, 1 the state
+    (1 − λ) origin + λ target ((q, q̇) (10,)), its configuration put back on the floor
+    (boundary.place), is solved by solve(λ, state) → worst grid violation in tolerances; it stops
+    at the first step not met (> 1)."""
+    for lam in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        state = (1 - lam) * origin + lam * target
+        state[:5] = bd.place(model, state[:5], L)
+        if solve(lam, state) > 1.0:
+            break
+
+
 def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
-    """Level 2 through HOMOTOPY end states from A's to B's (module docstring) → (config, result);
-    it stops at the first step that is not met on the grid."""
+    """Level 2 through `transitions.homotopy` end states from A's to B's (module docstring) →
+    (config, result) of the last step solved."""
     from mjgait import optimise as op
 
-    L = config_a.problem.step_length
-    end_a = np.concatenate([gait_a.q[-1], gait_a.dq[-1]])
-    end_b = np.concatenate([gait_b.q[-1], gait_b.dq[-1]])
-    x = knots
-    for lam in np.linspace(0.0, 1.0, HOMOTOPY + 1)[1:]:
-        end = (1 - lam) * end_a + lam * end_b
-        end[:5] = bd.place(model, end[:5], L)
+    last = {"x": knots}
+
+    def solve(lam, end):
         config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
         with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
-            result = op.refine(config, x, origin=f"homotopy step {lam:.2f} from A's knots")
-        x = result.x
-        if result.max_violation > 1.0:
-            break
-    return config, result
+            result = op.refine(config, last["x"], origin=f"homotopy step {lam:.2f} from A's knots")
+        last.update(x=result.x, config=config, result=result)
+        return result.max_violation
+
+    homotopy(model, config_a.problem.step_length, np.concatenate([gait_a.q[-1], gait_a.dq[-1]]),
+             np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), config_a.transitions.homotopy, solve)
+    return last["config"], last["result"]
+
+
+def cache_key(library_folder: Path, rows: dict, u: float, w: float, steps: int = 1) -> dict:
+    """What the transition u → w in `steps` steps depends on ({file or part: sha256}) and its
+    `key`, the sha256 of them all: the two library gaits' gait.yaml (their config, `transitions`
+    section included, and decision vector) and gait.npz (the end states), the source of every
+    module a solve runs (_CODE: its formulas and solver constants), numpy's and scipy's versions."""
+    from mjgait import solution
+
+    def sha(data: bytes) -> str:
+        return hashlib.sha256(data).hexdigest()
+
+    parts = {f"{rows[v]['folder']}/{name}": sha((library_folder / rows[v]["folder"] / name)
+                                                 .read_bytes())
+             for v in (u, w) for name in (runio.GAIT_YAML, runio.GAIT_NPZ)}
+    here = Path(__file__).parent
+    parts["code"] = sha(b"".join((here / f"{m}.py").read_bytes() for m in _CODE))
+    versions = solution.versions()
+    parts |= {name: versions[name] for name in ("numpy", "scipy")}
+    parts["steps"] = str(steps)
+    return {"key": sha(json.dumps(parts, sort_keys=True).encode()), "depends_on": parts}
+
+
+def cached(out: Path, key: str) -> bool:
+    """Whether `out` holds a solved transition whose key is `key` (a stale one is not read)."""
+    path = out / runio.GAIT_YAML
+    if not path.is_file():
+        return False
+    info = runio.read_yaml(path).get("transition")
+    return isinstance(info, dict) and info.get("key") == key
 
 
 def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
@@ -156,15 +204,16 @@ def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
 
 def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
-    folder or solved and written there; a solve that breaks down (a diverged rollout) is an
-    infeasible transition, not cached."""
+    folder if its key is today's (`cache_key`) or solved and written there; a solve that breaks
+    down (a diverged rollout) is an infeasible transition, not cached."""
     from mjgait import gait as gt
     from mjgait import impact as im
     from mjgait import model as md
     from mjgait import trajectory as tj
 
     out = library_folder / FOLDER / folder_name(u, w)
-    if (out / runio.GAIT_YAML).is_file():
+    key = cache_key(library_folder, rows, u, w)
+    if cached(out, key["key"]):
         return _read(out, u, w)
     config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
     _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
@@ -185,7 +234,8 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     if gait is None:
         return Transition(u, w, out, config_a, None, float("nan"), False, why)
     record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
-                            "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"]}
+                            "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"],
+                            **key}
     folder = runio.new_run(out, force=True)
     gait.save(folder)
     runio.write_yaml(folder / runio.GAIT_YAML, record)
@@ -201,15 +251,16 @@ def _read(out: Path, u: float, w: float, step: tuple[int, int] = (1, 1)) -> Tran
                       str(info["why"]), step)
 
 
-def chain(library_folder: Path, u: float, w: float, rows: dict,
+def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Transitions,
           progress: bool = True) -> tuple[list, list[str]]:
     """The steps from u to w through library speeds: at each speed the transition gait straight
     to w if feasible, else to the next-but-one library speed toward w, else to the neighbour.
     At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
     as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
     w (as `ramp`), and on from there (module docstring). Each hop is tried as one step, then as
-    a chain of multistep.STEPS steps (to w) or STEPS_VIA steps (to a speed on the way). Returns
-    the steps (a Transition, or a library speed) and why each stop or ramp step was needed."""
+    chains of `settings.steps` steps (to w) or `settings.steps_via` (to a speed on the way;
+    settings: the library config's `transitions`). Returns the steps (a Transition, or a library
+    speed) and why each stop or ramp step was needed."""
     from mjgait import multistep
 
     speeds = sorted(rows)
@@ -220,7 +271,7 @@ def chain(library_folder: Path, u: float, w: float, rows: dict,
                 if 0 < (h - here) * way and (h - target) * way <= 0]
         tried = []
         for hop in hops:
-            for K in (1, *(multistep.STEPS if hop == target else multistep.STEPS_VIA)):
+            for K in (1, *(settings.steps if hop == target else settings.steps_via)):
                 steps = ([solve(library_folder, speeds[here], speeds[hop], rows)] if K == 1
                          else multistep.solve(library_folder, speeds[here], speeds[hop], rows, K))
                 tried.append(steps[0])

@@ -6,6 +6,7 @@ gaits), and the chained problem's Jacobians against central differences."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,17 +16,20 @@ from mjgait import config as cfg
 from mjgait import gait as gt
 from mjgait import impact as im
 from mjgait import model as md
+from mjgait import optimise as op
 
+BASELINE = Path(__file__).parent / "baseline"
 U, W = 0.8, 0.6  # m/s: a slow-down over the small library's ends
 
 
 @pytest.fixture(scope="module")
 def two_steps(tmp_path_factory):
-    """A 3-gait library (rabbit-free without its stance-load bound, no walks) and its 2-step
-    transition U → W."""
+    """A 3-gait library (rabbit-free without its stance-load bound, its chains 2 steps only, no
+    walks) and its 2-step transition U → W."""
     out = tmp_path_factory.mktemp("multistep") / "lib"
     free = cfg.load("rabbit-free")
-    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
+    free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0),
+                               transitions=dataclasses.replace(free.transitions, steps=(2,)))
     record = library.build(free, out, f"{W}:{U}:3", simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
     return out, rows, multistep.solve(out, U, W, rows, 2)
@@ -51,24 +55,28 @@ def test_the_chain_starts_on_a_lands_each_step_on_the_next_and_ends_on_b(two_ste
     L = steps[0].config.problem.step_length
     foot = md.points(model, first.q[-1])[md.POINTS.index("swing_foot")]
     assert np.abs(foot - [L, 0.0]).max() < 1e-3  # the middle step lands a step length on
-    assert [t.gait.T for t in steps] == pytest.approx(multistep.durations(L, U, W, 2))
+    # T_k = L / mean speed of step k, the speeds 0.8 → 0.7 → 0.6 m/s: 0.5/0.75, 0.5/0.65 s
+    assert [t.gait.T for t in steps] == pytest.approx([0.5 / 0.75, 0.5 / 0.65], rel=1e-12)
 
 
 def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two_steps):
+    """The library config's figures, on each dense gait: the stance load at least
+    `transitions.stance_load` (30 N), the first step's friction (every physics sample and its
+    heel strike) inside the cone μ(1 − `transitions.friction_margin`) = 0.8 μ, the last step's
+    inside the library's own (its heel strike is B's)."""
     out, rows, steps = two_steps
-    library_margin = gt.load_run(out / rows[U]["folder"])[0].problem.friction_margin
-    assert [t.config.problem.friction_margin for t in steps] == [
-        max(library_margin, multistep.FRICTION_MARGIN), library_margin]  # the last: B's strike
-    for t in steps:
-        p, model, g = t.config.problem, md.build(t.config.robot), t.gait
-        assert p.stance_load_min == multistep.STANCE_LOAD
+    library = gt.load_run(out / rows[U]["folder"])[0]
+    p, settings = library.problem, library.transitions
+    cones = [p.mu * (1 - settings.friction_margin), p.mu * (1 - p.friction_margin)]
+    for t, cone in zip(steps, cones):
+        model, g = md.build(t.config.robot), t.gait
         assert np.abs(solution.zero_dynamics_residual(model, g)).max() < 0.05  # N·m
         assert np.abs(g.tau).max() <= p.tau_max + 0.1 and np.abs(g.dq).max() <= p.dq_max + 0.01
         F = md.ground_reaction(model, g.q, g.dq, g.ddq)
-        assert F[:, 1].min() >= p.stance_load_min - 1.0
-        assert (np.abs(F[:, 0]) / F[:, 1]).max() <= p.mu_opt + 0.005
+        assert F[:, 1].min() >= settings.stance_load - 1.0
+        assert (np.abs(F[:, 0]) / F[:, 1]).max() <= cone + 0.005
         hit = im.heel_strike(model, g.q[-1], g.dq[-1])
-        assert abs(hit.impulse[0]) <= (p.mu_opt + 0.005) * hit.impulse[1]
+        assert abs(hit.impulse[0]) <= (cone + 0.005) * hit.impulse[1]
         assert hit.lift_velocity[1] >= -1e-3
         record = runio.read_yaml(t.folder / runio.GAIT_YAML)
         assert record["feasible"] and record["transition"]["steps"] == 2
@@ -109,8 +117,7 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
     def no_one_step(folder, u, w, rows):  # the walk is to take the 2-step chain
         return transition_gait.Transition(u, w, folder, None, None, float("nan"), False, "no")
 
-    monkeypatch.setattr(transition_gait, "solve", no_one_step)
-    monkeypatch.setattr(multistep, "STEPS", (2,))  # the fixture's chain
+    monkeypatch.setattr(transition_gait, "solve", no_one_step)  # the library's chains: 2 steps
     record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []
@@ -121,3 +128,31 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
     assert walked[10]["speed"] == pytest.approx(W, rel=0.01)  # on B's orbit at once
     for seg in verdict["segments"]:
         assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
+
+
+def test_a_one_step_chain_is_optimise_s_transition_problem():
+    """multistep.Objective stays optimise.Objective's twin (K steps joined by heel strikes, their
+    Jacobians assembled a block a step): with K = 1, from the default gait's post-impact state
+    to its pre-impact state, its q(0), q̇1(0), q(T) set to them and the same (disturbed) knots,
+    it is the `transition` problem: the same J, margins, worst violation and ∂J, ∂g."""
+    config = cfg.load("rabbit")
+    model, gait = md.build(config.robot), gt.Gait.load(BASELINE)
+    end = np.concatenate([gait.q[-1], gait.dq[-1]])
+    start = im.next_state(model, gait.q[-1], gait.dq[-1])[0]
+    one = transition_gait.problem(config, start, end, gait.T)
+    single = op.Objective(one)
+    chained = multistep.Objective(one, start, end, [gait.T])
+    x = single.start + 0.01 * np.random.default_rng(1).standard_normal(single.layout.size)
+    lay = chained.layout
+    y = np.zeros(lay.size)
+    y[lay.knots], y[lay.index("dq1(0)")], y[lay.start], y[lay.end] = x, start[5], start[:5], end[:5]
+    (J1, g1, h1), (J2, g2, h2) = single.evaluate(x[None]), chained.evaluate(y[None])
+    assert J1 == pytest.approx(J2, rel=1e-12) and np.allclose(g1, g2, rtol=1e-10, atol=1e-12)
+    assert single.violation(g1, h1) == pytest.approx(chained.violation(g2, h2), rel=1e-10)
+    assert single.violation(g1, h1)[0] > 1.0  # a disturbed start: the equalities count
+    big = np.sort(np.abs(h2[0]))[-h1.shape[-1]:]  # the chain's extra rows are 0: set, not moved
+    assert np.allclose(np.sort(np.abs(h1[0])), big, rtol=1e-10, atol=1e-12)
+    (dJ1, dg1, _), (dJ2, dg2, _) = single.jacobians(x), chained.jacobians(y)
+    n = single.layout.size
+    assert np.allclose(dJ1, dJ2[:n], rtol=1e-10, atol=1e-9)
+    assert np.allclose(dg1, dg2[:, :n], rtol=1e-10, atol=1e-9)

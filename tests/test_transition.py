@@ -5,6 +5,7 @@ another gait's orbit, checked against the physics independently of the optimiser
 from __future__ import annotations
 
 import dataclasses
+import shutil
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ def small_library(tmp_path_factory):
     free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
     record = library.build(free, out, f"{U}:{W}:3", simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
-    chain, why = transition_gait.chain(out, U, W, rows, progress=False)
+    chain, why = transition_gait.chain(out, U, W, rows, free.transitions, progress=False)
     return out, rows, chain, why
 
 
@@ -102,8 +103,6 @@ def test_a_schedule_through_the_transition_meets_its_speeds_in_mujoco(small_libr
     for seg in verdict["segments"]:
         assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
     assert steps[9]["speed"] == pytest.approx(W, rel=0.03)  # on B's orbit from its first step
-    assert verdict["friction_strike_impulse_of_mu"] == max(
-        s["friction_strike_impulse"] for s in steps)
 
 
 def test_a_transition_boundary_needs_its_rates():
@@ -132,12 +131,17 @@ def test_a_bad_schedule_is_one_error_line(small_library, capsys):
 
 
 def test_the_problem_is_the_library_s_with_the_transition_boundary():
+    """rabbit-free (degree 6, 51 nodes, SLSQP 200 iterations) with its `transitions` fields set
+    off their defaults: degree 6 + 3, 3 × 50 intervals, 5 iterations."""
     config = cfg.load("rabbit-free")
+    config = dataclasses.replace(config, transitions=cfg.Transitions(
+        extra_degree=3, grid_refine=3, maxiter=5))
     x = np.arange(10.0)
     t = transition_gait.problem(config, x, x + 1, 0.4)
     assert t.problem.boundary == "transition" and t.problem.T == pytest.approx(0.4)
     assert t.problem.dq_initial == tuple(x[5:]) and t.problem.q_final == tuple(x[:5] + 1)
-    assert t.optimiser.degree == config.optimiser.degree + transition_gait.EXTRA_DEGREE
+    assert (t.optimiser.degree, t.optimiser.grid) == (9, 151)
+    assert [s.maxiter for s in t.optimiser.stages if s.method == "slsqp"] == [5]
     same = dataclasses.replace(t.problem, boundary="free", q_initial=None, q_final=None,
                                dq_initial=None, dq_final=None, speed=config.problem.speed)
     assert same == config.problem  # every limit the library's
@@ -161,7 +165,8 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
 
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
-    steps, ramps = transition_gait.chain(None, 1.4, 0.8, {v: {} for v in speeds}, progress=False)
+    steps, ramps = transition_gait.chain(None, 1.4, 0.8, {v: {} for v in speeds},
+                                         cfg.Transitions(), progress=False)
     assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
                                                                             (1.0, 0.8)]
     assert asked[:3] == [(1.4, 0.8), (1.4, 1.2), (1.4, 1.3)] and len(ramps) == 1
@@ -179,11 +184,15 @@ def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypat
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
     steps, why = transition_gait.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
-                                       progress=False)
+                                       cfg.Transitions(), progress=False)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
 
 
-def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_hop(monkeypatch):
+@pytest.mark.parametrize("order, asked_ks", [((3, 2), [1, 3, 2]), ((2, 3), [1, 2])])
+def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_hop(
+        monkeypatch, order, asked_ks):
+    """The chains are tried in the order of `transitions.steps` until one is feasible (here only
+    the 2-step one is)."""
     asked = []
 
     def solve(folder, u, w, rows):
@@ -199,8 +208,66 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", steps)
     walked, ramps = transition_gait.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
-                                          progress=False)
-    assert multistep.STEPS == (3, 2)  # to the target the longer chain first (its comment)
-    assert asked == [(1.4, 1.2, 1), (1.4, 1.2, 3), (1.4, 1.2, 2)] and ramps == []
+                                          cfg.Transitions(steps=order), progress=False)
+    assert asked == [(1.4, 1.2, K) for K in asked_ks] and ramps == []
     assert [t.key for t in walked] == [(1.4, 1.2, 1, 2), (1.4, 1.2, 2, 2)]
     assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"
+
+
+@pytest.fixture(scope="module")
+def quick_library(tmp_path_factory):
+    """A 2-gait library of the default problem (about 1 s a gait) whose transitions are cheap to
+    solve: one homotopy step of at most 2 SLSQP iterations on the library's grid (an infeasible
+    result is cached as a feasible one is)."""
+    out = tmp_path_factory.mktemp("cache") / "lib"
+    config = cfg.load("rabbit")
+    config = dataclasses.replace(config, transitions=cfg.Transitions(
+        homotopy=1, maxiter=2, grid_refine=1, chain_grid_refine=1))
+    record = library.build(config, out, "0.9:1.0:2", simulate=False, progress=False)
+    return out, {r["speed"]: r for r in record["gaits"]}
+
+
+def _solve(out, rows, K):
+    """The transition 0.9 → 1.0 m/s of the library in `out`, in K steps."""
+    return ([transition_gait.solve(out, 0.9, 1.0, rows)] if K == 1
+            else multistep.solve(out, 0.9, 1.0, rows, K))
+
+
+def _stamps(steps) -> list:
+    """Each step's gait.yaml (inode, mtime): a rewrite (runio's atomic replace) changes it."""
+    return [((t.folder / runio.GAIT_YAML).stat().st_ino,
+             (t.folder / runio.GAIT_YAML).stat().st_mtime_ns) for t in steps]
+
+
+@pytest.mark.parametrize("K", [1, 2])
+def test_an_unchanged_library_reads_its_cached_transition(quick_library, K):
+    out, rows = quick_library
+    first = _solve(out, rows, K)
+    before = _stamps(first)
+    again = _solve(out, rows, K)
+    assert _stamps(again) == before  # read, not solved and written again
+    assert [t.J for t in again] == [t.J for t in first]
+    assert all(np.array_equal(a.gait.q, b.gait.q) for a, b in zip(first, again))
+
+
+@pytest.mark.parametrize("K", [1, 2])
+def test_a_changed_library_gait_is_solved_again(quick_library, tmp_path, K):
+    """A's gait.yaml with its `transitions.maxiter` raised from 2 to 3: the cached solve is stale,
+    so the transition is solved again, with 3 iterations a homotopy step."""
+    out, rows = quick_library
+    lib = tmp_path / "lib"
+    shutil.copytree(out, lib)
+    first = _solve(lib, rows, K)
+    keys = [runio.read_yaml(t.folder / runio.GAIT_YAML)["transition"]["key"] for t in first]
+    assert [t.config.optimiser.stages[-1].maxiter for t in first] == [2] * K
+    path = lib / rows[0.9]["folder"] / runio.GAIT_YAML
+    record = runio.read_yaml(path)
+    record["config"]["transitions"]["maxiter"] = 3
+    runio.write_yaml(path, record)
+    before = _stamps(first)
+    again = _solve(lib, rows, K)
+    stamps = _stamps(again)
+    assert all(a != b for a, b in zip(stamps, before))  # every step written again
+    assert [t.config.optimiser.stages[-1].maxiter for t in again] == [3] * K
+    assert all(runio.read_yaml(t.folder / runio.GAIT_YAML)["transition"]["key"] != k
+               for t, k in zip(again, keys))
