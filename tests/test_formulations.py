@@ -56,9 +56,10 @@ def _baseline_x(config) -> np.ndarray:
 
 def test_trust_constr_restores_feasibility(rabbit):
     """trust-constr alone, from the default optimum disturbed by 0.01 rad per knot (violation
-    ≈ 11), returns to a feasible gait with J within 10 % of the optimum."""
+    ≈ 11), returns to the optimum: feasible, J within 1 % of the committed gait's (measured:
+    +0.02 % in 30 iterations; 15 stop feasible at +14 %)."""
     stage = dataclasses.replace(rabbit.optimiser.stages[-1], method="trust-constr", starts=1,
-                                maxiter=15)
+                                maxiter=30)
     config = _with_optimiser(rabbit, stages=(stage,))
     obj = op.Objective(config)
     best = _baseline_x(rabbit)
@@ -70,7 +71,7 @@ def test_trust_constr_restores_feasibility(rabbit):
     result = op.optimise(config, x0=x0)
     assert result.stages[0].method == "trust-constr"
     assert result.max_violation <= stage.tol
-    assert result.J <= 1.2 * J_best[0]
+    assert result.J <= 1.01 * J_best[0]
 
 
 @pytest.mark.parametrize("formulation", ["exact", "paper"])
