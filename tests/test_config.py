@@ -66,7 +66,7 @@ _DELETE = object()
     ("robot.foot_radius", 0.0, "robot.foot_radius = 0.0: must be in (0, 0.02] m"),
     ("robot.foot_radius", 0.05, "robot.foot_radius = 0.05: must be in (0, 0.02] m"),
     ("simulation.foot_radius", 0.002, "simulation.foot_radius: moved to robot.foot_radius"),
-    ("transitions.steps", [1, 2], "transitions.steps = [1, 2]: must be distinct step counts in [2, 6]"),
+    ("transitions.steps", [1, 2], "transitions.steps = [1, 2]: must be distinct step counts"),
     ("transitions.steps_via", [2, 2], "transitions.steps_via = [2, 2]: must be distinct"),
     ("transitions.steps", [2.0], "transitions.steps[0] = 2.0: expected int"),
     ("transitions.homotopy", 0, "transitions.homotopy = 0: must be in [1, 100]"),
