@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mjgait import constraints as cs
 from mjgait import gait as gt
 from mjgait import model as md
 from mjgait import optimise as op
@@ -55,9 +56,10 @@ def _baseline_x(config) -> np.ndarray:
 
 def test_trust_constr_restores_feasibility(rabbit):
     """trust-constr alone, from the default optimum disturbed by 0.01 rad per knot (violation
-    ≈ 11), returns to a feasible gait with J within 10 % of the optimum."""
+    ≈ 11), returns to the optimum: feasible, J within 1 % of the committed gait's (measured:
+    +0.02 % in 30 iterations; 15 stop feasible at +14 %)."""
     stage = dataclasses.replace(rabbit.optimiser.stages[-1], method="trust-constr", starts=1,
-                                maxiter=15)
+                                maxiter=30)
     config = _with_optimiser(rabbit, stages=(stage,))
     obj = op.Objective(config)
     best = _baseline_x(rabbit)
@@ -69,7 +71,7 @@ def test_trust_constr_restores_feasibility(rabbit):
     result = op.optimise(config, x0=x0)
     assert result.stages[0].method == "trust-constr"
     assert result.max_violation <= stage.tol
-    assert result.J <= 1.2 * J_best[0]
+    assert result.J <= 1.01 * J_best[0]
 
 
 @pytest.mark.parametrize("formulation", ["exact", "paper"])
@@ -88,3 +90,20 @@ def test_elevate_keeps_the_trajectories(rabbit, formulation):
             assert y[-1] == x[-1], "q̇1(0) is carried over"
     with pytest.raises(ValueError, match="cannot lower degree"):
         tj.elevate(tj.layout(formulation, 6), p, np.zeros(tj.layout(formulation, 6).size), 4)
+
+
+def test_exact_residual_bound_fails_a_gait_checked_on_the_wrong_robot(rabbit):
+    """The committed default gait meets the `exact` bound on its own robot (0.0037 N·m); its
+    samples on a robot with a 1 % heavier trunk leave 0.116 N·m at the unactuated ankle, which
+    the `paper` bound (zero_dynamics_tol, 2 N·m) would pass and the `exact` bound fails."""
+    gait = gt.Gait.load(BASELINE)
+    heavy = dataclasses.replace(rabbit.robot, trunk=dataclasses.replace(
+        rabbit.robot.trunk, mass=1.01 * rabbit.robot.trunk.mass))
+    verdicts = []
+    for robot in (rabbit.robot, heavy):
+        worst = solution.check(md.build(robot), rabbit.problem, "exact", gait)
+        entry = worst["zero_dynamics_residual"]
+        assert entry["unit"] == "N·m" and entry["bound"] < rabbit.problem.zero_dynamics_tol
+        assert entry["value"] < rabbit.problem.zero_dynamics_tol  # the paper's bound: both pass
+        verdicts.append(cs.judge(worst)["zero_dynamics_residual"]["met"])
+    assert verdicts == [True, False]
