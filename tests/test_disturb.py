@@ -4,6 +4,7 @@ landing foot, the controller fed the delayed state, the basin start on the post-
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -29,26 +30,55 @@ def _walk(config, gait, steps=4, **kw):
     return sm.simulate(config, gait, steps=steps, progress=False, disturbance=D(**kw))
 
 
+def _every_step(config):
+    """config with every physics step logged."""
+    sim = dataclasses.replace(config.simulation, log_every=config.simulation.timestep)
+    return dataclasses.replace(config, simulation=sim)
+
+
+def _momentum_x(m, d, qpos, qvel, v) -> tuple[float, float]:
+    """(row rootx of M(q) v, the bias force on rootx) at state (qpos, qvel): rootx is a slide
+    along x of the root, so M[rootx] v is the walker's total linear momentum in x [N·s] for
+    velocities v, and M[rootx] (v' − v) = dt (Σ external Fx − bias) over one physics step."""
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    return float(M[0] @ v), float(d.qfrc_bias[0])
+
+
 @pytest.fixture(scope="module")
 def nominal(rabbit, gait):
-    return sm.simulate(rabbit, gait, steps=4, progress=False)
+    return sm.simulate(_every_step(rabbit), gait, steps=3, progress=False)
 
 
 @pytest.mark.parametrize("push", [5.0, -5.0])
-def test_push_acts_once_at_mid_stance_of_step_3_in_its_direction(rabbit, gait, nominal, push):
-    r = _walk(rabbit, gait, push=push)
+def test_push_is_the_impulse_on_the_trunk_at_the_step_the_hip_passes_the_foot(rabbit, gait,
+                                                                              nominal, push):
+    """Logged at every physics step, the pushed walk leaves the nominal one in exactly one step:
+    step 3's first single-support step with the hip (the trunk's origin, qpos[0]) at or ahead of
+    the stance foot. Over it the walker's x momentum changes by the push plus the contact's
+    response, dt ΔFx (MuJoCo's semi-implicit step balances momentum to rounding); the steps
+    before and after balance with the contact alone: the push acts once."""
+    r = sm.simulate(_every_step(rabbit), gait, steps=3, progress=False,
+                    disturbance=D(push=push))
+    dt = rabbit.simulation.timestep
+    assert np.allclose(np.diff(r.t), dt, rtol=0, atol=1e-9), "not every physics step logged"
     n = min(len(r.t), len(nominal.t))
-    differ = np.flatnonzero(np.abs(r.qvel[:n] - nominal.qvel[:n]).max(axis=1) > 0)
-    first = differ[0]  # the first sample after the push
-    assert r.touchdown_t[1] < r.t[first] < r.touchdown_t[2]  # within step 3
-    k = first - 1
-    model = md.build(rabbit.robot)
-    hip = md.points(model, r.q[first - 1:first + 1])[:, md.POINTS.index("hip"), 0]
-    assert hip[1] >= 0 > md.points(model, r.q[k - 1:k])[0, md.POINTS.index("hip"), 0] or \
-        hip[0] >= 0  # the hip has just passed over the stance foot
-    dv = r.qvel[first, 0] - nominal.qvel[first, 0]  # the hip's forward velocity
-    assert np.sign(dv) == np.sign(push)
-    assert abs(dv) > 0.5 * abs(push) / metrics.md.build(rabbit.robot).total_mass
+    j = int(np.flatnonzero((r.qvel[:n] != nominal.qvel[:n]).any(axis=1))[0])
+    i = j - 1  # the pushed physics step takes sample i to sample j
+    ahead = r.qpos[:, 0] - r.stance_foot[:, 0] >= 0
+    single_3 = (r.t >= r.impact_t[1] - dt / 4) & (r.t < r.touchdown_t[2])
+    assert i == np.flatnonzero(ahead & single_3)[0]
+    m = mujoco.MjModel.from_xml_string(r.xml)
+    d = mujoco.MjData(m)
+    change, _ = _momentum_x(m, d, r.qpos[i], r.qvel[i], r.qvel[j] - nominal.qvel[j])
+    response = float((r.foot_force[i, :, 0] - nominal.foot_force[i, :, 0]).sum()) * dt
+    assert change == pytest.approx(push + response, abs=1e-9)
+    assert abs(response) < 0.1 * abs(push), "the floor's friction took most of the push"
+    for k in (i - 1, j, j + 1):  # no push in the steps around it
+        step, bias = _momentum_x(m, d, r.qpos[k], r.qvel[k], r.qvel[k + 1] - r.qvel[k])
+        assert step == pytest.approx(dt * (r.foot_force[k, :, 0].sum() - bias), abs=1e-9), k
 
 
 def test_mu_and_trunk_mass_change_mujoco_only(rabbit, gait):
@@ -59,7 +89,9 @@ def test_mu_and_trunk_mass_change_mujoco_only(rabbit, gait):
     assert m.body_mass[trunk] == pytest.approx(1.5 * rabbit.robot.trunk.mass)
     assert m.body_inertia[trunk][1] == pytest.approx(1.5 * rabbit.robot.trunk.inertia)
     assert m.geom_friction[floor][0] == pytest.approx(0.4)
-    assert world.robot.femur == rabbit.robot.femur and rabbit.robot.trunk.mass == 20.0
+    trunk = rabbit.robot.trunk  # nothing else changes
+    assert dataclasses.replace(world.robot, trunk=trunk) == rabbit.robot
+    assert dataclasses.replace(world.robot.trunk, mass=trunk.mass, inertia=trunk.inertia) == trunk
     r = _walk(rabbit, gait, steps=2, mu=0.4)  # friction is judged against the floor's μ
     f = r.foot_force[r.foot_force[:, :, 1] > 1.0]
     peak = np.max(np.abs(f[:, 0]) / f[:, 1])
