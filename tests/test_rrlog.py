@@ -18,6 +18,8 @@ from mjgait.config import load
 from mjgait.gait import Gait
 
 N, K, DT = 101, 300, 0.002  # gait samples; simulation samples, s
+FRAME_EVERY = 5  # samples between drawn walkers: rrlog.ROBOT_DT = 10 ms at DT = 2 ms
+FRAMES = 61  # walkers drawn: at 0, 10, …, 590 ms of the 598 ms log, and its last sample
 
 
 @dataclass(frozen=True)
@@ -120,8 +122,7 @@ def test_entities_and_row_counts(setup, rrd):
     expected |= {"sim/steps/step_error": 2, "sim/steps/duration": 2,
                  "sim/steps/length": 1, "sim/steps/friction_peak": 1,
                  "sim/steps/clearance": 1, "sim/steps/fell": 1}
-    frames = len(rrlog._decimate(sim.t, rrlog.ROBOT_DT))
-    assert abs(frames - K * DT / rrlog.ROBOT_DT) <= 2
+    frames = FRAMES
     expected |= {"sim/robot/links": frames, "sim/robot/joints": frames, "sim/robot/follow": frames}
     missing = {k: v for k, v in expected.items() if rows.get(k) != v}
     assert not missing, {k: (v, rows.get(k)) for k, v in missing.items()}
@@ -136,12 +137,15 @@ def test_every_sample_of_the_walker(setup, tmp_path):
 
 
 def test_walker_drawn_in_the_world(setup, rrd):
-    """The last drawn frame: the six points at model.points + stance foot, in the plane y = 0."""
+    """Every drawn frame: the six points at model.points + stance foot, in the plane y = 0, of
+    the samples at each 10 ms and the last one."""
     model, _, sim = setup
-    last = np.array(rrlog.read_rows(rrd, "sim/robot/joints", "Points3D:positions")[-1])
-    expected = md.points(model, sim.q[-1]) + sim.stance_foot[-1]
-    np.testing.assert_allclose(last[:, [0, 2]], expected, atol=1e-6)
-    np.testing.assert_allclose(last[:, 1], 0.0)
+    drawn = np.array(rrlog.read_rows(rrd, "sim/robot/joints", "Points3D:positions"))
+    idx = np.append(np.arange(0, K, FRAME_EVERY), K - 1)
+    assert len(idx) == FRAMES
+    expected = md.points(model, sim.q[idx]) + sim.stance_foot[idx, None, :]
+    np.testing.assert_allclose(drawn[..., [0, 2]], expected, atol=1e-6)
+    np.testing.assert_allclose(drawn[..., 1], 0.0)
 
 
 def _scalars(path, entity) -> np.ndarray:
@@ -184,8 +188,10 @@ def test_gait_only_and_atomic(setup, tmp_path):
 
 def test_main_prints_entities(rrd, capsys):
     assert rrlog.main([str(rrd)]) == 0
-    out = capsys.readouterr().out
-    assert "sim/q/q1" in out and f"{K}" in out
+    lines = capsys.readouterr().out.splitlines()
+    rows = dict(line.split() for line in lines[1:])
+    assert rows == {k: str(v) for k, v in rrlog.read_entities(rrd).items()}
+    assert rows["sim/q/q1"] == str(K) and lines[0] == f"{rrd}: {len(rows)} entities"
 
 
 RERUN = Path(sys.executable).parent / "rerun"  # rerun-sdk's CLI, beside this interpreter
@@ -198,14 +204,23 @@ def test_rerun_verifies(rrd):
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_a_failed_write_keeps_the_old_file(setup, tmp_path):
+class _Failed(Exception):
+    """The failure test_a_failed_write_keeps_the_old_file makes."""
+
+
+def _fail(*args):
+    raise _Failed
+
+
+def test_a_failed_write_keeps_the_old_file(setup, tmp_path, monkeypatch):
     model, gait, sim = setup
     path = tmp_path / "sim.rrd"
     rrlog.write_rrd(path, model, gait)
     before = path.read_bytes()
-    broken = dataclasses.replace(sim, q=sim.q[:, :3])  # not (K, 5)
-    with pytest.raises(Exception):
-        rrlog.write_rrd(path, model, gait, broken)
+    with monkeypatch.context() as patch:  # fails once the gait and most of the walk are logged
+        patch.setattr(rrlog, "_log_steps", _fail)
+        with pytest.raises(_Failed):
+            rrlog.write_rrd(path, model, gait, sim)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sim.rrd"]
 
@@ -217,7 +232,11 @@ def test_contact_force_axis_leaves_out_the_heel_strikes(setup):
     force = np.array(sim.foot_force, dtype=float)
     change = int(np.flatnonzero(np.diff(sim.stance))[0])
     force[change] = (-9000.0, 9000.0)  # the heel strike's first physics step
+    force[change + 1:change + 5] = (-5000.0, 5000.0)  # the impact, within 10 ms of the change
     spiked = dataclasses.replace(sim, foot_force=force)
     lo, hi = rrlog._force_range(spiked)
-    single = np.abs(np.asarray(sim.foot_force)).max()
-    assert -2 * single <= lo < hi <= 2 * single, (lo, hi, single)
+    start = np.concatenate([[0.0], sim.t[1:][np.diff(sim.stance) != 0]])  # each stance's start
+    since = sim.t - start[np.searchsorted(start, sim.t, side="right") - 1]
+    single = np.asarray(sim.foot_force)[since > 0.01]
+    assert lo <= single.min() and single.max() <= hi, (lo, hi)  # single support in view
+    assert hi - lo <= 2 * (single.max() - single.min()), (lo, hi)  # the spike is not
