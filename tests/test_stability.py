@@ -8,8 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
-from mjgait import control, metrics, simulate, stability
+from mjgait import control, impact, metrics, simulate, stability
 from mjgait import model as md
 from mjgait.gait import Gait
 
@@ -39,39 +40,89 @@ def phase(rabbit, setup):
     return stability.analyse(model, _controller(rabbit, model, gait), x0, gait.T, HIP)
 
 
-def test_fixed_point_is_the_gaits_post_impact_state(phase, setup):
+def _independent_step(model, ctl, x: np.ndarray, T: float) -> np.ndarray:
+    """The closed loop's step from post-impact x (10,) by another route than stability.py's:
+    scipy's adaptive DOP853 on model.forward_dynamics, the touchdown by its event on the swing
+    foot's height (model.swing_foot, after a quarter step), then the plastic impact."""
+    corr = control.correction(ctl, x[:5], x[5:], 0.0)
+
+    def rhs(t, y):
+        tau = control.command(ctl, y[:5], y[5:], t, corr).tau
+        return np.concatenate([y[5:], md.forward_dynamics(model, y[:5], y[5:], tau)])
+
+    def height(t, y):
+        return md.swing_foot(model, y[:5], y[5:])[0][1]
+
+    height.terminal, height.direction = True, -1
+    tol = dict(method="DOP853", rtol=1e-8, atol=1e-10)
+    first = solve_ivp(rhs, (0.0, T / 4), x, **tol)
+    rest = solve_ivp(rhs, (T / 4, 3 * T), first.y[:, -1], events=height, **tol)
+    y = rest.y_events[0][0]
+    return impact.next_state(model, y[:5], y[5:])[0]
+
+
+@pytest.fixture(scope="module")
+def independent(rabbit, setup, phase):
+    """(P̃(x*), P̃(x* + δ), P̃(P̃(x* + δ))) with x* stability's fixed point and δ its rates × 1e-3
+    (on the section: q unchanged)."""
+    model, gait, _ = setup
+    ctl = _controller(rabbit, model, gait)
+    x = phase.fixed_point
+    pushed = x + np.concatenate([np.zeros(5), 1e-3 * x[5:]])
+    once = _independent_step(model, ctl, pushed, gait.T)
+    return (_independent_step(model, ctl, x, gait.T), once,
+            _independent_step(model, ctl, once, gait.T))
+
+
+def test_fixed_point_is_the_gaits_post_impact_state(phase, setup, independent):
+    """stability's fixed point is one of the independent map, to its integration tolerance
+    (measured 9e-8); it is the gait's post-impact state to the reference's interpolation
+    (measured 2.4e-5 rad, rad/s; the step 5e-7 s longer than T)."""
     _, gait, x0 = setup
-    assert phase.residual < 1e-9, "Newton did not converge on P(z) = z"
-    assert np.abs(phase.fixed_point - x0).max() < 1e-3, "closed-loop cycle ≠ optimised gait"
-    assert abs(phase.duration - gait.T) < 1e-3
+    assert np.abs(independent[0] - phase.fixed_point).max() < 1e-6, "P̃(x*) ≠ x*"
+    assert np.abs(phase.fixed_point - x0).max() < 1e-4, "closed-loop cycle ≠ optimised gait"
+    assert abs(phase.duration - gait.T) < 1e-5
 
 
-def test_default_cycle_is_stable(phase):
-    assert phase.stable and phase.max_abs < 1.0, f"max |λ| = {phase.max_abs}"
+def test_largest_eigenvalue_is_the_independent_maps_contraction(phase, independent):
+    """DP has rank one (below), so after one step a deviation lies along its eigenvector and
+    the next step shrinks it by |λ1|: the secant ratio of the independent map over a 1e-3
+    deviation (its nonlinearity and DOP853's error: 3e-4 measured) is stability's max |λ|."""
+    fixed, once, twice = independent
+    ratio = np.linalg.norm(twice - fixed) / np.linalg.norm(once - fixed)
+    assert ratio == pytest.approx(phase.max_abs, rel=2e-3)
+    assert phase.stable
 
 
 def test_linearisation_does_not_depend_on_the_step(rabbit, setup, phase):
+    """Central differences of step 1e-5 and 1e-4 at the fixed point (measured: DP within
+    2.1e-3 of its largest entry, max |λ| within 2.6e-4 of the one at x0)."""
     model, gait, x0 = setup
     ctl = _controller(rabbit, model, gait)
     z = stability.reduce(phase.fixed_point)
     D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-5)
     D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-4)
-    assert np.abs(D1 - D2).max() < 0.05 * np.abs(D1).max()
-    assert abs(np.abs(np.linalg.eigvals(D2)).max() - phase.max_abs) < 0.01
+    assert np.abs(D1 - D2).max() < 0.01 * np.abs(D1).max()
+    assert abs(np.abs(np.linalg.eigvals(D2)).max() - phase.max_abs) < 1e-3
 
 
 def test_the_map_is_the_hybrid_zero_dynamics(phase):
     """The post-impact correction puts every step on the designed path by mid-step, so only the
-    zero dynamics' speed carries over: DP has rank one (Morris & Grizzle 2009)."""
+    zero dynamics' speed carries over: DP has rank one (Morris & Grizzle 2009); the rest of its
+    spectrum is below 1e-3 (measured 2.7e-5 at x0, 2.3e-4 at the fixed point)."""
     mags = np.abs(phase.eigenvalues)
-    assert mags[0] > 0.1 and mags[1] < 1e-2, mags[:3]
+    assert mags[0] > 0.1 and mags[1] < 1e-3, mags[:3]
 
 
 def test_mujoco_decay_agrees_with_the_largest_eigenvalue(rabbit, setup, phase):
-    """A +10 % rate perturbation decays in MuJoCo at the rate the analytic map predicts."""
-    from mjgait import validate
-
+    """A +10 % rate perturbation decays in MuJoCo at the rate the analytic map predicts. While
+    the deviation is large (its first four steps, ‖x_k − x_∞‖ 0.49 → 0.16 against x_∞'s
+    uncertainty, the settled step error ≈ 0.003) each step's ratio is |λ1| to 1.5 %; metrics'
+    fit, down to its floor of 3 settled step errors, to 3 % (measured: 0.4 % and 0.8 %)."""
     _, gait, _ = setup
     run = simulate.simulate(rabbit, gait, perturb=rabbit.simulation.perturb, progress=False)
-    agreement = validate.comparison(phase, run.summary["decay_rate"])
-    assert agreement["agree"], agreement
+    x = run.impact_state
+    dist = np.linalg.norm(x - x[-metrics.LAST:].mean(axis=0), axis=1)
+    early = (dist[4] / dist[0]) ** (1 / 4)
+    assert early == pytest.approx(phase.max_abs, rel=0.015), dist[:5]
+    assert run.summary["decay_rate"] == pytest.approx(phase.max_abs, rel=0.03)
