@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 import yaml
 
+from mjgait import constraints as cs
 from mjgait import rrlog, runio
+
+BASELINE = Path(__file__).parent / "baseline"  # the default config's committed gait
 
 
 def _npz(path) -> dict[str, np.ndarray]:
@@ -39,11 +43,15 @@ def test_run_writes_every_file(run):
                  runio.WALKER_XML):
         assert (folder / name).stat().st_size > 0, name
     gait = runio.read_yaml(folder / runio.GAIT_YAML)
-    assert gait["feasible"] and gait["J"] == pytest.approx(2430.31, abs=0.5)  # rabbit: touchdown bound
-    assert gait["stability"]["stable"] and gait["stability"]["max_abs"] < 1
+    ours, committed = _npz(folder / runio.GAIT_NPZ), _npz(BASELINE / runio.GAIT_NPZ)
+    assert gait["feasible"]  # the committed default gait, found again by the seeded optimiser
+    assert np.abs(ours["q"] - committed["q"]).max() < 1e-6
+    assert gait["J"] == pytest.approx(cs.cost(committed["t"], committed["tau"]), rel=1e-6)
+    assert gait["stability"]["stable"]
     sim = runio.read_yaml(folder / runio.SIM_YAML)
     assert sim["summary"]["verdict"] == "walked" and sim["summary"]["passed"]
-    assert sim["stability"]["agree"], sim["stability"]
+    stab = sim["stability"]  # within test_stability's band of the fitted decay
+    assert stab["mujoco_decay_rate"] == pytest.approx(stab["max_abs_eigenvalue"], rel=0.03), stab
     assert "MuJoCo: walked 20 steps, phase clock" in out.stdout and "verdict: PASSED" in out.stdout
 
 
