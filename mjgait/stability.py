@@ -47,7 +47,8 @@ class Stability:
 
 
 def swing_height(model: md.Model, q: np.ndarray) -> float:
-    return float(model.point_coef[_FOOT] @ np.cos(md.theta(q)))
+    """The swing foot's height over the stance foot [m] (model.points)."""
+    return float(md.points(model, q)[_FOOT, 1])
 
 
 def on_ground(model: md.Model, z: np.ndarray, q1_guess: float) -> np.ndarray:
@@ -91,9 +92,10 @@ def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: floa
         k4 = rhs(t + h, y + h * k3)
         y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
         f1 = rhs(t + h, y1)
-        if md.points(model, y1[:5])[_HIP, 1] < hip_fallen:
+        p = md.points(model, y1[:5])
+        if p[_HIP, 1] < hip_fallen:
             return None
-        if t + h > 0.25 * T and swing_height(model, y1[:5]) <= 0.0:
+        if t + h > 0.25 * T and p[_FOOT, 1] <= 0.0:
             s = _crossing(model, y, f, y1, f1, h)
             yc = _hermite(y, f, y1, f1, h, s)
             return im.next_state(model, yc[:5], yc[5:])[0], t + s * h
