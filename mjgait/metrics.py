@@ -49,7 +49,7 @@ from mjgait import model as md
 from mjgait.config import Config
 from mjgait.gait import Gait
 
-LOADED = 1.0  # N: a foot with less normal force has no friction ratio
+LOADED = 1.0  # N: a foot with less normal force has no friction ratio (tallies, rrlog, report)
 LAST = 5  # steps averaged for the settled figures and the limit cycle x_∞
 _MID_STEP = (0.1, 0.9)  # fraction of the single support where the swing foot must be clear
 _FLOOR = 3.0  # noise floor of the decay fit, in settled step-to-step errors

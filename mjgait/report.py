@@ -16,6 +16,7 @@ import numpy as np
 
 from mjgait import config as cfg
 from mjgait import gait as gt
+from mjgait import metrics
 from mjgait import model as md
 from mjgait import runio
 from mjgait.errors import MjgaitError
@@ -32,7 +33,6 @@ FIGURES = {  # file → (width, height) in pixels at DPI
 REPORT_MD = "report.md"
 _JOINTS = ("stance tibia (absolute)", "stance knee", "stance hip", "swing hip", "swing knee")
 _TORQUES = ("stance knee", "stance hip", "swing hip", "swing knee")  # τ1…τ4 act on q2…q5
-_LOADED = 1.0  # N: below it a foot's friction ratio is not drawn
 _IMPACT_VIEW = 0.01  # s after heel strike left out of the force axes' range (impact peaks)
 _STRIP_STEPS = 5  # MuJoCo steps in the walking strip
 _FRAMES = 4  # stick figures per step
@@ -256,7 +256,7 @@ def fig5_reaction(fig, run: Run) -> None:
     F_gait = md.ground_reaction(run.model, g.q, g.dq, g.ddq)
     F_sim = _stance_force(run)
     colours = _step_colours(fig, run)
-    loaded = F_sim[:, 1] > _LOADED
+    loaded = F_sim[:, 1] > metrics.LOADED
     ratio_sim = np.divide(np.abs(F_sim[:, 0]), F_sim[:, 1], out=np.full(len(loaded), np.nan),
                           where=loaded)
     for i, sl in enumerate(run.steps):
@@ -274,7 +274,7 @@ def fig5_reaction(fig, run: Run) -> None:
     ax.axhline(p.mu_opt, color="tab:red", ls="--", lw=1.5,
                label=f"optimiser's cone μ(1 − margin) = {p.mu_opt:g}")
     ax.set(ylim=(0, 1.25 * p.mu), xlabel="time since heel strike [s]", ylabel="|Fx| / Fy [–]",
-           title=f"friction ratio (MuJoCo drawn where Fy > {_LOADED:g} N)")
+           title=f"friction ratio (MuJoCo drawn where Fy > {metrics.LOADED:g} N)")
     _legend_proxies(axes[0], colours[len(colours) // 2])
     axes[0].legend(loc="best", fontsize=9)
     ax.legend(loc="upper right", fontsize=9)

@@ -33,6 +33,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.chunk
 
+from mjgait import metrics
 from mjgait import model as md
 from mjgait import runio
 
@@ -49,7 +50,6 @@ _GROUND_COLOR = (120, 100, 80)
 _LINK_RADIUS = 0.015  # m
 _JOINT_RADIUS = 0.025  # m
 _TICK = 0.5  # m, ground tick spacing
-_LOADED = 1.0  # N: a foot with less normal force has no friction ratio (as in metrics.py)
 _STEP_VIEWS = {  # per-step views: title → metric names (metrics.per_step's)
     "step-to-step error": ("step_error", "step_error_q", "step_error_dq"),
     "error to the gait's touchdown x*": ("impact_error", "impact_error_q", "impact_error_dq"),
@@ -264,7 +264,7 @@ def _log_contact(rec, sim, times) -> None:
             path = f"sim/contact/{name}/{comp}"
             _style(rec, path, f"{name} {comp}", _LEG_COLORS[foot], 2.0 if axis else 1.5)
             _scalars(rec, path, times, force[:, foot, axis])
-    loaded = force[..., 1] > _LOADED
+    loaded = force[..., 1] > metrics.LOADED
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(loaded, np.abs(force[..., 0]) / force[..., 1], -np.inf).max(axis=1)
     ratio[~loaded.any(axis=1)] = np.nan  # in the air: a gap in the plot
