@@ -70,9 +70,15 @@ class Outcome:
     steps_asked: int
 
 
+def heel_strike(model: md.Model, gait: Gait) -> tuple[np.ndarray, impact.Impact]:
+    """The gait's heel strike at T (impact.next_state): x⁺ = (R q(T), R q̇⁺(T)) (10,), the
+    post-impact state of the periodic gait, and the impact (its impulse)."""
+    return impact.next_state(model, gait.q[-1], gait.dq[-1])
+
+
 def fixed_point(model: md.Model, gait: Gait) -> np.ndarray:
-    """x⁺ = (R q(T), R q̇⁺(T)) (10,): the post-impact state of the periodic gait."""
-    return impact.next_state(model, gait.q[-1], gait.dq[-1])[0]
+    """x⁺ (10,) of heel_strike."""
+    return heel_strike(model, gait)[0]
 
 
 def section_point(gait: Gait) -> np.ndarray:

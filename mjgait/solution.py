@@ -16,7 +16,7 @@ import numpy as np
 from mjgait import boundary as bd
 from mjgait import config as cfg
 from mjgait import constraints as cs
-from mjgait import impact as im
+from mjgait import metrics
 from mjgait import model as md
 from mjgait import trajectory as tj
 from mjgait.gait import Gait
@@ -52,8 +52,8 @@ def found_boundary(model: md.Model, problem, gait: Gait) -> dict:
 
 
 def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
-    """The post-impact state the gait returns to: relabelled heel strike at T."""
-    x, hit = im.next_state(model, gait.q[-1], gait.dq[-1])
+    """gait.yaml's record of metrics.heel_strike: the post-impact state and the impulse."""
+    x, hit = metrics.heel_strike(model, gait)
     return {"q": x[:5].tolist(), "dq": x[5:].tolist(),
             "impulse": hit.impulse.tolist()}
 
