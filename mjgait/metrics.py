@@ -206,11 +206,21 @@ def _settled(col: dict, key: str, fn=np.mean) -> float | None:
     return float(fn(col[key][-LAST:])) if key in col and len(col[key]) >= LAST else None
 
 
-def _check(value, limit: float, absolute: bool = False) -> dict:
+def check(value, limit: float, absolute: bool = False) -> dict:
     """A verdict line; a figure the walk could not measure (None) is n/a, not a failure."""
     if value is None:
         return {"value": None, "limit": limit, "ok": None}
     return {"value": value, "limit": limit, "ok": bool((abs(value) if absolute else value) <= limit)}
+
+
+def worst(steps: list[dict], key: str, exempt: tuple[int, ...] = ()) -> float | None:
+    """The largest per-step `key` over the steps not in `exempt` (step numbers); None for none."""
+    return max((s[key] for s in steps if s["step"] not in exempt), default=None)
+
+
+def passed(walked: bool, checks: dict) -> bool:
+    """The verdict: walked, and no check failed (n/a is not a failure)."""
+    return walked and all(c["ok"] is not False for c in checks.values())
 
 
 def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
@@ -226,15 +236,15 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
                ("step_error", "duration_error", "length_error", "orbit_error_q_rms",
                 "orbit_error_dq_rms")}
     checks = {
-        "step_error_last5": _check(settled["step_error"], sim.max_step_error),
-        "duration_error_settled": _check(settled["duration_error"], sim.max_duration_error, True),
-        "length_error_settled": _check(settled["length_error"], sim.max_length_error, True),
-        "orbit_error_q_settled": _check(settled["orbit_error_q_rms"], sim.max_orbit_error_q),
-        "orbit_error_dq_settled": _check(settled["orbit_error_dq_rms"], sim.max_orbit_error_dq),
-        "friction_of_mu": _check(over("friction_peak"), sim.max_friction_ratio),
-        "slip_per_step": _check(over("slip"), sim.max_slip),
-        "unloaded_steps": _check(over("unloaded_steps"), 0),
-        "swing_load": _check(over("swing_load"), sim.max_swing_load),
+        "step_error_last5": check(settled["step_error"], sim.max_step_error),
+        "duration_error_settled": check(settled["duration_error"], sim.max_duration_error, True),
+        "length_error_settled": check(settled["length_error"], sim.max_length_error, True),
+        "orbit_error_q_settled": check(settled["orbit_error_q_rms"], sim.max_orbit_error_q),
+        "orbit_error_dq_settled": check(settled["orbit_error_dq_rms"], sim.max_orbit_error_dq),
+        "friction_of_mu": check(over("friction_peak"), sim.max_friction_ratio),
+        "slip_per_step": check(over("slip"), sim.max_slip),
+        "unloaded_steps": check(over("unloaded_steps"), 0),
+        "swing_load": check(over("swing_load"), sim.max_swing_load),
     }
     walked = not outcome.fell and len(steps) == outcome.steps_asked
     distance = float(col["length"].sum()) if steps else 0.0
@@ -246,7 +256,7 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
         "verdict": "walked" if walked else "fell",
         "reason": outcome.reason if outcome.fell else "",
         "fall_step": outcome.fall_step,
-        "passed": walked and all(c["ok"] is not False for c in checks.values()),
+        "passed": passed(walked, checks),
         "checks": checks,
         "clock": outcome.clock,
         "perturb": outcome.perturb,
@@ -285,16 +295,13 @@ def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int
     the design; the verdict's friction and slip limits at every step but the `exempt` ones (the
     disturbed step). A figure a short walk cannot measure is n/a, not a failure."""
     sim = config.simulation
-    judged = [s for s in steps if s["step"] not in exempt]
-    friction = max((s["friction_peak"] for s in judged), default=None)
-    slip = max((s["slip"] for s in judged), default=None)
+    friction, slip = worst(steps, "friction_peak", exempt), worst(steps, "slip", exempt)
     checks = {
-        "duration_error_settled": _check(summary["duration_error_settled"], sim.survival_error,
+        "duration_error_settled": check(summary["duration_error_settled"], sim.survival_error,
                                          True),
-        "length_error_settled": _check(summary["length_error_settled"], sim.survival_error, True),
-        "friction_of_mu_outside": _check(friction, sim.max_friction_ratio),
-        "slip_per_step_outside": _check(slip, sim.max_slip),
+        "length_error_settled": check(summary["length_error_settled"], sim.survival_error, True),
+        "friction_of_mu_outside": check(friction, sim.max_friction_ratio),
+        "slip_per_step_outside": check(slip, sim.max_slip),
     }
     walked = summary["verdict"] == "walked"
-    return {"passed": walked and all(c["ok"] is not False for c in checks.values()),
-            "checks": checks, "exempt_steps": list(exempt)}
+    return {"passed": passed(walked, checks), "checks": checks, "exempt_steps": list(exempt)}

@@ -35,7 +35,7 @@ import sys
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait import runio
+from mjgait import metrics, runio
 
 FOLDER, TRANSITION_YAML, FIGURE = "transition", "transition.yaml", "speed.png"
 JUDGED = (5, 8)  # steps of each segment (1-based, inclusive) whose mean speed is judged
@@ -111,14 +111,13 @@ def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) 
         error = None if speed is None else speed / v - 1.0
         segments.append({"scheduled": v, "speed": speed, "error": error,
                          "ok": error is not None and abs(error) <= SPEED_TOLERANCE})
-    friction = max((s["friction_peak"] for s in steps), default=None)
-    slip = max((s["slip"] for s in steps), default=None)
+    friction, slip = metrics.worst(steps, "friction_peak"), metrics.worst(steps, "slip")
     walked = len(steps) == len(schedule) * steps_each
-    checks = {"walked": walked, "speeds": all(s["ok"] for s in segments),
-              "friction_of_mu": friction is not None and friction <= sim.max_friction_ratio,
-              "slip_per_step": slip is not None and slip <= sim.max_slip}
-    single = max((s["friction_single_support"] for s in steps), default=None)
-    strike = max((s["friction_strike_impulse"] for s in steps), default=None)
+    checks = {"walked": walked, "speeds": all(s["ok"] for s in segments),  # n/a fails here
+              "friction_of_mu": metrics.check(friction, sim.max_friction_ratio)["ok"] is True,
+              "slip_per_step": metrics.check(slip, sim.max_slip)["ok"] is True}
+    single = metrics.worst(steps, "friction_single_support")
+    strike = metrics.worst(steps, "friction_strike_impulse")
     return {"passed": all(checks.values()), "checks": checks, "segments": segments,
             "friction_peak_of_mu": friction, "friction_limit": sim.max_friction_ratio,
             "friction_single_support_of_mu": single, "friction_strike_impulse_of_mu": strike,

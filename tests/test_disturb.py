@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import control, disturb, metrics, mjcf
+from mjgait import control, disturb, metrics, mjcf, transition
 from mjgait import model as md
 from mjgait import simulate as sm
 from mjgait.config import ConfigError
@@ -153,3 +153,27 @@ def test_survival_exempts_only_the_disturbed_step():
     assert D(basin_radius=0.1).exempt_steps() == (disturb.START_STEP,)
     assert D(mu=0.5, mass_scale=1.2, delay=0.001).exempt_steps() == ()
     assert not D().active and not D(basin_seed=4).active and D(mu=0.7).active
+
+
+def test_the_three_verdicts_judge_friction_and_slip_alike(rabbit, nominal):
+    """The walk's verdict (metrics.summary), a campaign's (metrics.survival) and a schedule's
+    (transition.judge) take the same worst friction and slip from the same steps: the largest
+    per-step figure over the steps each judges, and the same limits."""
+    steps, summary, sim = list(nominal.steps), nominal.summary, rabbit.simulation
+    friction = [s["friction_peak"] for s in steps]
+    slip = [s["slip"] for s in steps]
+    assert len(steps) == 3 and len(set(friction)) == 3  # distinct: which steps count shows
+    checks = summary["checks"]
+    assert (checks["friction_of_mu"]["value"], checks["slip_per_step"]["value"]) == \
+        (max(friction), max(slip))
+    kept = metrics.survival(summary, steps, rabbit, ())["checks"]
+    assert (kept["friction_of_mu_outside"], kept["slip_per_step_outside"]) == \
+        (checks["friction_of_mu"], checks["slip_per_step"])
+    exempt = metrics.survival(summary, steps, rabbit, (2,))["checks"]
+    assert exempt["friction_of_mu_outside"]["value"] == max(friction[0], friction[2])
+    assert exempt["slip_per_step_outside"]["value"] == max(slip[0], slip[2])
+    segment = [{**s, "segment": 0, "segment_step": s["step"]} for s in steps]
+    judged = transition.judge(segment, (rabbit.problem.speed,), len(steps), sim)
+    assert (judged["friction_peak_of_mu"], judged["slip_max"]) == (max(friction), max(slip))
+    assert judged["checks"]["friction_of_mu"] is checks["friction_of_mu"]["ok"]
+    assert judged["checks"]["slip_per_step"] is checks["slip_per_step"]["ok"]
