@@ -50,8 +50,25 @@ def test_import_is_cheap():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-    assert set(mjgait.__all__) >= {"load_config", "optimise_gait", "simulate_gait",
-                                   "make_report", "MjgaitError"}
+
+
+def test_every_documented_name_is_exported_and_listed():
+    """The names api.py's docstring and the README show (`mjgait.NAME`, the result types) resolve
+    on `import mjgait`, and `dir(mjgait)` lists them (a notebook's tab completion)."""
+    from mjgait import api
+
+    documented = set(re.findall(r"^    (\w+)\(", api.__doc__, flags=re.M))
+    documented |= set(re.findall(r"\bmjgait\.([A-Za-z]\w*)\b", README.read_text()))
+    documented |= set(re.findall(r"`(\w+Result)`", README.read_text()))
+    documented -= {"cli", "rrlog", "mjcf", "api"}  # modules named in prose, not API names
+    assert {"build_library", "walk_schedule", "LibraryResult", "ScheduleResult"} <= documented
+    missing = sorted(n for n in documented if not hasattr(mjgait, n))
+    assert not missing, f"documented but not exported: {missing}"
+    assert documented <= set(dir(mjgait)) and set(mjgait.__all__) <= set(dir(mjgait))
+    for name in mjgait.__all__:
+        assert getattr(mjgait, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        mjgait.nope
 
 
 def test_results_carry_the_figures(rabbit, tmp_path):
