@@ -64,6 +64,7 @@ class StressResult:
     record: dict  # everything stress.yaml holds
     folder: Path  # RUN/stress
     paths: tuple[Path, ...]
+    shortfalls: dict  # axis → why, for each `require`d axis that survived less ({} if none)
 
 
 @dataclass(frozen=True)
@@ -163,22 +164,25 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
 
 def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
                 workers: int | None = None, cluster: str | None = None, resume: bool = False,
-                force: bool = False) -> StressResult:
+                force: bool = False, require=()) -> StressResult:
     """Bracket and bisect each disturbance axis (stress.py) for run folder `run`'s gait, on
     `workers` local processes (default all cores) or the Dask scheduler `cluster`
     (tcp://HOST:PORT); writes RUN/stress (stress.yaml, survival.png, logs/AXIS.rrd, cases/).
-    An earlier campaign is completed with `resume`, replaced with `force`, else an error."""
+    An earlier campaign is completed with `resume`, replaced with `force`, else an error.
+    `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`): the
+    axes that must survive at least that much; those that do not are in `shortfalls`."""
     from mjgait import stress
 
     data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,
-                               cluster=cluster, resume=resume, force=force)
+                               cluster=cluster, resume=resume, force=force, require=require)
     folder = Path(run).resolve() / stress.FOLDER
     record = {k: v for k, v in data.items() if k != "wall_time"}
     logs = tuple(sorted((folder / stress.LOGS).glob("*.rrd")))
     return StressResult(axes=record["axes"], undisturbed_passes=record["undisturbed_passes"],
                         cases=record["cases"], wall_time=data["wall_time"], record=record,
                         folder=folder,
-                        paths=(folder / stress.YAML, folder / stress.FIGURE) + logs)
+                        paths=(folder / stress.YAML, folder / stress.FIGURE) + logs,
+                        shortfalls=record.get("shortfalls", {}))
 
 
 def make_report(run: str | Path) -> ReportResult:

@@ -145,7 +145,8 @@ def cmd_run(args) -> int:
 
 def cmd_stress(args) -> int:
     result = api.stress_gait(args.run, quick=args.quick, seed=args.seed, workers=args.workers,
-                             cluster=args.cluster, resume=args.resume, force=args.force)
+                             cluster=args.cluster, resume=args.resume, force=args.force,
+                             require=args.require)
     print(f"stress: {result.cases} cases in {result.wall_time:.0f} s; undisturbed walk "
           f"{'survives' if result.undisturbed_passes else 'FAILS'} the criterion")
     print(f"  {'axis':14s} {'flag':14s} {'survived':>10s} {'failed':>10s} {'cases':>6s}")
@@ -153,7 +154,11 @@ def cmd_stress(args) -> int:
         print(f"  {name:14s} {a['flag']:14s} {_value(a['survived'])} {_value(a['failed'])} "
               f"{a['cases']:6d}  {a['unit']}")
     print(f"  written to {result.folder}/")
-    return 0
+    if not result.undisturbed_passes:
+        print("stress: FAILED: the undisturbed walk fails the survival criterion", file=sys.stderr)
+    for name, why in result.shortfalls.items():
+        print(f"stress: FAILED: {name} {why}", file=sys.stderr)
+    return EXIT_FAILED if result.shortfalls or not result.undisturbed_passes else 0
 
 
 def _value(v) -> str:
@@ -249,6 +254,9 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--resume", action="store_true", help="complete a campaign that was stopped")
     st.add_argument("--force", action="store_true", help="discard an earlier campaign")
     st.add_argument("--seed", type=int, default=0, help="seed of the basin's directions")
+    st.add_argument("--require", nargs="+", default=(), metavar="AXIS=VALUE",
+                    help="exit 1 if an axis survives less than VALUE (its flag's unit, as the "
+                         "survived column), e.g. push_forward=13 mu=0.4")
     st.set_defaults(func=cmd_stress)
     lb = sub.add_parser("library", help="gaits over speeds, each walked in MuJoCo")
     lb.add_argument("config", nargs="?", default="rabbit-library",

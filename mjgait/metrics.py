@@ -218,9 +218,10 @@ def worst(steps: list[dict], key: str, exempt: tuple[int, ...] = ()) -> float | 
     return max((s[key] for s in steps if s["step"] not in exempt), default=None)
 
 
-def passed(walked: bool, checks: dict) -> bool:
-    """The verdict: walked, and no check failed (n/a is not a failure)."""
-    return walked and all(c["ok"] is not False for c in checks.values())
+def passed(walked: bool, checks: dict, strict: bool = False) -> bool:
+    """The verdict: walked, and no check failed; n/a is not a failure, unless `strict`."""
+    return walked and all(c["ok"] is True or (c["ok"] is None and not strict)
+                          for c in checks.values())
 
 
 def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
@@ -293,7 +294,8 @@ def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int
     """The campaign's survival verdict on a disturbed walk (issue 8): no fall over the steps
     asked; the settled (last LAST steps) duration and length within simulation.survival_error of
     the design; the verdict's friction and slip limits at every step but the `exempt` ones (the
-    disturbed step). A figure a short walk cannot measure is n/a, not a failure."""
+    disturbed step). A figure the walk cannot measure is n/a, and fails: survival is claimed
+    only for what was measured."""
     sim = config.simulation
     friction, slip = worst(steps, "friction_peak", exempt), worst(steps, "slip", exempt)
     checks = {
@@ -304,4 +306,5 @@ def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int
         "slip_per_step_outside": check(slip, sim.max_slip),
     }
     walked = summary["verdict"] == "walked"
-    return {"passed": passed(walked, checks), "checks": checks, "exempt_steps": list(exempt)}
+    return {"passed": passed(walked, checks, strict=True), "checks": checks,
+            "exempt_steps": list(exempt)}

@@ -51,6 +51,12 @@ class Axis:
         return {"push_forward": a, "push_backward": -a, "mu": mu0 - a, "trunk_mass": 1.0 + a,
                 "step_down": -a, "step_up": a, "delay": a * dt, "basin": a}[name]
 
+    def magnitude(self, name: str, v: float, mu0: float, dt: float) -> float:
+        """The magnitude a of the flag's value v, the inverse of `value`; a backward push or a
+        step down may be given by its size (30 for −30)."""
+        return {"push_forward": v, "push_backward": abs(v), "mu": mu0 - v, "trunk_mass": v - 1.0,
+                "step_down": abs(v), "step_up": v, "delay": v / dt, "basin": v}[name]
+
 
 AXES = {
     "push_forward": Axis("--push", "N·s", 2.5, 80.0, 0.5),
@@ -122,7 +128,8 @@ def walk_cases(cases: list[Case]) -> list[Outcome]:
             length_error_settled=c["length_error_settled"]["value"],
             friction_outside=c["friction_of_mu_outside"]["value"],
             slip_outside=c["slip_per_step_outside"]["value"],
-            failed=tuple(k for k, x in c.items() if x["ok"] is False)
+            failed=tuple(k if x["ok"] is False else f"{k} n/a" for k, x in c.items()
+                         if x["ok"] is not True)
             + (("fell",) if r.summary["verdict"] != "walked" else ())))
     return out
 
@@ -173,6 +180,51 @@ def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
     return [Case(run, dig, name, a, disturb.Disturbance(**{key: value}))]
 
 
+def requirements(spec, mu0: float, dt: float) -> dict[str, float]:
+    """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {axis: the magnitude it must
+    survive}, VALUE in the flag's unit as stress.yaml's `survived` prints it. Bad input is one
+    ConfigError naming the entry."""
+    items = list(spec.items()) if isinstance(spec, dict) else []
+    for entry in (() if isinstance(spec, dict) else spec):
+        name, sep, value = str(entry).partition("=")
+        if not sep:
+            raise ConfigError(f"--require {entry!r}: expected AXIS=VALUE, e.g. push_forward=13")
+        items.append((name.strip(), value.strip()))
+    out = {}
+    for name, value in items:
+        if name not in AXES:
+            raise ConfigError(f"--require {name}={value}: no axis {name!r}; the axes are "
+                              f"{', '.join(AXES)}")
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        a = AXES[name].magnitude(name, v, mu0, dt) if np.isfinite(v) else float("nan")
+        if not np.isfinite(a) or a <= 0:
+            raise ConfigError(f"--require {name}={value}: not a disturbance of that axis "
+                              f"(a finite {AXES[name].unit or 'value'} beyond the undisturbed "
+                              f"{AXES[name].value(name, 0.0, mu0, dt):g})")
+        if name in out:
+            raise ConfigError(f"--require {name}: given twice")
+        out[name] = float(a)
+    return out
+
+
+def shortfalls(data: dict, required: dict[str, float], mu0: float, dt: float) -> dict[str, str]:
+    """The required axes whose survived magnitude falls short, each with both figures. An axis
+    whose smallest probe already failed (survived None) falls short of any requirement."""
+    out = {}
+    for name, a in required.items():
+        entry = data["axes"][name]
+        got = entry["survived"]
+        got_a = 0.0 if got is None else AXES[name].magnitude(name, got, mu0, dt)
+        if got_a < a * (1 - 1e-9):
+            want = AXES[name].value(name, a, mu0, dt)
+            out[name] = (f"survived {'nothing' if got is None else format(got, '.4g')}, "
+                         f"required {want:.4g} {entry['unit']}".rstrip())
+    return out
+
+
 def basin_seeds(seed: int, n: int) -> list[int]:
     """The sample directions' seeds of a campaign seed."""
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
@@ -201,8 +253,10 @@ def prepare(run: Path, resume: bool, force: bool) -> Path:
 
 
 def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int | None = None,
-                 cluster: str | None = None, resume: bool = False, force: bool = False) -> dict:
-    """Search every axis (module docstring); write RUN/stress; what stress.yaml holds."""
+                 cluster: str | None = None, resume: bool = False, force: bool = False,
+                 require=()) -> dict:
+    """Search every axis (module docstring); write RUN/stress; what stress.yaml holds, with
+    `required` and `shortfalls` (`requirements`, `shortfalls`) when `require` names axes."""
     check_args(seed, workers)
     if resume and force:
         raise ConfigError("--resume keeps the campaign and --force discards it: pass one")
@@ -210,6 +264,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
         campaign.check_address(cluster)
     run = runio.existing_run(run).resolve()
     config, gait, _ = validate.load_run(run)
+    required = requirements(require, config.problem.mu, config.simulation.timestep)
     libplot.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
     dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
@@ -235,6 +290,9 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
             for (n, a), cs in todo.items():
                 searches[n].results[a] = all(outcomes[c].passed for c in cs)
     data = _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
+    if required:
+        data["required"] = {n: AXES[n].value(n, a, mu0, dt) for n, a in required.items()}
+        data["shortfalls"] = shortfalls(data, required, mu0, dt)
     from mjgait import stress_out
 
     stress_out.write(run, folder, config, gait, data, outcomes)

@@ -121,6 +121,18 @@ def test_fast_walk_matches_the_plain_loop(rabbit, gait, fast, i):
 
 
 def test_a_walker_does_not_depend_on_its_batchmates(rabbit, gait, fast):
+    """The pushed walker alone and among nine others: the same samples and events, the states to
+    rounding. Not bit for bit: numpy's BLAS kernels (OpenBLAS picks one per processor) may sum a
+    batched product of 10 rows in another order than of 1, and the walk amplifies rounding ~4× a
+    step (Haswell's does, measured). A batchmate that leaked into a walker (a shared buffer, a
+    wrong row) moves it by far more than these bounds: the other walks differ from it by
+    centimetres within the 4 steps."""
     alone = batch.walk(rabbit, gait, [WALKS[2]], steps=4)[0]
-    for key in ("t", "qpos", "qvel", "ctrl", "foot_force", "impact_state", "physics"):
-        assert np.array_equal(getattr(alone, key), getattr(fast[2], key)), key
+    assert np.array_equal(alone.t, fast[2].t) and np.array_equal(alone.stance, fast[2].stance)
+    assert np.allclose(alone.touchdown_t, fast[2].touchdown_t, atol=1e-10)
+    # bounds ~100× the differences measured on mujoco 4.1.0, numpy 2.4.6, Haswell kernel:
+    # qpos 6e-13, qvel 6e-10, ctrl 7e-9 N·m, foot force 1.3e-5 N, impact state 6e-13, physics 4e-11
+    for key, atol in (("qpos", 1e-10), ("qvel", 1e-7), ("ctrl", 1e-6), ("foot_force", 2e-3),
+                      ("impact_state", 1e-10), ("physics", 1e-8)):
+        assert np.allclose(getattr(alone, key), getattr(fast[2], key), rtol=0, atol=atol), key
+    assert np.abs(fast[1].qpos[:len(alone.qpos)] - alone.qpos[:len(fast[1].qpos)]).max() > 1e-3

@@ -46,8 +46,9 @@ def test_local_cluster_and_resumed_campaigns_agree(small, run):
     assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 1.0
     assert axes["basin"]["samples"] == 2 and set(axes["basin"]) >= {"flag", "unit", "cases"}
     assert (run / stress.FOLDER / stress.FIGURE).stat().st_size > 1000
-    assert {p.name for p in (run / stress.FOLDER / stress.LOGS).iterdir()} <= {
-        "push_forward.rrd", "basin.rrd"}
+    logs = {p.name for p in (run / stress.FOLDER / stress.LOGS).iterdir()}
+    assert "push_forward.rrd" in logs  # its bracket has a failed case: its log is written
+    assert logs == {f"{name}.rrd" for name, a in axes.items() if a["failed"] is not None}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
                                   processes=True) as cluster:
         api.stress_gait(run, cluster=cluster.scheduler_address, force=True)
@@ -62,9 +63,24 @@ def test_local_cluster_and_resumed_campaigns_agree(small, run):
     assert (run / stress.FOLDER / stress.YAML).read_text() == text
 
 
-def test_survived_and_failed_reproduce_with_the_simulate_flag(small, run):
-    push = api.stress_gait(run, workers=1).axes["push_forward"]
+def test_survived_and_failed_reproduce_with_the_simulate_flag(small, run, capsys):
+    axes = api.stress_gait(run, workers=1).axes
+    push, basin = axes["push_forward"], axes["basin"]["survived"]
     assert push["flag"] == "--push" and push["failed"] is not None
+    # the gate: the survived value is met, anything between it and the failed one is not; the
+    # resumed campaign reads every case back, so these walk nothing
+    gate = ["stress", str(run), "--resume", "--workers", "1", "--require"]
+    assert cli.main([*gate, f"push_forward={push['survived']}"]) == 0
+    assert "FAILED" not in capsys.readouterr().err
+    short = 0.5 * (push["survived"] + push["failed"])
+    assert basin is not None and basin > 0
+    assert cli.main([*gate, f"push_forward={short}", f"basin={basin}"]) == cli.EXIT_FAILED
+    err = capsys.readouterr().err
+    assert f"push_forward survived {push['survived']:.4g}, required {short:.4g}" in err
+    assert "basin" not in err  # it survives its required radius: only the short axis is named
+    record = runio.read_yaml(run / stress.FOLDER / stress.YAML)
+    assert record["required"] == {"push_forward": short, "basin": basin}
+    assert list(record["shortfalls"]) == ["push_forward"]
     for value, passes in ((push["survived"], True), (push["failed"], False)):
         code = cli.main(["simulate", str(run), "--force", "--push", str(value)])
         assert code == (0 if passes else cli.EXIT_FAILED)
@@ -77,7 +93,12 @@ def test_survived_and_failed_reproduce_with_the_simulate_flag(small, run):
     (["--workers", "0"], "not a positive whole number"),
     (["--cluster", "localhost"], "tcp://HOST:PORT"),
     (["--resume", "--force"], "pass one"),
-    (["--seed", "-1"], "seed = -1")])
+    (["--seed", "-1"], "seed = -1"),
+    (["--require", "nope=3"], "no axis 'nope'"),
+    (["--require", "push_forward"], "AXIS=VALUE"),
+    (["--require", "push_forward=nan"], "not a disturbance"),
+    (["--require", "push_forward=-2"], "not a disturbance"),
+    (["--require", "push_forward=2", "push_forward=3"], "given twice")])
 def test_bad_input_is_one_line_and_writes_nothing(run, capsys, argv, message):
     try:
         code = cli.main(["stress", str(run), *argv])

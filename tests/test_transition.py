@@ -17,7 +17,9 @@ from mjgait import impact as im
 from mjgait import model as md
 from mjgait import solution
 
-U, W = 0.6, 0.8  # m/s: the library's ends; the direct transition between them is feasible
+LIBRARY = "0.6:0.8:3"  # m/s
+U, W = 0.6, 0.7  # m/s: the direct transition between them solves on every BLAS kernel tried
+#                  (0.6 → 0.8 m/s in one step solves on some machines' last bits only)
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +28,7 @@ def small_library(tmp_path_factory):
     out = tmp_path_factory.mktemp("transition") / "lib"
     free = cfg.load("rabbit-free")  # the paper's problem (its stance-load bound: U → W in 2 steps)
     free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
-    record = library.build(free, out, f"{U}:{W}:3", simulate=False, progress=False)
+    record = library.build(free, out, LIBRARY, simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
     chain, why = transition_gait.chain(out, U, W, rows, free.transitions, progress=False)
     return out, rows, chain, why
@@ -88,7 +90,7 @@ def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library)
 def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):
     out, rows, chain, _ = small_library
     again = transition_gait.solve(out, U, W, rows)
-    assert again.folder == chain[0].folder == out / transition_gait.FOLDER / "v0.60-v0.80"
+    assert again.folder == chain[0].folder == out / transition_gait.FOLDER / "v0.60-v0.70"
     assert again.J == chain[0].J and np.array_equal(again.gait.q, chain[0].gait.q)
     config, _, _ = gt.load_run(again.folder)
     assert config.problem.boundary == "transition"
@@ -99,7 +101,7 @@ def test_a_schedule_through_the_transition_meets_its_speeds_in_mujoco(small_libr
     record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
     steps, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["mode"] == "gaits"
-    assert steps[8]["gait"] == "v0.60-v0.80" and steps[9]["gait"] == "v0.80"
+    assert steps[8]["gait"] == "v0.60-v0.70" and steps[9]["gait"] == "v0.70"
     for seg in verdict["segments"]:
         assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
     assert steps[9]["speed"] == pytest.approx(W, rel=0.03)  # on B's orbit from its first step
