@@ -5,8 +5,9 @@ Prints (medians of REPEATS runs, the machine being shared):
   modules its import pulls in (none of mujoco, rerun, matplotlib);
 - level 2 alone from the straight line (target ≤ 0.15 s), beside the same solve with the central
   differences it used before (2D + 1 evaluations a Jacobian): their ratio is load-independent;
-- J of the paper's problem (fixed Table 4 boundary, degree 4: 1923.05) and of the free boundary at
-  degrees 4 and 6 (target ≤ 1.02 × J* = 1.02 × 1033.3), each with its dense constraint check;
+- J of the default problem (`rabbit`) and of the paper's (`rabbit-paper`; both Table 4's fixed
+  boundary, degree 4), and of the free boundary (`rabbit-free`) at degrees 4 and 6 (target
+  ≤ 1.02 J*, J_STAR_FREE), each with its dense constraint check;
 - batched M, C, G evaluations per second (target ≥ 10⁶).
 """
 
@@ -95,7 +96,8 @@ def _dense(config: cfg.Config, result: op.OptimiseResult) -> tuple[float, bool, 
 
 
 def bench_results() -> None:
-    for name, degree, reference in (("rabbit", 4, None), ("rabbit-free", 4, J_STAR_FREE),
+    for name, degree, reference in (("rabbit", 4, None), ("rabbit-paper", 4, None),
+                                    ("rabbit-free", 4, J_STAR_FREE),
                                     ("rabbit-free", 6, J_STAR_FREE)):
         config = cfg.load(name)
         config = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,

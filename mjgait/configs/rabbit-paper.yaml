@@ -1,5 +1,6 @@
 # The paper's problem exactly (Amiri & Salarieh, Tables 1–4), as mjgait's default was before the
-# touchdown-velocity bound: J = 1923.05 at degree 4. Copy with `mjgait config rabbit-paper`.
+# touchdown-velocity bound; its J is in the README's results table. Copy with
+# `mjgait config rabbit-paper`.
 name: rabbit-paper
 robot:
   gravity: 9.81                      # m/s²
