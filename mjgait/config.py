@@ -338,6 +338,59 @@ _TRANSITION_INTS = {"homotopy": (1, 100), "extra_degree": (0, 4), "grid_refine":
                     "chain_grid_refine": (1, 8), "maxiter": (1, 1000)}
 
 
+STRESS_AXES = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up",
+               "delay", "basin")  # stress.AXES's names (a test checks they agree)
+
+
+@dataclass(frozen=True)
+class AxisSearch:
+    """One axis's search (stress.py), in place of its default ladder: the magnitudes
+    first·2^j ≤ top, then bisected until failed − survived ≤ resolution (the magnitude's unit:
+    N·s, μ below the floor's, × trunk mass above 1, m, physics steps of delay, the basin's radius)."""
+
+    name: str
+    first: float
+    top: float
+    resolution: float
+
+    def check(self, where: str) -> None:
+        if self.name not in STRESS_AXES:
+            raise ConfigError(f"{where}.name = {self.name!r}: no such axis (the axes are "
+                              f"{', '.join(STRESS_AXES)})")
+        if not 0 < self.first < self.top:
+            raise ConfigError(f"{where}: first = {self.first!r}, top = {self.top!r}: must be "
+                              "0 < first < top")
+        if not 0 < self.resolution < self.top:
+            raise ConfigError(f"{where}.resolution = {self.resolution!r}: must be in (0, top)")
+
+
+@dataclass(frozen=True)
+class Stress:
+    """`mjgait stress`'s search (stress.py's docstring; its AXES give each axis's default
+    ladder)."""
+
+    axes: tuple[AxisSearch, ...] = ()  # the axes searched, each with its ladder; () = every axis
+    basin_samples: int = 16  # seeded directions a basin radius must survive
+    quick_samples: int = 4  # ... with --quick
+    quick_coarser: float = 4.0  # --quick: every resolution × this
+    probes: int = 3  # interior points a bisection round: the bracket shrinks (probes + 1)× a round
+
+    def check(self, where: str) -> None:
+        names = [a.name for a in self.axes]
+        if len(set(names)) < len(names):
+            raise ConfigError(f"{where}.axes: {names!r} names an axis twice")
+        for i, axis in enumerate(self.axes):
+            axis.check(f"{where}.axes[{i}]")
+        for key, (lo, hi) in {"basin_samples": (1, 1024), "quick_samples": (1, 1024),
+                              "probes": (1, 15)}.items():
+            if not lo <= getattr(self, key) <= hi:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in "
+                                  f"[{lo}, {hi}]")
+        if not 1.0 <= self.quick_coarser <= 100.0:
+            raise ConfigError(f"{where}.quick_coarser = {self.quick_coarser!r}: must be in "
+                              "[1, 100]")
+
+
 @dataclass(frozen=True)
 class Config:
     name: str
@@ -346,6 +399,7 @@ class Config:
     optimiser: Optimiser
     simulation: Simulation
     transitions: Transitions = Transitions()
+    stress: Stress = Stress()
 
     def check(self) -> None:
         if not NAME.fullmatch(self.name):
@@ -356,6 +410,7 @@ class Config:
         self.optimiser.check("optimiser")
         self.simulation.check("simulation")
         self.transitions.check("transitions")
+        self.stress.check("stress")
         reach = self.robot.tibia.length + self.robot.femur.length
         if self.simulation.min_hip_height >= reach:
             raise ConfigError(f"simulation.min_hip_height = {self.simulation.min_hip_height!r}: "

@@ -2,8 +2,9 @@
 
 For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; AXES). The search per axis:
 bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket
-(survived, failed) with PROBES interior points a round until it is narrower than the axis's
-resolution. `survived` is the largest magnitude that passed below the smallest that failed.
+(survived, failed) with `stress.probes` interior points a round until it is narrower than the
+axis's resolution. The run's config section `stress:` (config.Stress) names the axes searched,
+their ladders (default: AXES's), the basin's directions and the --quick coarsening. `survived` is the largest magnitude that passed below the smallest that failed.
 The basin's magnitude is a radius, which passes when every one of its seeded sample directions
 does. Survival is metrics.survival: no fall in the config's steps (20), settled duration and length
 within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
@@ -16,6 +17,7 @@ same stress.yaml, wherever the cases ran and however often the campaign was resu
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import shutil
@@ -31,7 +33,6 @@ from mjgait.config import ConfigError
 
 FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"
 LOGS = "logs"  # RUN/stress/logs/AXIS.rrd: the failure nearest each axis's boundary
-PROBES = 3  # interior points per bisection round: the bracket shrinks 4× a round
 
 
 @dataclass(frozen=True)
@@ -42,8 +43,8 @@ class Axis:
     unit: str
     first: float  # a0
     top: float  # largest magnitude tried
-    resolution: float  # the search stops when failed − survived ≤ it (quick: × QUICK_COARSER;
-    #                    a whole-number axis, physics steps of delay, × QUICK_COARSER / 2)
+    resolution: float  # the search stops when failed − survived ≤ it (quick: × quick_coarser;
+    #                    a whole-number axis, physics steps of delay, × quick_coarser / 2)
     whole: bool = False  # magnitudes are whole numbers (physics steps of delay)
 
     def value(self, name: str, a: float, mu0: float, dt: float) -> float:
@@ -68,9 +69,6 @@ AXES = {
     "delay": Axis("--delay", "s", 1, 128, 1, whole=True),  # physics steps
     "basin": Axis("--basin", "rad and rad/s", 0.025, 0.8, 0.005),
 }
-BASIN_SAMPLES = 16  # directions per radius (quick: QUICK_SAMPLES)
-QUICK_SAMPLES = 4
-QUICK_COARSER = 4.0  # --quick: every resolution × this
 
 
 @dataclass(frozen=True)
@@ -137,8 +135,8 @@ def walk_cases(cases: list[Case]) -> list[Outcome]:
 class _Search:
     """Bracket then bisect one axis: which magnitudes to probe next, from what passed."""
 
-    def __init__(self, axis: Axis, resolution: float, top: float):
-        self.axis, self.resolution, self.top = axis, resolution, top
+    def __init__(self, axis: Axis, resolution: float, top: float, probes: int):
+        self.axis, self.resolution, self.top, self.probes = axis, resolution, top, probes
         self.results: dict[float, bool] = {0.0: True}
         self.started = False
 
@@ -162,7 +160,8 @@ class _Search:
         lo, hi = self.bounds()
         if hi is None or lo is None or hi - lo <= self.resolution:
             return []
-        points = {self._round(lo + (hi - lo) * j / (PROBES + 1)) for j in range(1, PROBES + 1)}
+        n = self.probes
+        points = {self._round(lo + (hi - lo) * j / (n + 1)) for j in range(1, n + 1)}
         return sorted(p for p in points if lo < p < hi and p not in self.results)
 
 
@@ -180,7 +179,16 @@ def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
     return [Case(run, dig, name, a, disturb.Disturbance(**{key: value}))]
 
 
-def requirements(spec, mu0: float, dt: float) -> dict[str, float]:
+def searched(settings) -> dict[str, Axis]:
+    """The axes a campaign searches (config.Stress `axes`; none given: every axis of AXES), each
+    with its ladder."""
+    if not settings.axes:
+        return dict(AXES)
+    return {a.name: dataclasses.replace(AXES[a.name], first=a.first, top=a.top,
+                                        resolution=a.resolution) for a in settings.axes}
+
+
+def requirements(spec, mu0: float, dt: float, axes=AXES) -> dict[str, float]:
     """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {axis: the magnitude it must
     survive}, VALUE in the flag's unit as stress.yaml's `survived` prints it. Bad input is one
     ConfigError naming the entry."""
@@ -192,9 +200,9 @@ def requirements(spec, mu0: float, dt: float) -> dict[str, float]:
         items.append((name.strip(), value.strip()))
     out = {}
     for name, value in items:
-        if name not in AXES:
-            raise ConfigError(f"--require {name}={value}: no axis {name!r}; the axes are "
-                              f"{', '.join(AXES)}")
+        if name not in axes:
+            raise ConfigError(f"--require {name}={value}: no axis {name!r} in this campaign; "
+                              f"its axes are {', '.join(axes)}")
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -264,16 +272,19 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
         campaign.check_address(cluster)
     run = runio.existing_run(run).resolve()
     config, gait, _ = validate.load_run(run)
-    required = requirements(require, config.problem.mu, config.simulation.timestep)
+    settings = config.stress
+    axes = searched(settings)
+    required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
     libplot.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
     dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
-    coarse = QUICK_COARSER if quick else 1.0
-    seeds = basin_seeds(seed, QUICK_SAMPLES if quick else BASIN_SAMPLES)
+    coarse = settings.quick_coarser if quick else 1.0
+    seeds = basin_seeds(seed, settings.quick_samples if quick else settings.basin_samples)
     searches = {name: _Search(axis, axis.resolution * coarse if not axis.whole
                               else max(1.0, round(axis.resolution * coarse / 2)),
-                              min(axis.top, mu0 - 0.05) if name == "mu" else axis.top)
-                for name, axis in AXES.items()}
+                              min(axis.top, mu0 - 0.05) if name == "mu" else axis.top,
+                              settings.probes)
+                for name, axis in axes.items()}
     outcomes: dict[Case, Outcome] = {}
     start = time.monotonic()
     with campaign.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
@@ -325,6 +336,7 @@ def _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -
                           "max_friction_ratio": sim.max_friction_ratio, "max_slip": sim.max_slip,
                           "exempt": {"push, step": disturb.DISTURBED_STEP,
                                      "basin": disturb.START_STEP}},
+            "search": runio.plain(dataclasses.asdict(config.stress)),
             "undisturbed_passes": nom.passed,
             "cases": len(outcomes),
             "axes": axes}

@@ -76,6 +76,20 @@ _DELETE = object()
     ("transitions.stance_load", float("nan"), "transitions.stance_load = nan: must be a finite"),
     ("transitions.friction_margin", 1.0, "transitions.friction_margin = 1.0: must be in [0, 1)"),
     ("transitions.sweeps", 2, "transitions.sweeps: unknown key"),
+    ("stress.basin_samples", 0, "stress.basin_samples = 0: must be in [1, 1024]"),
+    ("stress.probes", 2.5, "stress.probes = 2.5: expected int"),
+    ("stress.quick_coarser", float("inf"), "stress.quick_coarser = inf: must be a finite"),
+    ("stress.quick_coarser", 0.5, "stress.quick_coarser = 0.5: must be in [1, 100]"),
+    ("stress.axes", [{"name": "push", "first": 1.0, "top": 2.0, "resolution": 0.5}],
+     "stress.axes[0].name = 'push': no such axis"),
+    ("stress.axes", [{"name": "mu", "first": 0.3, "top": 0.2, "resolution": 0.01}],
+     "stress.axes[0]: first = 0.3, top = 0.2: must be 0 < first < top"),
+    ("stress.axes", [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.0}],
+     "stress.axes[0].resolution = 0.0: must be in (0, top)"),
+    ("stress.axes", [{"name": "mu", "first": 0.1, "top": 0.2}], "stress.axes[0].resolution: "
+     "missing key"),
+    ("stress.axes", [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.01}] * 2,
+     "names an axis twice"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     with pytest.raises(cfg.ConfigError) as err:

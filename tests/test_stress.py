@@ -16,14 +16,9 @@ from mjgait import config as cfg
 BASELINE = Path(__file__).parent / "baseline"
 
 
-@pytest.fixture()
-def small(monkeypatch):
-    """Two axes, coarse: push forward (bisected) and the basin (two samples)."""
-    monkeypatch.setattr(stress, "AXES", {
-        "push_forward": dataclasses.replace(stress.AXES["push_forward"], first=2.0, top=16.0,
-                                            resolution=1.0),
-        "basin": dataclasses.replace(stress.AXES["basin"], first=0.2, top=0.4, resolution=0.1)})
-    monkeypatch.setattr(stress, "BASIN_SAMPLES", 2)
+SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 1.0},
+                  {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
+         "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
 
 
 @pytest.fixture()
@@ -33,12 +28,13 @@ def run(tmp_path, rabbit) -> Path:
     folder.mkdir()
     config = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
                                                                         steps=6))
-    runio.write_yaml(folder / runio.GAIT_YAML, {"config": cfg.to_dict(config)})
+    data = cfg.to_dict(config) | {"stress": SMALL}  # the search is the run config's section
+    runio.write_yaml(folder / runio.GAIT_YAML, {"config": data})
     shutil.copy(BASELINE / runio.GAIT_NPZ, folder / runio.GAIT_NPZ)
     return folder
 
 
-def test_local_cluster_and_resumed_campaigns_agree(small, run):
+def test_local_cluster_and_resumed_campaigns_agree(run):
     distributed = pytest.importorskip("distributed")
     here = api.stress_gait(run, workers=1)
     text = (run / stress.FOLDER / stress.YAML).read_text()
@@ -63,7 +59,7 @@ def test_local_cluster_and_resumed_campaigns_agree(small, run):
     assert (run / stress.FOLDER / stress.YAML).read_text() == text
 
 
-def test_survived_and_failed_reproduce_with_the_simulate_flag(small, run, capsys):
+def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):
     axes = api.stress_gait(run, workers=1).axes
     push, basin = axes["push_forward"], axes["basin"]["survived"]
     assert push["flag"] == "--push" and push["failed"] is not None
@@ -127,3 +123,19 @@ def test_a_case_of_a_changed_gait_is_refused(run):
     assert stress.digest(run) != stale
     with pytest.raises(runio.RunError, match="changed since the campaign began"):
         stress._load(str(run), stale)
+
+
+def test_the_axes_the_config_names_are_stress_s():
+    """config.py (data only) names the axes a `stress:` section may search: they are AXES's."""
+    assert cfg.STRESS_AXES == tuple(stress.AXES)
+
+
+def test_the_search_is_the_run_config_s_and_recorded(run):
+    """The campaign searches exactly the config's axes with their ladders and basin directions,
+    and stress.yaml records the search it ran."""
+    record = api.stress_gait(run, workers=1, quick=True).record
+    assert list(record["axes"]) == ["push_forward", "basin"]
+    assert record["axes"]["basin"]["samples"] == SMALL["quick_samples"] == 3
+    assert record["search"]["axes"] == SMALL["axes"]
+    probes = [a for a, _ in record["axes"]["push_forward"]["probes"]]
+    assert probes[:5] == [0.0, 2.0, 4.0, 8.0, 16.0]  # its ladder: first·2^j up to top

@@ -83,3 +83,10 @@ transitions:                         # transition gaits between a library's spee
   maxiter: 60                        # SLSQP iterations a homotopy step at most
   stance_load: 30.0                  # N: a chained step's stance load at least this
   friction_margin: 0.2               # every chained step but the last: cone mu·(1 − margin) at most
+stress:                              # `mjgait stress`'s search (stress.py)
+  axes: []                           # [] = every axis on its default ladder; else a list of
+  #                                    {name, first, top, resolution}: those axes, those ladders
+  basin_samples: 16                  # seeded directions a basin radius must survive
+  quick_samples: 4                   # ... with --quick
+  quick_coarser: 4.0                 # --quick: every resolution × this
+  probes: 3                          # interior points a bisection round
