@@ -136,7 +136,7 @@ class _Search:
     """Bracket then bisect one axis: which magnitudes to probe next, from what passed."""
 
     def __init__(self, axis: Axis, resolution: float, top: float, probes: int):
-        self.axis, self.resolution, self.top, self.probes = axis, resolution, top, probes
+        self.axis, self.resolution, self.top, self.interior = axis, resolution, top, probes
         self.results: dict[float, bool] = {0.0: True}
         self.started = False
 
@@ -160,7 +160,7 @@ class _Search:
         lo, hi = self.bounds()
         if hi is None or lo is None or hi - lo <= self.resolution:
             return []
-        n = self.probes
+        n = self.interior
         points = {self._round(lo + (hi - lo) * j / (n + 1)) for j in range(1, n + 1)}
         return sorted(p for p in points if lo < p < hi and p not in self.results)
 
