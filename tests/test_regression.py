@@ -339,8 +339,8 @@ def test_a_removed_check_trips_it(base, rabbit, gait, plain, monkeypatch):
 def test_a_check_without_its_absolute_value_trips_it(base, rabbit, gait, plain, monkeypatch):
     """`absolute=True` dropped: the settled duration and length errors are negative, within
     their limits either way; against STRICT's zero limits they pass without |·|."""
-    check = metrics._check
-    monkeypatch.setattr(metrics, "_check", lambda value, limit, absolute=False: check(value, limit))
+    check = metrics.check
+    monkeypatch.setattr(metrics, "check", lambda value, limit, absolute=False: check(value, limit))
     walk = walk_figures(rejudged(plain[0], rabbit, gait), rabbit, gait)
     bad = departures({"walk": walk}, base["figures"])
     assert {"walk.strict.duration_error_settled", "walk.strict.length_error_settled"} <= set(bad)
