@@ -4,7 +4,8 @@ For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; AXES). The 
 bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket
 (survived, failed) with `stress.probes` interior points a round until it is narrower than the
 axis's resolution. The run's config section `stress:` (config.Stress) names the axes searched,
-their ladders (default: AXES's), the basin's directions and the --quick coarsening. `survived` is the largest magnitude that passed below the smallest that failed.
+their ladders (default: AXES's), the basin's directions and the --quick coarsening. `survived`
+is the largest magnitude that passed below the smallest that failed.
 The basin's magnitude is a radius, which passes when every one of its seeded sample directions
 does. Survival is metrics.survival: no fall in the config's steps (20), settled duration and length
 within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
@@ -192,22 +193,16 @@ def requirements(spec, mu0: float, dt: float, axes=AXES) -> dict[str, float]:
     """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {axis: the magnitude it must
     survive}, VALUE in the flag's unit as stress.yaml's `survived` prints it. Bad input is one
     ConfigError naming the entry."""
-    items = list(spec.items()) if isinstance(spec, dict) else []
-    for entry in (() if isinstance(spec, dict) else spec):
-        name, sep, value = str(entry).partition("=")
-        if not sep:
-            raise ConfigError(f"--require {entry!r}: expected AXIS=VALUE, e.g. push_forward=13")
-        items.append((name.strip(), value.strip()))
+    items = list(spec.items()) if isinstance(spec, dict) else [_pair(e) for e in spec]
     out = {}
     for name, value in items:
         if name not in axes:
             raise ConfigError(f"--require {name}={value}: no axis {name!r} in this campaign; "
                               f"its axes are {', '.join(axes)}")
         try:
-            v = float(value)
+            a = AXES[name].magnitude(name, float(value), mu0, dt)
         except (TypeError, ValueError):
-            v = float("nan")
-        a = AXES[name].magnitude(name, v, mu0, dt) if np.isfinite(v) else float("nan")
+            a = float("nan")
         if not np.isfinite(a) or a <= 0:
             raise ConfigError(f"--require {name}={value}: not a disturbance of that axis "
                               f"(a finite {AXES[name].unit or 'value'} beyond the undisturbed "
@@ -216,6 +211,14 @@ def requirements(spec, mu0: float, dt: float, axes=AXES) -> dict[str, float]:
             raise ConfigError(f"--require {name}: given twice")
         out[name] = float(a)
     return out
+
+
+def _pair(entry) -> tuple[str, str]:
+    """AXIS=VALUE → (AXIS, VALUE)."""
+    name, sep, value = str(entry).partition("=")
+    if not sep:
+        raise ConfigError(f"--require {entry!r}: expected AXIS=VALUE, e.g. push_forward=13")
+    return name.strip(), value.strip()
 
 
 def shortfalls(data: dict, required: dict[str, float], mu0: float, dt: float) -> dict[str, str]:

@@ -18,8 +18,9 @@ Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end s
 solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
 B's and the chosen T in `transitions.homotopy` steps, each solved from the last (the
 interpolated end configuration put back on the floor by boundary.place: `homotopy`). From A's or
-B's knots directly, SLSQP stalls infeasible for most pairs (measured). Feasible means every constraint met on the dense gait
-(solution.check) and a phase θ that increases through the step (control.reference).
+B's knots directly, SLSQP stalls infeasible for most pairs (measured). Feasible means every
+constraint met on the dense gait (solution.check) and a phase θ that increases through the step
+(control.reference).
 Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
 to a library speed at most two away, each tried as one step and then as multistep.py's chains of
 2 or 3 steps solved jointly (one step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or the
