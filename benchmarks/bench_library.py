@@ -14,8 +14,8 @@ import sys
 import time
 
 from mjgait import config as cfg
-from mjgait import continuation
-from mjgait import optimise as op
+from mjgait.design import continuation
+from mjgait.design import optimise as op
 
 
 def main(name: str = "rabbit-free", runs: int = 3) -> None:

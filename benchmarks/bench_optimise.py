@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait import constraints as cs
-from mjgait import gait as gt
-from mjgait import model as md
-from mjgait import optimise as op
-from mjgait import solution
-from mjgait import trajectory as tj
+from mjgait.design import constraints as cs
+from mjgait.design import gait as gt
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
 
 J_STAR_FREE = 1033.3  # N²·m²·s, issue 9's free-trajectory reference (L = 0.5 m, 1.0 m/s)
 _FD_STEP = 1e-6

@@ -19,10 +19,10 @@ import mujoco
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait import control, metrics, mjcf
-from mjgait import model as md
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import control, metrics, mjcf
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 _DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
 
@@ -66,7 +66,7 @@ def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
 
 def bench_batch(config: cfg.Config, gait: Gait, steps: int, n: int, plain: float) -> None:
     """n walkers (rates perturbed by 0…+5 %, so they all walk) in one batch."""
-    from mjgait import batch
+    from mjgait.sim import batch
 
     walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
     start = time.perf_counter()

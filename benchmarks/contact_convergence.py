@@ -24,8 +24,8 @@ import dataclasses
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 _DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
 _FIGURES = {  # summary key → (column title, scale, unit)
@@ -68,7 +68,7 @@ def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str,
 
 
 def walk(config: cfg.Config, gait: Gait, steps: int, noslip: bool) -> dict:
-    from mjgait import mjcf
+    from mjgait.sim import mjcf
 
     if not noslip:
         return sm.simulate(config, gait, steps=steps, progress=False).summary

@@ -13,12 +13,12 @@ import dataclasses
 import sys
 
 from mjgait import config as cfg
-from mjgait import constraints as cs
-from mjgait import gait as gt
-from mjgait import model as md
-from mjgait import optimise as op
-from mjgait import solution
-from mjgait import trajectory as tj
+from mjgait.design import constraints as cs
+from mjgait.design import gait as gt
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
 
 DEGREES = (4, 5, 6, 8, 10)
 

@@ -16,13 +16,13 @@ import sys
 import time
 
 from mjgait import config as cfg
-from mjgait import constraints as cs
-from mjgait import continuation
-from mjgait import gait as gt
-from mjgait import model as md
-from mjgait import optimise as op
-from mjgait import solution
-from mjgait import trajectory as tj
+from mjgait.design import constraints as cs
+from mjgait.design import continuation
+from mjgait.design import gait as gt
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
 
 J_STAR = {0.5: 130.3, 0.6: 231.4, 0.7: 368.5, 0.8: 544.4, 0.9: 764.3, 1.0: 1033.3, 1.1: 1357.8,
           1.2: 1745.3, 1.3: 2200.5, 1.4: 2726.9}  # N²·m²·s, issue 9

@@ -13,7 +13,7 @@ _API = ("load_config", "optimise_gait", "simulate_gait", "stress_gait", "build_l
         "walk_schedule", "make_report", "GaitResult", "SimulationResult", "StressResult",
         "LibraryResult", "ScheduleResult", "ReportResult")
 _ELSEWHERE = {"ConfigError": "mjgait.config", "RunError": "mjgait.runio",
-              "ReportError": "mjgait.report", "Disturbance": "mjgait.disturb"}
+              "ReportError": "mjgait.io.report", "Disturbance": "mjgait.sim.disturb"}
 __all__ = ["MjgaitError", *_API, *_ELSEWHERE]
 
 

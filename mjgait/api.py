@@ -6,7 +6,7 @@
     stress_gait(run)               disturbance campaign: the largest of each kind survived
     make_report(run)               figures and report.md of a simulated run folder
     build_library(config, out)     gaits over speeds by continuation, each walked (library.py)
-    walk_schedule(library, speeds) a speed schedule walked through a library (transition.py)
+    walk_schedule(library, speeds) a speed schedule walked through a library (schedule.py)
 
 Each returns a frozen result carrying its figures; bad input raises one MjgaitError subclass
 (ConfigError, RunError, ReportError) with the message the CLI prints, never SystemExit.
@@ -23,7 +23,7 @@ from mjgait import config as cfg
 from mjgait import runio
 
 if TYPE_CHECKING:
-    from mjgait.gait import Gait
+    from mjgait.design.gait import Gait
 
 @dataclass(frozen=True)
 class GaitResult:
@@ -73,17 +73,7 @@ class ReportResult:
     paths: tuple[Path, ...]  # the figures, then report.md
 
 
-def load_config(source: str | Path | dict | cfg.Config) -> cfg.Config:
-    """A checked Config: a built-in name (`rabbit`), a YAML path, a mapping shaped like the YAML,
-    or a Config (checked again, so one made by dataclasses.replace is held to the same rules)."""
-    if isinstance(source, cfg.Config):
-        return cfg.from_dict(cfg.to_dict(source))
-    if isinstance(source, dict):
-        return cfg.from_dict(source)
-    if isinstance(source, (str, Path)):
-        return cfg.load(source)
-    raise cfg.ConfigError(f"config: expected a name, a path or a mapping, got "
-                          f"{type(source).__name__}")
+load_config = cfg.resolve
 
 
 def _with_seed(config: cfg.Config, seed) -> cfg.Config:
@@ -97,11 +87,11 @@ def optimise_gait(config, out: str | Path | None = None, *, seed: int | None = N
     """Optimise the gait of `config` (anything load_config takes), seeded by `seed` if given
     (else optimiser.seed). With `out`, write gait.yaml and gait.npz there: a new folder, or an
     earlier run folder with `force`; nothing is written before the gait and its record exist."""
-    from mjgait import gait as gt
-    from mjgait import model as md
-    from mjgait import optimise as op
-    from mjgait import solution
-    from mjgait import trajectory as tj
+    from mjgait.design import gait as gt
+    from mjgait.physics import model as md
+    from mjgait.design import optimise as op
+    from mjgait.design import solution
+    from mjgait.design import trajectory as tj
 
     config = load_config(config)
     if seed is not None:
@@ -145,7 +135,7 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
     gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
     survival verdict of `mjgait stress`. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and
     gait.yaml's stability; an earlier simulation is replaced only with `force`."""
-    from mjgait import disturb, validate
+    from mjgait.sim import disturb, validate
 
     _check_walk(steps, perturb, clock)
     if disturbance is not None and not isinstance(disturbance, disturb.Disturbance):
@@ -171,7 +161,7 @@ def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
     An earlier campaign is completed with `resume`, replaced with `force`, else an error.
     `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`): the
     axes that must survive at least that much; those that do not are in `shortfalls`."""
-    from mjgait import stress
+    from mjgait.campaigns import stress
 
     data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,
                                cluster=cluster, resume=resume, force=force, require=require)
@@ -187,7 +177,7 @@ def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
 
 def make_report(run: str | Path) -> ReportResult:
     """Draw Figures 4–8 and report.md into simulated run folder `run` (needs matplotlib)."""
-    from mjgait import report
+    from mjgait.io import report
 
     folder = runio.existing_run(run, needs=(runio.GAIT_YAML, runio.GAIT_NPZ, runio.SIM_YAML,
                                             runio.SIM_NPZ))
@@ -205,7 +195,7 @@ class LibraryResult:
 
 @dataclass(frozen=True)
 class ScheduleResult:
-    """A speed schedule walked through a library: the verdict and transition.yaml's record."""
+    """A speed schedule walked through a library: the verdict and schedule.yaml's record."""
 
     passed: bool
     record: dict
@@ -217,7 +207,7 @@ def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: boo
                   force: bool = False) -> LibraryResult:
     """Gaits of `config` at `speeds` (LO:HI:N or a tuple, m/s), one run folder each under `out`,
     each walked in MuJoCo on campaign.py's executor unless not `simulate` (library.py)."""
-    from mjgait import library
+    from mjgait.campaigns import library
 
     record = library.build(config, out, speeds, simulate=simulate, workers=workers,
                            cluster=cluster, force=force)
@@ -229,9 +219,9 @@ def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: boo
 def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str = "gaits",
                   force: bool = False) -> ScheduleResult:
     """Walk `schedule` (speeds of the library in folder `run`, '0.6,1.0' or a tuple) with
-    `steps_each` steps a speed, changing gait at heel strikes (transition.py)."""
-    from mjgait import transition
+    `steps_each` steps a speed, changing gait at heel strikes (schedule.py)."""
+    from mjgait.campaigns import schedule
 
-    record = transition.run(run, schedule, steps_each, mode=mode, force=force)
+    record = schedule.run(run, schedule, steps_each, mode=mode, force=force)
     return ScheduleResult(passed=record["verdict"]["passed"], record=record,
-                          folder=Path(run) / transition.FOLDER)
+                          folder=Path(run) / schedule.FOLDER)

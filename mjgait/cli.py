@@ -14,7 +14,8 @@ from pathlib import Path
 
 from mjgait import api
 from mjgait import config as cfg
-from mjgait import runio, transition
+from mjgait import runio
+from mjgait.campaigns import schedule
 from mjgait.errors import MjgaitError
 
 EXIT_BAD_INPUT, EXIT_FAILED = 2, 1
@@ -59,7 +60,7 @@ def cmd_optimise(args) -> int:
 
 def _disturbance(args):
     """The Disturbance of the simulate flags, or None without any."""
-    from mjgait import disturb
+    from mjgait.sim import disturb
 
     given = {k: getattr(args, k) for k in _DISTURBANCE if getattr(args, k, None) is not None}
     return disturb.Disturbance(**given) if given else None
@@ -69,7 +70,7 @@ _DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radiu
 
 
 def _simulate(folder, args, force: bool) -> int:
-    from mjgait import validate
+    from mjgait.sim import validate
 
     result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
                                force=force, disturbance=_disturbance(args))
@@ -235,9 +236,9 @@ def _parser() -> argparse.ArgumentParser:
     disturbance_args(s)
     s.add_argument("--schedule", help="a gait library's speeds to walk in turn, e.g. 0.6,1.0,1.4")
     s.add_argument("--steps-each", type=_positive, default=8, help="steps a speed (default 8)")
-    s.add_argument("--transition", choices=transition.MODES, default="gaits",
+    s.add_argument("--transition", choices=schedule.MODES, default="gaits",
                    help="how the gait changes between speeds (default gaits: optimised "
-                   "transition gaits; transition.py)")
+                   "transition gaits; schedule.py)")
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")

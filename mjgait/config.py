@@ -486,6 +486,19 @@ def from_dict(data: dict) -> Config:
     return config
 
 
+def resolve(source: str | Path | dict | Config) -> Config:
+    """A checked Config: a built-in name (`rabbit`), a YAML path, a mapping shaped like the YAML,
+    or a Config (checked again, so one made by dataclasses.replace is held to the same rules)."""
+    if isinstance(source, Config):
+        return from_dict(to_dict(source))
+    if isinstance(source, dict):
+        return from_dict(source)
+    if isinstance(source, (str, Path)):
+        return load(source)
+    raise ConfigError(f"config: expected a name, a path or a mapping, got "
+                      f"{type(source).__name__}")
+
+
 def load(path: str | Path) -> Config:
     """Load a YAML file, or a built-in config by name (`rabbit`, `rabbit-hardware`)."""
     path = Path(path)

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait.config import Robot, load
 
 

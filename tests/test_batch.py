@@ -13,12 +13,12 @@ from test_regression import versions
 import numpy as np
 import pytest
 
-from mjgait import batch, control
-from mjgait import batchctl as bc
-from mjgait import disturb
-from mjgait import model as md
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import batch, control
+from mjgait.sim import batchctl as bc
+from mjgait.sim import disturb
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance

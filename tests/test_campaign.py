@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from mjgait import campaign, runio
+from mjgait.campaigns import executor
+from mjgait import runio
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,10 +47,10 @@ def _cases(tmp_path, n=7):
 
 def test_outcomes_in_order_and_stored_by_key(tmp_path):
     cases, marks = _cases(tmp_path)
-    out = campaign.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
+    out = executor.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
     assert out == [evaluate(c) for c in cases]
-    files = sorted((tmp_path / "c" / campaign.CASES).glob("*.yaml"))
-    assert [f.stem for f in files] == sorted(campaign.key(c, evaluate) for c in cases)
+    files = sorted((tmp_path / "c" / executor.CASES).glob("*.yaml"))
+    assert [f.stem for f in files] == sorted(executor.key(c, evaluate) for c in cases)
     stored = runio.read_yaml(files[0])
     assert set(stored) == {"fn", "case", "type", "outcome"}
     assert stored["type"] == "tests.test_campaign:Outcome" or stored["type"].endswith(":Outcome")
@@ -57,22 +58,22 @@ def test_outcomes_in_order_and_stored_by_key(tmp_path):
 
 def test_key_depends_on_the_case_and_the_function(tmp_path):
     cases, _ = _cases(tmp_path, 2)
-    assert campaign.key(cases[0], evaluate) == campaign.key(dataclasses.replace(cases[0]),
+    assert executor.key(cases[0], evaluate) == executor.key(dataclasses.replace(cases[0]),
                                                             evaluate)
-    assert campaign.key(cases[0], evaluate) != campaign.key(cases[1], evaluate)
-    assert campaign.key(cases[0], evaluate) != campaign.key(cases[0], evaluate_batch)
+    assert executor.key(cases[0], evaluate) != executor.key(cases[1], evaluate)
+    assert executor.key(cases[0], evaluate) != executor.key(cases[0], evaluate_batch)
 
 
 def test_resume_redoes_only_the_missing_cases(tmp_path):
     cases, marks = _cases(tmp_path)
-    first = campaign.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
-    for path in list((tmp_path / "c" / campaign.CASES).glob("*.yaml"))[:3]:
+    first = executor.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
+    for path in list((tmp_path / "c" / executor.CASES).glob("*.yaml"))[:3]:
         path.unlink()  # as if killed before these finished
     for mark in marks.iterdir():
         mark.unlink()
     with pytest.raises(runio.RunError, match="--resume"):
-        campaign.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
-    again = campaign.run(cases, evaluate, tmp_path / "c", workers=1, resume=True, progress=None)
+        executor.run(cases, evaluate, tmp_path / "c", workers=1, progress=None)
+    again = executor.run(cases, evaluate, tmp_path / "c", workers=1, resume=True, progress=None)
     assert again == first
     assert len(list(marks.iterdir())) == 3
 
@@ -80,23 +81,23 @@ def test_resume_redoes_only_the_missing_cases(tmp_path):
 def test_pool_chunks_and_cluster_agree(tmp_path):
     distributed = pytest.importorskip("distributed")
     cases, _ = _cases(tmp_path, 9)
-    here = campaign.run(cases, evaluate, tmp_path / "here", workers=1, progress=None)
-    pool = campaign.run(cases, evaluate, tmp_path / "pool", workers=2, progress=None)
-    batched = campaign.run(cases, evaluate_batch, tmp_path / "batch", workers=2, chunk=4,
+    here = executor.run(cases, evaluate, tmp_path / "here", workers=1, progress=None)
+    pool = executor.run(cases, evaluate, tmp_path / "pool", workers=2, progress=None)
+    batched = executor.run(cases, evaluate_batch, tmp_path / "batch", workers=2, chunk=4,
                            progress=None)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
                                   processes=True) as cluster:
-        remote = campaign.run(cases, evaluate, tmp_path / "dask", cluster=cluster.scheduler_address,
+        remote = executor.run(cases, evaluate, tmp_path / "dask", cluster=cluster.scheduler_address,
                               progress=None)
     assert here == pool == batched == remote
 
 
 def test_chunks_are_balanced_and_ordered():
     items = list(range(10))
-    assert campaign._chunks(items, 4, 2) == [[0, 1, 2, 3], [4, 5, 6], [7, 8, 9]]
-    assert campaign._chunks(items, 100, 2) == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
-    assert campaign._chunks(items[:1], 4, 2) == [[0]]
-    assert campaign._chunks(items[:3], None, 2) == [[0], [1], [2]]
+    assert executor._chunks(items, 4, 2) == [[0, 1, 2, 3], [4, 5, 6], [7, 8, 9]]
+    assert executor._chunks(items, 100, 2) == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+    assert executor._chunks(items[:1], 4, 2) == [[0]]
+    assert executor._chunks(items[:3], None, 2) == [[0], [1], [2]]
 
 
 def test_bad_workers_and_unreachable_cluster(tmp_path, monkeypatch):
@@ -104,8 +105,8 @@ def test_bad_workers_and_unreachable_cluster(tmp_path, monkeypatch):
     monkeypatch.setattr(campaign, "CONNECT_TIMEOUT", 1.0)
     cases, _ = _cases(tmp_path, 1)
     with pytest.raises(runio.RunError, match="workers"):
-        campaign.run(cases, evaluate, tmp_path / "c", workers=0)
+        executor.run(cases, evaluate, tmp_path / "c", workers=0)
     with pytest.raises(runio.RunError, match="cannot reach"):
-        campaign.run(cases, evaluate, tmp_path / "d", cluster="tcp://127.0.0.1:9", progress=None)
+        executor.run(cases, evaluate, tmp_path / "d", cluster="tcp://127.0.0.1:9", progress=None)
     with pytest.raises(runio.RunError, match="tcp://HOST:PORT"):
-        campaign.run(cases, evaluate, tmp_path / "e", cluster="localhost:8786", progress=None)
+        executor.run(cases, evaluate, tmp_path / "e", cluster="localhost:8786", progress=None)

@@ -8,7 +8,7 @@ import sys
 import pytest
 import yaml
 
-from mjgait import boundary as bd
+from mjgait.physics import boundary as bd
 from mjgait import config as cfg
 
 

@@ -9,10 +9,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjgait import impact as im
-from mjgait import model as md
-from mjgait import optimise as op
-from mjgait import trajectory as tj
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
+from mjgait.design import trajectory as tj
 
 _H = 1e-6
 

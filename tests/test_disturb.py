@@ -11,11 +11,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import control, disturb, metrics, mjcf, transition
-from mjgait import model as md
-from mjgait import simulate as sm
+from mjgait.sim import control, disturb, metrics, mjcf
+from mjgait.campaigns import schedule
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
 from mjgait.config import ConfigError
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance
@@ -157,7 +158,7 @@ def test_survival_exempts_only_the_disturbed_step():
 
 def test_the_three_verdicts_judge_friction_and_slip_alike(rabbit, nominal):
     """The walk's verdict (metrics.summary), a campaign's (metrics.survival) and a schedule's
-    (transition.judge) take the same worst friction and slip from the same steps: the largest
+    (schedule.judge) take the same worst friction and slip from the same steps: the largest
     per-step figure over the steps each judges, and the same limits."""
     steps, summary, sim = list(nominal.steps), nominal.summary, rabbit.simulation
     friction = [s["friction_peak"] for s in steps]
@@ -173,7 +174,7 @@ def test_the_three_verdicts_judge_friction_and_slip_alike(rabbit, nominal):
     assert exempt["friction_of_mu_outside"]["value"] == max(friction[0], friction[2])
     assert exempt["slip_per_step_outside"]["value"] == max(slip[0], slip[2])
     segment = [{**s, "segment": 0, "segment_step": s["step"]} for s in steps]
-    judged = transition.judge(segment, (rabbit.problem.speed,), len(steps), sim)
+    judged = schedule.judge(segment, (rabbit.problem.speed,), len(steps), sim)
     assert (judged["friction_peak_of_mu"], judged["slip_max"]) == (max(friction), max(slip))
     assert judged["checks"]["friction_of_mu"] is checks["friction_of_mu"]["ok"]
     assert judged["checks"]["slip_per_step"] is checks["slip_per_step"]["ok"]

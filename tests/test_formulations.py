@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjgait import constraints as cs
-from mjgait import gait as gt
-from mjgait import model as md
-from mjgait import optimise as op
+from mjgait.design import constraints as cs
+from mjgait.design import gait as gt
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
 from mjgait.config import load
-from mjgait import solution
-from mjgait import trajectory as tj
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
 
 BASELINE = Path(__file__).parent / "baseline"
 J_PAPER = 3302.0  # N²·m²·s, README: the `paper` formulation, degree 4, residual bound 2 N·m

@@ -15,7 +15,8 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from mjgait import cli, runio, stress
+from mjgait import cli, runio
+from mjgait.campaigns import stress
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"

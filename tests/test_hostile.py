@@ -19,10 +19,11 @@ import numpy as np
 import pytest
 import yaml
 
-from mjgait import api, cli, runio, solution
+from mjgait import api, cli, runio
+from mjgait.design import solution
 from mjgait import config as cfg
-from mjgait import model as md
-from mjgait.gait import Gait
+from mjgait.physics import model as md
+from mjgait.design.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 

@@ -10,11 +10,14 @@ import re
 import numpy as np
 import pytest
 
-from mjgait import cli, continuation, library, rrlog, runio, transition
+from mjgait import cli, runio
+from mjgait.design import continuation
+from mjgait.campaigns import library, schedule
+from mjgait.io import rrlog
 from mjgait import config as cfg
-from mjgait import optimise as op
-from mjgait import gait as gt
-from mjgait import simulate as sm
+from mjgait.design import optimise as op
+from mjgait.design import gait as gt
+from mjgait.sim import simulate as sm
 
 J_STAR = {0.9: 764.3, 1.0: 1033.3, 1.1: 1357.8}  # N²·m²·s, issue 9 (L = 0.5 m)
 
@@ -94,16 +97,16 @@ def test_a_plan_of_one_gait_is_the_single_gait_walk_bit_for_bit(free_library):
 
 def test_plan_ramps_through_library_gaits():
     speeds = [round(0.5 + 0.1 * i, 1) for i in range(10)]
-    steps = transition.plan((0.6, 1.4, 0.8), 8, speeds, "ramp")
+    steps = schedule.plan((0.6, 1.4, 0.8), 8, speeds, "ramp")
     gaits = [v for _, v in steps]
     assert gaits[:8] == [0.6] * 8 and gaits[8:10] == [1.0, 1.4] and gaits[16:18] == [1.1, 0.8]
-    assert [v for _, v in transition.plan((0.6, 1.0), 8, speeds, "direct")][8] == 1.0
+    assert [v for _, v in schedule.plan((0.6, 1.0), 8, speeds, "direct")][8] == 1.0
 
 
 def test_schedule_walks_changes_speed_and_logs_its_timeline(tmp_path):
     out = tmp_path / "lib"
     library.build("rabbit-library", out, "0.9:1.0:2", simulate=False, progress=False)
-    record = transition.run(out, "0.9,1.0", steps_each=8, mode="ramp", progress=False)
+    record = schedule.run(out, "0.9,1.0", steps_each=8, mode="ramp", progress=False)
     steps, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and len(steps) == 16
     assert [s["gait_speed"] for s in steps] == [0.9] * 8 + [1.0] * 8
@@ -112,16 +115,16 @@ def test_schedule_walks_changes_speed_and_logs_its_timeline(tmp_path):
         assert len(judged) == 4
         assert seg["speed"] == pytest.approx(sum(s["length"] for s in judged)
                                              / sum(s["duration"] for s in judged))
-        assert abs(seg["error"]) <= transition.SPEED_TOLERANCE
+        assert abs(seg["error"]) <= schedule.SPEED_TOLERANCE
     assert steps[8]["speed"] < 0.97  # the walker needs steps to speed up: not set by fiat
-    entities = rrlog.read_entities(out / transition.FOLDER / runio.SIM_RRD)
+    entities = rrlog.read_entities(out / schedule.FOLDER / runio.SIM_RRD)
     assert entities["schedule/scheduled"] == 16
     with pytest.raises(runio.RunError, match="--force"):
-        transition.run(out, "0.9,1.0", steps_each=8, progress=False)
+        schedule.run(out, "0.9,1.0", steps_each=8, progress=False)
     with pytest.raises(Exception, match="not a speed of the library"):
-        transition.run(out, "0.9,1.2", steps_each=8, force=True, progress=False)
+        schedule.run(out, "0.9,1.2", steps_each=8, force=True, progress=False)
     with pytest.raises(Exception, match="not a speed of the library"):  # feedback mode too
-        transition.run(out, "0.9,0.95", steps_each=8, mode="feedback", force=True,
+        schedule.run(out, "0.9,0.95", steps_each=8, mode="feedback", force=True,
                        progress=False)
 
 

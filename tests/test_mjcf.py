@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import mjcf
-from mjgait import model as md
+from mjgait.sim import mjcf
+from mjgait.physics import model as md
 
 FOOT = np.array([0.3, 0.0])  # stance foot point (x, z) [m]
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mjgait import mjcf
-from mjgait import model as md
-from mjgait.impact import R, heel_strike, relabel
+from mjgait.sim import mjcf
+from mjgait.physics import model as md
+from mjgait.physics.impact import R, heel_strike, relabel
 
 SWING_FOOT = md.POINTS.index("swing_foot")
 
@@ -247,7 +247,7 @@ def test_table4_is_a_step_on_the_ground(rabbit):
 
 
 def test_symmetric_stance_is_table4_with_its_knees_and_trunk(rabbit):
-    from mjgait.boundary import symmetric_stance
+    from mjgait.physics.boundary import symmetric_stance
 
     model = md.build(rabbit.robot)
     q = symmetric_stance(model, 0.5, knee=0.3073, trunk=0.1745)

@@ -11,12 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjgait import library, multistep, runio, solution, transition, transition_gait
+from mjgait.campaigns import library, schedule, transitions
+from mjgait.design import multistep, solution
+from mjgait import runio
 from mjgait import config as cfg
-from mjgait import gait as gt
-from mjgait import impact as im
-from mjgait import model as md
-from mjgait import optimise as op
+from mjgait.design import gait as gt
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
 
 BASELINE = Path(__file__).parent / "baseline"
 LIBRARY = "0.6:0.8:3"  # m/s
@@ -89,7 +91,7 @@ def test_a_solved_chain_is_read_back_from_its_run_folders(two_steps):
     out, rows, steps = two_steps
     again = multistep.solve(out, U, W, rows, 2)
     assert [t.folder for t in again] == [
-        out / transition_gait.FOLDER / f"v0.80-v0.70-2steps/step{k}" for k in (1, 2)]
+        out / transitions.FOLDER / f"v0.80-v0.70-2steps/step{k}" for k in (1, 2)]
     assert [t.key for t in again] == [t.key for t in steps]
     assert np.array_equal(again[1].gait.q, steps[1].gait.q)
 
@@ -118,10 +120,10 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
     out, _, steps = two_steps
 
     def no_one_step(folder, u, w, rows):  # the walk is to take the 2-step chain
-        return transition_gait.Transition(u, w, folder, None, None, float("nan"), False, "no")
+        return transitions.Transition(u, w, folder, None, None, float("nan"), False, "no")
 
     monkeypatch.setattr(transition_gait, "solve", no_one_step)  # the library's chains: 2 steps
-    record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
+    record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []
     assert [s["gait"] for s in walked[8:11]] == ["v0.80-v0.70-2steps/step1",
@@ -130,7 +132,7 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
         assert s["speed"] == pytest.approx(t.config.problem.step_length / t.gait.T, rel=0.02)
     assert walked[10]["speed"] == pytest.approx(W, rel=0.01)  # on B's orbit at once
     for seg in verdict["segments"]:
-        assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
+        assert abs(seg["error"]) <= schedule.SPEED_TOLERANCE, seg
 
 
 def test_a_one_step_chain_is_optimise_s_transition_problem():
@@ -142,7 +144,7 @@ def test_a_one_step_chain_is_optimise_s_transition_problem():
     model, gait = md.build(config.robot), gt.Gait.load(BASELINE)
     end = np.concatenate([gait.q[-1], gait.dq[-1]])
     start = im.next_state(model, gait.q[-1], gait.dq[-1])[0]
-    one = transition_gait.problem(config, start, end, gait.T)
+    one = transitions.problem(config, start, end, gait.T)
     single = op.Objective(one)
     chained = multistep.Objective(one, start, end, [gait.T])
     x = single.start + 0.01 * np.random.default_rng(1).standard_normal(single.layout.size)

@@ -14,16 +14,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import boundary as bd
-from mjgait import constraints as cs
-from mjgait import gait as gt
-from mjgait import mjcf
-from mjgait import model as md
-from mjgait import optimise as op
-from mjgait import solution
-from mjgait import trajectory as tj
+from mjgait.physics import boundary as bd
+from mjgait.design import constraints as cs
+from mjgait.design import gait as gt
+from mjgait.sim import mjcf
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
 from mjgait.config import load
-from mjgait.impact import relabel
+from mjgait.physics.impact import relabel
 
 J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same problem (issue 2)
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from mjgait import constraints as cs
-from mjgait import rrlog, runio
+from mjgait.design import constraints as cs
+from mjgait.io import rrlog
+from mjgait import runio
 
 BASELINE = Path(__file__).parent / "baseline"  # the default config's committed gait
 

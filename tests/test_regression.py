@@ -59,10 +59,11 @@ import numpy as np
 import pytest
 import yaml
 
-from mjgait import batch, disturb, metrics, solution, validate
+from mjgait.sim import batch, disturb, metrics, validate
+from mjgait.design import solution
 from mjgait import config as cfg
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 BASELINE_YAML = BASELINE / "sim_baseline.yaml"

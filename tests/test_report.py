@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 
 from mjgait import config as cfg
-from mjgait import model as md
-from mjgait import runio, solution
-from mjgait.gait import Gait
+from mjgait.physics import model as md
+from mjgait import runio
+from mjgait.design import solution
+from mjgait.design.gait import Gait
 
 plt_image = pytest.importorskip("matplotlib.image")
-from mjgait import report  # noqa: E402
+from mjgait.io import report  # noqa: E402
 
 SIZES = {"fig4_phase.png": (1600, 1000), "fig5_reaction.png": (1600, 1000),
          "fig6_torques.png": (1600, 1000), "fig7_walking.png": (1600, 700),

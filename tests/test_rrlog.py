@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjgait import model as md
-from mjgait import rrlog
+from mjgait.physics import model as md
+from mjgait.io import rrlog
 from mjgait.config import load
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 N, K, DT = 101, 300, 0.002  # gait samples; simulation samples, s
 FRAME_EVERY = 5  # samples between drawn walkers: rrlog.ROBOT_DT = 10 ms at DT = 2 ms

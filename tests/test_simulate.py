@@ -13,10 +13,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait import control, impact, metrics, mjcf, validate
-from mjgait import model as md
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import control, metrics, mjcf, validate
+from mjgait.physics import impact
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 BASELINE = Path(__file__).parent / "baseline"
 

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mjgait import control, impact, metrics, simulate, stability
-from mjgait import model as md
-from mjgait.gait import Gait
+from mjgait.sim import control, metrics, simulate, stability
+from mjgait.physics import impact
+from mjgait.physics import model as md
+from mjgait.design.gait import Gait
 
 REFERENCE = Path(__file__).parent / "baseline"  # the committed reference gait of the regression test
 

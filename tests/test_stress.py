@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from mjgait import api, cli, disturb, runio, stress
+from mjgait import api, cli, runio
+from mjgait.sim import disturb
+from mjgait.campaigns import stress
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"

@@ -1,4 +1,4 @@
-"""Transition gaits (transition_gait.py): one optimised step from a library gait's fixed point onto
+"""Transition gaits (transitions.py): one optimised step from a library gait's fixed point onto
 another gait's orbit, checked against the physics independently of the optimiser's own expressions
 (boundary states, the passive ankle, every limit, the heel strike), and walked in MuJoCo."""
 
@@ -10,12 +10,14 @@ import shutil
 import numpy as np
 import pytest
 
-from mjgait import cli, library, multistep, runio, transition, transition_gait
+from mjgait import cli, runio
+from mjgait.campaigns import library, schedule, transitions
+from mjgait.design import multistep
 from mjgait import config as cfg
-from mjgait import gait as gt
-from mjgait import impact as im
-from mjgait import model as md
-from mjgait import solution
+from mjgait.design import gait as gt
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
+from mjgait.design import solution
 
 LIBRARY = "0.6:0.8:3"  # m/s
 U, W = 0.6, 0.7  # m/s: the direct transition between them solves on every BLAS kernel tried
@@ -30,7 +32,7 @@ def small_library(tmp_path_factory):
     free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
     record = library.build(free, out, LIBRARY, simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
-    chain, why = transition_gait.chain(out, U, W, rows, free.transitions, progress=False)
+    chain, why = transitions.chain(out, U, W, rows, free.transitions, progress=False)
     return out, rows, chain, why
 
 
@@ -89,8 +91,8 @@ def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library)
 
 def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):
     out, rows, chain, _ = small_library
-    again = transition_gait.solve(out, U, W, rows)
-    assert again.folder == chain[0].folder == out / transition_gait.FOLDER / "v0.60-v0.70"
+    again = transitions.solve(out, U, W, rows)
+    assert again.folder == chain[0].folder == out / transitions.FOLDER / "v0.60-v0.70"
     assert again.J == chain[0].J and np.array_equal(again.gait.q, chain[0].gait.q)
     config, _, _ = gt.load_run(again.folder)
     assert config.problem.boundary == "transition"
@@ -98,12 +100,12 @@ def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):
 
 def test_a_schedule_through_the_transition_meets_its_speeds_in_mujoco(small_library):
     out, _, _, _ = small_library
-    record = transition.run(out, f"{U},{W}", steps_each=8, progress=False)
+    record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
     steps, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["mode"] == "gaits"
     assert steps[8]["gait"] == "v0.60-v0.70" and steps[9]["gait"] == "v0.70"
     for seg in verdict["segments"]:
-        assert abs(seg["error"]) <= transition.SPEED_TOLERANCE, seg
+        assert abs(seg["error"]) <= schedule.SPEED_TOLERANCE, seg
     assert steps[9]["speed"] == pytest.approx(W, rel=0.03)  # on B's orbit from its first step
 
 
@@ -129,7 +131,7 @@ def test_a_bad_schedule_is_one_error_line(small_library, capsys):
         cli.main(["simulate", str(out), "--schedule", "0.6,0.8", "--transition", "bad"])
     assert "invalid choice" in capsys.readouterr().err
     with pytest.raises(cfg.ConfigError, match="mode 'bad'"):
-        transition.run(out, "0.6,0.8", mode="bad", force=True, progress=False)
+        schedule.run(out, "0.6,0.8", mode="bad", force=True, progress=False)
 
 
 def test_the_problem_is_the_library_s_with_the_transition_boundary():
@@ -139,7 +141,7 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     config = dataclasses.replace(config, transitions=cfg.Transitions(
         extra_degree=3, grid_refine=3, maxiter=5))
     x = np.arange(10.0)
-    t = transition_gait.problem(config, x, x + 1, 0.4)
+    t = transitions.problem(config, x, x + 1, 0.4)
     assert t.problem.boundary == "transition" and t.problem.T == pytest.approx(0.4)
     assert t.problem.dq_initial == tuple(x[5:]) and t.problem.q_final == tuple(x[:5] + 1)
     assert (t.optimiser.degree, t.optimiser.grid) == (9, 151)
@@ -151,7 +153,7 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
 
 def _no_chain(folder, u, w, rows, K):
     """multistep.solve with no K-step transition feasible."""
-    return [transition_gait.Transition(u, w, folder, None, None, 1.0, False, "no", (k, K))
+    return [transitions.Transition(u, w, folder, None, None, 1.0, False, "no", (k, K))
             for k in range(1, K + 1)]
 
 
@@ -163,17 +165,17 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
     def solve(folder, u, w, rows):
         asked.append((u, w))
         ok = (u, w) in feasible
-        return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
+        return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
-    steps, ramps = transition_gait.chain(None, 1.4, 0.8, {v: {} for v in speeds},
+    steps, ramps = transitions.chain(None, 1.4, 0.8, {v: {} for v in speeds},
                                          cfg.Transitions(), progress=False)
     assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
                                                                             (1.0, 0.8)]
     assert asked[:3] == [(1.4, 0.8), (1.4, 1.2), (1.4, 1.3)] and len(ramps) == 1
     assert asked[3:] == [(1.2, 0.8), (1.2, 1.0), (1.0, 0.8)]
-    plan = transition.plan((1.4, 0.8), 8, speeds, "gaits", {(1.4, 0.8): [1.2, (1.2, 1.0),
+    plan = schedule.plan((1.4, 0.8), 8, speeds, "gaits", {(1.4, 0.8): [1.2, (1.2, 1.0),
                                                                           (1.0, 0.8)]})
     assert [g for _, g in plan][8:12] == [1.2, (1.2, 1.0), (1.0, 0.8), 0.8]
 
@@ -181,11 +183,11 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
 def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypatch):
     def solve(folder, u, w, rows):
         ok = (u, w) == (0.8, 0.9)
-        return transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
+        return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
-    steps, why = transition_gait.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
+    steps, why = transitions.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
                                        cfg.Transitions(), progress=False)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
 
@@ -199,21 +201,21 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
 
     def solve(folder, u, w, rows):
         asked.append((u, w, 1))
-        return transition_gait.Transition(u, w, folder, None, None, 1.0, False, "no")
+        return transitions.Transition(u, w, folder, None, None, 1.0, False, "no")
 
     def steps(folder, u, w, rows, K):
         asked.append((u, w, K))
         ok = (u, w, K) == (1.4, 1.2, 2)  # only the last chain tried is feasible
-        return [transition_gait.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
+        return [transitions.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
                 for k in range(1, K + 1)]
 
     monkeypatch.setattr(transition_gait, "solve", solve)
     monkeypatch.setattr(multistep, "solve", steps)
-    walked, ramps = transition_gait.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
+    walked, ramps = transitions.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
                                           cfg.Transitions(steps=order), progress=False)
     assert asked == [(1.4, 1.2, K) for K in asked_ks] and ramps == []
     assert [t.key for t in walked] == [(1.4, 1.2, 1, 2), (1.4, 1.2, 2, 2)]
-    assert [transition_gait.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"
+    assert [transitions.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"
 
 
 @pytest.fixture(scope="module")
@@ -231,7 +233,7 @@ def quick_library(tmp_path_factory):
 
 def _solve(out, rows, K):
     """The transition 0.9 → 1.0 m/s of the library in `out`, in K steps."""
-    return ([transition_gait.solve(out, 0.9, 1.0, rows)] if K == 1
+    return ([transitions.solve(out, 0.9, 1.0, rows)] if K == 1
             else multistep.solve(out, 0.9, 1.0, rows, K))
 
 

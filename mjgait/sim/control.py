@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait.config import CLOCKS
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 _HIP = md.POINTS.index("hip")
 

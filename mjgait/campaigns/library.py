@@ -4,7 +4,7 @@ runs/NAME/ holds one normal run folder per speed (v0.50/, v0.60/, …: gait.yaml
 walked, the sim files of `mjgait simulate`), library.yaml (a row per speed: folder, J, MuJoCo's
 cost of transport and peak torque, the verdict, the optimiser's wall time; a failed speed says
 why) and library.png (J, cost of transport and peak torque against speed). The gaits come from
-continuation.py; the walks are cases of campaign.py (a local pool or a Dask cluster), stored in
+continuation.py; the walks are cases of executor.py (a local pool or a Dask cluster), stored in
 runs/NAME/cases/. This module builds the cases and reads the outcomes; it runs nothing itself.
 """
 
@@ -29,7 +29,7 @@ MAX_GAITS = 200
 
 def parse_speeds(text: str) -> tuple[float, ...]:
     """LO:HI:N → N speeds from LO to HI m/s, or a one-line ConfigError."""
-    from mjgait import continuation
+    from mjgait.design import continuation
 
     match = _SPEEDS.fullmatch(text) if isinstance(text, str) else None
     try:
@@ -91,7 +91,7 @@ class WalkCase:
 def walk(case: WalkCase) -> dict:
     """The walk's verdict and figures (MuJoCo is deterministic: the same case, the same outcome);
     writes the folder's sim files like `mjgait simulate --force`."""
-    from mjgait import validate
+    from mjgait.sim import validate
 
     try:
         out = validate.simulate_run(Path(case.folder), steps=case.steps, force=True)
@@ -107,9 +107,9 @@ def walk(case: WalkCase) -> dict:
 
 def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
     """Write one solved speed's run folder (if it has a gait); its library.yaml row."""
-    from mjgait import gait as gt
-    from mjgait import solution
-    from mjgait import trajectory as tj
+    from mjgait.design import gait as gt
+    from mjgait.design import solution
+    from mjgait.design import trajectory as tj
 
     row = {"speed": solved.speed, "folder": folder_name(solved.speed), "origin": solved.origin,
            "error": solved.error}
@@ -137,20 +137,22 @@ def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
 def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPEEDS, *,
           simulate: bool = True, workers: int | None = None, cluster: str | None = None,
           force: bool = False, progress: bool = True) -> dict:
-    """The library of `config` (anything api.load_config takes) at `speeds` (a tuple or LO:HI:N)
+    """The library of `config` (anything config.resolve takes) at `speeds` (a tuple or LO:HI:N)
     into folder `out`; every argument is checked before anything is written. Returns what
     library.yaml holds."""
-    from mjgait import api, campaign, continuation, libplot
-    from mjgait import model as md
+    from mjgait.campaigns import executor
+    from mjgait.design import continuation
+    from mjgait.io import plots
+    from mjgait.physics import model as md
 
-    config = api.load_config(config)
+    config = cfg.resolve(config)
     values = check_speeds(parse_speeds(speeds) if isinstance(speeds, str) else speeds)
-    campaign.check_workers(workers)
+    executor.check_workers(workers)
     if cluster is not None:
-        campaign.check_address(cluster)
+        executor.check_address(cluster)
     out = Path(out)
     check_new(out, force)
-    plt = libplot.pyplot()  # before any work: a missing matplotlib is bad input, not a crash
+    plt = plots.pyplot()  # before any work: a missing matplotlib is bad input, not a crash
     start = time.perf_counter()
     sweep = continuation.sweep(config, values, progress)
     optimiser_time = time.perf_counter() - start
@@ -165,7 +167,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
         cases = {i: WalkCase(str(f), config.simulation.steps) for i, f in enumerate(folders)
                  if f is not None and rows[i]["feasible"]}
         t0 = time.perf_counter()
-        outcomes = campaign.run(list(cases.values()), walk, out, workers=workers,
+        outcomes = executor.run(list(cases.values()), walk, out, workers=workers,
                                 cluster=cluster, progress="library walks" if progress else None)
         walk_time = time.perf_counter() - t0
         for i, outcome in zip(cases, outcomes):
@@ -178,7 +180,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
               "gaits": rows, "failed": [r["speed"] for r in rows if r["error"]
                                         or r.get("passed") is False]}
     runio.write_yaml(out / LIBRARY_YAML, record)
-    libplot.library_figure(plt, record, out / FIGURE)
+    plots.library_figure(plt, record, out / FIGURE)
     if progress:
         print(f"library: {len(values)} speeds optimised in {optimiser_time:.2f} s"
               + (f", walked in {walk_time:.1f} s" if walk_time is not None else ""),

@@ -3,7 +3,7 @@ at heel strikes (`mjgait simulate runs/NAME --schedule 0.6,1.0,1.4,0.8 --steps-e
 
 Segment i walks `steps_each` steps at the scheduled speed v_i (a speed of the library). How a step
 gets its gait (`mode`):
-  gaits   (default) optimised transition gaits (transition_gait.py): each a step from one library
+  gaits   (default) optimised transition gaits (transitions.py): each a step from one library
           gait's post-impact fixed point to another's pre-impact state, so its heel strike lands
           on the next gait's orbit. The change v_{i−1} → v_i walks the chain of them (direct, else
           through library speeds, at most two apart; each one step, else 2–3 steps solved
@@ -11,7 +11,7 @@ gets its gait (`mode`):
           cached in the library's transitions/ (run folders vU-vW/, vU-vW-Ksteps/stepk/).
           At a speed with no feasible transition gait toward v_i, a speed-up switches to v_i's
           gait there (as `direct`) and a slow-down walks one step of the library gait
-          next-but-one toward v_i (as `ramp`) and goes on (transition_gait.chain;
+          next-but-one toward v_i (as `ramp`) and goes on (transitions.chain;
           transition.yaml's `ramped` says where and why);
   ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
           walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
@@ -35,7 +35,8 @@ import sys
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait import metrics, runio
+from mjgait.sim import metrics
+from mjgait import runio
 
 FOLDER, TRANSITION_YAML, FIGURE = "transition", "transition.yaml", "speed.png"
 JUDGED = (5, 8)  # steps of each segment (1-based, inclusive) whose mean speed is judged
@@ -128,7 +129,8 @@ def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) 
 def _gaits(folder: Path, speeds_needed: set[float]):
     """(config, {speed: Gait}, the good speeds, {speed: library.yaml row}) of the library's gaits
     at the needed speeds."""
-    from mjgait import library, validate
+    from mjgait.campaigns import library
+    from mjgait.sim import validate
 
     record = library.read(folder)
     rows = {round(r["speed"], 6): r for r in record["gaits"]}
@@ -154,9 +156,9 @@ def _is_speed(key) -> bool:
 
 def _label(key) -> str:
     """A plan entry's gait by its folder name: v1.00, or v0.60-v0.80 for a transition gait."""
-    from mjgait import library, transition_gait
+    from mjgait.campaigns import library, transitions
 
-    return library.folder_name(key) if _is_speed(key) else transition_gait.label(key)
+    return library.folder_name(key) if _is_speed(key) else transitions.label(key)
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
@@ -165,10 +167,10 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     walker.xml, sim.rrd with the schedule's timeline, transition.yaml, speed.png) and, in mode
     `gaits`, the transition gaits it lacks into folder/transitions/. Returns what transition.yaml
     holds."""
-    from mjgait import libplot, rrlog
-    from mjgait import model as md
-    from mjgait import simulate as sm
-    from mjgait import transition_gait
+    from mjgait.io import plots, rrlog
+    from mjgait.physics import model as md
+    from mjgait.sim import simulate as sm
+    from mjgait.campaigns import transitions
 
     schedule = parse_schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
     if type(steps_each) is not int or steps_each < JUDGED[1]:
@@ -181,12 +183,12 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     config, gaits, speeds, rows = _gaits(folder, set(schedule))
     if out.exists() and not force:
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
-    plt = libplot.pyplot()
+    plt = plots.pyplot()
     chains, ramps = {}, []
     if mode == "gaits":
         for u, v in zip(schedule, schedule[1:]):
             if (u, v) not in chains:
-                chains[u, v], why = transition_gait.chain(folder, u, v, rows,
+                chains[u, v], why = transitions.chain(folder, u, v, rows,
                                                           config.transitions, progress)
                 ramps += [{"from": u, "to": v, "why": w} for w in why]
     solved = {t.key: t for chain in chains.values() for t in chain if not _is_speed(t)}
@@ -227,7 +229,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     runio.write_yaml(out / TRANSITION_YAML, record)
     rrlog.write_rrd(out / runio.SIM_RRD, md.build(config.robot), gaits[schedule[0]], result,
                     schedule=record)
-    libplot.schedule_figure(plt, record, out / FIGURE)
+    plots.schedule_figure(plt, record, out / FIGURE)
     if progress:
         print(f"schedule walked: {'PASSED' if verdict['passed'] else 'FAILED'}", file=sys.stderr)
     return record

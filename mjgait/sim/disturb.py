@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait.config import Config, ConfigError
 
 DISTURBED_STEP = 3  # the push, and the step's touchdown: late enough that the walk has settled

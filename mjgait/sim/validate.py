@@ -15,11 +15,13 @@ import sys
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait import control, disturb, metrics, rrlog, runio, stability
-from mjgait import gait as gt
-from mjgait import model as md
-from mjgait import simulate as sm
-from mjgait.gait import Gait
+from mjgait.sim import control, disturb, metrics, stability
+from mjgait.io import rrlog
+from mjgait import runio
+from mjgait.design import gait as gt
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
+from mjgait.design.gait import Gait
 
 AGREEMENT = 1.25  # decay rate and max |λ| agree within this factor
 
@@ -62,7 +64,7 @@ def _walk(config, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.
     """The plain loop, or for a disturbance the campaign's engine."""
     if not dist.active:
         return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock)
-    from mjgait import batch
+    from mjgait.sim import batch
 
     print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
     return batch.walk(config, gait, [batch.Walk(dist, perturb)], steps=steps, clock=clock)[0]

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import boundary as bd
-from mjgait import model as md
+from mjgait.physics import boundary as bd
+from mjgait.physics import model as md
 from mjgait.config import Problem
-from mjgait.impact import relabel
+from mjgait.physics.impact import relabel
 
 
 @dataclass(frozen=True)

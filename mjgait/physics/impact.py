@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import model as md
+from mjgait.physics import model as md
 
 # Relabelling at heel strike: q1' = θ5, q2' = q5, q3' = −q4, q4' = −q3, q5' = q2 (linear in q).
 R = np.array([[1, -1, -1, -1, 1],

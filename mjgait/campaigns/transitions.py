@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait import boundary as bd
+from mjgait.physics import boundary as bd
 from mjgait import config as cfg
 from mjgait import runio
 
@@ -80,14 +80,14 @@ class Transition:
 
 
 def folder_name(u: float, w: float) -> str:
-    from mjgait import library
+    from mjgait.campaigns import library
 
     return f"{library.folder_name(u)}-{library.folder_name(w)}"
 
 
 def label(key: tuple) -> str:
     """A Transition.key's folder under transitions/: vU-vW, or vU-vW-Ksteps/stepk."""
-    from mjgait import multistep
+    from mjgait.design import multistep
 
     return folder_name(*key) if len(key) == 2 else multistep.folder_name(*key)
 
@@ -119,7 +119,7 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
 def _knots(run: Path, config: cfg.Config) -> np.ndarray:
     """The polynomial knots of a library gait's decision vector (gait.yaml), raised by
     `transitions.extra_degree` (trajectory.elevate: the same trajectories)."""
-    from mjgait import trajectory as tj
+    from mjgait.design import trajectory as tj
 
     lay = tj.of_config(config)
     decision = runio.need(runio.read_yaml(run / runio.GAIT_YAML), "decision", run, dict)
@@ -143,7 +143,7 @@ def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int
 def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
     """Level 2 through `transitions.homotopy` end states from A's to B's (module docstring) →
     (config, result) of the last step solved."""
-    from mjgait import optimise as op
+    from mjgait.design import optimise as op
 
     last = {"x": knots}
 
@@ -164,7 +164,7 @@ def cache_key(library_folder: Path, rows: dict, u: float, w: float, steps: int =
     `key`, the sha256 of them all: the two library gaits' gait.yaml (their config, `transitions`
     section included, and decision vector) and gait.npz (the end states), the source of every
     module a solve runs (_CODE: its formulas and solver constants), numpy's and scipy's versions."""
-    from mjgait import solution
+    from mjgait.design import solution
 
     def sha(data: bytes) -> str:
         return hashlib.sha256(data).hexdigest()
@@ -191,7 +191,8 @@ def cached(out: Path, key: str) -> bool:
 
 def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
     """gait.yaml's record, and whether the transition is usable (module docstring) and why not."""
-    from mjgait import control, solution
+    from mjgait.sim import control
+    from mjgait.design import solution
 
     record = solution.record(config, result, gait, model)
     unmet = [k for k, v in record["tolerances"].items() if not v["met"]]
@@ -207,10 +208,10 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
     folder if its key is today's (`cache_key`) or solved and written there; a solve that breaks
     down (a diverged rollout) is an infeasible transition, not cached."""
-    from mjgait import gait as gt
-    from mjgait import impact as im
-    from mjgait import model as md
-    from mjgait import trajectory as tj
+    from mjgait.design import gait as gt
+    from mjgait.physics import impact as im
+    from mjgait.physics import model as md
+    from mjgait.design import trajectory as tj
 
     out = library_folder / FOLDER / folder_name(u, w)
     key = cache_key(library_folder, rows, u, w)
@@ -244,7 +245,7 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
 
 
 def _read(out: Path, u: float, w: float, step: tuple[int, int] = (1, 1)) -> Transition:
-    from mjgait import gait as gt
+    from mjgait.design import gait as gt
 
     config, gait, record = gt.load_run(out)
     info = runio.need(record, "transition", out / runio.GAIT_YAML, dict)
@@ -262,7 +263,7 @@ def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Tr
     chains of `settings.steps` steps (to w) or `settings.steps_via` (to a speed on the way;
     settings: the library config's `transitions`). Returns the steps (a Transition, or a library
     speed) and why each stop or ramp step was needed."""
-    from mjgait import multistep
+    from mjgait.design import multistep
 
     speeds = sorted(rows)
     here, target, out, ramps = speeds.index(u), speeds.index(w), [], []

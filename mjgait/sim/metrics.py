@@ -44,10 +44,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import impact
-from mjgait import model as md
+from mjgait.physics import impact
+from mjgait.physics import model as md
 from mjgait.config import Config
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 LOADED = 1.0  # N: a foot with less normal force has no friction ratio (tallies, rrlog, report)
 LAST = 5  # steps averaged for the settled figures and the limit cycle x_∞

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait import runio
-from mjgait import trajectory as tj
+from mjgait.design import trajectory as tj
 
 ARRAYS = {"t": (("N",), float), "q": (("N", 5), float), "dq": (("N", 5), float),
           "ddq": (("N", 5), float), "tau": (("N", 4), float)}  # gait.npz

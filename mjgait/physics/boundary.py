@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait.config import ConfigError, Problem, Robot
-from mjgait.impact import relabel
+from mjgait.physics.impact import relabel
 
 TOL = 1e-3  # rad and m: Table 4 is printed to 4 decimals
 _KNEE_GUESS = 0.3  # rad, both knees of the symmetric-stance guess

@@ -53,13 +53,13 @@ import time
 import numpy as np
 from scipy.linalg import block_diag
 
-from mjgait import constraints as cs
-from mjgait import impact as im
-from mjgait import model as md
-from mjgait import optimise as op
+from mjgait.design import constraints as cs
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
+from mjgait.design import optimise as op
 from mjgait import runio
-from mjgait import trajectory as tj
-from mjgait import transition_gait as tg
+from mjgait.design import trajectory as tj
+from mjgait.campaigns import transitions
 
 class Objective:
     """The chained problem in optimise's terms (optimise._local_solve): batched (J, g, h) with
@@ -206,14 +206,14 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
         last.update(obj=obj, x=x)
         return violation
 
-    tg.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
+    transitions.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
                 config.transitions.homotopy, solve)
     return last["obj"], last["x"], fates
 
 
 def folder_name(u: float, w: float, k: int, K: int) -> str:
     """transitions/ subfolder of step k (1-based) of the K-step transition u → w."""
-    return f"{tg.folder_name(u, w)}-{K}steps/step{k}"
+    return f"{transitions.folder_name(u, w)}-{K}steps/step{k}"
 
 
 def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
@@ -221,26 +221,26 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
     library, read from their cache folders if their key is today's (transition_gait.cache_key)
     or solved and written there; feasible only if every step is (each Transition's `feasible` is
     the chain's, its `why` names the failing steps)."""
-    from mjgait import gait as gt
+    from mjgait.design import gait as gt
 
-    root = library_folder / tg.FOLDER
+    root = library_folder / transitions.FOLDER
     outs = [root / folder_name(u, w, k, K) for k in range(1, K + 1)]
-    key = tg.cache_key(library_folder, rows, u, w, K)
-    if all(tg.cached(o, key["key"]) for o in outs):
-        return [tg._read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
+    key = transitions.cache_key(library_folder, rows, u, w, K)
+    if all(transitions.cached(o, key["key"]) for o in outs):
+        return [transitions._read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
     config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
     _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
     model = md.build(config_a.robot)
     x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
     Ts = durations(config_a.problem.step_length, u, w, K)
     settings = config_a.transitions
-    raised = tg.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
+    raised = transitions.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
                         settings.chain_grid_refine, settings.stance_load)
     t0, fates = time.perf_counter(), []
     try:
         for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
             speed = (u, w)[origin]
-            knots = tg._knots(library_folder / rows[speed]["folder"], config_a)
+            knots = transitions._knots(library_folder / rows[speed]["folder"], config_a)
             obj, x, tried = homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin)
             fates += tried
             if tried[-1]["homotopy"] == 1.0 and tried[-1]["violation"] <= 1.0:
@@ -248,7 +248,7 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
         steps = obj.steps(x)
     except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError) as err:
         why = f"the solve broke down: {err}"
-        return [tg.Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
+        return [transitions.Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
                 for k, o in enumerate(outs, 1)]
     wall = time.perf_counter() - t0
     parts = [_check(model, config_a, obj, x, k, m, ev, fates, wall)
@@ -264,18 +264,18 @@ def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
         folder = runio.new_run(o, force=True)
         gait.save(folder)
         runio.write_yaml(folder / runio.GAIT_YAML, record)
-        out.append(tg.Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
+        out.append(transitions.Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
     return out
 
 
 def _check(model, config_a, obj: Objective, x, k: int, m, ev, fates: list, wall: float):
     """Step k of the solved chain as a one-step transition between its states (module
     docstring): (config, dense gait, gait.yaml record, usable, why not)."""
-    from mjgait import gait as gt
+    from mjgait.design import gait as gt
 
     start, end = np.concatenate([m.q[0], m.dq[0]]), np.concatenate([m.q_end, m.dq[-1]])
     settings = config_a.transitions
-    config = tg.problem(config_a, start, end, obj.problems[k].T, settings.chain_grid_refine,
+    config = transitions.problem(config_a, start, end, obj.problems[k].T, settings.chain_grid_refine,
                         settings.stance_load, obj.problems[k].friction_margin)
     knots = obj.step(x, k)[obj.layout.knots]
     gait = gt.from_solution(model, tj.of_config(config), config.problem, knots)
@@ -289,7 +289,7 @@ def _check(model, config_a, obj: Objective, x, k: int, m, ev, fates: list, wall:
                                                   "solved jointly", "homotopy": fates})
     result = op.OptimiseResult(x=knots, J=float(ev.J), max_violation=last["violation"],
                                stages=(stage,), wall_time=wall)
-    record, ok, why = tg._verdict(model, config, result, gait)
+    record, ok, why = transitions._verdict(model, config, result, gait)
     if not met:
         ok, why = False, why or (f"homotopy stopped at {last['homotopy']:.2f}, worst violation "
                                  f"{last['violation']:.3g} tolerances")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import control
+from mjgait.sim import control
 
 
 @dataclass(frozen=True)

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait import gait as gt
-from mjgait import metrics
-from mjgait import model as md
+from mjgait.design import gait as gt
+from mjgait.sim import metrics
+from mjgait.physics import model as md
 from mjgait import runio
 from mjgait.errors import MjgaitError
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 DPI = 100
 FIGURES = {  # file → (width, height) in pixels at DPI

@@ -23,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait import model as md
+from mjgait.physics import model as md
 from mjgait.config import Config, Link, Robot, Simulation, load
 
 JOINTS = ("rootx", "rootz", "rooty", "hip_a", "knee_a", "hip_b", "knee_b")  # qpos/qvel order
 MOTORS = ("hip_a", "knee_a", "hip_b", "knee_b")  # ctrl order
 STANCES = ("a", "b")
 LINK_GEOMS = ("trunk", "femur_a", "tibia_a", "femur_b", "tibia_b")  # a fall if they touch
-XML_PATH = Path(__file__).parents[1] / "mjcf" / "rabbit.xml"
+XML_PATH = Path(__file__).parents[2] / "mjcf" / "rabbit.xml"
 
 _LINK_RADIUS = 0.02  # m, drawn link capsules (massless; they touch the floor only in a fall)
 _SHIN_GAP = 0.06  # m, the tibia capsule stops this far above the foot point: clear of the floor

@@ -33,10 +33,10 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from mjgait import impact as im
-from mjgait import model as md
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
 from mjgait.config import Problem
-from mjgait.trajectory import Motion
+from mjgait.design.trajectory import Motion
 
 # Violation that still counts as met, in each grid constraint's own unit (module docstring).
 TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,

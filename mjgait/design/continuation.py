@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait import optimise as op
+from mjgait.design import optimise as op
 from mjgait.config import Config
 from mjgait.errors import MjgaitError
 

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from mjgait import boundary as bd
-from mjgait import constraints as cs
-from mjgait import model as md
-from mjgait import trajectory as tj
+from mjgait.physics import boundary as bd
+from mjgait.design import constraints as cs
+from mjgait.physics import model as md
+from mjgait.design import trajectory as tj
 from mjgait.config import Config, ConfigError, Stage
 
 _BIG = 1e12  # penalty for a candidate whose motion is not finite

@@ -12,7 +12,7 @@ DPI = 100
 
 def pyplot():
     """matplotlib.pyplot on the Agg backend, or ReportError naming the extra to install."""
-    from mjgait import report
+    from mjgait.io import report
 
     return report._pyplot()
 

@@ -27,10 +27,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait import control, disturb, metrics, mjcf
-from mjgait import model as md
+from mjgait.sim import control, disturb, metrics, mjcf
+from mjgait.physics import model as md
 from mjgait.config import Config
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 _MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
 LOAD_SETTLE = 0.01  # s after touchdown before the stance foot's load is judged (issue 7's target)

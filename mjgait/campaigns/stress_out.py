@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mjgait import runio, stress
+from mjgait import runio
+from mjgait.campaigns import stress
 
 _COLORS = {True: "tab:green", False: "tab:red"}
 
@@ -33,8 +34,9 @@ def _failures(data: dict, outcomes: dict) -> dict:
 
 
 def _logs(folder: Path, config, gait, data: dict, outcomes: dict) -> list[Path]:
-    from mjgait import batch, rrlog
-    from mjgait import model as md
+    from mjgait.sim import batch
+    from mjgait.io import rrlog
+    from mjgait.physics import model as md
 
     failures = _failures(data, outcomes)
     if not failures:
@@ -52,9 +54,9 @@ def _logs(folder: Path, config, gait, data: dict, outcomes: dict) -> list[Path]:
 
 def figure(path: Path, data: dict) -> Path:
     """Success against magnitude, one panel per axis, the bracket shaded."""
-    from mjgait import libplot
+    from mjgait.io import plots
 
-    plt = libplot.pyplot()
+    plt = plots.pyplot()
     axes = data["axes"]
     fig, panels = plt.subplots(2, 4, figsize=(14, 6), constrained_layout=True)
     for ax, (name, entry) in zip(panels.ravel(), axes.items()):
@@ -73,7 +75,7 @@ def figure(path: Path, data: dict) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(f"mjgait stress: {Path(data['run']).name}, seed {data['seed']}"
                  f"{', quick' if data['quick'] else ''} (survival over {data['steps']} steps)")
-    libplot._save(plt, fig, path)
+    plots._save(plt, fig, path)
     return path
 
 

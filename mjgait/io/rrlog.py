@@ -33,8 +33,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun.chunk
 
-from mjgait import metrics
-from mjgait import model as md
+from mjgait.sim import metrics
+from mjgait.physics import model as md
 from mjgait import runio
 
 GAIT_TIME, SIM_TIME, STEP = "gait_time", "sim_time", "step"

@@ -13,14 +13,14 @@ import platform
 
 import numpy as np
 
-from mjgait import boundary as bd
+from mjgait.physics import boundary as bd
 from mjgait import config as cfg
-from mjgait import constraints as cs
-from mjgait import metrics
-from mjgait import model as md
-from mjgait import trajectory as tj
-from mjgait.gait import Gait
-from mjgait.optimise import OptimiseResult
+from mjgait.design import constraints as cs
+from mjgait.sim import metrics
+from mjgait.physics import model as md
+from mjgait.design import trajectory as tj
+from mjgait.design.gait import Gait
+from mjgait.design.optimise import OptimiseResult
 
 
 def zero_dynamics_residual(model: md.Model, gait: Gait) -> np.ndarray:

@@ -16,12 +16,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait import batchctl as bc
-from mjgait import control, disturb, metrics, mjcf
-from mjgait import model as md
-from mjgait import simulate as sm
+from mjgait.sim import batchctl as bc
+from mjgait.sim import control, disturb, metrics, mjcf
+from mjgait.physics import model as md
+from mjgait.sim import simulate as sm
 from mjgait.config import Config
-from mjgait.gait import Gait
+from mjgait.design.gait import Gait
 
 _TO_Q = np.stack([mjcf._TO_Q[s] for s in mjcf.STANCES])  # (2, 5, 5) by stance leg
 _CTRL = np.stack([mjcf._CTRL[s] for s in mjcf.STANCES])  # (2, 4, 4)

@@ -10,7 +10,7 @@ The basin's magnitude is a radius, which passes when every one of its seeded sam
 does. Survival is metrics.survival: no fall in the config's steps (20), settled duration and length
 within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
 
-The cases run on campaign.py (a process pool or a Dask cluster), each walked by batch.py; the
+The cases run on executor.py (a process pool or a Dask cluster), each walked by batch.py; the
 campaign folder is RUN/stress/cases. A case names its run folder by absolute path and the digest
 of its gait files (a cluster's workers read the same path: a shared file system). Same seed,
 same stress.yaml, wherever the cases ran and however often the campaign was resumed.
@@ -28,8 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait import campaign, disturb, libplot, runio
-from mjgait import validate
+from mjgait.campaigns import executor
+from mjgait.sim import disturb
+from mjgait.io import plots
+from mjgait import runio
+from mjgait.sim import validate
 from mjgait.config import ConfigError
 
 FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"
@@ -113,7 +116,7 @@ def _load(run: str, digest_: str):
 
 def walk_cases(cases: list[Case]) -> list[Outcome]:
     """The survival outcome of each case (one run folder), the walkers stepped together."""
-    from mjgait import batch, metrics
+    from mjgait.sim import batch, metrics
 
     config, gait = _load(cases[0].run, cases[0].digest)
     results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases])
@@ -244,7 +247,7 @@ def basin_seeds(seed: int, n: int) -> list[int]:
 def check_args(seed, workers) -> None:
     if type(seed) is not int or seed < 0:
         raise ConfigError(f"seed = {seed!r}: must be a whole number ≥ 0")
-    campaign.check_workers(workers)
+    executor.check_workers(workers)
 
 
 def prepare(run: Path, resume: bool, force: bool) -> Path:
@@ -253,7 +256,7 @@ def prepare(run: Path, resume: bool, force: bool) -> Path:
     if folder.exists() and not folder.is_dir():
         raise runio.RunError(f"{folder} exists and is not a folder")
     if folder.is_dir() and force:
-        if any(folder.iterdir()) and not ((folder / campaign.CASES).is_dir()
+        if any(folder.iterdir()) and not ((folder / executor.CASES).is_dir()
                                           or (folder / YAML).is_file()):
             raise runio.RunError(f"{folder} is not a stress folder; not emptying it")
         shutil.rmtree(folder)
@@ -272,13 +275,13 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if resume and force:
         raise ConfigError("--resume keeps the campaign and --force discards it: pass one")
     if cluster is not None:
-        campaign.check_address(cluster)
+        executor.check_address(cluster)
     run = runio.existing_run(run).resolve()
     config, gait, _ = validate.load_run(run)
     settings = config.stress
     axes = searched(settings)
     required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
-    libplot.pyplot()  # a missing matplotlib is bad input, before any walk
+    plots.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
     dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
     coarse = settings.quick_coarser if quick else 1.0
@@ -290,7 +293,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                 for name, axis in axes.items()}
     outcomes: dict[Case, Outcome] = {}
     start = time.monotonic()
-    with campaign.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
+    with executor.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
                            progress="stress", chunk=64) as camp:
         nominal = Case(str(run), dig, "", 0.0)
         while True:
@@ -307,7 +310,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if required:
         data["required"] = {n: AXES[n].value(n, a, mu0, dt) for n, a in required.items()}
         data["shortfalls"] = shortfalls(data, required, mu0, dt)
-    from mjgait import stress_out
+    from mjgait.campaigns import stress_out
 
     stress_out.write(run, folder, config, gait, data, outcomes)
     return {**data, "wall_time": time.monotonic() - start}

@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from mjgait import control
-from mjgait import impact as im
-from mjgait import model as md
+from mjgait.sim import control
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
 
 STEP = 1e-5  # central-difference step on z [rad, rad/s]
 _STEPS = 1000  # RK4 steps per gait duration
