@@ -102,7 +102,7 @@ def test_chunks_are_balanced_and_ordered():
 
 def test_bad_workers_and_unreachable_cluster(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr(campaign, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", 1.0)
     cases, _ = _cases(tmp_path, 1)
     with pytest.raises(runio.RunError, match="workers"):
         executor.run(cases, evaluate, tmp_path / "c", workers=0)

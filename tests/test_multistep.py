@@ -122,7 +122,7 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
     def no_one_step(folder, u, w, rows):  # the walk is to take the 2-step chain
         return transitions.Transition(u, w, folder, None, None, float("nan"), False, "no")
 
-    monkeypatch.setattr(transition_gait, "solve", no_one_step)  # the library's chains: 2 steps
+    monkeypatch.setattr(transitions, "solve", no_one_step)  # the library's chains: 2 steps
     record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []

@@ -167,7 +167,7 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
         ok = (u, w) in feasible
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
-    monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
     steps, ramps = transitions.chain(None, 1.4, 0.8, {v: {} for v in speeds},
                                          cfg.Transitions(), progress=False)
@@ -185,7 +185,7 @@ def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypat
         ok = (u, w) == (0.8, 0.9)
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
-    monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(multistep, "solve", _no_chain)
     steps, why = transitions.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
                                        cfg.Transitions(), progress=False)
@@ -209,7 +209,7 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
         return [transitions.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
                 for k in range(1, K + 1)]
 
-    monkeypatch.setattr(transition_gait, "solve", solve)
+    monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(multistep, "solve", steps)
     walked, ramps = transitions.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
                                           cfg.Transitions(steps=order), progress=False)
