@@ -129,8 +129,8 @@ def test_a_free_boundary_needs_no_table4_and_is_not_checked_as_one():
 
 
 def test_config_does_not_import_the_physics():
-    code = ("import sys, mjgait.config; bad = [m for m in ('mjgait.boundary', 'mjgait.impact', "
-            "'mjgait.model', 'mjgait.trajectory') if m in sys.modules]; print(bad)")
+    code = ("import sys, mjgait.config; bad = [m for m in sys.modules if m.startswith("
+            "('mjgait.physics', 'mjgait.design', 'mjgait.sim'))]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
 
