@@ -56,34 +56,38 @@ def bench_process(repeats: int) -> None:
     heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout.strip()
     start_up, _ = _median_time(lambda: subprocess.run(
-        [sys.executable, "-c", "from mjgait import cli, gait, optimise, solution"], check=True),
+        [sys.executable, "-c", "from mjgait import cli; from mjgait.design import gait, optimise, solution"], check=True),
         repeats)
     print(f"whole `mjgait optimise` process (default config): {wall:.2f} s median of {repeats} "
           f"(target ≤ 1.2 s); of it imports {start_up:.2f} s; heavy modules imported: {heavy}")
 
 
-def _central_jacobians(obj: op.Objective, x: np.ndarray):
+class _CentralObjective(op.Objective):
     """The former gradients: one batched evaluation of 2D + 1 points (the baseline)."""
-    D = x.size
-    J, g, h = obj.evaluate(np.concatenate([x + _FD_STEP * np.eye(D), x - _FD_STEP * np.eye(D)]))
-    d = lambda a: ((a[:D] - a[D:]) / (2 * _FD_STEP)).T  # noqa: E731
-    return d(J[:, None])[0], d(g), d(h)
+
+    def jacobians(self, x: np.ndarray):
+        D = x.size
+        J, g, h = self.evaluate(np.concatenate([x + _FD_STEP * np.eye(D),
+                                                x - _FD_STEP * np.eye(D)]))
+        d = lambda a: ((a[:D] - a[D:]) / (2 * _FD_STEP)).T  # noqa: E731
+        return d(J[:, None])[0], d(g), d(h)
 
 
 def bench_level2(config: cfg.Config, repeats: int) -> None:
+    """Level 2 alone from the straight line (optimise.local_solve), exact Jacobians against
+    central differences, each timed with its objective's construction."""
     stage = dataclasses.replace(config.optimiser.stages[-1], starts=1)
-    alone = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
-                                                                      stages=(stage,)))
-    exact, result = _median_time(lambda: op.optimise(alone), repeats)
-    original = op.Objective.jacobians
-    op.Objective.jacobians = _central_jacobians
-    try:
-        central, baseline = _median_time(lambda: op.optimise(alone), repeats)
-    finally:
-        op.Objective.jacobians = original
+
+    def solve(kind):
+        obj = kind(config)
+        x, nit, _ = op.local_solve(obj, stage, obj.start)
+        return nit, float(obj.evaluate(x[None])[0][0])
+
+    exact, (nit, J) = _median_time(lambda: solve(op.Objective), repeats)
+    central, (nit_c, J_c) = _median_time(lambda: solve(_CentralObjective), repeats)
     print(f"level 2 alone from the straight line: {exact:.3f} s (target ≤ 0.15 s), "
-          f"{result.stages[0].nit} iterations, J = {result.J:.2f}; with central differences "
-          f"{central:.3f} s, {baseline.stages[0].nit} iterations, J = {baseline.J:.2f} "
+          f"{nit} iterations, J = {J:.2f}; with central differences "
+          f"{central:.3f} s, {nit_c} iterations, J = {J_c:.2f} "
           f"(exact / central = {exact / central:.2f})")
 
 

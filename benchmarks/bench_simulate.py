@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait.sim import control, metrics, mjcf
+from mjgait.sim import control, mjcf
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -48,7 +48,7 @@ def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config))
     d = mujoco.MjData(m)
     model = md.build(config.robot)
-    x = metrics.fixed_point(model, gait)
+    x = gait.fixed_point(model)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x[:5], x[5:], "a", (0.0, 0.0))
     start = time.perf_counter()
     for _ in range(n):

@@ -12,7 +12,8 @@ config) with the numerics changed from the config's, one row at a time:
                the config's compliant contact, a different floor, whose creep at heel strike
                (≈ |ẋ_foot⁻| · timeconst / 2) moves the touchdown skid and, for a fast-landing
                foot, the step duration;
-  softness     solref ×1.5, ×2; impratio 10, 100; the noslip solver's 20 iterations.
+  softness     solref ×1.5, ×2; impratio 10, 100; the noslip solver's 20 iterations
+               (simulation.noslip_iterations).
 The impact's per-physics-step friction peak is printed but not judged (metrics.py). MuJoCo needs
 a time constant of at least two timesteps, which every row keeps.
 """
@@ -63,22 +64,12 @@ def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str,
     for impratio in (1.0, 10.0, 100.0):
         if impratio != sim.impratio:
             out[f"impratio {impratio:g}"] = dataclasses.replace(sim, impratio=impratio)
-    out["noslip 20"] = sim  # the MJCF gets noslip_iterations below
+    out["noslip 20"] = dataclasses.replace(sim, noslip_iterations=20)
     return out, tuple(finer)
 
 
-def walk(config: cfg.Config, gait: Gait, steps: int, noslip: bool) -> dict:
-    from mjgait.sim import mjcf
-
-    if not noslip:
-        return sm.simulate(config, gait, steps=steps, progress=False).summary
-    plain = mjcf.config_xml
-    mjcf.config_xml = lambda *a: plain(*a).replace('solver="Newton"',
-                                                 'solver="Newton" noslip_iterations="20"')
-    try:
-        return sm.simulate(config, gait, steps=steps, progress=False).summary
-    finally:
-        mjcf.config_xml = plain
+def walk(config: cfg.Config, gait: Gait, steps: int) -> dict:
+    return sm.simulate(config, gait, steps=steps, progress=False).summary
 
 
 def _cell(value, scale) -> str:
@@ -100,8 +91,7 @@ def main() -> None:
         f"{title + (' ' + unit if unit else ''):>11s}" for title, _, unit in _FIGURES.values()))
     rows, (settings, finer) = {}, variants(config.simulation)
     for label, sim in settings.items():
-        s = walk(dataclasses.replace(config, simulation=sim), gait, args.steps,
-                 noslip=label.startswith("noslip"))
+        s = walk(dataclasses.replace(config, simulation=sim), gait, args.steps)
         rows[label] = s
         verdict = "PASSED" if s["passed"] else ("walked" if s["verdict"] == "walked" else "fell")
         print(f"{label:24s} {verdict:8s}" + "".join(

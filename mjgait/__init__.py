@@ -1,10 +1,14 @@
 """mjgait: walking gaits for the planar 5-link biped RABBIT, optimised, then proved in MuJoCo.
 
 The Python API (mjgait/api.py): load_config, optimise_gait, simulate_gait, stress_gait,
-build_library, walk_schedule, make_report, their result types, Disturbance (mjgait/disturb.py),
+build_library, walk_schedule, make_report, their result types, Disturbance (mjgait/sim/disturb.py),
 and MjgaitError with its subclasses, the base of every bad-input error. Importing mjgait is cheap:
 the API, and with it numpy, scipy, MuJoCo, rerun or matplotlib, loads on first use; `dir(mjgait)`
 lists it all the same.
+
+The package, by concern, imports flowing one way (docs/layout.md): physics (the analytic model)
+→ design (optimisation) → sim (MuJoCo) → io (files, logs, figures) → campaigns (many walks) →
+api → cli; config, runio and errors sit under all of them.
 """
 
 from mjgait.errors import MjgaitError
@@ -13,7 +17,7 @@ _API = ("load_config", "optimise_gait", "simulate_gait", "stress_gait", "build_l
         "walk_schedule", "make_report", "GaitResult", "SimulationResult", "StressResult",
         "LibraryResult", "ScheduleResult", "ReportResult")
 _ELSEWHERE = {"ConfigError": "mjgait.config", "RunError": "mjgait.runio",
-              "ReportError": "mjgait.io.report", "Disturbance": "mjgait.sim.disturb"}
+              "ReportError": "mjgait.io.plots", "Disturbance": "mjgait.sim.disturb"}
 __all__ = ["MjgaitError", *_API, *_ELSEWHERE]
 
 

@@ -135,14 +135,15 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
     gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
     survival verdict of `mjgait stress`. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and
     gait.yaml's stability; an earlier simulation is replaced only with `force`."""
-    from mjgait.sim import disturb, validate
+    from mjgait.io import simrun
+    from mjgait.sim import disturb
 
     _check_walk(steps, perturb, clock)
     if disturbance is not None and not isinstance(disturbance, disturb.Disturbance):
         raise cfg.ConfigError(f"disturbance: expected a Disturbance, got "
                               f"{type(disturbance).__name__}")
     folder = runio.existing_run(run)
-    out = validate.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force,
+    out = simrun.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force,
                                 disturbance=disturbance)
     names = (runio.WALKER_XML, runio.SIM_NPZ, runio.SIM_YAML, runio.GAIT_YAML, runio.SIM_RRD)
     summary = out["summary"]
@@ -161,17 +162,17 @@ def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
     An earlier campaign is completed with `resume`, replaced with `force`, else an error.
     `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`): the
     axes that must survive at least that much; those that do not are in `shortfalls`."""
-    from mjgait.campaigns import stress
+    from mjgait.campaigns import stress, stress_out
 
     data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,
                                cluster=cluster, resume=resume, force=force, require=require)
-    folder = Path(run).resolve() / stress.FOLDER
+    folder = Path(run).resolve() / stress_out.FOLDER
     record = {k: v for k, v in data.items() if k != "wall_time"}
-    logs = tuple(sorted((folder / stress.LOGS).glob("*.rrd")))
+    logs = tuple(sorted((folder / stress_out.LOGS).glob("*.rrd")))
     return StressResult(axes=record["axes"], undisturbed_passes=record["undisturbed_passes"],
                         cases=record["cases"], wall_time=data["wall_time"], record=record,
                         folder=folder,
-                        paths=(folder / stress.YAML, folder / stress.FIGURE) + logs,
+                        paths=(folder / stress_out.YAML, folder / stress_out.FIGURE) + logs,
                         shortfalls=record.get("shortfalls", {}))
 
 
@@ -206,7 +207,7 @@ def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: boo
                   workers: int | None = None, cluster: str | None = None,
                   force: bool = False) -> LibraryResult:
     """Gaits of `config` at `speeds` (LO:HI:N or a tuple, m/s), one run folder each under `out`,
-    each walked in MuJoCo on campaign.py's executor unless not `simulate` (library.py)."""
+    each walked in MuJoCo on campaigns/executor.py unless not `simulate` (library.py)."""
     from mjgait.campaigns import library
 
     record = library.build(config, out, speeds, simulate=simulate, workers=workers,

@@ -70,12 +70,44 @@ _DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radiu
 
 
 def _simulate(folder, args, force: bool) -> int:
-    from mjgait.sim import validate
-
     result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
                                force=force, disturbance=_disturbance(args))
-    validate.print_summary(result.summary, result.stability, result.folder)
+    _print_sim_summary(result.summary, result.stability, result.folder)
     return 0 if result.passed else EXIT_FAILED
+
+
+def _figure(value, fmt: str = "10.4g") -> str:
+    return "n/a".rjust(10) if value is None else format(value, fmt)
+
+
+def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
+    from mjgait.sim import disturb
+
+    how = (f"walked {s['steps']} steps" if s["verdict"] == "walked"
+           else f"fell in step {s['fall_step']} ({s['reason']})")
+    print(f"MuJoCo: {how}, {s['clock']} clock, perturb {s['perturb']:+.0%}")
+    for name, c in s["checks"].items():
+        flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
+        print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
+    if "survival" in s:
+        v = s["survival"]
+        print(f"  survival (disturbance {', '.join(f'{k} {x}' for k, x in s['disturbance'].items() if x != disturb.NONE.as_dict()[k])}; "
+              f"exempt steps {v['exempt_steps'] or 'none'}):")
+        for name, c in v["checks"].items():
+            flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
+            print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
+    if s["steps"]:
+        print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
+              f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "
+              f"skid max {s['skid_max'] * 1e3:.3f} mm, sliding max {s['sliding_max'] * 1e3:.3f} mm")
+        print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
+              f"cost of transport {_figure(s['cot'], '.4g')}")
+    decay = stab["mujoco_decay_rate"]
+    print("  Poincaré |λ| = " + ", ".join(f"{e:.3g}" for e in stab["eigenvalue_abs"][:4]) + " …")
+    print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
+          + (f"{decay:.4f} (ratio {stab['ratio']:.3f}, agree within ×{stab['agreement_factor']}: "
+             f"{stab['agree']})" if decay is not None else "not measured"))
+    print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
 
 
 def cmd_simulate(args) -> int:
@@ -185,7 +217,8 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"mjgait: error: {message} (see `{self.prog} --help`)\n")
 
 
-def _parser() -> argparse.ArgumentParser:
+def parser() -> argparse.ArgumentParser:
+    """The `mjgait` command line: every subcommand and flag (the docs are checked against it)."""
     p = _Parser(prog="mjgait", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -277,7 +310,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = parser().parse_args(argv)
     try:
         return args.func(args)
     except MjgaitError as err:

@@ -265,6 +265,8 @@ class Simulation:
     min_hip_height: float  # m, below it the walker has fallen
     survival_error: float = 0.02  # a disturbed walk survives: |settled duration and length / the
     #                               design's − 1| within it (issue 8), besides not falling
+    noslip_iterations: int = 0  # MuJoCo's noslip passes after the main solver (0: off;
+    #                             benchmarks/contact_convergence.py measures 20)
 
     def check(self, where: str) -> None:
         for key in ("timestep", "kp", "kd", "impratio", "log_every",
@@ -273,7 +275,7 @@ class Simulation:
                     "max_friction_ratio", "max_slip", "min_hip_height", "survival_error"):
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
-        for key in ("max_swing_load", "min_stance_load"):
+        for key in ("max_swing_load", "min_stance_load", "noslip_iterations"):
             if getattr(self, key) < 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
         if not 0 < self.correction_until <= 1:
@@ -303,7 +305,7 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Transitions:
-    """Transition gaits between library speeds (transition_gait.py: one step; multistep.py: K
+    """Transition gaits between library speeds (design/transition.py: one step; multistep.py: K
     steps solved jointly); their module docstrings give the measurements behind each default."""
 
     steps: tuple[int, ...] = (3, 2)  # chains tried, in order, for a hop straight to the target

@@ -128,7 +128,7 @@ def test_delay_feeds_the_controller_the_state_of_n_steps_ago(rabbit, gait):
 @pytest.mark.parametrize("seed", [0, 7])
 def test_basin_start_is_on_the_section_at_the_radius(rabbit, gait, seed):
     model = md.build(rabbit.robot)
-    x_plus = metrics.fixed_point(model, gait)
+    x_plus = gait.fixed_point(model)
     x0 = disturb.start(model, x_plus, D(basin_radius=0.05, basin_seed=seed))
     assert md.swing_foot(model, x0[:5], x0[5:])[0][1] == pytest.approx(0.0, abs=1e-12)
     assert np.linalg.norm(x0 - x_plus) == pytest.approx(0.05, rel=0.02)

@@ -156,7 +156,7 @@ def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
 # --- heel strike --------------------------------------------------------------------------------
 
 def _links(robot, q):
-    """Independent of model.py (DEVELOPERS.md's angles, chained from the stance foot at the origin):
+    """Independent of model.py (docs/physics.md's angles, chained from the stance foot at the origin):
     absolute angles (5,), link centres of mass (5, 2), swing foot (2,)."""
     th1 = q[0]
     th2 = th1 - q[1]
@@ -254,3 +254,15 @@ def test_symmetric_stance_is_table4_with_its_knees_and_trunk(rabbit):
     assert np.allclose(q, rabbit.problem.q_final, atol=1e-4), q
     other = symmetric_stance(model, 0.35)
     assert np.allclose(md.points(model, other)[SWING_FOOT], [0.35, 0.0], atol=1e-12)
+
+
+def test_swing_height_is_the_swing_foots_height_and_its_gradient(model, states):
+    """One home of the touchdown surface: swing_height is swing_foot's y (batched), its gradient
+    the central difference of it."""
+    q = states[0]
+    y = md.swing_foot(model, q, np.zeros_like(q))[0][..., 1]
+    assert np.allclose(md.swing_height(model, q), y, atol=1e-14)
+    h = 1e-6
+    fd = np.stack([(md.swing_height(model, q + h * e) - md.swing_height(model, q - h * e)) / (2 * h)
+                   for e in np.eye(5)], axis=-1)
+    assert np.allclose(md.swing_height_gradient(model, q), fd, atol=1e-8)

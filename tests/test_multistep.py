@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mjgait.campaigns import library, schedule, transitions
-from mjgait.design import multistep, solution
+from mjgait.design import multistep, solution, transition
 from mjgait import runio
 from mjgait import config as cfg
 from mjgait.design import gait as gt
@@ -37,7 +37,7 @@ def two_steps(tmp_path_factory):
                                transitions=dataclasses.replace(free.transitions, steps=(2,)))
     record = library.build(free, out, LIBRARY, simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
-    return out, rows, multistep.solve(out, U, W, rows, 2)
+    return out, rows, transitions.solve_chain(out, U, W, rows, 2)
 
 
 def _gaits(out, rows):
@@ -89,7 +89,7 @@ def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two
 
 def test_a_solved_chain_is_read_back_from_its_run_folders(two_steps):
     out, rows, steps = two_steps
-    again = multistep.solve(out, U, W, rows, 2)
+    again = transitions.solve_chain(out, U, W, rows, 2)
     assert [t.folder for t in again] == [
         out / transitions.FOLDER / f"v0.80-v0.70-2steps/step{k}" for k in (1, 2)]
     assert [t.key for t in again] == [t.key for t in steps]
@@ -144,7 +144,7 @@ def test_a_one_step_chain_is_optimise_s_transition_problem():
     model, gait = md.build(config.robot), gt.Gait.load(BASELINE)
     end = np.concatenate([gait.q[-1], gait.dq[-1]])
     start = im.next_state(model, gait.q[-1], gait.dq[-1])[0]
-    one = transitions.problem(config, start, end, gait.T)
+    one = transition.problem(config, start, end, gait.T)
     single = op.Objective(one)
     chained = multistep.Objective(one, start, end, [gait.T])
     x = single.start + 0.01 * np.random.default_rng(1).standard_normal(single.layout.size)

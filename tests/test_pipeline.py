@@ -64,7 +64,6 @@ def test_sim_npz_replays(run):
     assert data["ctrl"].shape == (K, 4)
     assert np.diff(data["t"]).max() <= 0.002 + 1e-9, "a logged sample at least every 2 ms"
     assert data["impact_state"].shape == (20, 10) and data["impact_t"].shape == (20,)
-    gait = runio.read_yaml(folder / runio.GAIT_YAML)
     q_end = np.load(folder / "gait.npz")["q"][-1]  # the touchdown section: the gait's q(T)
     assert np.abs(data["impact_state"][-5:, :5] - q_end).max() < 0.01
 

@@ -11,7 +11,7 @@ The baseline records the versions it was made with; the tolerances hold across p
 
 Tolerances. The walk is deterministic (runs on one machine agree bit for bit); what moves a
 figure is rounding: another mujoco, or the engine's order of operations, amplified ~4× a step by
-the settled walk's small chaotic attractor (DEVELOPERS.md "Fast path and plain path"). Measured
+the settled walk's small chaotic attractor (docs/physics.md "Fast path and plain path"). Measured
 with `python -m tests.test_regression --show` on mujoco 4.0.1 and 4.1.0 (numpy 2.4.6, scipy
 1.17.1, x86_64, OpenBLAS Haswell): the plain walk's figures, and the largest spread over eight
 pairs (each of the plain and engine walks, undisturbed and +10 %, 4.0.1 against 4.1.0; and plain
@@ -61,6 +61,7 @@ import yaml
 
 from mjgait.sim import batch, disturb, metrics, validate
 from mjgait.design import solution
+from mjgait.physics import model as md
 from mjgait import config as cfg
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -128,8 +129,9 @@ def rejudged(res: sm.SimResult, config: cfg.Config, gait: Gait) -> sm.SimResult:
     """A finished undisturbed walk's figures and verdict recomputed under `config`'s limits
     (simulate.judged reads only the fall from the loop's events: none, it walked)."""
     s = res.summary
-    return sm.judged(dataclasses.replace(res, steps=(), summary={}), config, gait, sm._Events(),
-                     s["clock"], s["perturb"], s["steps"], disturb.NONE)
+    return sm.judged(dataclasses.replace(res, steps=(), summary={}), config,
+                     md.build(config.robot), gait, sm.Events(), s["clock"], s["perturb"],
+                     s["steps"], disturb.NONE)
 
 
 def walk_figures(res: sm.SimResult, config: cfg.Config, gait: Gait) -> dict:

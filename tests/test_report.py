@@ -21,7 +21,7 @@ from mjgait.design import solution
 from mjgait.design.gait import Gait
 
 plt_image = pytest.importorskip("matplotlib.image")
-from mjgait.io import report  # noqa: E402
+from mjgait.io import plots, report  # noqa: E402
 
 SIZES = {"fig4_phase.png": (1600, 1000), "fig5_reaction.png": (1600, 1000),
          "fig6_torques.png": (1600, 1000), "fig7_walking.png": (1600, 700),
@@ -210,7 +210,7 @@ def test_missing_stability_is_said_not_computed(run_folder):
     import dataclasses
 
     folder, _ = run_folder
-    run = report.load_run(folder)
+    run = report.read_simulated(folder)
     record = {k: v for k, v in run.record.items() if k != "stability"}
     text = report.markdown(dataclasses.replace(run, record=record), "r")
     assert "not computed" in text.split("### Stability of the gait")[1].split("##")[0]
@@ -231,6 +231,6 @@ def test_step_slices_cut_where_the_stance_leg_changes():
 def test_missing_matplotlib_is_a_report_error(run_folder, monkeypatch):
     folder, _ = run_folder
     monkeypatch.setitem(sys.modules, "matplotlib", None)
-    with pytest.raises(report.ReportError, match=r"pip install 'mjgait\[report\]'"):
+    with pytest.raises(plots.ReportError, match=r"pip install 'mjgait\[report\]'"):
         report.write_report(folder)
-    assert issubclass(report.ReportError, RuntimeError)
+    assert issubclass(plots.ReportError, RuntimeError)

@@ -340,8 +340,8 @@ def test_divergence_is_named(rabbit):
     """No silent divergence: MuJoCo's bad-state warnings and non-finite states are named."""
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(rabbit))
     d = mujoco.MjData(m)
-    assert sm._fall_reason(d, link_on_floor=True) == "a link touched the floor"
+    assert sm.fall_reason(d, link_on_floor=True) == "a link touched the floor"
     d.qpos[1] = np.nan
-    assert sm._fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
+    assert sm.fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
     d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # as mj_checkAcc leaves it
-    assert "mjWARN_BADQACC" in sm._fall_reason(d, link_on_floor=False)
+    assert "mjWARN_BADQACC" in sm.fall_reason(d, link_on_floor=False)

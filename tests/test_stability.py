@@ -25,7 +25,7 @@ HIP = 0.4  # m, the hip height below which the analytic walker has fallen (simul
 def setup(rabbit):
     model = md.build(rabbit.robot)
     gait = Gait.load(REFERENCE)
-    return model, gait, metrics.fixed_point(model, gait)
+    return model, gait, gait.fixed_point(model)
 
 
 def _controller(rabbit, model, gait, clock="phase", kp=None, kd=None):

@@ -11,8 +11,7 @@ from pathlib import Path
 import pytest
 
 from mjgait import api, cli, runio
-from mjgait.sim import disturb
-from mjgait.campaigns import stress
+from mjgait.campaigns import stress, stress_out
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"
@@ -39,26 +38,26 @@ def run(tmp_path, rabbit) -> Path:
 def test_local_cluster_and_resumed_campaigns_agree(run):
     distributed = pytest.importorskip("distributed")
     here = api.stress_gait(run, workers=1)
-    text = (run / stress.FOLDER / stress.YAML).read_text()
+    text = (run / stress_out.FOLDER / stress_out.YAML).read_text()
     axes = here.axes
     assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 1.0
     assert axes["basin"]["samples"] == 2 and set(axes["basin"]) >= {"flag", "unit", "cases"}
-    assert (run / stress.FOLDER / stress.FIGURE).stat().st_size > 1000
-    logs = {p.name for p in (run / stress.FOLDER / stress.LOGS).iterdir()}
+    assert (run / stress_out.FOLDER / stress_out.FIGURE).stat().st_size > 1000
+    logs = {p.name for p in (run / stress_out.FOLDER / stress_out.LOGS).iterdir()}
     assert "push_forward.rrd" in logs  # its bracket has a failed case: its log is written
     assert logs == {f"{name}.rrd" for name, a in axes.items() if a["failed"] is not None}
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
                                   processes=True) as cluster:
         api.stress_gait(run, cluster=cluster.scheduler_address, force=True)
-    assert (run / stress.FOLDER / stress.YAML).read_text() == text
-    cases = sorted((run / stress.FOLDER / "cases").glob("*.yaml"))
+    assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
+    cases = sorted((run / stress_out.FOLDER / "cases").glob("*.yaml"))
     for path in cases[::2]:  # killed before these finished
         path.unlink()
-    (run / stress.FOLDER / stress.YAML).unlink()
+    (run / stress_out.FOLDER / stress_out.YAML).unlink()
     with pytest.raises(runio.RunError, match="--resume"):
         api.stress_gait(run, workers=1)
     api.stress_gait(run, workers=2, resume=True)
-    assert (run / stress.FOLDER / stress.YAML).read_text() == text
+    assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
 
 
 def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):
@@ -76,7 +75,7 @@ def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):
     err = capsys.readouterr().err
     assert f"push_forward survived {push['survived']:.4g}, required {short:.4g}" in err
     assert "basin" not in err  # it survives its required radius: only the short axis is named
-    record = runio.read_yaml(run / stress.FOLDER / stress.YAML)
+    record = runio.read_yaml(run / stress_out.FOLDER / stress_out.YAML)
     assert record["required"] == {"push_forward": short, "basin": basin}
     assert list(record["shortfalls"]) == ["push_forward"]
     for value, passes in ((push["survived"], True), (push["failed"], False)):
@@ -105,17 +104,17 @@ def test_bad_input_is_one_line_and_writes_nothing(run, capsys, argv, message):
     assert code == cli.EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
-    assert not (run / stress.FOLDER).exists()
+    assert not (run / stress_out.FOLDER).exists()
 
 
 def test_an_earlier_campaign_is_not_overwritten(run, capsys):
-    (run / stress.FOLDER).mkdir()
-    (run / stress.FOLDER / "note.txt").write_text("mine")
+    (run / stress_out.FOLDER).mkdir()
+    (run / stress_out.FOLDER / "note.txt").write_text("mine")
     assert cli.main(["stress", str(run)]) == cli.EXIT_BAD_INPUT
     assert "--resume" in capsys.readouterr().err
     assert cli.main(["stress", str(run), "--force"]) == cli.EXIT_BAD_INPUT
     assert "not a stress folder" in capsys.readouterr().err
-    assert (run / stress.FOLDER / "note.txt").read_text() == "mine"
+    assert (run / stress_out.FOLDER / "note.txt").read_text() == "mine"
 
 
 def test_a_case_of_a_changed_gait_is_refused(run):

@@ -12,7 +12,7 @@ import pytest
 
 from mjgait import cli, runio
 from mjgait.campaigns import library, schedule, transitions
-from mjgait.design import multistep
+from mjgait.design import transition
 from mjgait import config as cfg
 from mjgait.design import gait as gt
 from mjgait.physics import impact as im
@@ -141,7 +141,7 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     config = dataclasses.replace(config, transitions=cfg.Transitions(
         extra_degree=3, grid_refine=3, maxiter=5))
     x = np.arange(10.0)
-    t = transitions.problem(config, x, x + 1, 0.4)
+    t = transition.problem(config, x, x + 1, 0.4)
     assert t.problem.boundary == "transition" and t.problem.T == pytest.approx(0.4)
     assert t.problem.dq_initial == tuple(x[5:]) and t.problem.q_final == tuple(x[:5] + 1)
     assert (t.optimiser.degree, t.optimiser.grid) == (9, 151)
@@ -168,7 +168,7 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transitions, "solve", solve)
-    monkeypatch.setattr(multistep, "solve", _no_chain)
+    monkeypatch.setattr(transitions, "solve_chain", _no_chain)
     steps, ramps = transitions.chain(None, 1.4, 0.8, {v: {} for v in speeds},
                                          cfg.Transitions(), progress=False)
     assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
@@ -186,7 +186,7 @@ def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypat
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transitions, "solve", solve)
-    monkeypatch.setattr(multistep, "solve", _no_chain)
+    monkeypatch.setattr(transitions, "solve_chain", _no_chain)
     steps, why = transitions.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
                                        cfg.Transitions(), progress=False)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
@@ -210,7 +210,7 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
                 for k in range(1, K + 1)]
 
     monkeypatch.setattr(transitions, "solve", solve)
-    monkeypatch.setattr(multistep, "solve", steps)
+    monkeypatch.setattr(transitions, "solve_chain", steps)
     walked, ramps = transitions.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
                                           cfg.Transitions(steps=order), progress=False)
     assert asked == [(1.4, 1.2, K) for K in asked_ks] and ramps == []
@@ -234,7 +234,7 @@ def quick_library(tmp_path_factory):
 def _solve(out, rows, K):
     """The transition 0.9 → 1.0 m/s of the library in `out`, in K steps."""
     return ([transitions.solve(out, 0.9, 1.0, rows)] if K == 1
-            else multistep.solve(out, 0.9, 1.0, rows, K))
+            else transitions.solve_chain(out, 0.9, 1.0, rows, K))
 
 
 def _stamps(steps) -> list:

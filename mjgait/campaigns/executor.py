@@ -1,7 +1,7 @@
 """Campaigns: a pure function over many cases, on a local process pool or a Dask cluster, each
 finished outcome stored atomically as its own file keyed by a hash of the case.
 
-    outcomes = campaign.run(cases, fn, folder, workers=None, cluster=None, resume=False,
+    outcomes = executor.run(cases, fn, folder, workers=None, cluster=None, resume=False,
                             progress="stress")
 
 A case and its outcome are small YAML-able records: frozen dataclasses (fields of numbers, strings,

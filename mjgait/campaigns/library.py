@@ -91,10 +91,10 @@ class WalkCase:
 def walk(case: WalkCase) -> dict:
     """The walk's verdict and figures (MuJoCo is deterministic: the same case, the same outcome);
     writes the folder's sim files like `mjgait simulate --force`."""
-    from mjgait.sim import validate
+    from mjgait.io import simrun
 
     try:
-        out = validate.simulate_run(Path(case.folder), steps=case.steps, force=True)
+        out = simrun.simulate_run(Path(case.folder), steps=case.steps, force=True)
     except (ArithmeticError, RuntimeError, ValueError) as err:
         return {"passed": False, "verdict": "error", "error": str(err).splitlines()[0]}
     s = out["summary"]

@@ -127,15 +127,15 @@ def judge(steps: list[dict], schedule: tuple[float, ...], steps_each: int, sim) 
 
 
 def _gaits(folder: Path, speeds_needed: set[float]):
-    """(config, {speed: Gait}, the good speeds, {speed: library.yaml row}) of the library's gaits
-    at the needed speeds."""
+    """(config, its model, {speed: Gait}, the good speeds, {speed: library.yaml row}) of the
+    library's gaits at the needed speeds."""
     from mjgait.campaigns import library
     from mjgait.sim import validate
 
     record = library.read(folder)
     rows = {round(r["speed"], 6): r for r in record["gaits"]}
     known = ", ".join(f"{v:g}" for v in sorted(rows))
-    gaits, config = {}, None
+    gaits, config, model = {}, None, None
     for v in sorted(speeds_needed):
         row = rows.get(round(v, 6))
         if row is None:
@@ -144,9 +144,10 @@ def _gaits(folder: Path, speeds_needed: set[float]):
         if row.get("error") or not (folder / row["folder"] / runio.GAIT_NPZ).is_file():
             raise runio.RunError(f"{folder / row['folder']}: the library's {v:g} m/s gait "
                                  f"failed ({row.get('error') or 'no gait.npz'})")
-        config, gaits[v], _ = validate.load_run(folder / row["folder"])
+        run = validate.walkable(folder / row["folder"])
+        config, model, gaits[v] = run.config, run.model, run.gait
     good = {v: r for v, r in rows.items() if not r.get("error")}
-    return config, gaits, sorted(good), good
+    return config, model, gaits, sorted(good), good
 
 
 def _is_speed(key) -> bool:
@@ -168,7 +169,6 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     `gaits`, the transition gaits it lacks into folder/transitions/. Returns what transition.yaml
     holds."""
     from mjgait.io import plots, rrlog
-    from mjgait.physics import model as md
     from mjgait.sim import simulate as sm
     from mjgait.campaigns import transitions
 
@@ -180,7 +180,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
         raise cfg.ConfigError(f"mode {mode!r}: must be one of {list(MODES)}")
     folder = Path(folder)
     out = folder / FOLDER
-    config, gaits, speeds, rows = _gaits(folder, set(schedule))
+    config, model, gaits, speeds, rows = _gaits(folder, set(schedule))
     if out.exists() and not force:
         raise runio.RunError(f"{out} exists; pass --force to walk the schedule again")
     plt = plots.pyplot()
@@ -197,12 +197,12 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     steps_plan = plan(schedule, steps_each, speeds, mode, chains)
     needed = set(schedule) | (set(speeds) if mode == "feedback" else
                               {u for _, u in steps_plan if _is_speed(u)})
-    _, more, _, _ = _gaits(folder, needed - set(gaits))
+    _, _, more, _, _ = _gaits(folder, needed - set(gaits))
     gaits.update(more)
     gaits.update({key: t.gait for key, t in solved.items()})
     chooser = Chooser(schedule, steps_each, speeds, mode, gaits, config.problem.step_length,
                       chains)
-    result = sm.walk_plan(config, chooser, len(steps_plan), progress)
+    result = sm.walk_plan(config, chooser, len(steps_plan), progress, model)
     steps_plan = chooser.walked
     steps = []
     for s in result.steps:
@@ -227,7 +227,7 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     runio.write_text(out / runio.WALKER_XML, result.xml)
     runio.write_npz(out / runio.SIM_NPZ, **{k: getattr(result, k) for k in sm.NPZ_FIELDS})
     runio.write_yaml(out / TRANSITION_YAML, record)
-    rrlog.write_rrd(out / runio.SIM_RRD, md.build(config.robot), gaits[schedule[0]], result,
+    rrlog.write_rrd(out / runio.SIM_RRD, model, gaits[schedule[0]], result,
                     schedule=record)
     plots.schedule_figure(plt, record, out / FIGURE)
     if progress:

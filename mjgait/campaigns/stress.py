@@ -28,15 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait.campaigns import executor
+from mjgait.campaigns import executor, stress_out
 from mjgait.sim import disturb
 from mjgait.io import plots
 from mjgait import runio
 from mjgait.sim import validate
 from mjgait.config import ConfigError
 
-FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"
-LOGS = "logs"  # RUN/stress/logs/AXIS.rrd: the failure nearest each axis's boundary
 
 
 @dataclass(frozen=True)
@@ -110,16 +108,16 @@ def _load(run: str, digest_: str):
     if digest(Path(run)) != digest_:
         raise runio.RunError(f"{run}: its gait changed since the campaign began; rerun it "
                              "with --force")
-    config, gait, _ = validate.load_run(Path(run))
-    return config, gait
+    r = validate.walkable(Path(run))
+    return r.config, r.model, r.gait
 
 
 def walk_cases(cases: list[Case]) -> list[Outcome]:
     """The survival outcome of each case (one run folder), the walkers stepped together."""
     from mjgait.sim import batch, metrics
 
-    config, gait = _load(cases[0].run, cases[0].digest)
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases])
+    config, model, gait = _load(cases[0].run, cases[0].digest)
+    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases], model=model)
     out = []
     for case, r in zip(cases, results):
         v = metrics.survival(r.summary, list(r.steps), config, case.disturbance.exempt_steps())
@@ -252,12 +250,12 @@ def check_args(seed, workers) -> None:
 
 def prepare(run: Path, resume: bool, force: bool) -> Path:
     """RUN/stress, made ready: kept for a resume, emptied with force, else it must not exist."""
-    folder = run / FOLDER
+    folder = run / stress_out.FOLDER
     if folder.exists() and not folder.is_dir():
         raise runio.RunError(f"{folder} exists and is not a folder")
     if folder.is_dir() and force:
         if any(folder.iterdir()) and not ((folder / executor.CASES).is_dir()
-                                          or (folder / YAML).is_file()):
+                                          or (folder / stress_out.YAML).is_file()):
             raise runio.RunError(f"{folder} is not a stress folder; not emptying it")
         shutil.rmtree(folder)
     elif folder.is_dir() and not resume:
@@ -277,7 +275,8 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if cluster is not None:
         executor.check_address(cluster)
     run = runio.existing_run(run).resolve()
-    config, gait, _ = validate.load_run(run)
+    walker = validate.walkable(run)
+    config, gait = walker.config, walker.gait
     settings = config.stress
     axes = searched(settings)
     required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
@@ -310,9 +309,8 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if required:
         data["required"] = {n: AXES[n].value(n, a, mu0, dt) for n, a in required.items()}
         data["shortfalls"] = shortfalls(data, required, mu0, dt)
-    from mjgait.campaigns import stress_out
 
-    stress_out.write(run, folder, config, gait, data, outcomes)
+    stress_out.write(run, folder, config, walker.model, gait, data, outcomes)
     return {**data, "wall_time": time.monotonic() - start}
 
 

@@ -6,16 +6,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from mjgait import runio
-from mjgait.campaigns import stress
 
+FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"  # RUN/stress/stress.yaml, …
+LOGS = "logs"  # RUN/stress/logs/AXIS.rrd: the failure nearest each axis's boundary
 _COLORS = {True: "tab:green", False: "tab:red"}
 
 
-def write(run: Path, folder: Path, config, gait, data: dict, outcomes: dict) -> list[Path]:
+def write(run: Path, folder: Path, config, model, gait, data: dict, outcomes: dict) -> list[Path]:
     """stress.yaml, survival.png and logs/AXIS.rrd in `folder`; the paths written."""
-    paths = [_logs(folder, config, gait, data, outcomes), figure(folder / stress.FIGURE, data)]
-    runio.write_yaml(folder / stress.YAML, data)
-    return [folder / stress.YAML, paths[1], *paths[0]]
+    paths = [_logs(folder, config, model, gait, data, outcomes), figure(folder / FIGURE, data)]
+    runio.write_yaml(folder / YAML, data)
+    return [folder / YAML, paths[1], *paths[0]]
 
 
 def _failures(data: dict, outcomes: dict) -> dict:
@@ -33,20 +34,19 @@ def _failures(data: dict, outcomes: dict) -> dict:
     return out
 
 
-def _logs(folder: Path, config, gait, data: dict, outcomes: dict) -> list[Path]:
+def _logs(folder: Path, config, model, gait, data: dict, outcomes: dict) -> list[Path]:
     from mjgait.sim import batch
     from mjgait.io import rrlog
-    from mjgait.physics import model as md
 
     failures = _failures(data, outcomes)
     if not failures:
         return []
-    (folder / stress.LOGS).mkdir(exist_ok=True)
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in failures.values()])
+    (folder / LOGS).mkdir(exist_ok=True)
+    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in failures.values()],
+                         model=model)
     paths = []
-    model = md.build(config.robot)
     for name, result in zip(failures, results):
-        path = folder / stress.LOGS / f"{name}.rrd"
+        path = folder / LOGS / f"{name}.rrd"
         rrlog.write_rrd(path, model, gait, result, app_id=f"mjgait-stress-{name}")
         paths.append(path)
     return paths
@@ -75,7 +75,7 @@ def figure(path: Path, data: dict) -> Path:
         ax.grid(alpha=0.3)
     fig.suptitle(f"mjgait stress: {Path(data['run']).name}, seed {data['seed']}"
                  f"{', quick' if data['quick'] else ''} (survival over {data['steps']} steps)")
-    plots._save(plt, fig, path)
+    plots.save(plt, fig, path)
     return path
 
 

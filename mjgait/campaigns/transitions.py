@@ -1,62 +1,65 @@
-"""Transition gaits: one optimised, non-periodic step from library gait A (speed u) onto gait B (w).
+"""Transition gaits of a library, solved and cached: which steps carry a speed change from library
+gait A (speed u) to gait B (w), each found by design/transition.py (one step) or
+design/multistep.py (K steps solved jointly), judged on its dense gait and kept in the library.
 
-The problem is the library's (same robot, `exact` zero dynamics, every inequality constraint)
-with boundary `transition` (trajectory.py, constraints.py):
-  q(0), q̇(0) = x_A⁺ = R Δ(q_A(T), q̇_A(T)), A's post-impact fixed point (q̇1(0) set, q̇_a(0)
-               equalities),
-  q(T), q̇(T) = (q_B(T), q̇_B(T)), B's pre-impact state (q1(T) and all five q̇(T) equalities),
-so its heel strike maps exactly onto B's fixed point, x_B⁺ (impact.next_state), and a chain of
-transitions ends on B's orbit. Its polynomials are `transitions.extra_degree` higher than the
-library's (the rates fixed at both ends take two knots a joint: the same freedom of shape is left),
-and its grid `transitions.grid_refine` times finer (config.Transitions; on the library's grid,
-1.4 → 1.3 m/s met every limit at the nodes and exceeded τmax between them; 0.6 → 0.8 m/s on
-`rabbit-library` is feasible only on the finer one).
-Duration: T = L/((u + w)/2), else L/u, else L/w: the first that is feasible. T is not free in the
-polynomials (the knots are in s = t/T); we measured that L/mean(u, w) alone leaves 1.0 → 1.1 m/s
-infeasible on `rabbit-free` while A's own T solves it (the passive ankle starts at A's q̇1(0)).
-Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end state: A's own knots
-solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
-B's and the chosen T in `transitions.homotopy` steps, each solved from the last (the
-interpolated end configuration put back on the floor by boundary.place: `homotopy`). From A's or
-B's knots directly, SLSQP stalls infeasible for most pairs (measured). Feasible means every
-constraint met on the dense gait (solution.check) and a phase θ that increases through the step
-(control.reference).
+Duration of a one-step transition: T = L/((u + w)/2), else L/u, else L/w: the first that is
+feasible. T is not free in the polynomials (the knots are in s = t/T); we measured that
+L/mean(u, w) alone leaves 1.0 → 1.1 m/s infeasible on `rabbit-free` while A's own T solves it (the
+passive ankle starts at A's q̇1(0)). Feasible means every constraint met on the dense gait
+(solution.check) and a phase θ that increases through the step (control.reference). A K-step
+chain's steps are each checked as a one-step transition between the chain's states (boundary
+`transition`); the chain is feasible if every step is.
 Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
-to a library speed at most two away, each tried as one step and then as multistep.py's chains of
-2 or 3 steps solved jointly (one step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or the
-friction cone, measured). From a speed with none feasible, a speed-up switches to the target's
-gait, whose zero dynamics converges on it (the accelerations of README's `direct` pass), and a
-slow-down walks one step of the library gait next-but-one toward the target and goes on from
-there (a direct switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour
-leaves too few steps: both measured).
+to a library speed at most two away, each tried as one step and then as chains of
+`transitions.steps` (3, 2) steps for a hop straight to the target, the longer first, the change
+spread thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free` asks 0.8 μ at
+162 N just after its first heel strike and slides in MuJoCo; in 3 the schedule passes), and
+`transitions.steps_via` (2, 3) for a hop to a speed on the way, the shorter first, so that two hops
+(rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on the target's orbit
+(measured: 3 + 3 left 0.8 m/s +7.7 %). One step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or
+the friction cone (measured). From a speed with none feasible, a speed-up switches to the target's
+gait, whose zero dynamics converges on it (schedule.py's `direct` passes), and a slow-down walks
+one step of the library gait next-but-one toward the target and goes on from there (a direct
+switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour leaves too few
+steps: both measured).
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
 feasible, why, key, depends_on; gait.npz), infeasible pairs included; a K-step transition's steps
-are vU-vW-Ksteps/step1/ … (multistep.py). A cached solve is read only if its `key` is the digest
-of what it depends on now (`cache_key`: the two library gaits' files, which hold their config
-with its `transitions` section, the solve's source modules, numpy's and scipy's versions);
-else it is solved again and replaced.
+are vU-vW-Ksteps/step1/ …. A cached solve is read only if its `key` is the digest of what it
+depends on now (`cache_key`: the two library gaits' files, which hold their config with its
+`transitions` section, the solve's source modules, numpy's and scipy's versions); else it is
+solved again and replaced.
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import hashlib
-import io
 import json
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from mjgait.physics import boundary as bd
 from mjgait import config as cfg
 from mjgait import runio
+from mjgait.campaigns import library
+from mjgait.design import gait as gt
+from mjgait.design import multistep
+from mjgait.design import optimise as op
+from mjgait.design import solution
+from mjgait.design import trajectory as tj
+from mjgait.design import transition as tr
+from mjgait.physics import impact as im
+from mjgait.physics import model as md
+from mjgait.sim import control
 
 FOLDER = "transitions"
-_CODE = ("boundary", "config", "constraints", "control", "gait", "impact", "model", "multistep",
-         "optimise", "solution", "trajectory", "transition_gait")  # the modules a solve runs
+_PACKAGE = Path(__file__).parents[1]
+_CODE = ("config.py", "physics/boundary.py", "physics/impact.py", "physics/model.py",
+         "design/constraints.py", "design/gait.py", "design/multistep.py", "design/optimise.py",
+         "design/solution.py", "design/trajectory.py", "design/transition.py", "sim/control.py",
+         "campaigns/transitions.py")  # the modules a solve runs, under mjgait/
 
 
 @dataclass(frozen=True)
@@ -80,83 +83,21 @@ class Transition:
 
 
 def folder_name(u: float, w: float) -> str:
-    from mjgait.campaigns import library
-
+    """transitions/ subfolder of the one-step transition u → w: vU-vW."""
     return f"{library.folder_name(u)}-{library.folder_name(w)}"
 
 
 def label(key: tuple) -> str:
     """A Transition.key's folder under transitions/: vU-vW, or vU-vW-Ksteps/stepk."""
-    from mjgait.design import multistep
-
-    return folder_name(*key) if len(key) == 2 else multistep.folder_name(*key)
+    return folder_name(*key) if len(key) == 2 else chain_folder_name(*key)
 
 
-def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
-            refine: int | None = None, stance_load: float = 0.0,
-            friction_margin: float = 0.0) -> cfg.Config:
-    """`config` (a library gait's) with the transition boundary from post-impact state `start` to
-    pre-impact state `end` ((q, q̇) (10,) each) in T s, its polynomials `transitions.extra_degree`
-    higher, its grid intervals `refine` (else `transitions.grid_refine`) times finer, its stages'
-    SLSQP iterations at most `transitions.maxiter`, its stance load at least `stance_load` N and
-    its friction margin at least `friction_margin`."""
-    settings = config.transitions
-    refine = settings.grid_refine if refine is None else refine
-    stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, settings.maxiter))
-                   for s in config.optimiser.stages)
-    opt = dataclasses.replace(config.optimiser,
-                              degree=config.optimiser.degree + settings.extra_degree,
-                              grid=refine * (config.optimiser.grid - 1) + 1, stages=stages)
-    p = dataclasses.replace(
-        config.problem, boundary="transition", speed=config.problem.step_length / T,
-        stance_load_min=max(config.problem.stance_load_min, stance_load),
-        friction_margin=max(config.problem.friction_margin, friction_margin),
-        q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
-        q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
-    return dataclasses.replace(config, problem=p, optimiser=opt)
 
 
-def _knots(run: Path, config: cfg.Config) -> np.ndarray:
-    """The polynomial knots of a library gait's decision vector (gait.yaml), raised by
-    `transitions.extra_degree` (trajectory.elevate: the same trajectories)."""
-    from mjgait.design import trajectory as tj
-
-    lay = tj.of_config(config)
-    decision = runio.need(runio.read_yaml(run / runio.GAIT_YAML), "decision", run, dict)
-    x = np.array([decision[name] for name in lay.names])
-    raised, x = tj.elevate(lay, config.problem, x, lay.degree + config.transitions.extra_degree)
-    return x[raised.knots]
 
 
-def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int, solve) -> None:
-    """The homotopy of the module docstring (and multistep.py's): for λ = 1/steps, …, 1 the state
-    (1 − λ) origin + λ target ((q, q̇) (10,)), its configuration put back on the floor
-    (boundary.place), is solved by solve(λ, state) → worst grid violation in tolerances; it stops
-    at the first step not met (> 1)."""
-    for lam in np.linspace(0.0, 1.0, steps + 1)[1:]:
-        state = (1 - lam) * origin + lam * target
-        state[:5] = bd.place(model, state[:5], L)
-        if solve(lam, state) > 1.0:
-            break
 
 
-def _homotopy(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
-    """Level 2 through `transitions.homotopy` end states from A's to B's (module docstring) →
-    (config, result) of the last step solved."""
-    from mjgait.design import optimise as op
-
-    last = {"x": knots}
-
-    def solve(lam, end):
-        config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
-        with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
-            result = op.refine(config, last["x"], origin=f"homotopy step {lam:.2f} from A's knots")
-        last.update(x=result.x, config=config, result=result)
-        return result.max_violation
-
-    homotopy(model, config_a.problem.step_length, np.concatenate([gait_a.q[-1], gait_a.dq[-1]]),
-             np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), config_a.transitions.homotopy, solve)
-    return last["config"], last["result"]
 
 
 def cache_key(library_folder: Path, rows: dict, u: float, w: float, steps: int = 1) -> dict:
@@ -164,16 +105,13 @@ def cache_key(library_folder: Path, rows: dict, u: float, w: float, steps: int =
     `key`, the sha256 of them all: the two library gaits' gait.yaml (their config, `transitions`
     section included, and decision vector) and gait.npz (the end states), the source of every
     module a solve runs (_CODE: its formulas and solver constants), numpy's and scipy's versions."""
-    from mjgait.design import solution
-
     def sha(data: bytes) -> str:
         return hashlib.sha256(data).hexdigest()
 
     parts = {f"{rows[v]['folder']}/{name}": sha((library_folder / rows[v]["folder"] / name)
                                                  .read_bytes())
              for v in (u, w) for name in (runio.GAIT_YAML, runio.GAIT_NPZ)}
-    here = Path(__file__).parent
-    parts["code"] = sha(b"".join((here / f"{m}.py").read_bytes() for m in _CODE))
+    parts["code"] = sha(b"".join((_PACKAGE / m).read_bytes() for m in _CODE))
     versions = solution.versions()
     parts |= {name: versions[name] for name in ("numpy", "scipy")}
     parts["steps"] = str(steps)
@@ -191,9 +129,6 @@ def cached(out: Path, key: str) -> bool:
 
 def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
     """gait.yaml's record, and whether the transition is usable (module docstring) and why not."""
-    from mjgait.sim import control
-    from mjgait.design import solution
-
     record = solution.record(config, result, gait, model)
     unmet = [k for k, v in record["tolerances"].items() if not v["met"]]
     why = f"constraints not met on the dense gait: {', '.join(unmet)}" if unmet else ""
@@ -204,15 +139,16 @@ def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
     return record, not why, why
 
 
+def _knots(run: Path, config: cfg.Config) -> np.ndarray:
+    """A library gait's knots raised for its transitions (transition.raised_knots)."""
+    decision = runio.need(runio.read_yaml(run / runio.GAIT_YAML), "decision", run, dict)
+    return tr.raised_knots(config, decision)
+
+
 def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
     folder if its key is today's (`cache_key`) or solved and written there; a solve that breaks
     down (a diverged rollout) is an infeasible transition, not cached."""
-    from mjgait.design import gait as gt
-    from mjgait.physics import impact as im
-    from mjgait.physics import model as md
-    from mjgait.design import trajectory as tj
-
     out = library_folder / FOLDER / folder_name(u, w)
     key = cache_key(library_folder, rows, u, w)
     if cached(out, key["key"]):
@@ -225,7 +161,7 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     L = config_a.problem.step_length
     for T in (2 * L / (u + w), L / u, L / w):
         try:
-            config, result = _homotopy(config_a, gait_a, gait_b, x_a, knots, T, model)
+            config, result = tr.one_step(config_a, gait_a, gait_b, x_a, knots, T, model)
             gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
         except (ArithmeticError, RuntimeError, ValueError) as err:
             config, gait, ok, why = None, None, False, f"the solve broke down: {err}"
@@ -245,12 +181,92 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
 
 
 def _read(out: Path, u: float, w: float, step: tuple[int, int] = (1, 1)) -> Transition:
-    from mjgait.design import gait as gt
-
+    """A cached transition step's Transition."""
     config, gait, record = gt.load_run(out)
     info = runio.need(record, "transition", out / runio.GAIT_YAML, dict)
     return Transition(u, w, out, config, gait, float(record["J"]), bool(info["feasible"]),
                       str(info["why"]), step)
+
+
+def chain_folder_name(u: float, w: float, k: int, K: int) -> str:
+    """transitions/ subfolder of step k (1-based) of the K-step transition u → w."""
+    return f"{folder_name(u, w)}-{K}steps/step{k}"
+
+
+def solve_chain(library_folder: Path, u: float, w: float, rows: dict, K: int) -> list:
+    """The K steps (a Transition each) of the K-step transition u → w of the library
+    (multistep.py), read from their cache folders if their key is today's (`cache_key`)
+    or solved and written there; feasible only if every step is (each Transition's `feasible` is
+    the chain's, its `why` names the failing steps)."""
+    root = library_folder / FOLDER
+    outs = [root / chain_folder_name(u, w, k, K) for k in range(1, K + 1)]
+    key = cache_key(library_folder, rows, u, w, K)
+    if all(cached(o, key["key"]) for o in outs):
+        return [_read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
+    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
+    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
+    model = md.build(config_a.robot)
+    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
+    Ts = multistep.durations(config_a.problem.step_length, u, w, K)
+    settings = config_a.transitions
+    raised = tr.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
+                        settings.chain_grid_refine, settings.stance_load)
+    t0, fates = time.perf_counter(), []
+    try:
+        for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
+            speed = (u, w)[origin]
+            knots = _knots(library_folder / rows[speed]["folder"], config_a)
+            obj, x, tried = multistep.homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin)
+            fates += tried
+            if tried[-1]["homotopy"] == 1.0 and tried[-1]["violation"] <= 1.0:
+                break
+        steps = obj.steps(x)
+    except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError) as err:
+        why = f"the solve broke down: {err}"
+        return [Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
+                for k, o in enumerate(outs, 1)]
+    wall = time.perf_counter() - t0
+    parts = [_check(model, config_a, obj, x, k, m, ev, fates, wall)
+             for k, (m, ev) in enumerate(steps)]
+    whys = [f"step {k + 1}: {why}" for k, (*_, why) in enumerate(parts) if why]
+    ok, why = all(p[3] for p in parts), "; ".join(whys)
+    out = []
+    for k, (o, (config, gait, record, _, _)) in enumerate(zip(outs, parts), 1):
+        record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
+                                "step": k, "steps": K,
+                                "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"],
+                                **key}
+        folder = runio.new_run(o, force=True)
+        gait.save(folder)
+        runio.write_yaml(folder / runio.GAIT_YAML, record)
+        out.append(Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
+    return out
+
+
+def _check(model, config_a, obj: multistep.Objective, x, k: int, m, ev, fates: list, wall: float):
+    """Step k of the solved chain as a one-step transition between its states (module
+    docstring): (config, dense gait, gait.yaml record, usable, why not)."""
+    start, end = np.concatenate([m.q[0], m.dq[0]]), np.concatenate([m.q_end, m.dq[-1]])
+    settings = config_a.transitions
+    config = tr.problem(config_a, start, end, obj.problems[k].T, settings.chain_grid_refine,
+                        settings.stance_load, obj.problems[k].friction_margin)
+    knots = obj.step(x, k)[obj.layout.knots]
+    gait = gt.from_solution(model, tj.of_config(config), config.problem, knots)
+    last = fates[-1]
+    met = last["homotopy"] == 1.0 and last["violation"] <= 1.0
+    stage = op.StageRecord(method=op.local_stage(config).method, nfev=0,
+                           nit=sum(f["iterations"] for f in fates), J=float(ev.J),
+                           max_violation=last["violation"], success=met,
+                           message=last["message"], wall_time=wall,
+                           contribution={"chain": f"step {k + 1} of {len(obj.problems)}, "
+                                                  "solved jointly", "homotopy": fates})
+    result = op.OptimiseResult(x=knots, J=float(ev.J), max_violation=last["violation"],
+                               stages=(stage,), wall_time=wall)
+    record, ok, why = _verdict(model, config, result, gait)
+    if not met:
+        ok, why = False, why or (f"homotopy stopped at {last['homotopy']:.2f}, worst violation "
+                                 f"{last['violation']:.3g} tolerances")
+    return config, gait, record, ok, why
 
 
 def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Transitions,
@@ -258,13 +274,11 @@ def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Tr
     """The steps from u to w through library speeds: at each speed the transition gait straight
     to w if feasible, else to the next-but-one library speed toward w, else to the neighbour.
     At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
-    as transition.py's `direct`); slowing down, one step of the library gait next-but-one toward
+    as schedule.py's `direct`); slowing down, one step of the library gait next-but-one toward
     w (as `ramp`), and on from there (module docstring). Each hop is tried as one step, then as
     chains of `settings.steps` steps (to w) or `settings.steps_via` (to a speed on the way;
     settings: the library config's `transitions`). Returns the steps (a Transition, or a library
     speed) and why each stop or ramp step was needed."""
-    from mjgait.design import multistep
-
     speeds = sorted(rows)
     here, target, out, ramps = speeds.index(u), speeds.index(w), [], []
     while here != target:
@@ -275,7 +289,7 @@ def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Tr
         for hop in hops:
             for K in (1, *(settings.steps if hop == target else settings.steps_via)):
                 steps = ([solve(library_folder, speeds[here], speeds[hop], rows)] if K == 1
-                         else multistep.solve(library_folder, speeds[here], speeds[hop], rows, K))
+                         else solve_chain(library_folder, speeds[here], speeds[hop], rows, K))
                 tried.append(steps[0])
                 if steps[0].feasible:
                     break

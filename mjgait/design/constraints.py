@@ -80,7 +80,7 @@ def knees(problem: Problem, q) -> np.ndarray:
 
 def clearance(model: md.Model, problem: Problem, t, q) -> np.ndarray:
     s = t[1:-1] / problem.T
-    height = md.swing_foot(model, q[..., 1:-1, :], np.zeros_like(q[..., 1:-1, :]))[0][..., 1]
+    height = md.swing_height(model, q[..., 1:-1, :])
     return height - problem.clearance * 4 * s * (1 - s)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mjgait import config as cfg
+from mjgait.physics import impact as im
 from mjgait.physics import model as md
 from mjgait import runio
 from mjgait.design import trajectory as tj
@@ -60,6 +61,15 @@ class Gait:
         dq = _hermite(self.dq[i], self.ddq[i], self.dq[i + 1], self.ddq[i + 1], s, h)
         ddq = (1 - s) * self.ddq[i] + s * self.ddq[i + 1]
         return q, dq, ddq
+
+    def heel_strike(self, model: md.Model) -> tuple[np.ndarray, im.Impact]:
+        """The heel strike at T (impact.next_state): x⁺ = (R q(T), R q̇⁺(T)) (10,), the periodic
+        gait's post-impact state (its fixed point), and the impact (its impulse)."""
+        return im.next_state(model, self.q[-1], self.dq[-1])
+
+    def fixed_point(self, model: md.Model) -> np.ndarray:
+        """x⁺ (10,) of heel_strike."""
+        return self.heel_strike(model)[0]
 
     def save(self, folder: str | Path) -> None:
         runio.write_npz(Path(folder) / runio.GAIT_NPZ, t=self.t, q=self.q, dq=self.dq,

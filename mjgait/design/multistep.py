@@ -1,5 +1,5 @@
 """Multi-step transition gaits: K consecutive steps from library gait A (speed u) onto gait B (w),
-optimised jointly, for the changes no one-step transition gait (transition_gait.py) can make.
+optimised jointly, for the changes no one-step transition gait (transition.py) can make.
 
 A one-step transition meets all of B's pre-impact state in one step; out of and into the fast
 gaits that exceeds the limits (1.4 → 1.3 m/s on `rabbit-library`: τ 156 N·m > τmax 150, q̇ 5.03
@@ -13,7 +13,7 @@ included; its swing foot at (L, 0) at T), and equalities join the steps:
 Its grid is `transitions.chain_grid_refine` (4) times finer than the library's and its stance
 load at least `transitions.stance_load` (30 N; config.Transitions), or the problem's bound:
 measured on `rabbit-library`, 1.4 → 1.3 m/s in two steps otherwise lets the load fall to 1.1 N,
-where the cone met at every node is exceeded between them (1.9×); with 30 N on transition_gait's
+where the cone met at every node is exceeded between them (1.9×); with 30 N on transition.py's
 grid (twice the library's) it is still exceeded by 1 % between nodes (0.565 against 0.56), on
 the 4× grid it is met. The library's own 1.4 m/s gait has 29.6 N.
 The friction cone of every step but the last keeps `transitions.friction_margin` (0.2), or the
@@ -24,23 +24,14 @@ walker being a little off the designed states. The last step keeps the library's
 strike is B's own (B's impulse ratio, 0.9 μ at 1.4 m/s on `rabbit-free`).
 Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links' through
 impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
-Solve: transition_gait's homotopy from K copies of the faster gait's: from A's (A's end and T)
+Solve: transition.py's homotopy from K copies of the faster gait's: from A's (A's end and T)
 the end state and the durations move to the chain's in `transitions.homotopy` steps, SLSQP
-(level 2, the config's last gradient-based stage) each (transition_gait.homotopy);
+(level 2, the config's last gradient-based stage) each (transition.homotopy);
 from B's, the start moves to A's fixed point; if that stops, from the other. Measured on
 `rabbit-library`: from the slower gait the homotopy stalls at its first step (1.0 → 1.2 m/s in
 two steps: SLSQP's line search fails with the durations shortened, and succeeds with the end
-state moved alone), and 1.2 → 1.4 m/s in two steps is feasible from B's gait.
-Each solved step is then a one-step transition between the chain's states (boundary
-`transition`) and is checked on its dense gait and saved as transition_gait.py's are, in
-LIB/transitions/vU-vW-Ksteps/step1/ …, each with the chain's key (transition_gait.cache_key);
-the chain is feasible if every step is.
-Chains tried (transition_gait.chain): `transitions.steps` (3, 2) for a hop straight to the target,
-the longer first, the change spread thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps
-on `rabbit-free` asks 0.8 μ at 162 N just after its first heel strike and slides in MuJoCo; in 3
-the schedule passes); `transitions.steps_via` (2, 3) for a hop to a speed on the way, the shorter
-first, so that two hops (rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on
-the target's orbit (measured: 3 + 3 left 0.8 m/s +7.7 %).
+state moved alone), and 1.2 → 1.4 m/s in two steps is feasible from B's gait. Which chains are
+tried, and how each solved step is checked and cached: campaigns/transitions.py.
 """
 
 from __future__ import annotations
@@ -57,12 +48,11 @@ from mjgait.design import constraints as cs
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
 from mjgait.design import optimise as op
-from mjgait import runio
 from mjgait.design import trajectory as tj
-from mjgait.campaigns import transitions
+from mjgait.design import transition
 
 class Objective:
-    """The chained problem in optimise's terms (optimise._local_solve): batched (J, g, h) with
+    """The chained problem in optimise's terms (optimise.local_solve): batched (J, g, h) with
     margins normalised by constraints.scales, violations in tolerances, exact Jacobians at one x.
     x is the K steps' `chained` decision vectors end to end. optimise.Objective's twin for K
     steps joined by heel strikes (their shared parts are optimise's functions; a 1-step chain is
@@ -177,7 +167,7 @@ def durations(L: float, u: float, w: float, K: int) -> list[float]:
 
 def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
     """Level 2 through `transitions.homotopy` problems from `origin`'s gait (0: A, 1: B) to the
-    chain's (module docstring; transition_gait.homotopy) → (objective, x, solver record) of the
+    chain's (module docstring; transition.homotopy) → (objective, x, solver record) of the
     last step solved. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
     and grid. From A the end state moves to B's; from B the start moves to A's (the pre-impact
     state before it interpolated, placed and struck: impact.next_state)."""
@@ -197,7 +187,7 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
         obj = Objective(config, start, end, [(1 - lam) * gaits[origin].T + lam * T for T in Ts])
         t0 = time.perf_counter()
         with contextlib.redirect_stderr(io.StringIO()):
-            x, nit, message = op._local_solve(obj, stage, last["x"], precondition=True)
+            x, nit, message = op.local_solve(obj, stage, last["x"], precondition=True)
         J, g, h = obj.evaluate(x[None])
         violation = float(obj.violation(g, h)[0])
         fates.append({"from": "AB"[origin], "homotopy": float(lam), "J": float(J[0]),
@@ -206,91 +196,6 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
         last.update(obj=obj, x=x)
         return violation
 
-    transitions.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
-                config.transitions.homotopy, solve)
+    transition.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
+                       config.transitions.homotopy, solve)
     return last["obj"], last["x"], fates
-
-
-def folder_name(u: float, w: float, k: int, K: int) -> str:
-    """transitions/ subfolder of step k (1-based) of the K-step transition u → w."""
-    return f"{transitions.folder_name(u, w)}-{K}steps/step{k}"
-
-
-def solve(library_folder, u: float, w: float, rows: dict, K: int) -> list:
-    """The K steps (transition_gait.Transition each) of the K-step transition u → w of the
-    library, read from their cache folders if their key is today's (transition_gait.cache_key)
-    or solved and written there; feasible only if every step is (each Transition's `feasible` is
-    the chain's, its `why` names the failing steps)."""
-    from mjgait.design import gait as gt
-
-    root = library_folder / transitions.FOLDER
-    outs = [root / folder_name(u, w, k, K) for k in range(1, K + 1)]
-    key = transitions.cache_key(library_folder, rows, u, w, K)
-    if all(transitions.cached(o, key["key"]) for o in outs):
-        return [transitions._read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
-    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
-    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
-    model = md.build(config_a.robot)
-    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
-    Ts = durations(config_a.problem.step_length, u, w, K)
-    settings = config_a.transitions
-    raised = transitions.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
-                        settings.chain_grid_refine, settings.stance_load)
-    t0, fates = time.perf_counter(), []
-    try:
-        for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
-            speed = (u, w)[origin]
-            knots = transitions._knots(library_folder / rows[speed]["folder"], config_a)
-            obj, x, tried = homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin)
-            fates += tried
-            if tried[-1]["homotopy"] == 1.0 and tried[-1]["violation"] <= 1.0:
-                break
-        steps = obj.steps(x)
-    except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError) as err:
-        why = f"the solve broke down: {err}"
-        return [transitions.Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
-                for k, o in enumerate(outs, 1)]
-    wall = time.perf_counter() - t0
-    parts = [_check(model, config_a, obj, x, k, m, ev, fates, wall)
-             for k, (m, ev) in enumerate(steps)]
-    whys = [f"step {k + 1}: {why}" for k, (*_, why) in enumerate(parts) if why]
-    ok, why = all(p[3] for p in parts), "; ".join(whys)
-    out = []
-    for k, (o, (config, gait, record, _, _)) in enumerate(zip(outs, parts), 1):
-        record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
-                                "step": k, "steps": K,
-                                "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"],
-                                **key}
-        folder = runio.new_run(o, force=True)
-        gait.save(folder)
-        runio.write_yaml(folder / runio.GAIT_YAML, record)
-        out.append(transitions.Transition(u, w, folder, config, gait, record["J"], ok, why, (k, K)))
-    return out
-
-
-def _check(model, config_a, obj: Objective, x, k: int, m, ev, fates: list, wall: float):
-    """Step k of the solved chain as a one-step transition between its states (module
-    docstring): (config, dense gait, gait.yaml record, usable, why not)."""
-    from mjgait.design import gait as gt
-
-    start, end = np.concatenate([m.q[0], m.dq[0]]), np.concatenate([m.q_end, m.dq[-1]])
-    settings = config_a.transitions
-    config = transitions.problem(config_a, start, end, obj.problems[k].T, settings.chain_grid_refine,
-                        settings.stance_load, obj.problems[k].friction_margin)
-    knots = obj.step(x, k)[obj.layout.knots]
-    gait = gt.from_solution(model, tj.of_config(config), config.problem, knots)
-    last = fates[-1]
-    met = last["homotopy"] == 1.0 and last["violation"] <= 1.0
-    stage = op.StageRecord(method=op.local_stage(config).method, nfev=0,
-                           nit=sum(f["iterations"] for f in fates), J=float(ev.J),
-                           max_violation=last["violation"], success=met,
-                           message=last["message"], wall_time=wall,
-                           contribution={"chain": f"step {k + 1} of {len(obj.problems)}, "
-                                                  "solved jointly", "homotopy": fates})
-    result = op.OptimiseResult(x=knots, J=float(ev.J), max_violation=last["violation"],
-                               stages=(stage,), wall_time=wall)
-    record, ok, why = transitions._verdict(model, config, result, gait)
-    if not met:
-        ok, why = False, why or (f"homotopy stopped at {last['homotopy']:.2f}, worst violation "
-                                 f"{last['violation']:.3g} tolerances")
-    return config, gait, record, ok, why

@@ -240,7 +240,7 @@ class _Cache:
         return self.j
 
 
-def _local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool = False):
+def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool = False):
     """Level 2: constrained gradient-based solve with exact Jacobians; cost scaled by J(x0).
     `precondition`: solved in z with x = x0 + S z, S = L⁻ᵀ for the Cholesky factor L of
     H = H_GN(x0)/J0 + ε·mean(diag)·I (`_GN_REGULARISATION`), so that the quasi-Newton's first
@@ -259,7 +259,7 @@ _GN_REGULARISATION = 1e-5  # ε: H_GN is singular in directions J does not see (
 
 
 def _gauss_newton_scaling(obj: Objective, x0: np.ndarray, J0: float) -> np.ndarray:
-    """S = L⁻ᵀ with L Lᵀ = H_GN(x0)/J0 + ε·mean(diag)·I (see `_local_solve`)."""
+    """S = L⁻ᵀ with L Lᵀ = H_GN(x0)/J0 + ε·mean(diag)·I (see `local_solve`)."""
     H = obj.gauss_newton(x0) / J0
     H = H + _GN_REGULARISATION * np.trace(H) / len(H) * np.eye(len(H))
     return np.linalg.inv(np.linalg.cholesky(H)).T
@@ -296,7 +296,7 @@ def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: boo
     for k, (x0, origin) in enumerate(zip(starts, origins)):
         t0 = time.perf_counter()
         J_start, g, h = obj.evaluate(np.asarray(x0, float)[None])
-        x, nit, message = _local_solve(obj, stage, np.asarray(x0, float), precondition)
+        x, nit, message = local_solve(obj, stage, np.asarray(x0, float), precondition)
         J, g2, h2 = obj.evaluate(x[None])
         viol = float(obj.violation(g2, h2)[0])
         fates.append({"start": origin, "J_start": float(J_start[0]),
@@ -319,7 +319,7 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
     """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
     `x0`, if given (a neighbour's solution in this layout; `origin` says which in the record),
     centres level 1's search and is its first member, or is level 2's start. `precondition`:
-    level 2 in the Gauss–Newton scaling of `_local_solve`. Raises ConfigError for a fixed
+    level 2 in the Gauss–Newton scaling of `local_solve`. Raises ConfigError for a fixed
     boundary that is not one periodic step."""
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
@@ -369,7 +369,7 @@ def local_stage(config: Config) -> Stage:
 def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> OptimiseResult:
     """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
     `origin` names it in the record): the config's last gradient-based stage, from that one
-    start, in the Gauss–Newton scaling at x0 (`_local_solve`)."""
+    start, in the Gauss–Newton scaling at x0 (`local_solve`)."""
     stage = dataclasses.replace(local_stage(config), starts=1)
     one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                     stages=(stage,)))

@@ -16,7 +16,6 @@ import numpy as np
 from mjgait.physics import boundary as bd
 from mjgait import config as cfg
 from mjgait.design import constraints as cs
-from mjgait.sim import metrics
 from mjgait.physics import model as md
 from mjgait.design import trajectory as tj
 from mjgait.design.gait import Gait
@@ -52,8 +51,8 @@ def found_boundary(model: md.Model, problem, gait: Gait) -> dict:
 
 
 def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
-    """gait.yaml's record of metrics.heel_strike: the post-impact state and the impulse."""
-    x, hit = metrics.heel_strike(model, gait)
+    """gait.yaml's record of Gait.heel_strike: the post-impact state and the impulse."""
+    x, hit = gait.heel_strike(model)
     return {"q": x[:5].tolist(), "dq": x[5:].tolist(),
             "impulse": hit.impulse.tolist()}
 

@@ -1,4 +1,5 @@
-"""Figures of a gait library and of a speed schedule walked through it (PNG, matplotlib's Agg)."""
+"""Figures as PNG through matplotlib's Agg backend: the one home of matplotlib's import, and the
+figures of a gait library and of a speed schedule walked through it."""
 
 from __future__ import annotations
 
@@ -6,24 +7,41 @@ import io
 from pathlib import Path
 
 from mjgait import runio
+from mjgait.errors import MjgaitError
 
 DPI = 100
 
 
+class ReportError(MjgaitError, RuntimeError):
+    """A figure cannot be drawn (matplotlib is missing)."""
+
+
 def pyplot():
     """matplotlib.pyplot on the Agg backend, or ReportError naming the extra to install."""
-    from mjgait.io import report
+    try:
+        import matplotlib
+    except ImportError:
+        raise ReportError("matplotlib is needed for `mjgait report`: "
+                          "pip install 'mjgait[report]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-    return report._pyplot()
+    return plt
 
 
-def _save(plt, fig, path: Path) -> None:
+def png(plt, fig, dpi: int = DPI) -> bytes:
+    """The figure as PNG bytes; the figure is closed."""
     try:
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=DPI)
+        fig.savefig(buffer, format="png", dpi=dpi)
     finally:
         plt.close(fig)
-    runio.write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def save(plt, fig, path: Path) -> None:
+    """The figure written atomically as PNG to `path`; the figure is closed."""
+    runio.write_bytes(path, png(plt, fig))
 
 
 def library_figure(plt, record: dict, path: Path) -> None:
@@ -47,7 +65,7 @@ def library_figure(plt, record: dict, path: Path) -> None:
     axes[2].plot([], [], "o", color="tab:blue", mfc="white", label="MuJoCo, verdict failed")
     axes[2].legend(fontsize=8)
     fig.suptitle(f"gait library of {record['config']}, step length {record['step_length']} m")
-    _save(plt, fig, path)
+    save(plt, fig, path)
 
 
 def schedule_figure(plt, trace: dict, path: Path) -> None:
@@ -68,4 +86,4 @@ def schedule_figure(plt, trace: dict, path: Path) -> None:
     ax.set(xlabel="time [s]", ylabel="speed [m/s]",
            title=f"schedule {trace['schedule']} m/s, {trace['steps_each']} steps each")
     ax.legend(fontsize=8)
-    _save(plt, fig, path)
+    save(plt, fig, path)

@@ -8,7 +8,6 @@ coordinates relative to the current stance leg, so every step overlays the optim
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,11 +18,10 @@ from mjgait.design import gait as gt
 from mjgait.sim import metrics
 from mjgait.physics import model as md
 from mjgait import runio
-from mjgait.errors import MjgaitError
+from mjgait.io import plots
 from mjgait.design.gait import Gait
 
-DPI = 100
-FIGURES = {  # file → (width, height) in pixels at DPI
+FIGURES = {  # file → (width, height) in pixels at plots.DPI
     "fig4_phase.png": (1600, 1000),
     "fig5_reaction.png": (1600, 1000),
     "fig6_torques.png": (1600, 1000),
@@ -50,15 +48,11 @@ _UNITS = {"t_start": "s", "t_end": "s", "t_touchdown": "s", "duration": "s", "le
           "orbit_error_dq_settled": "rad/s", "friction_peak_of_mu": "of μ"}
 
 
-SIM_ARRAYS = {  # the arrays of sim.npz the report draws (validate.py writes them)
+SIM_ARRAYS = {  # the arrays of sim.npz the report draws (io/simrun.py writes them)
     "t": (("K",), float), "stance": (("K",), int), "q": (("K", 5), float),
     "dq": (("K", 5), float), "tau": (("K", 4), float), "foot_force": (("K", 2, 2), float),
     "stance_foot": (("K", 2), float), "swing_height": (("K",), float),
     "impact_t": (("S",), float), "impact_state": (("S", 10), float)}
-
-
-class ReportError(MjgaitError, RuntimeError):
-    """The report cannot be made (matplotlib is missing)."""
 
 
 @dataclass(frozen=True)
@@ -78,7 +72,7 @@ class Run:
         return step_slices(self.sim["stance"])
 
 
-def load_run(folder: Path) -> Run:
+def read_simulated(folder: Path) -> Run:
     """gait.yaml, gait.npz, sim.yaml and sim.npz of `folder`, each checked for what the report
     reads, and the model of its config."""
     folder = Path(folder)
@@ -135,38 +129,26 @@ def step_slices(stance: np.ndarray) -> list[slice]:
 def write_report(folder: Path) -> list[Path]:
     """Write FIGURES and report.md into a simulated run folder; their paths, report.md last.
     Everything is loaded and drawn before the first file is written."""
-    plt = _pyplot()
+    plt = plots.pyplot()
     folder = Path(folder)
-    run = load_run(folder)
+    run = read_simulated(folder)
     draw = {"fig4_phase.png": fig4_phase, "fig5_reaction.png": fig5_reaction,
             "fig6_torques.png": fig6_torques, "fig7_walking.png": fig7_walking,
             "fig8_swing_foot.png": fig8_swing_foot}
     files = {}
     for name, (width, height) in FIGURES.items():
-        fig = plt.figure(figsize=(width / DPI, height / DPI), dpi=DPI, layout="constrained")
+        fig = plt.figure(figsize=(width / plots.DPI, height / plots.DPI), dpi=plots.DPI,
+                         layout="constrained")
         try:
             draw[name](fig, run)
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=DPI)
-        finally:
+        except BaseException:
             plt.close(fig)
-        files[folder / name] = buffer.getvalue()
+            raise
+        files[folder / name] = plots.png(plt, fig)
     files[folder / REPORT_MD] = markdown(run, folder.name).encode()
     for path, data in files.items():
         runio.write_bytes(path, data)
     return list(files)
-
-
-def _pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        raise ReportError("matplotlib is needed for `mjgait report`: "
-                          "pip install 'mjgait[report]'") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 # ---- figures ---------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ Entity paths (joint numbering and signs as in the naming header of model.py):
   sim/steps/<metric>                                      per-step numbers (not the t_* times),
                                                           timeline step (and sim_time at t_end)
   sim/summary, world/ground                               static
-  schedule/scheduled, schedule/gait, schedule/measured    a speed schedule (transition.py): the
+  schedule/scheduled, schedule/gait, schedule/measured    a speed schedule (schedule.py): the
                                                           scheduled speed, the gait walked and
                                                           MuJoCo's step speed [m/s], timeline
                                                           schedule_step (one row a step)

@@ -27,7 +27,7 @@ def placement_error(model: md.Model, q0, qT, step_length: float,
     q0, qT = np.asarray(q0, dtype=float), np.asarray(qT, dtype=float)
     foot = md.POINTS.index("swing_foot")
     for key, q in zip(names, (q0, qT)):
-        height = md.points(model, q)[foot, 1]
+        height = md.swing_height(model, q)
         if abs(height) > TOL:
             return (f"{key} = {q.tolist()}: the swing foot is {height:+.4f} m off the "
                     "ground; a step must start and end with both feet on it")

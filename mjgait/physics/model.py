@@ -205,6 +205,18 @@ def swing_foot(model: Model, q, dq) -> tuple[np.ndarray, np.ndarray]:
     return pos, vel
 
 
+def swing_height(model: Model, q) -> np.ndarray:
+    """The swing ankle's height over the stance ankle [m], (...): swing_foot's second coordinate,
+    the one home of the touchdown surface's function (0 at touchdown)."""
+    coef = model.point_coef[POINTS.index("swing_foot")]
+    return np.einsum("j,...j->...", coef, np.cos(theta(q)))
+
+
+def swing_height_gradient(model: Model, q) -> np.ndarray:
+    """∂ swing_height / ∂q, (..., 5)."""
+    return point_jacobian(model.point_coef[POINTS.index("swing_foot")], q)[..., 1, :]
+
+
 def ankle_velocity(model: Model, dq: np.ndarray) -> np.ndarray:
     """The rolling stance ankle's velocity (r q̇1, 0) [m/s], (..., 2)."""
     return np.stack([model.foot_radius * dq[..., 0], np.zeros_like(dq[..., 0])], axis=-1)

@@ -23,8 +23,8 @@ from mjgait.sim import simulate as sm
 from mjgait.config import Config
 from mjgait.design.gait import Gait
 
-_TO_Q = np.stack([mjcf._TO_Q[s] for s in mjcf.STANCES])  # (2, 5, 5) by stance leg
-_CTRL = np.stack([mjcf._CTRL[s] for s in mjcf.STANCES])  # (2, 4, 4)
+_TO_Q = np.stack([mjcf.TO_Q[s] for s in mjcf.STANCES])  # (2, 5, 5) by stance leg
+_CTRL = np.stack([mjcf.CTRL[s] for s in mjcf.STANCES])  # (2, 4, 4)
 # sensordata layout of mjcf._sensors: per foot (found, Fx, Fy, Fz) on the floor, link touches,
 # per foot position (x, y, z)
 _FOUND, _FORCE, _LINKS, _AT = [0, 4], [[1, 3], [5, 7]], slice(8, 13), [[13, 14, 15], [16, 17, 18]]
@@ -82,20 +82,22 @@ class _Walkers:
 
 
 def walk(config: Config, gait: Gait, walks: list[Walk], steps: int | None = None,
-         clock: str | None = None) -> list[sm.SimResult]:
-    """simulate.simulate of each walk, the walkers stepped together; results in order."""
+         clock: str | None = None, model: md.Model | None = None) -> list[sm.SimResult]:
+    """simulate.simulate of each walk, the walkers stepped together; results in order. `model`:
+    the analytic model of config.robot, if the caller has built it."""
     sim = config.simulation
     steps = sim.steps if steps is None else steps
     clock = sim.clock if clock is None else clock
-    model = md.build(config.robot)
+    model = model or md.build(config.robot)
     ctl = control.controller(model, gait, sm.gains(config), clock)
     walkers = _Walkers(config, gait, walks, model)
     logs, events = _loop(walkers, ctl, sim, steps, gait.T, walks)
     out = []
     for i, w in enumerate(walks):
         ev = events[i]
-        raw = sm._raw(logs[i], ev, walkers.xml[i])
-        out.append(sm.judged(raw, config, gait, ev, clock, w.perturb, steps, w.disturbance))
+        raw = sm.raw_result(logs[i], ev, walkers.xml[i])
+        out.append(sm.judged(raw, config, model, gait, ev, clock, w.perturb, steps,
+                             w.disturbance))
     return out
 
 
@@ -103,7 +105,7 @@ class _Rows:
     """Logged samples of all walkers, chunk by chunk; split by walker at the end."""
 
     def __init__(self):
-        self.who, self.chunks = [], {name: [] for name in sm._Log.NAMES}
+        self.who, self.chunks = [], {name: [] for name in sm.Log.NAMES}
 
     def add(self, rows: np.ndarray, **values) -> None:
         self.who.append(rows)
@@ -125,7 +127,7 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
     """simulate._loop for every walker at once (its comments hold here row by row)."""
     n = len(walks)
     tab = bc.tables(ctl)
-    ev = [sm._Events() for _ in range(n)]
+    ev = [sm.Events() for _ in range(n)]
     dt, every, lasting = walkers.m[0].opt.timestep, sim.log_every, sim.impact_duration
     eps = 0.25 * dt
     rows_all = np.arange(n)
@@ -195,18 +197,18 @@ def _loop(walkers: _Walkers, ctl: control.Controller, sim, steps: int, T: float,
                 next_log += every
         fell = active & (other | ~(state[:, 0, 1] >= sim.min_hip_height))
         for i in np.flatnonzero(fell):
-            ev[i].fall(sm._fall_reason(walkers.d[i], bool(other[i])), len(ev[i].impact_t) + 1, t)
+            ev[i].fall(sm.fall_reason(walkers.d[i], bool(other[i])), len(ev[i].impact_t) + 1, t)
         active &= ~fell
         active &= ~last
         for i in np.flatnonzero(active & strike):
-            ev[i].touchdown_t.append(sm._section(ev[i], tuple(p[i] for p in prev),
+            ev[i].touchdown_t.append(sm.record_crossing(ev[i], tuple(p[i] for p in prev),
                                                  (t, q[i], dq[i], height[i])))
         hit = active & strike
         strikes += hit
         stance = np.where(hit, swing, stance)
         t_touch = np.where(hit, t, t_touch)
         impact |= hit
-        stalled = active & ~hit & (t - t_touch > sm._MAX_STEP * T)
+        stalled = active & ~hit & (t - t_touch > sm.MAX_STEP * T)
         for i in np.flatnonzero(stalled):
             ev[i].fall("no heel strike", len(ev[i].impact_t) + 1, t)
         active &= ~stalled

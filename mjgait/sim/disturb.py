@@ -33,7 +33,6 @@ DISTURBED_STEP = 3  # the push, and the step's touchdown: late enough that the w
 #                     from its start (steps 1–2), early enough to leave 5 settled steps of 20
 START_STEP = 1  # the basin offset acts on the start, so step 1 is its disturbed step
 _EDGE = 0.5  # the step's edge, as a fraction of the step length before the design's landing
-_SWING_FOOT = md.POINTS.index("swing_foot")
 _SECTION_ITERATIONS = 3  # Newton steps back onto the section (quadratic: 1e-12 m after 3)
 
 
@@ -140,17 +139,11 @@ class FloorRows:
         return np.where(x >= self.edge, self.high, 0.0)
 
 
-def _height_gradient(model: md.Model, q: np.ndarray) -> tuple[float, np.ndarray]:
-    """(swing foot height, its gradient in q) over the stance foot."""
-    height = md.swing_foot(model, q, np.zeros(5))[0][1]
-    return float(height), md.point_jacobian(model.point_coef[_SWING_FOOT], q)[1]
-
-
 def basin_direction(model: md.Model, x_plus: np.ndarray, seed: int) -> np.ndarray:
     """A random unit 10-vector (q, q̇) tangent to the post-impact section at x⁺ (its q part
     keeps the swing foot's height), from `seed`."""
     u = np.random.default_rng(seed).standard_normal(10)
-    n = _height_gradient(model, x_plus[:5])[1]
+    n = md.swing_height_gradient(model, x_plus[:5])
     u[:5] -= (u[:5] @ n) / (n @ n) * n
     return u / np.linalg.norm(u)
 
@@ -163,7 +156,7 @@ def start(model: md.Model, x_plus: np.ndarray, d: Disturbance) -> np.ndarray:
     x = x_plus + d.basin_radius * basin_direction(model, x_plus, d.basin_seed)
     q = x[:5]
     for _ in range(_SECTION_ITERATIONS):
-        h, n = _height_gradient(model, q)
+        h, n = md.swing_height(model, q), md.swing_height_gradient(model, q)
         q = q - h / (n @ n) * n
     return np.concatenate([q, x[5:]])
 

@@ -44,7 +44,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjgait.physics import impact
 from mjgait.physics import model as md
 from mjgait.config import Config
 from mjgait.design.gait import Gait
@@ -68,17 +67,6 @@ class Outcome:
     clock: str
     perturb: float
     steps_asked: int
-
-
-def heel_strike(model: md.Model, gait: Gait) -> tuple[np.ndarray, impact.Impact]:
-    """The gait's heel strike at T (impact.next_state): x⁺ = (R q(T), R q̇⁺(T)) (10,), the
-    post-impact state of the periodic gait, and the impact (its impulse)."""
-    return impact.next_state(model, gait.q[-1], gait.dq[-1])
-
-
-def fixed_point(model: md.Model, gait: Gait) -> np.ndarray:
-    """x⁺ (10,) of heel_strike."""
-    return heel_strike(model, gait)[0]
 
 
 def section_point(gait: Gait) -> np.ndarray:

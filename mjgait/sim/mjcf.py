@@ -54,14 +54,14 @@ _FROM_Q = {
                    [0, 0, 1, 0, 0],
                    [0, 1, 0, 0, 0]], dtype=float),
 }
-_TO_Q = {s: np.linalg.inv(X) for s, X in _FROM_Q.items()}  # exact: X is a signed unimodular matrix
+TO_Q = {s: np.linalg.inv(X) for s, X in _FROM_Q.items()}  # exact: X is a signed unimodular matrix
 # Virtual work: motor angles j = J (q2…q5) ⇒ τ = Jᵀ ctrl ⇒ ctrl = J⁻ᵀ τ.
-_CTRL = {s: np.linalg.inv(X[1:, 1:]).T for s, X in _FROM_Q.items()}
+CTRL = {s: np.linalg.inv(X[1:, 1:]).T for s, X in _FROM_Q.items()}
 
 
 def to_paper(qpos: np.ndarray, qvel: np.ndarray, stance: str) -> tuple[np.ndarray, np.ndarray]:
     """Walker state (..., 7) → the paper's (q, q̇) (..., 5) with leg `stance` on the ground."""
-    T = _TO_Q[stance]
+    T = TO_Q[stance]
     return qpos[..., 2:] @ T.T, qvel[..., 2:] @ T.T
 
 
@@ -81,7 +81,7 @@ def from_paper(model: md.Model, q: np.ndarray, dq: np.ndarray, stance: str,
 def torques_to_ctrl(tau: np.ndarray, stance: str) -> np.ndarray:
     """The paper's τ1…τ4 (on q2…q5), (..., 4) → motor commands in MOTORS order. With leg a on the
     ground: (hip_a, knee_a, hip_b, knee_b) = (τ2, τ1, −τ3, τ4)."""
-    return tau @ _CTRL[stance].T
+    return tau @ CTRL[stance].T
 
 
 def _f(x: float) -> str:
@@ -154,6 +154,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
     a floor step (x_edge, height) [m] if given; the sensors of `_sensors` if asked."""
     trunk, r_foot, cap = robot.trunk, robot.foot_radius, _f(_LINK_RADIUS)
     solref, solimp = _vec(*sim.solref), _vec(*sim.solimp)
+    noslip = f' noslip_iterations="{sim.noslip_iterations}"' if sim.noslip_iterations else ""
     legs = _leg("a", robot) + _leg("b", robot)
     motors = "\n".join(f'    <motor name="{j}" joint="{j}" gear="1" ctrllimited="true" '
                        f'ctrlrange="{_vec(-tau_max, tau_max)}"/>' for j in MOTORS)
@@ -172,7 +173,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
        force, so a foot inside the cone does not creep; Newton converges these stiff contacts in
        few iterations; implicitfast is MuJoCo's recommended integrator. -->
   <option timestep="{_f(sim.timestep)}" gravity="0 0 {_f(-robot.gravity)}" integrator="implicitfast"
-          cone="elliptic" solver="Newton" impratio="{_f(sim.impratio)}"/>
+          cone="elliptic" solver="Newton" impratio="{_f(sim.impratio)}"{noslip}/>
   <default>
     <joint type="hinge" axis="0 1 0" damping="0" armature="0"/>
     <!-- links collide with the floor (contype 1) but not with each other (contype 0) -->

@@ -14,7 +14,7 @@ the gait's (q(T), q̇(T)) and does not depend on how the soft contact spreads th
 Every physics step adds to its step's friction peak, of single support or of the impact (whose first
 physics step is the one that finds the swing foot in contact), and stance-load count (metrics.py). A fall ends
 the run: the hip below `min_hip_height`, anything but a foot on the floor, a non-finite state, or
-no heel strike within _MAX_STEP·T.
+no heel strike within MAX_STEP·T.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from mjgait.physics import model as md
 from mjgait.config import Config
 from mjgait.design.gait import Gait
 
-_MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
+MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
 LOAD_SETTLE = 0.01  # s after touchdown before the stance foot's load is judged (issue 7's target)
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
               mujoco.mjtWarning.mjWARN_BADQVEL)
@@ -75,7 +75,7 @@ class SimResult:
                     raise ValueError(f"SimResult.{f.name} has {len(value)} rows, not {n}")
 
 
-class _Log:
+class Log:
     """Sample buffers: lists of rows, stacked once at the end."""
 
     NAMES = ("t", "qpos", "qvel", "ctrl", "stance", "q", "dq", "q_ref", "dq_ref", "tau",
@@ -94,7 +94,7 @@ class _Log:
         return out
 
 
-NPZ_FIELDS = _Log.NAMES + ("touchdown_t", "impact_state", "impact_t", "physics")  # sim.npz
+NPZ_FIELDS = Log.NAMES + ("touchdown_t", "impact_state", "impact_t", "physics")  # sim.npz
 
 
 def _foot_forces(m, d, foot_ids) -> np.ndarray:
@@ -121,23 +121,25 @@ def start_state(model: md.Model, gait: Gait, perturb: float,
                 dist: disturb.Disturbance) -> np.ndarray:
     """The post-impact start (q, q̇) (10,): the gait's fixed point, its rates × (1 + perturb),
     offset in the section by the disturbance's basin radius."""
-    x_star = metrics.fixed_point(model, gait)
+    x_star = gait.fixed_point(model)
     x0 = np.concatenate([x_star[:5], x_star[5:] * (1.0 + perturb)])
     return disturb.start(model, x0, dist)
 
 
 def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: float = 0.0,
              clock: str | None = None, progress: bool = True,
-             disturbance: disturb.Disturbance | None = None) -> SimResult:
+             disturbance: disturb.Disturbance | None = None,
+             model: md.Model | None = None) -> SimResult:
     """Walk `steps` heel strikes (default config.simulation.steps) from the gait's fixed point,
     its joint rates scaled by (1 + perturb), with the `clock` (default the config's), under
-    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict."""
+    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict.
+    `model`: the analytic model of config.robot, if the caller has built it."""
     sim = config.simulation
     steps = sim.steps if steps is None else steps
     clock = sim.clock if clock is None else clock
     dist = disturbance or disturb.NONE
     world = disturb.world(config, dist)
-    model = md.build(config.robot)
+    model = model or md.build(config.robot)
     xml = mjcf.config_xml(world, disturb.floor_step(config, dist))
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
@@ -146,16 +148,19 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     log, ev = _loop(m, d, ctl, sim, steps, gait.T, progress, dist,
                     disturb.floor_step(config, dist))
-    return judged(_raw(log.arrays(), ev, xml), config, gait, ev, clock, perturb, steps, dist)
+    return judged(raw_result(log.arrays(), ev, xml), config, model, gait, ev, clock, perturb,
+                  steps, dist)
 
 
-def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True) -> SimResult:
+def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
+              model: md.Model | None = None) -> SimResult:
     """Walk `steps` heel strikes, step k (1-based) under the controller of gait_of_step(k, t) (a
     Gait; t the time of heel strike k − 1; one controller per distinct gait, the config's clock),
     from the fixed point of gait_of_step(1, 0): a change of gait at a heel strike. Figures as `judged` against the first
-    gait (those comparing with a gait hold only while it is walked; transition.py judges)."""
+    gait (those comparing with a gait hold only while it is walked; schedule.py judges).
+    `model` as in `simulate`."""
     sim = config.simulation
-    model = md.build(config.robot)
+    model = model or md.build(config.robot)
     xml = mjcf.config_xml(config)
     m = mujoco.MjModel.from_xml_string(xml)
     d = mujoco.MjData(m)
@@ -171,11 +176,12 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True) -
     x0 = start_state(model, first, 0.0, disturb.NONE)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     log, ev = _loop(m, d, plan(1), sim, steps, first.T, progress, plan=plan)
-    return judged(_raw(log.arrays(), ev, xml), config, first, ev, sim.clock, 0.0, steps, disturb.NONE)
+    return judged(raw_result(log.arrays(), ev, xml), config, model, first, ev, sim.clock, 0.0,
+                  steps, disturb.NONE)
 
 
-def _raw(samples: dict[str, np.ndarray], ev: "_Events", xml: str) -> SimResult:
-    """A loop's samples (_Log.arrays()) and events as a SimResult without figures."""
+def raw_result(samples: dict[str, np.ndarray], ev: "Events", xml: str) -> SimResult:
+    """A loop's samples (Log.arrays()) and events as a SimResult without figures."""
     return SimResult(**samples, touchdown_t=np.array(ev.touchdown_t).reshape(-1),
                      impact_state=np.array(ev.impact_state).reshape(-1, 10),
                      impact_t=np.array(ev.impact_t).reshape(-1),
@@ -183,11 +189,10 @@ def _raw(samples: dict[str, np.ndarray], ev: "_Events", xml: str) -> SimResult:
                      steps=(), summary={}, xml=xml)
 
 
-def judged(raw: SimResult, config: Config, gait: Gait, ev: "_Events", clock: str,
-           perturb: float, steps: int, dist: disturb.Disturbance) -> SimResult:
+def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: "Events",
+           clock: str, perturb: float, steps: int, dist: disturb.Disturbance) -> SimResult:
     """raw with its per-step figures and summary (metrics.py), friction against the floor's μ;
     under a disturbance, summary.passed is the survival verdict (metrics.survival)."""
-    model = md.build(config.robot)
     world = disturb.world(config, dist)
     start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
@@ -203,7 +208,7 @@ def judged(raw: SimResult, config: Config, gait: Gait, ev: "_Events", clock: str
 
 
 @dataclass
-class _Events:
+class Events:
     """What the loop records besides samples."""
 
     touchdown_t: list = dataclasses.field(default_factory=list)
@@ -265,7 +270,7 @@ class _Push:
         self.xfrc[0] = 0.0
 
 
-def _fall_reason(d, link_on_floor: bool) -> str:
+def fall_reason(d, link_on_floor: bool) -> str:
     bad = [w for w in _BAD_STATE if d.warning[w].number]
     if bad:
         return "diverged: MuJoCo " + ", ".join(mujoco.mjtWarning(w).name for w in bad)
@@ -296,12 +301,12 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
           plan=None):
     """Step MuJoCo until the impact of heel strike `steps` is over, or a fall. `plan` (None: ctl
     throughout) maps (k, t) to the controller of step k ≥ 2, taken at heel strike k − 1 at time
-    t (transition.py)."""
+    t (campaigns/schedule.py)."""
     foot = tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in mjcf.STANCES)
     floor = floor_geoms(m)
     qpos, qvel, ctrl, xpos = d.qpos, d.qvel, d.ctrl, d.geom_xpos
     line, push = _DelayLine(qpos, qvel, dist.delay_steps(m.opt.timestep)), _Push(m, d, dist)
-    log, ev = _Log(), _Events()
+    log, ev = Log(), Events()
     dt, every, lasting = m.opt.timestep, sim.log_every, sim.impact_duration
     eps = 0.25 * dt  # tolerance on sums of dt
     stance, t_touch, impact, strikes, next_log, last = 0, 0.0, True, 0, 0.0, False
@@ -342,12 +347,12 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             while next_log <= t + eps:
                 next_log += every
         if other or not qpos[1] >= sim.min_hip_height:  # also NaN, and MuJoCo's reset to qpos0
-            ev.fall(_fall_reason(d, other), len(ev.impact_t) + 1, t)
+            ev.fall(fall_reason(d, other), len(ev.impact_t) + 1, t)
             break
         if last:
             break
         if strike:
-            ev.touchdown_t.append(_section(ev, prev, (t, q, dq, height)))
+            ev.touchdown_t.append(record_crossing(ev, prev, (t, q, dq, height)))
             strikes += 1
             stance, t_touch, impact = swing, t, True
             if plan is not None:  # the gait of the step this heel strike begins
@@ -356,7 +361,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
             if progress and (strikes % report == 0 or strikes == steps):
                 print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
                       f"foot at x = {xpos[foot[swing], 0]:.3f} m", file=sys.stderr)
-        elif t - t_touch > _MAX_STEP * T:
+        elif t - t_touch > MAX_STEP * T:
             ev.fall("no heel strike", len(ev.impact_t) + 1, t)
             break
         prev = (t, q, dq, height)
@@ -365,7 +370,7 @@ def _loop(m, d, ctl: control.Controller, sim, steps: int, T: float, progress: bo
     return log, ev
 
 
-def _section(ev: _Events, before, at) -> float:
+def record_crossing(ev: Events, before, at) -> float:
     """Record the state where the swing foot's height crosses 0 between the physics steps
     `before` and `at` (each (t, q, q̇, height)); return the crossing time."""
     (t0, q0, dq0, h0), (t1, q1, dq1, h1) = before, at

@@ -46,17 +46,12 @@ class Stability:
                 "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)"}
 
 
-def swing_height(model: md.Model, q: np.ndarray) -> float:
-    """The swing foot's height over the stance foot [m] (model.points)."""
-    return float(md.points(model, q)[_FOOT, 1])
-
-
 def on_ground(model: md.Model, z: np.ndarray, q1_guess: float) -> np.ndarray:
     """Post-impact configuration from z: q1 by Newton so that the swing foot height is 0."""
     q = np.concatenate([[q1_guess], z[:4]])
     for _ in range(20):
-        y = swing_height(model, q)
-        dy = md.point_jacobian(model.point_coef[_FOOT], q)[1, 0]
+        y = float(md.swing_height(model, q))
+        dy = md.swing_height_gradient(model, q)[0]
         q[0] -= y / dy
         if abs(y) < 1e-13:
             break
@@ -111,13 +106,13 @@ def _hermite(y0, f0, y1, f1, h, s):
 def _crossing(model, y0, f0, y1, f1, h) -> float:
     """s ∈ [0, 1] where the swing foot height on the interpolant is zero (secant-bisection)."""
     lo, hi = 0.0, 1.0
-    g_lo = swing_height(model, y0[:5])
-    g_hi = swing_height(model, y1[:5])
+    g_lo = float(md.swing_height(model, y0[:5]))
+    g_hi = float(md.swing_height(model, y1[:5]))
     for _ in range(60):
         s = lo - g_lo * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
         if not lo < s < hi:
             s = 0.5 * (lo + hi)
-        g = swing_height(model, _hermite(y0, f0, y1, f1, h, s)[:5])
+        g = float(md.swing_height(model, _hermite(y0, f0, y1, f1, h, s)[:5]))
         if abs(g) < 1e-14:
             break
         if g > 0:

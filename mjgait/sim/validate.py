@@ -1,22 +1,20 @@
-"""`mjgait simulate`: a run folder's gait walked in MuJoCo, its cycle analysed, everything written.
+"""Does MuJoCo walk the designed cycle? A gait walked, its cycle analysed, the two compared.
 
-Writes walker.xml (the exact MJCF), sim.npz (every logged sample and each heel strike), sim.yaml
-(per-step and overall metrics, the verdict, and the Poincaré eigenvalues beside MuJoCo's decay),
-sim.rrd (rerun), and adds `stability` to gait.yaml. An unperturbed run is accompanied by a
-perturbed one (simulation.perturb) whose decay rate is compared with max |λ|. A disturbed walk
-(disturb.py) runs on the campaign's engine (batch.py), so its verdict is `mjgait stress`'s on that
-case bit for bit (simulate.simulate is that engine's reference, tests/test_batch.py), and has no
-companion: its verdict is the survival criterion.
+An unperturbed walk is accompanied by a perturbed one (simulation.perturb) whose decay rate is
+compared with the analytic closed loop's max |λ|. A disturbed walk (disturb.py) runs on the
+campaign's engine (batch.py), so its verdict is `mjgait stress`'s on that case bit for bit
+(simulate.simulate is that engine's reference, tests/test_batch.py), and has no companion: its
+verdict is the survival criterion. What `mjgait simulate` writes of it: io/simrun.py.
 """
 
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from mjgait import config as cfg
-from mjgait.sim import control, disturb, metrics, stability
-from mjgait.io import rrlog
+from mjgait.sim import control, disturb, stability
 from mjgait import runio
 from mjgait.design import gait as gt
 from mjgait.physics import model as md
@@ -26,22 +24,35 @@ from mjgait.design.gait import Gait
 AGREEMENT = 1.25  # decay rate and max |λ| agree within this factor
 
 
-def load_run(folder: Path) -> tuple[cfg.Config, Gait, dict]:
-    """gait.load_run, and a gait the controller can follow (its phase advancing)."""
+@dataclass(frozen=True)
+class Walkable:
+    """A run folder's gait that the controller can follow, with the model built for it."""
+
+    config: cfg.Config
+    model: md.Model
+    gait: Gait
+    record: dict  # gait.yaml
+
+
+def walkable(folder: Path) -> Walkable:
+    """gait.load_run, the model of its robot, and a check that the controller can follow the
+    gait (its phase advancing: control.reference)."""
     config, gait, record = gt.load_run(folder)
+    model = md.build(config.robot)
     try:
-        control.reference(md.build(config.robot), gait, config.simulation.clock)
+        control.reference(model, gait, config.simulation.clock)
     except ValueError as err:
         raise runio.RunError(f"{folder / runio.GAIT_NPZ}: {err}") from None
-    return config, gait, record
+    return Walkable(config, model, gait, record)
 
 
-def analyse(config: cfg.Config, gait: Gait, clock: str) -> stability.Stability:
+def analyse(config: cfg.Config, gait: Gait, clock: str,
+            model: md.Model | None = None) -> stability.Stability:
     """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point."""
-    model = md.build(config.robot)
+    model = model or md.build(config.robot)
     ctl = control.controller(model, gait, sm.gains(config), clock)
     try:
-        return stability.analyse(model, ctl, metrics.fixed_point(model, gait), gait.T,
+        return stability.analyse(model, ctl, gait.fixed_point(model), gait.T,
                                  config.simulation.min_hip_height)
     except RuntimeError as err:  # the config's controller cannot walk this gait even on the model
         raise runio.RunError(f"the {clock}-clock closed loop of this run's config and gait: "
@@ -60,36 +71,42 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
             "agree": None if ratio is None else bool(1 / AGREEMENT <= ratio <= AGREEMENT)}
 
 
-def _walk(config, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.SimResult:
+def _walk(config, model, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.SimResult:
     """The plain loop, or for a disturbance the campaign's engine."""
     if not dist.active:
-        return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock)
+        return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock, model=model)
     from mjgait.sim import batch
 
     print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
-    return batch.walk(config, gait, [batch.Walk(dist, perturb)], steps=steps, clock=clock)[0]
+    return batch.walk(config, gait, [batch.Walk(dist, perturb)], steps=steps, clock=clock,
+                      model=model)[0]
 
 
-def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
-                 clock: str | None = None, force: bool = False,
-                 disturbance: disturb.Disturbance | None = None) -> dict:
-    """Simulate the run in `folder` (perturb None: the config's); what sim.yaml holds."""
-    config, gait, record = load_run(folder)
-    dist = disturbance or disturb.NONE
-    dist.check(config)
-    if (folder / runio.SIM_YAML).exists() and not force:
-        raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
+@dataclass(frozen=True)
+class Validation:
+    """A gait walked in MuJoCo and its cycle analysed: what sim.yaml holds (`record`), the walk
+    (its samples, for sim.npz and the log), and the analytic closed loop's Poincaré map."""
+
+    record: dict
+    result: sm.SimResult
+    analysis: stability.Stability
+
+
+def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None = None,
+             perturb: float = 0.0, clock: str | None = None,
+             dist: disturb.Disturbance = disturb.NONE) -> Validation:
+    """Walk the gait (module docstring), an unperturbed walk with its perturbed companion, and
+    analyse its cycle; `model` is config.robot's."""
     clock = clock or config.simulation.clock
-    perturb = config.simulation.perturb if perturb is None else perturb
-    result = _walk(config, gait, steps, perturb, clock, dist)
+    result = _walk(config, model, gait, steps, perturb, clock, dist)
     companion = None
     if perturb == 0 and not dist.active:
         print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates)",
               file=sys.stderr)
         companion = sm.simulate(config, gait, steps=steps, perturb=config.simulation.perturb,
-                                clock=clock)
+                                clock=clock, model=model)
     print("Poincaré map of the analytic closed loop …", file=sys.stderr, flush=True)
-    analysis = analyse(config, gait, clock)
+    analysis = analyse(config, gait, clock, model)
     decay = (companion or result).summary["decay_rate"]
     source = (f"the perturbed companion run (+{config.simulation.perturb:.0%} joint rates)"
               if companion else "this run")
@@ -98,42 +115,4 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
     if companion is not None:
         out["perturbed"] = {"summary": companion.summary,
                             "step_error": [s["step_error"] for s in companion.steps]}
-    runio.write_text(folder / runio.WALKER_XML, result.xml)
-    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(result, k) for k in sm.NPZ_FIELDS})
-    runio.write_yaml(folder / runio.SIM_YAML, out)
-    runio.write_yaml(folder / runio.GAIT_YAML,
-                     {**record, "stability": {"clock": clock, **analysis.as_dict()}})
-    rrlog.write_rrd(folder / runio.SIM_RRD, md.build(config.robot), gait, result)
-    return out
-
-
-def _figure(value, fmt: str = "10.4g") -> str:
-    return "n/a".rjust(10) if value is None else format(value, fmt)
-
-
-def print_summary(s: dict, stab: dict, folder: Path) -> None:
-    how = (f"walked {s['steps']} steps" if s["verdict"] == "walked"
-           else f"fell in step {s['fall_step']} ({s['reason']})")
-    print(f"MuJoCo: {how}, {s['clock']} clock, perturb {s['perturb']:+.0%}")
-    for name, c in s["checks"].items():
-        flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
-        print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
-    if "survival" in s:
-        v = s["survival"]
-        print(f"  survival (disturbance {', '.join(f'{k} {x}' for k, x in s['disturbance'].items() if x != disturb.NONE.as_dict()[k])}; "
-              f"exempt steps {v['exempt_steps'] or 'none'}):")
-        for name, c in v["checks"].items():
-            flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
-            print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
-    if s["steps"]:
-        print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
-              f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "
-              f"skid max {s['skid_max'] * 1e3:.3f} mm, sliding max {s['sliding_max'] * 1e3:.3f} mm")
-        print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
-              f"cost of transport {_figure(s['cot'], '.4g')}")
-    decay = stab["mujoco_decay_rate"]
-    print("  Poincaré |λ| = " + ", ".join(f"{e:.3g}" for e in stab["eigenvalue_abs"][:4]) + " …")
-    print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
-          + (f"{decay:.4f} (ratio {stab['ratio']:.3f}, agree within ×{AGREEMENT}: "
-             f"{stab['agree']})" if decay is not None else "not measured"))
-    print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
+    return Validation(record=out, result=result, analysis=analysis)

@@ -1,0 +1,37 @@
+"""`mjgait simulate`'s files: a run folder's gait validated (sim/validate.py), everything written.
+
+Writes walker.xml (the exact MJCF), sim.npz (every logged sample and each heel strike), sim.yaml
+(per-step and overall metrics, the verdict, and the Poincaré eigenvalues beside MuJoCo's decay),
+sim.rrd (rerun), and adds `stability` to gait.yaml.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mjgait import runio
+from mjgait.io import rrlog
+from mjgait.sim import disturb, validate
+from mjgait.sim import simulate as sm
+
+
+def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
+                 clock: str | None = None, force: bool = False,
+                 disturbance: disturb.Disturbance | None = None) -> dict:
+    """Simulate the run in `folder` (perturb None: the config's); what sim.yaml holds."""
+    run = validate.walkable(folder)
+    config, gait = run.config, run.gait
+    dist = disturbance or disturb.NONE
+    dist.check(config)
+    if (folder / runio.SIM_YAML).exists() and not force:
+        raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
+    clock = clock or config.simulation.clock
+    perturb = config.simulation.perturb if perturb is None else perturb
+    v = validate.validate(config, run.model, gait, steps, perturb, clock, dist)
+    runio.write_text(folder / runio.WALKER_XML, v.result.xml)
+    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(v.result, k) for k in sm.NPZ_FIELDS})
+    runio.write_yaml(folder / runio.SIM_YAML, v.record)
+    runio.write_yaml(folder / runio.GAIT_YAML,
+                     {**run.record, "stability": {"clock": clock, **v.analysis.as_dict()}})
+    rrlog.write_rrd(folder / runio.SIM_RRD, run.model, gait, v.result)
+    return v.record
