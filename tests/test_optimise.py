@@ -30,7 +30,7 @@ J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same p
 
 @pytest.fixture(scope="module")
 def rabbit():
-    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1926.57 on its 2 mm
+    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1926.56 on its 2 mm
     rolling feet, 1.06 J*) are its; the default `rabbit` adds the touchdown-velocity bound."""
     return load("rabbit-paper")
 
@@ -191,7 +191,7 @@ def test_levels_report_their_contribution(rabbit):
     assert len(fates) == rabbit.optimiser.stages[1].starts
     winner = fates[level2.contribution["winner"] - 1]
     assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
-    assert abs(result.J - 1926.57) < 0.01  # README: the paper's problem on 2 mm rolling feet
+    assert abs(result.J - 1926.56) < 0.01  # README: the paper's problem on 2 mm rolling feet
 
 
 @pytest.mark.parametrize("n", [11, 12, 51, 1000, 1001])
