@@ -1,48 +1,22 @@
-"""The Python API: the README's example runs as written, `import mjgait` stays cheap, and bad input
-raises a MjgaitError (never SystemExit) with the CLI's message."""
+"""The Python API: `import mjgait` stays cheap, results carry their figures, and bad input raises a
+MjgaitError (never SystemExit) with the CLI's message. The README's example and the documented
+names are tests/test_docs.py's."""
 
 from __future__ import annotations
 
-import ast
 import dataclasses
 import math
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
 import mjgait
 from mjgait import config as cfg
 from mjgait import runio
 
-README = Path(__file__).parents[1] / "README.md"
 BASELINE = Path(__file__).parent / "baseline"
-
-
-def _readme_example() -> str:
-    """The one Python block under the README's `## Python` heading."""
-    section = README.read_text().split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
-    (code,) = re.findall(r"```python\n(.*?)```", section, flags=re.S)
-    return code
-
-
-def test_readme_example_runs_as_written(tmp_path):
-    pytest.importorskip("matplotlib")
-    code = _readme_example()
-    assert len(code.strip().splitlines()) <= 10
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-2000:]
-    lines = out.stdout.splitlines()
-    J = float(re.match(r"J = ([\d.]+) N²·m²·s", lines[0]).group(1))
-    assert J == pytest.approx(2430.31, rel=0.01) and "feasible: True" in lines[0]
-    assert lines[1].startswith("walked True max |λ| = 0.7")
-    folder = tmp_path / "runs" / "notebook"
-    assert yaml.safe_load((folder / "sim.yaml").read_text())["summary"]["steps"] == 10
-    assert ast.literal_eval(lines[2]) == [p.name for p in sorted(folder.glob("fig*.png"))] + ["report.md"]
 
 
 def test_import_is_cheap():
@@ -50,25 +24,6 @@ def test_import_is_cheap():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-
-
-def test_every_documented_name_is_exported_and_listed():
-    """The names api.py's docstring and the README show (`mjgait.NAME`, the result types) resolve
-    on `import mjgait`, and `dir(mjgait)` lists them (a notebook's tab completion)."""
-    from mjgait import api
-
-    documented = set(re.findall(r"^    (\w+)\(", api.__doc__, flags=re.M))
-    documented |= set(re.findall(r"\bmjgait\.([A-Za-z]\w*)\b", README.read_text()))
-    documented |= set(re.findall(r"`(\w+Result)`", README.read_text()))
-    documented -= {"cli", "rrlog", "mjcf", "api"}  # modules named in prose, not API names
-    assert {"build_library", "walk_schedule", "LibraryResult", "ScheduleResult"} <= documented
-    missing = sorted(n for n in documented if not hasattr(mjgait, n))
-    assert not missing, f"documented but not exported: {missing}"
-    assert documented <= set(dir(mjgait)) and set(mjgait.__all__) <= set(dir(mjgait))
-    for name in mjgait.__all__:
-        assert getattr(mjgait, name) is not None
-    with pytest.raises(AttributeError, match="no attribute 'nope'"):
-        mjgait.nope
 
 
 def test_results_carry_the_figures(rabbit, tmp_path):
