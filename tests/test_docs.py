@@ -114,7 +114,7 @@ def _blank_spans(prose: str) -> str:
 @cache
 def _cli() -> tuple[dict[str, set[str]], set[str]]:
     """({subcommand: its option strings}, the top level's option strings) of mjgait's parser."""
-    parser = (getattr(cli, "parser", None) or cli._parser)()
+    parser = cli.parser()
     (sub,) = [a for a in parser._subparsers._group_actions
               if isinstance(a, argparse._SubParsersAction)]
     return ({name: set(p._option_string_actions) for name, p in sub.choices.items()},
