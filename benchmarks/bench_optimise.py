@@ -76,7 +76,7 @@ class _CentralObjective(op.Objective):
 def bench_level2(config: cfg.Config, repeats: int) -> None:
     """Level 2 alone from the straight line (optimise.local_solve), exact Jacobians against
     central differences, each timed with its objective's construction."""
-    stage = dataclasses.replace(config.optimiser.stages[-1], starts=1)
+    stage = dataclasses.replace(op.local_stage(config), starts=1)
 
     def solve(kind):
         obj = kind(config)

@@ -34,7 +34,7 @@ def main(name: str = "rabbit") -> None:
         if x is not None:
             lay, x = tj.elevate(lay, config.problem, x, degree)
             opt = dataclasses.replace(opt, stages=(dataclasses.replace(
-                config.optimiser.stages[-1], starts=1, maxiter=500),))
+                op.local_stage(config), starts=1, maxiter=500),))
         result = op.optimise(dataclasses.replace(config, optimiser=opt), x0=x)
         lay, x = tj.layout(opt.formulation, degree, config.problem.boundary), result.x
         gait = gt.from_solution(model, lay, config.problem, x)
