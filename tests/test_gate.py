@@ -16,7 +16,7 @@ import shutil
 from pathlib import Path
 
 from mjgait import cli, runio
-from mjgait.campaigns import stress
+from mjgait.campaigns import stress, stress_out
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"
@@ -34,5 +34,5 @@ def test_the_committed_gait_passes_its_stress_gate(tmp_path, capsys):
                      *(f"{name}={value}" for name, value in GATE.items())])
     out = capsys.readouterr()
     assert code == 0, out.err[-2000:] + out.out
-    record = runio.read_yaml(run / stress.FOLDER / stress.YAML)
+    record = runio.read_yaml(run / stress_out.FOLDER / stress_out.YAML)
     assert record["shortfalls"] == {} and record["undisturbed_passes"] is True
