@@ -221,8 +221,8 @@ def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str =
                   force: bool = False) -> ScheduleResult:
     """Walk `schedule` (speeds of the library in folder `run`, '0.6,1.0' or a tuple) with
     `steps_each` steps a speed, changing gait at heel strikes (schedule.py)."""
-    from mjgait.campaigns import schedule
+    from mjgait.campaigns import schedule as sc
 
-    record = schedule.run(run, schedule, steps_each, mode=mode, force=force)
+    record = sc.run(run, schedule, steps_each, mode=mode, force=force)
     return ScheduleResult(passed=record["verdict"]["passed"], record=record,
-                          folder=Path(run) / schedule.FOLDER)
+                          folder=Path(run) / sc.FOLDER)
