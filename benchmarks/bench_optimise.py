@@ -55,9 +55,9 @@ def bench_process(repeats: int) -> None:
             "print([m for m in ('mujoco', 'rerun', 'matplotlib') if m in sys.modules])")
     heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout.strip()
-    start_up, _ = _median_time(lambda: subprocess.run(
-        [sys.executable, "-c", "from mjgait import cli; from mjgait.design import gait, optimise, solution"], check=True),
-        repeats)
+    imports = "from mjgait import cli; from mjgait.design import gait, optimise, solution"
+    start_up, _ = _median_time(lambda: subprocess.run([sys.executable, "-c", imports], check=True),
+                               repeats)
     print(f"whole `mjgait optimise` process (default config): {wall:.2f} s median of {repeats} "
           f"(target ≤ 1.2 s); of it imports {start_up:.2f} s; heavy modules imported: {heavy}")
 

@@ -13,7 +13,8 @@ Chains (`chain`): a speed change walks transitions through library speeds, each 
 to a library speed at most two away, each tried as one step and then as chains of
 `transitions.steps` (3, 2) steps for a hop straight to the target, the longer first, the change
 spread thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free` asks 0.8 μ at
-162 N just after its first heel strike and slides in MuJoCo; in 3 the schedule passes), and
+162 N just after its first heel strike and slides in MuJoCo; where the 3-step chain is feasible
+the schedule passed; docs/library.md has the latest walk), and
 `transitions.steps_via` (2, 3) for a hop to a speed on the way, the shorter first, so that two hops
 (rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on the target's orbit
 (measured: 3 + 3 left 0.8 m/s +7.7 %). One step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or

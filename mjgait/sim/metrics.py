@@ -20,13 +20,13 @@ forces and sliding of that impact are step k's). Measured per step:
   friction_strike_peak  peak |Fx/Fz| / μ at the impact's physics steps: reported, not judged. A
                      soft contact's first instants are a regularised transient (dmin, R) that
                      reaches the cone for a fast-landing foot at any timestep, while the impulse
-                     converges (README, "Friction and slip at heel strike")
+                     converges (docs/validator.md, heel strike)
   skid, sliding      path of x_foot − r θ_tibia (the sphere foot's rolling removed): the new
                      stance foot's during the impact (touchdown skid), the stance foot's in
                      single support; slip = skid + sliding. The skid vanishes as the contact
                      stiffens toward the rigid impact (timeconst = 2 timesteps → 0); at a fixed
                      timeconst a finer timestep resolves a compliant contact's creep instead,
-                     ≈ |ẋ_foot⁻| · timeconst / 2 (README, "Friction and slip at heel strike")
+                     ≈ |ẋ_foot⁻| · timeconst / 2 (docs/validator.md, heel strike)
   unloaded_steps     single-support physics steps more than simulate.LOAD_SETTLE after
                      touchdown with the stance foot's Fz below min_stance_load (contact chatter)
   clearance          lowest swing-foot point over s ∈ [0.1, 0.9] of the single support
