@@ -51,7 +51,8 @@ def bench_process(repeats: int) -> None:
                             str(Path(tmp) / "run")], check=True, capture_output=True)
 
     wall, _ = _median_time(run, repeats)
-    code = ("import sys; from mjgait import cli, gait, model, optimise, solution, trajectory; "
+    code = ("import sys; from mjgait import cli; from mjgait.physics import model; "
+            "from mjgait.design import gait, optimise, solution, trajectory; "
             "print([m for m in ('mujoco', 'rerun', 'matplotlib') if m in sys.modules])")
     heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout.strip()
