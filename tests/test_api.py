@@ -96,3 +96,4 @@ def test_bad_input_raises_one_error_type(case, rabbit, fresh_run):
         call(rabbit, fresh_run)
     assert isinstance(err.value, kind) and message in str(err.value)
     assert sorted(p.name for p in fresh_run.iterdir()) == before
+

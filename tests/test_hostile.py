@@ -29,8 +29,9 @@ BASELINE = Path(__file__).parent / "baseline"
 
 
 @pytest.fixture(scope="module")
-def base(tmp_path_factory, rabbit) -> Path:
-    """A simulated run folder: gait.yaml, gait.npz, walker.xml, sim.yaml, sim.npz, sim.rrd."""
+def simulated(tmp_path_factory, rabbit) -> tuple[Path, int]:
+    """A simulated run folder (gait.yaml, gait.npz, walker.xml, sim.yaml, sim.npz, sim.rrd) and
+    how many times its `simulate_gait` built the analytic model."""
     folder = tmp_path_factory.mktemp("base") / "run"
     folder.mkdir()
     model = md.build(rabbit.robot)
@@ -43,8 +44,22 @@ def base(tmp_path_factory, rabbit) -> Path:
         "constraints": constraints,
         "max_violation": max(c["violation"] for c in constraints.values()),
         "fixed_point": solution.fixed_point(model, gait)})
-    api.simulate_gait(folder, steps=2)
-    return folder
+    built, build = [], md.build
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(md, "build", lambda robot: built.append(robot) or build(robot))
+        api.simulate_gait(folder, steps=2)
+    return folder, len(built)
+
+
+@pytest.fixture(scope="module")
+def base(simulated) -> Path:
+    return simulated[0]
+
+
+def test_one_simulate_builds_the_model_once(simulated):
+    """What a command builds travels down its calls: the walk, its companion, the Poincaré
+    analysis and the log of one `simulate_gait` share one analytic model."""
+    assert simulated[1] == 1
 
 
 def _snapshot(root: Path) -> dict[str, str]:
