@@ -38,7 +38,7 @@ def optimise(run: Path, small: bool, force: bool) -> Path:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="folder of the gait it optimises, OUT/run")
-    parser.add_argument("--small", action="store_true", help="the test's size (about 30 s; "
+    parser.add_argument("--small", action="store_true", help="the test's size (about 20 s; "
                         "shrinks the gait it optimises, not a --run folder's campaign)")
     parser.add_argument("--cluster", help="a running scheduler, tcp://HOST:PORT")
     parser.add_argument("--run", type=Path, help="stress this run folder (not optimising one)")

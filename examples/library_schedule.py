@@ -17,7 +17,7 @@ from pathlib import Path
 import mjgait
 
 FULL = {"speeds": "0.6:0.8:3", "schedule": "0.6,0.7,0.8", "simulate": True}
-SMALL = {"speeds": "0.7:0.8:2", "schedule": "0.7,0.8", "simulate": False}  # the gait walks: ~30 s
+SMALL = {"speeds": "0.7:0.8:2", "schedule": "0.7,0.8", "simulate": False}  # walking both: +30 s
 
 
 def verdict(row: dict) -> str:
@@ -32,7 +32,7 @@ def verdict(row: dict) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="library folder (new, or replaced with --force)")
-    parser.add_argument("--small", action="store_true", help="the test's size (about 40 s)")
+    parser.add_argument("--small", action="store_true", help="the test's size (about 30 s)")
     parser.add_argument("--config", default="rabbit-library", help="built-in name or YAML path")
     parser.add_argument("--force", action="store_true", help="overwrite an earlier library")
     args = parser.parse_args(argv)

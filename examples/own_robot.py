@@ -4,8 +4,9 @@ to OUT/rabbit-payload.yaml, then optimised, walked in MuJoCo and stress-tested (
     python examples/own_robot.py runs/payload          # 20-step walks, every stress axis
     python examples/own_robot.py --small /tmp/payload  # 6-step walks, the floor-friction axis only
 
-Edit ROBOT for your robot (any key of the YAML's `robot:` section). Writes OUT/rabbit-payload.yaml and the run
-folder OUT/run (gait.yaml, gait.npz, sim.yaml, sim.rrd, stress/stress.yaml, stress/survival.png).
+Edit ROBOT for your robot (any link or key of the YAML's `robot:` section). Writes the YAML and
+the run folder OUT/run (gait.yaml, gait.npz, sim.yaml, sim.rrd, stress/stress.yaml and
+stress/survival.png).
 """
 
 import argparse
@@ -28,7 +29,8 @@ SMALL = {"simulation": {"steps": 6},
 
 def write_config(path: Path, small: bool) -> Path:
     """`rabbit` as YAML data, with ROBOT's links (and SMALL's settings) in place of its own."""
-    data = json.loads(json.dumps(dataclasses.asdict(mjgait.load_config("rabbit"))))
+    config = mjgait.load_config("rabbit")
+    data = json.loads(json.dumps(dataclasses.asdict(config)))  # JSON: its tuples as YAML's lists
     data["name"] = "rabbit-payload"
     data["robot"].update(ROBOT)
     for section, values in (SMALL if small else {}).items():
@@ -44,7 +46,7 @@ def figure(value) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="output folder (new, or emptied with --force)")
-    parser.add_argument("--small", action="store_true", help="the test's size (about 40 s)")
+    parser.add_argument("--small", action="store_true", help="the test's size (about 30 s)")
     parser.add_argument("--force", action="store_true", help="overwrite an earlier OUT/run")
     args = parser.parse_args(argv)
     try:

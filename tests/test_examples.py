@@ -150,7 +150,8 @@ def test_dask_campaign(runs):
 @pytest.mark.parametrize("name, args, says", [
     ("own_robot", ["--small", "{tmp}"], "--force"),  # an earlier OUT/run: not overwritten
     ("library_schedule", ["--config", "{tmp}/nope.yaml", "{tmp}/lib"], "cannot read config"),
-    ("dask_campaign", ["--run", "{tmp}", "--cluster", "localhost:8786", "{tmp}"], "tcp://HOST:PORT"),
+    ("dask_campaign", ["--run", "{tmp}", "--cluster", "localhost:8786", "{tmp}"],
+     "tcp://HOST:PORT"),
     ("dask_campaign", ["--small", "{tmp}"], "needs Dask: pip install 'mjgait[cluster]'")])
 def test_bad_input_is_one_line(name, args, says, tmp_path):
     (tmp_path / "run").mkdir()
