@@ -39,8 +39,9 @@ def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> floa
     print(f"walk {steps} steps ({config.name}, {s['clock']} clock): {simulated:.2f} s simulated in "
           f"{best:.2f} s wall (best of {repeats}) = {simulated / best:.1f}× real time "
           f"(target ≥ 5×); {simulated / config.simulation.timestep / best:,.0f} physics steps/s")
+    error = s["step_error_last5"]  # None for a walk too short to have 5 settled steps
     print(f"  verdict {s['verdict']}, passed {s['passed']}, step error (last 5) "
-          f"{s['step_error_last5']:.4f}, {len(result.t)} samples")
+          f"{'n/a' if error is None else f'{error:.4f}'}, {len(result.t)} samples")
     return simulated / best
 
 
