@@ -51,7 +51,6 @@ from mjgait.design import optimise as op
 from mjgait.design import solution
 from mjgait.design import trajectory as tj
 from mjgait.design import transition as tr
-from mjgait.physics import impact as im
 from mjgait.physics import model as md
 from mjgait.sim import control
 
@@ -146,6 +145,13 @@ def _knots(run: Path, config: cfg.Config) -> np.ndarray:
     return tr.raised_knots(config, decision)
 
 
+def _ends(library_folder: Path, rows: dict, u: float, w: float):
+    """(A's config, A's gait, B's gait, the model of A's robot) of the transition u → w."""
+    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
+    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
+    return config_a, gait_a, gait_b, md.build(config_a.robot)
+
+
 def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
     folder if its key is today's (`cache_key`) or solved and written there; a solve that breaks
@@ -154,10 +160,8 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
     key = cache_key(library_folder, rows, u, w)
     if cached(out, key["key"]):
         return _read(out, u, w)
-    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
-    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
-    model = md.build(config_a.robot)
-    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
+    config_a, gait_a, gait_b, model = _ends(library_folder, rows, u, w)
+    x_a = gait_a.fixed_point(model)
     knots = _knots(library_folder / rows[u]["folder"], config_a)
     L = config_a.problem.step_length
     for T in (2 * L / (u + w), L / u, L / w):
@@ -204,10 +208,8 @@ def solve_chain(library_folder: Path, u: float, w: float, rows: dict, K: int) ->
     key = cache_key(library_folder, rows, u, w, K)
     if all(cached(o, key["key"]) for o in outs):
         return [_read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
-    config_a, gait_a, _ = gt.load_run(library_folder / rows[u]["folder"])
-    _, gait_b, _ = gt.load_run(library_folder / rows[w]["folder"])
-    model = md.build(config_a.robot)
-    x_a = im.next_state(model, gait_a.q[-1], gait_a.dq[-1])[0]
+    config_a, gait_a, gait_b, model = _ends(library_folder, rows, u, w)
+    x_a = gait_a.fixed_point(model)
     Ts = multistep.durations(config_a.problem.step_length, u, w, K)
     settings = config_a.transitions
     raised = tr.problem(config_a, x_a, np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), Ts[0],
