@@ -10,12 +10,13 @@ its tolerance in either direction (a figure that moves is a change to look at, b
 The baseline records the versions it was made with; the tolerances hold across patch releases.
 
 Tolerances. The walk is deterministic (runs on one machine agree bit for bit); what moves a
-figure is rounding: another mujoco, or the engine's order of operations, amplified ~4× a step by
+figure is rounding: another mujoco, or the loop's order of operations, amplified ~4× a step by
 the settled walk's small chaotic attractor (docs/physics.md "Fast path and plain path"). Measured
 with `python -m tests.test_regression --show` on mujoco 4.0.1 and 4.1.0 (numpy 2.4.6, scipy
-1.17.1, x86_64, OpenBLAS Haswell): the plain walk's figures, and the largest spread over eight
-pairs (each of the plain and engine walks, undisturbed and +10 %, 4.0.1 against 4.1.0; and plain
-against engine on each version). Each tolerance is 2 × that spread; a figure whose spread is
+1.17.1, x86_64, OpenBLAS Haswell): the plain walk's figures, and the largest spread over nine
+pairs (each of the Python loop and issue 8's batched engine, undisturbed and +10 %, 4.0.1 against
+4.1.0; the two against each other on each version; and on 4.1.0 the compiled loop of issue 19
+against the Python loop, "compiled"). Each tolerance is 2 × that spread; a figure whose spread is
 rounding (< 1e-11: fixed in the first steps, before the attractor) gets 1e-6 in its unit.
 
     figure (walk)                  4.0.1        4.1.0        largest spread        tolerance
@@ -25,10 +26,10 @@ rounding (< 1e-11: fixed in the first steps, before the attractor) gets 1e-6 in 
     orbit_error_dq_settled         0.04104      0.04028      4.4e-3 (engine, ver)  9e-3 rad/s
     step_error_last5               0.001962     0.002106     7.0e-4 (+10 %, 4.0.1) 1.4e-3
     friction_single_support_of_mu  0.242400     0.242400     2.1e-5 (+10 %, ver)   4e-5
-    friction_strike_impulse_of_mu  0.471132     0.471132     5.9e-6 (+10 %, ver)   1.2e-5
+    friction_strike_impulse_of_mu  0.471132     0.471132     1.3e-5 (compiled)     3e-5
     slip_max                       4.502e-5     4.502e-5     2.1e-5 (4.1.0, eng.)  4.2e-5 m
     clearance_min                  0.0165783    0.0165783    1e-13                 1e-6 m
-    decay_rate (+10 %)             0.7744       0.7688       5.8e-3 (4.0.1, eng.)  0.012
+    decay_rate (+10 %)             0.7744       0.7688       9.6e-3 (compiled)     0.02
     torque_peak (+10 %)            137.252      137.252      7e-12                 1e-6 N·m
     max_abs_eigenvalue (analytic)  0.763060006  0.763060006  0                     1e-6
     push: disturbed step's duration and impact error, next step error: spread < 1e-12, 1e-6
@@ -59,7 +60,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mjgait.sim import batch, disturb, metrics, validate
+from mjgait.sim import batch, disturb, engine, metrics, validate
 from mjgait.design import solution
 from mjgait.physics import model as md
 from mjgait import config as cfg
@@ -77,7 +78,7 @@ TOLERANCES = {  # section: {figure: tolerance in its unit, either direction} (ta
         "orbit_error_dq_settled": 9e-3,  # rad/s
         "step_error_last5": 1.4e-3,  # rad and rad/s
         "friction_single_support_of_mu": 4e-5,  # of μ
-        "friction_strike_impulse_of_mu": 1.2e-5,  # of μ
+        "friction_strike_impulse_of_mu": 3e-5,  # of μ
         "slip_max": 4.2e-5,  # m per step
         "clearance_min": 1e-6,  # m
         "swing_load_max": 0.0,  # N
@@ -85,7 +86,7 @@ TOLERANCES = {  # section: {figure: tolerance in its unit, either direction} (ta
         "saturations": 0,  # physics steps
         "passed": 0,
     },
-    "perturbed": {"decay_rate": 0.012, "torque_peak": 1e-6, "saturations": 0, "passed": 0},
+    "perturbed": {"decay_rate": 0.02, "torque_peak": 1e-6, "saturations": 0, "passed": 0},
     "push": {"duration_error_disturbed": 1e-6, "impact_error_disturbed": 1e-6,
              "step_error_after": 1e-6, "slip_max": 1e-6, "saturations": 0, "unloaded_steps": 0,
              "passed": 0},
@@ -130,7 +131,7 @@ def rejudged(res: sm.SimResult, config: cfg.Config, gait: Gait) -> sm.SimResult:
     (simulate.judged reads only the fall from the loop's events: none, it walked)."""
     s = res.summary
     return sm.judged(dataclasses.replace(res, steps=(), summary={}), config,
-                     md.build(config.robot), gait, sm.Events(), s["clock"], s["perturb"],
+                     md.build(config.robot), gait, engine.Events(), s["clock"], s["perturb"],
                      s["steps"], disturb.NONE)
 
 
@@ -165,15 +166,14 @@ def _plain(config: cfg.Config, gait: Gait) -> tuple[sm.SimResult, sm.SimResult]:
             sm.simulate(config, gait, perturb=config.simulation.perturb, progress=False))
 
 
-def _engine(config: cfg.Config, gait: Gait) -> list[sm.SimResult]:
-    """batch.walk of the plain loop's two walks and the pushed one."""
-    walks = [batch.Walk(), batch.Walk(perturb=config.simulation.perturb), batch.Walk(PUSH)]
-    return batch.walk(config, gait, walks)
+def _pushed(config: cfg.Config, gait: Gait) -> sm.SimResult:
+    """batch.walk of the 10 N·s push (a campaign's walker)."""
+    return batch.walk(config, gait, [batch.Walk(PUSH)])[0]
 
 
-def _figures(config, gait, plain, engine) -> dict:
+def _figures(config, gait, plain, pushed) -> dict:
     return {"walk": walk_figures(plain[0], config, gait), "perturbed": perturbed_figures(plain[1]),
-            "push": push_figures(engine[2]),
+            "push": push_figures(pushed),
             "analytic": {"max_abs_eigenvalue": validate.analyse(config, gait,
                                                                 config.simulation.clock).max_abs}}
 
@@ -182,7 +182,7 @@ def figures(config: cfg.Config | None = None) -> dict:
     """The baseline figures of the committed gait under `config` (default: the built-in one)."""
     config = config or cfg.load("rabbit")
     gait = Gait.load(BASELINE)
-    return _plain_floats(_figures(config, gait, _plain(config, gait), _engine(config, gait)))
+    return _plain_floats(_figures(config, gait, _plain(config, gait), _pushed(config, gait)))
 
 
 def _plain_floats(data):
@@ -249,13 +249,13 @@ def plain(rabbit, gait) -> tuple[sm.SimResult, sm.SimResult]:
 
 
 @pytest.fixture(scope="module")
-def engine(rabbit, gait) -> list[sm.SimResult]:
-    return _engine(rabbit, gait)
+def pushed(rabbit, gait) -> sm.SimResult:
+    return _pushed(rabbit, gait)
 
 
 @pytest.fixture(scope="module")
-def current(rabbit, gait, plain, engine) -> dict:
-    return _figures(rabbit, gait, plain, engine)
+def current(rabbit, gait, plain, pushed) -> dict:
+    return _figures(rabbit, gait, plain, pushed)
 
 
 def test_baseline_records_its_versions_and_every_figure(base):
@@ -274,18 +274,6 @@ def test_still_passes(current):
 def test_figures_match_the_baseline(current, base, section):
     _compare({section: current[section]}, base["figures"], f"{section} on {versions()}, "
              f"baseline made on {base['versions']}")
-
-
-@pytest.mark.parametrize("which", [0, 1], ids=["undisturbed", "perturbed"])
-def test_the_engine_matches_the_plain_loop(rabbit, gait, plain, engine, which):
-    """batch.walk against simulate.simulate over 20 steps, on every platform: the verdict and
-    its figures within the regression's tolerances (not bit for bit: rounding, amplified)."""
-    if which == 0:
-        a, b = (walk_figures(r, rabbit, gait) for r in (plain[0], engine[0]))
-        _compare({"walk": a}, {"walk": b}, "engine against plain loop")
-    else:
-        a, b = perturbed_figures(plain[1]), perturbed_figures(engine[1])
-        _compare({"perturbed": a}, {"perturbed": b}, "engine against plain loop, +10 %")
 
 
 # --- deliberate breaks: each moves a figure beyond its tolerance ------------------------------
@@ -312,16 +300,11 @@ def test_a_lower_torque_limit_trips_it(base, rabbit, gait):
     assert {"perturbed.torque_peak", "perturbed.saturations"} <= set(bad), bad
 
 
-def test_doubled_single_support_friction_trips_it(base, rabbit, gait, monkeypatch):
-    """The single-support tally with Fx doubled (the impact's kept): its own figure trips,
-    though max(single support, impulse) moves only 0.014 μ."""
-    tally = sm._tally
-
-    def doubled(physics, force, stance, impact, *rest):
-        tally(physics, force * ([1.0, 1.0] if impact else [2.0, 1.0]), stance, impact, *rest)
-
-    monkeypatch.setattr(sm, "_tally", doubled)
-    walk = walk_figures(sm.simulate(rabbit, gait, progress=False), rabbit, gait)
+def test_doubled_single_support_friction_trips_it(base, rabbit, gait, plain):
+    """The single-support tally doubled (the impact's kept): its own figure trips, though
+    max(single support, impulse) moves only 0.014 μ."""
+    doubled = dataclasses.replace(plain[0], physics=plain[0].physics * [2.0, 1, 1, 1, 1])
+    walk = walk_figures(rejudged(doubled, rabbit, gait), rabbit, gait)
     bad = departures({"walk": walk}, base["figures"])
     assert "walk.friction_single_support_of_mu" in bad, bad
 
@@ -349,11 +332,10 @@ def test_a_check_without_its_absolute_value_trips_it(base, rabbit, gait, plain, 
     assert {"walk.strict.duration_error_settled", "walk.strict.length_error_settled"} <= set(bad)
 
 
-def test_a_change_on_the_engines_path_trips_it(base, rabbit, gait, monkeypatch):
-    """batch.py alone: its push comes 2 cm of hip travel later than at the hip over the foot
-    (walked to the step after the disturbed one: the figures asserted end there)."""
-    hip_x = batch._hip_x
-    monkeypatch.setattr(batch, "_hip_x", lambda ctl, q: hip_x(ctl, q) - 0.02)
+def test_a_later_push_trips_it(base, rabbit, gait, monkeypatch):
+    """The push 2 cm of hip travel later than at the hip over the foot (walked to the step
+    after the disturbed one: the figures asserted end there)."""
+    monkeypatch.setattr(engine, "PUSH_AT", 0.02)
     pushed = batch.walk(rabbit, gait, [batch.Walk(PUSH)], steps=disturb.DISTURBED_STEP + 1)[0]
     bad = departures({"push": push_figures(pushed)}, base["figures"])
     assert {"push.duration_error_disturbed", "push.impact_error_disturbed"} <= set(bad), bad
@@ -368,12 +350,10 @@ def _refresh() -> None:
 
 
 def _show() -> None:
-    """Print the figures and the engine's twins of the plain walks (the table's spread)."""
+    """Print the figures."""
     config, gait = cfg.load("rabbit"), Gait.load(BASELINE)
-    plain, engine = _plain(config, gait), _engine(config, gait)
-    data = {"versions": versions(), "figures": _figures(config, gait, plain, engine),
-            "engine": {"walk": walk_figures(engine[0], config, gait),
-                       "perturbed": perturbed_figures(engine[1])}}
+    data = {"versions": versions(),
+            "figures": _figures(config, gait, _plain(config, gait), _pushed(config, gait))}
     print(yaml.safe_dump(_plain_floats(data), sort_keys=False, allow_unicode=True))
 
 
@@ -381,7 +361,7 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--refresh", action="store_true", help="rewrite sim_baseline.yaml")
     parser.add_argument("--show", action="store_true",
-                        help="print the figures, and the engine's of the plain walks")
+                        help="print the figures")
     args = parser.parse_args()
     if args.refresh:
         _refresh()

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait.sim import control, metrics, mjcf, validate
+from mjgait.sim import control, engine, metrics, mjcf, validate
 from mjgait.physics import impact
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
@@ -67,13 +67,13 @@ def test_outputs_match_the_gait_at_its_phase(ctl, gait, rabbit_model):
     rate = np.einsum("nj,nj->n", md.point_jacobian(rabbit_model.point_coef[2], gait.q)[:, 0],
                      gait.dq)
     for i in range(0, len(gait.t), 23):
-        h, h1, _ = control.outputs(ctl.ref, theta[i])[:3]
+        h, h1, _ = control.outputs(ctl, theta[i])[:3]
         assert np.allclose(h, gait.q[i], atol=1e-12) and np.allclose(h1 * rate[i], gait.dq[i])
     t = np.random.default_rng(1).uniform(0, gait.T, 50)
     q, dq, _ = gait.sample(t)
     for i in range(len(t)):
         s = float(control.phase(rabbit_model, q[i]))
-        h, h1, _ = control.outputs(ctl.ref, s)[:3]
+        h, h1, _ = control.outputs(ctl, s)[:3]
         assert np.allclose(h, q[i], atol=1e-7), np.abs(h - q[i]).max()
         assert control.gait_time(ctl.ref, s) == pytest.approx(t[i], abs=1e-6)
 
@@ -84,20 +84,20 @@ def test_outputs_extrapolate_with_slope_and_curvature(ctl):
     ref = ctl.ref
     for end, sign in ((0, -1.0), (-1, 1.0)):
         s_end = ref.s[end]
-        h0, h1, h2 = control.outputs(ref, s_end)[:3]
+        h0, h1, h2 = control.outputs(ctl, s_end)[:3]
         d = sign * 0.01
-        h, g1, g2 = control.outputs(ref, s_end + d)[:3]
+        h, g1, g2 = control.outputs(ctl, s_end + d)[:3]
         assert np.allclose(h, h0 + d * h1 + 0.5 * d * d * h2, atol=1e-12)
         assert np.allclose(g1, h1 + d * h2) and np.allclose(g2, h2)
         assert np.abs(h2).max() > 0.1, "the curvature term is what this test checks"
-        inside = control.outputs(ref, s_end - sign * 1e-7)[0]
+        inside = control.outputs(ctl, s_end - sign * 1e-7)[0]
         assert np.abs(inside - h0).max() < 1e-5
 
 
 def _output_acceleration(ctl, model, q, dq, corr, tau):
     """ÿ of the outputs under τ, from the model's forward dynamics, and −kp y − kd ẏ."""
     s, ds, j1, j2, djs = control.phase_state(ctl, q, dq, 0.0)
-    h, h1, h2 = control.outputs(ctl.ref, s)[:3]
+    h, h1, h2 = control.outputs(ctl, s)[:3]
     hc, hc1, hc2 = control.correction_terms(corr, s)
     ddq = md.forward_dynamics(model, q, dq, tau)
     dds = j1 * ddq[0] + j2 * ddq[1] + djs
@@ -124,7 +124,7 @@ def test_the_correction_zeroes_the_outputs_and_vanishes_by_mid_step(ctl, gait):
     q, dq = gait.q[0] + [0.0, 0.02, -0.01, 0.03, -0.02], gait.dq[0] * 1.1
     corr = control.correction(ctl, q, dq, 0.0)
     s, ds = control.phase_state(ctl, q, dq, 0.0)[:2]
-    h, h1, _ = control.outputs(ctl.ref, s)[:3]
+    h, h1, _ = control.outputs(ctl, s)[:3]
     hc, hc1, _ = control.correction_terms(corr, s)
     assert np.allclose(q[1:] - h[1:] - hc, 0, atol=1e-12)
     assert np.allclose(dq[1:] - (h1[1:] + hc1) * ds, 0, atol=1e-10)
@@ -340,8 +340,8 @@ def test_divergence_is_named(rabbit):
     """No silent divergence: MuJoCo's bad-state warnings and non-finite states are named."""
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(rabbit))
     d = mujoco.MjData(m)
-    assert sm.fall_reason(d, link_on_floor=True) == "a link touched the floor"
+    assert engine.fall_reason(d, link_on_floor=True) == "a link touched the floor"
     d.qpos[1] = np.nan
-    assert sm.fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
+    assert engine.fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
     d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # as mj_checkAcc leaves it
-    assert "mjWARN_BADQACC" in sm.fall_reason(d, link_on_floor=False)
+    assert "mjWARN_BADQACC" in engine.fall_reason(d, link_on_floor=False)

@@ -21,16 +21,19 @@ model does not hold: h_c is re-set at every physics step, so the controller feed
 the impulse creates (the impact-invariant idea of Yang & Posa) and sends the zero dynamics'
 torque of the new stance.
 
-Everything here works on one state, (5,) arrays, for the simulation loop; model.py is the batched
-oracle it is tested against.
+The law is compiled (numba, nopython, cached on disk): `law_*` functions on one state and a `Law`,
+the controller's constants as a tuple of arrays, so that the compiled walk (engine.py) and the
+compiled Poincaré map (stability.py) call it at C speed. The Python functions below (outputs,
+correction, dynamics, command, …) are those same functions on one state, for the tests and callers;
+model.py is the batched oracle they are tested against.
 """
 
 from __future__ import annotations
 
-import bisect
-import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from mjgait.physics import model as md
@@ -38,6 +41,7 @@ from mjgait.config import CLOCKS
 from mjgait.design.gait import Gait
 
 _HIP = md.POINTS.index("hip")
+jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,7 @@ class Reference:
     maps the interval's Hermite weights (h00, h10, h01, h11 on Δs) to (h, h') (10,) of all five
     joints; `linear` (N, 6) holds h'' and the gait's ṡ, interpolated linearly."""
 
-    s: list  # (N,) the gait's phase at its samples, increasing (a list, for bisect)
+    s: np.ndarray  # (N,) the gait's phase at its samples, increasing
     table: np.ndarray  # (N − 1, 4, 10)
     linear: np.ndarray  # (N, 6): h'' (5), ṡ
     t: np.ndarray  # (N,) gait time
@@ -65,6 +69,24 @@ class Reference:
         return self.linear[:, 5]
 
 
+class Law(NamedTuple):
+    """What the compiled law reads: the reference's tables, the model's constants (dynamics'
+    formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0)."""
+
+    s: np.ndarray  # (N,)
+    table: np.ndarray  # (N − 1, 4, 10)
+    linear: np.ndarray  # (N, 6)
+    A: np.ndarray  # (5, 5) θ = A q
+    B: np.ndarray  # (5, 5) model.B
+    gw: np.ndarray  # (5,) g·w
+    inertia: np.ndarray  # (5,) I
+    rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
+    par: np.ndarray  # (8,)
+
+
+KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK = range(8)  # Law.par
+
+
 @dataclass(frozen=True)
 class Controller:
     gains: Gains
@@ -72,13 +94,7 @@ class Controller:
     ref: Reference
     T: float  # s, the gait's step duration
     s_until: float  # the phase at which the post-impact correction has vanished
-    A: np.ndarray  # (5, 5) θ = A q
-    AT: np.ndarray  # (5, 5) Aᵀ
-    B: np.ndarray  # (5, 5) model.B
-    gw: np.ndarray  # (5,) g·w
-    inertia: np.ndarray  # (5, 5) diag(I)
-    rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
-    mr2: float  # m r²
+    law: Law
     hip_coef: tuple[float, float]  # the hip = c1 e1 + c2 e2
 
 
@@ -91,25 +107,16 @@ class Correction:
     y0: np.ndarray  # (4,)
     dy0: np.ndarray  # (4,)
 
+    def array(self) -> np.ndarray:
+        """(s0, s1, y0, dy0) (10,): the compiled law's form."""
+        return np.concatenate([[self.s0, self.s1], self.y0, self.dy0])
+
+    @classmethod
+    def of(cls, c: np.ndarray) -> "Correction":
+        return cls(float(c[0]), float(c[1]), c[2:6].copy(), c[6:10].copy())
+
 
 NO_CORRECTION = Correction(0.0, 0.0, np.zeros(4), np.zeros(4))
-
-
-def _phase_of(hip_coef, q, dq) -> tuple[float, float, float, float, float]:
-    """(s, ṡ, ∂s/∂q1, ∂s/∂q2, J̇_s q̇) of the phase s = θ = c1 sin θ1 + c2 sin θ2."""
-    c1, c2 = hip_coef
-    t1, t2 = q[0], q[0] - q[1]
-    w1, w2 = dq[0], dq[0] - dq[1]
-    s1, k1, s2, k2 = math.sin(t1), math.cos(t1), math.sin(t2), math.cos(t2)
-    j1, j2 = c1 * k1 + c2 * k2, -c2 * k2
-    return (c1 * s1 + c2 * s2, j1 * dq[0] + j2 * dq[1], j1, j2,
-            -(c1 * s1 * w1 * w1 + c2 * s2 * w2 * w2))
-
-
-def hip_x(ctl: "Controller", q: np.ndarray) -> float:
-    """θ = x of the hip over the stance foot [m] of one state (the phase clock's s)."""
-    c1, c2 = ctl.hip_coef
-    return c1 * math.sin(q[0]) + c2 * math.sin(q[0] - q[1])
 
 
 def phase(model: md.Model, q: np.ndarray) -> np.ndarray:
@@ -143,7 +150,8 @@ def reference(model: md.Model, gait: Gait, clock: str) -> Reference:
     table[:, 2, :5], table[:, 3, :5] = gait.q[1:], L * h1[1:]
     table[:, 0, 5:], table[:, 1, 5:] = h1[:-1], L * h2[:-1]
     table[:, 2, 5:], table[:, 3, 5:] = h1[1:], L * h2[1:]
-    return Reference(s=s.tolist(), table=table, linear=np.column_stack([h2, ds]), t=gait.t)
+    return Reference(s=np.ascontiguousarray(s, dtype=float), table=table,
+                     linear=np.column_stack([h2, ds]), t=gait.t)
 
 
 def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Controller:
@@ -152,31 +160,230 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
     if np.any(model.point_coef[_HIP, 2:] != 0):
         raise ValueError("the phase assumes the hip is on links 1 and 2 (model.py's header)")
     ref = reference(model, gait, clock)
-    return Controller(gains=gains, clock=clock, ref=ref, T=gait.T,
-                      s_until=float(np.interp(gains.correction_until * gait.T, ref.t, ref.s)),
-                      A=md.A.copy(), AT=md.A.T.copy(), B=model.B, gw=model.gravity * model.w,
-                      inertia=np.diag(model.inertia), rw=model.foot_radius * model.w,
-                      mr2=model.total_mass * model.foot_radius**2,
-                      hip_coef=(float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])))
+    s_until = float(np.interp(gains.correction_until * gait.T, ref.t, ref.s))
+    c1, c2 = float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])
+    par = np.array([gains.kp, gains.kd, gains.tau_max, s_until, c1, c2,
+                    model.total_mass * model.foot_radius**2, float(clock == "time")])
+    law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
+              A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
+              gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
+              rw=model.foot_radius * model.w, par=par)
+    return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, s_until=s_until, law=law,
+                      hip_coef=(c1, c2))
 
 
-def outputs(ref: Reference, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(h, h', h'') (5,) each of all five joints and the gait's ṡ at phase s: Hermite inside the
-    gait, the second-order Taylor expansion in s at the nearer end outside it (ṡ held)."""
-    if s <= ref.s[0] or s >= ref.s[-1]:
-        end = 0 if s <= ref.s[0] else -1
-        row = ref.table[end, 0 if end == 0 else 2]
-        h, h1, (h2, rate) = row[:5], row[5:], (ref.linear[end, :5], ref.linear[end, 5])
-        d = s - ref.s[end]
-        return h + d * h1 + 0.5 * d * d * h2, h1 + d * h2, h2, rate
-    i = bisect.bisect_right(ref.s, s) - 1
-    u = (s - ref.s[i]) / (ref.s[i + 1] - ref.s[i])
+# --- the compiled law on one state ----------------------------------------------------------
+
+@jit
+def law_phase(law, q, dq, elapsed):
+    """(s, ṡ, ∂s/∂q1, ∂s/∂q2, J̇_s q̇) of the phase: the time since the heel strike, or
+    s = θ = c1 sin θ1 + c2 sin θ2."""
+    if law.par[TIME_CLOCK]:
+        return elapsed, 1.0, 0.0, 0.0, 0.0
+    c1, c2 = law.par[C1], law.par[C2]
+    t1, t2 = q[0], q[0] - q[1]
+    w1, w2 = dq[0], dq[0] - dq[1]
+    s1, k1, s2, k2 = np.sin(t1), np.cos(t1), np.sin(t2), np.cos(t2)
+    j1, j2 = c1 * k1 + c2 * k2, -c2 * k2
+    return (c1 * s1 + c2 * s2, j1 * dq[0] + j2 * dq[1], j1, j2,
+            -(c1 * s1 * w1 * w1 + c2 * s2 * w2 * w2))
+
+
+@jit
+def law_hip_x(law, q):
+    """θ = x of the hip over the stance foot [m] (the phase clock's s)."""
+    return law.par[C1] * np.sin(q[0]) + law.par[C2] * np.sin(q[0] - q[1])
+
+
+@jit
+def law_outputs(law, s, out):
+    """out (16,) = (h, h', h'') (5 each) and the gait's ṡ at phase s: Hermite inside the gait,
+    the second-order Taylor expansion in s at the nearer end outside it (ṡ held)."""
+    S = law.s
+    n = S.shape[0]
+    if s <= S[0] or s >= S[n - 1]:
+        end, col = (0, 0) if s <= S[0] else (n - 1, 2)
+        row = law.table[0 if end == 0 else n - 2, col]
+        d = s - S[end]
+        for j in range(5):
+            h2 = law.linear[end, j]
+            out[j] = row[j] + d * row[5 + j] + 0.5 * d * d * h2
+            out[5 + j] = row[5 + j] + d * h2
+            out[10 + j] = h2
+        out[15] = law.linear[end, 5]
+        return
+    i = np.searchsorted(S, s, side="right") - 1
+    u = (s - S[i]) / (S[i + 1] - S[i])
     u2 = u * u
     u3 = u2 * u
-    w = np.array([2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, 3 * u2 - 2 * u3, u3 - u2])
-    hh = w @ ref.table[i]
-    lin = (1 - u) * ref.linear[i] + u * ref.linear[i + 1]
-    return hh[:5], hh[5:], lin[:5], float(lin[5])
+    w0, w1, w2, w3 = 2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, 3 * u2 - 2 * u3, u3 - u2
+    tab = law.table[i]
+    for j in range(10):
+        out[j] = w0 * tab[0, j] + w1 * tab[1, j] + w2 * tab[2, j] + w3 * tab[3, j]
+    for j in range(6):
+        out[10 + j] = (1 - u) * law.linear[i, j] + u * law.linear[i + 1, j]
+
+
+@jit
+def law_correction_terms(c, s, out):
+    """out (12,) = (h_c, h_c', h_c'') (4 each) at s of the correction c = (s0, s1, y0, dy0)."""
+    s0, s1 = c[0], c[1]
+    L = s1 - s0
+    out[:] = 0.0
+    if L <= 0 or s >= s1:
+        return
+    if s < s0:  # before the section (the phase fell back): the tangent line
+        for j in range(4):
+            out[j] = c[2 + j] + c[6 + j] * (s - s0)
+            out[4 + j] = c[6 + j]
+        return
+    u = (s - s0) / L
+    u2 = u * u
+    for j in range(4):
+        y0, dy0 = c[2 + j], L * c[6 + j]
+        out[j] = (2 * u2 * u - 3 * u2 + 1) * y0 + (u2 * u - 2 * u2 + u) * dy0
+        out[4 + j] = ((6 * u2 - 6 * u) * y0 + (3 * u2 - 4 * u + 1) * dy0) / L
+        out[8 + j] = ((12 * u - 6) * y0 + (6 * u - 4) * dy0) / (L * L)
+
+
+@jit
+def law_correction(law, q, dq, elapsed, out):
+    """out (10,) = the correction that makes y = 0 and ẏ = 0 at the state (q, q̇)."""
+    s, ds = law_phase(law, q, dq, elapsed)[:2]
+    o = np.empty(16)
+    law_outputs(law, s, o)
+    ds = max(ds, 1e-6 * law.linear[0, 5])  # a walker that stopped is caught by the fall checks
+    out[0], out[1] = s, max(law.par[S_UNTIL], s)
+    for j in range(4):
+        out[2 + j] = q[1 + j] - o[1 + j]
+        out[6 + j] = dq[1 + j] / ds - o[6 + j]
+
+
+@jit
+def law_dynamics(law, q, dq, M, h):
+    """M(q) (5, 5) and h = C q̇ + G (5,) of one state, into M and h: model.mass_matrix and
+    model.bias, M = Aᵀ (B ∘ cos(θi − θj) + diag I) A + rolling terms (model.py's header)."""
+    A = law.A
+    th, dth = np.zeros(5), np.zeros(5)
+    for i in range(5):
+        for j in range(5):
+            th[i] += A[i, j] * q[j]
+            dth[i] += A[i, j] * dq[j]
+    X = np.empty((5, 5))  # B ∘ cos(θi − θj) + diag I, in θ
+    inner = np.empty(5)  # (B ∘ sin(θi − θj)) θ̇² − g w sin θ
+    for i in range(5):
+        acc = -law.gw[i] * np.sin(th[i])
+        for j in range(5):
+            d = th[i] - th[j]
+            X[i, j] = law.B[i, j] * np.cos(d)
+            acc += law.B[i, j] * np.sin(d) * dth[j] * dth[j]
+        X[i, i] += law.inertia[i]
+        inner[i] = acc
+    XA = np.zeros((5, 5))
+    for i in range(5):
+        for k in range(5):
+            x = X[i, k]
+            for j in range(5):
+                XA[i, j] += x * A[k, j]
+    M[:, :] = 0.0
+    roll = np.zeros(5)  # r c_w = (r w ∘ cos θ) A
+    h0 = 0.0
+    for k in range(5):
+        c = law.rw[k] * np.cos(th[k])
+        h0 += law.rw[k] * np.sin(th[k]) * dth[k] * dth[k]
+        for j in range(5):
+            roll[j] += c * A[k, j]
+    for i in range(5):
+        hi = 0.0
+        for k in range(5):
+            a = A[k, i]
+            if a != 0.0:
+                hi += a * inner[k]
+                for j in range(5):
+                    M[i, j] += a * XA[k, j]
+        h[i] = hi
+    for j in range(5):
+        M[0, j] += roll[j]
+        M[j, 0] += roll[j]
+    M[0, 0] += law.par[MR2]
+    h[0] -= h0
+
+
+@jit
+def law_command(law, q, dq, elapsed, corr, tau, ref):
+    """The torques τ (4,) for the state (q, q̇) `elapsed` s after the heel strike, outputs
+    corrected by corr (10,): the module docstring's law. ref (10,) gets the gait's q at the phase
+    (uncorrected) and the gait's own q̇ there. Returns whether τ saturated."""
+    kp, kd = law.par[KP], law.par[KD]
+    s, ds, j1, j2, djs = law_phase(law, q, dq, elapsed)
+    o = np.empty(16)
+    law_outputs(law, s, o)
+    hc = np.empty(12)
+    law_correction_terms(corr, s, hc)
+    M, b = np.empty((5, 5)), np.empty(5)
+    law_dynamics(law, q, dq, M, b)
+    m00 = M[0, 0]
+    p1, w, k = np.empty(4), np.empty(4), np.empty(4)
+    for j in range(4):
+        p = o[1 + j] + hc[j]
+        p1[j] = o[6 + j] + hc[4 + j]
+        v = -kp * (q[1 + j] - p) - kd * (dq[1 + j] - p1[j] * ds)
+        w[j] = v + (o[11 + j] + hc[8 + j]) * (ds * ds) + p1[j] * (djs - j1 * b[0] / m00)
+        k[j] = -j1 * M[0, 1 + j] / m00  # J_s q̈ = kᵀ q̈_a + const, with q̈1 from row 1
+    k[0] += j2
+    kw, kp1 = 0.0, 0.0
+    for j in range(4):
+        kw += k[j] * w[j]
+        kp1 += k[j] * p1[j]
+    f = kw / (1.0 - kp1)
+    ddqa = np.empty(4)
+    ddq1 = -b[0] / m00
+    for j in range(4):
+        ddqa[j] = w[j] + p1[j] * f
+        ddq1 -= M[0, 1 + j] / m00 * ddqa[j]
+    limit = law.par[TAU_MAX]
+    saturated = False
+    for i in range(4):
+        x = M[1 + i, 0] * ddq1 + b[1 + i]
+        for j in range(4):
+            x += M[1 + i, 1 + j] * ddqa[j]
+        if abs(x) > limit:
+            saturated = True
+            x = limit if x > 0 else -limit
+        tau[i] = x
+    rate = o[15]
+    for j in range(5):
+        ref[j] = o[j]
+        ref[5 + j] = o[5 + j] * rate
+    return saturated
+
+
+@jit
+def law_closed_loop(law, corr, t, y, out):
+    """out (10,) = ẏ of y = (q, q̇) under the law: (q̇, M⁻¹((0, τ) − C q̇ − G))."""
+    q, dq = y[:5], y[5:]
+    tau, ref = np.empty(4), np.empty(10)
+    law_command(law, q, dq, t, corr, tau, ref)
+    M, b = np.empty((5, 5)), np.empty(5)
+    law_dynamics(law, q, dq, M, b)
+    rhs = -b
+    rhs[1:] += tau
+    out[:5] = dq
+    out[5:] = np.linalg.solve(M, rhs)
+
+
+# --- the same functions in Python terms -----------------------------------------------------
+
+def hip_x(ctl: Controller, q: np.ndarray) -> float:
+    """θ = x of the hip over the stance foot [m] of one state (the phase clock's s)."""
+    return float(law_hip_x(ctl.law, np.asarray(q, dtype=float)))
+
+
+def outputs(ctl: Controller, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(h, h', h'') (5,) each of all five joints and the gait's ṡ at phase s (law_outputs)."""
+    o = np.empty(16)
+    law_outputs(ctl.law, float(s), o)
+    return o[:5], o[5:10], o[10:15], float(o[15])
 
 
 def gait_time(ref: Reference, s: float) -> float:
@@ -190,47 +397,29 @@ def gait_time(ref: Reference, s: float) -> float:
 
 def correction_terms(c: Correction, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(h_c, h_c', h_c'') at s (4,) each."""
-    L = c.s1 - c.s0
-    if L <= 0 or s >= c.s1:
-        z = np.zeros(4)
-        return z, z, z
-    if s < c.s0:  # before the section (the phase fell back): the tangent line
-        return c.y0 + c.dy0 * (s - c.s0), c.dy0, np.zeros(4)
-    u = (s - c.s0) / L
-    u2 = u * u
-    hc = (2 * u2 * u - 3 * u2 + 1) * c.y0 + (u2 * u - 2 * u2 + u) * L * c.dy0
-    hc1 = ((6 * u2 - 6 * u) * c.y0 + (3 * u2 - 4 * u + 1) * L * c.dy0) / L
-    hc2 = ((12 * u - 6) * c.y0 + (6 * u - 4) * L * c.dy0) / (L * L)
-    return hc, hc1, hc2
+    o = np.empty(12)
+    law_correction_terms(c.array(), float(s), o)
+    return o[:4], o[4:8], o[8:]
 
 
 def phase_state(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float):
     """(s, ṡ, ∂s/∂q1, ∂s/∂q2, J̇_s q̇) of the controller's phase."""
-    if ctl.clock == "time":
-        return elapsed, 1.0, 0.0, 0.0, 0.0
-    return _phase_of(ctl.hip_coef, q, dq)
+    return tuple(float(x) for x in law_phase(ctl.law, np.asarray(q, dtype=float),
+                                             np.asarray(dq, dtype=float), float(elapsed)))
 
 
 def correction(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float) -> Correction:
     """The correction that makes y = 0 and ẏ = 0 at the state (q, q̇)."""
-    s, ds = phase_state(ctl, q, dq, elapsed)[:2]
-    h, h1 = outputs(ctl.ref, s)[:2]
-    ds = max(ds, 1e-6 * ctl.ref.rate[0])  # a walker that stopped is caught by the fall checks
-    return Correction(s0=s, s1=max(ctl.s_until, s), y0=q[1:] - h[1:], dy0=dq[1:] / ds - h1[1:])
+    out = np.empty(10)
+    law_correction(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
+                   float(elapsed), out)
+    return Correction.of(out)
 
 
 def dynamics(ctl: Controller, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """M(q) and h = C q̇ + G of one state, as model.mass_matrix and model.bias (header formulas)."""
-    A, AT = ctl.A, ctl.AT
-    th, dth = A @ q, A @ dq
-    diff = np.subtract.outer(th, th)
-    M = AT @ (ctl.B * np.cos(diff) + ctl.inertia) @ A
-    h = AT @ ((ctl.B * np.sin(diff)) @ (dth * dth) - ctl.gw * np.sin(th))
-    roll = (ctl.rw * np.cos(th)) @ A  # r c_w
-    M[0] += roll
-    M[:, 0] += roll
-    M[0, 0] += ctl.mr2
-    h[0] -= ctl.rw @ (np.sin(th) * dth * dth)
+    """M(q) and h = C q̇ + G of one state, as model.mass_matrix and model.bias."""
+    M, h = np.empty((5, 5)), np.empty(5)
+    law_dynamics(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float), M, h)
     return M, h
 
 
@@ -246,22 +435,7 @@ def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
             corr: Correction) -> Command:
     """The torques for the state (q, q̇) `elapsed` s after the heel strike, outputs corrected by
     `corr`: the law of the module docstring."""
-    g = ctl.gains
-    s, ds, j1, j2, djs = phase_state(ctl, q, dq, elapsed)
-    h, h1, h2, rate = outputs(ctl.ref, s)
-    hc, hc1, hc2 = correction_terms(corr, s)
-    p, p1 = h[1:] + hc, h1[1:] + hc1
-    v = -g.kp * (q[1:] - p) - g.kd * (dq[1:] - p1 * ds)
-    M, b = dynamics(ctl, q, dq)
-    m0 = M[0, 1:] / M[0, 0]
-    w = v + (h2[1:] + hc2) * (ds * ds) + p1 * (djs - j1 * b[0] / M[0, 0])
-    k = -j1 * m0  # J_s q̈ = kᵀ q̈_a + const, with q̈1 from row 1
-    k[0] += j2
-    ddqa = w + p1 * ((k @ w) / (1.0 - k @ p1))
-    ddq1 = -(m0 @ ddqa + b[0] / M[0, 0])
-    tau = M[1:, 0] * ddq1 + M[1:, 1:] @ ddqa + b[1:]
-    limit = g.tau_max
-    saturated = bool(np.abs(tau).max() > limit)
-    if saturated:
-        tau = np.clip(tau, -limit, limit)
-    return Command(tau=tau, saturated=saturated, q_ref=h, dq_ref=h1 * rate)
+    tau, ref = np.empty(4), np.empty(10)
+    saturated = law_command(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
+                            float(elapsed), corr.array(), tau, ref)
+    return Command(tau=tau, saturated=bool(saturated), q_ref=ref[:5], dq_ref=ref[5:])

@@ -62,40 +62,46 @@ def reduce(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x[1:5], x[5:]])
 
 
-def _rhs(ctl: control.Controller, corr: control.Correction, t: float,
-         y: np.ndarray) -> np.ndarray:
-    q, dq = y[:5], y[5:]
-    tau = control.command(ctl, q, dq, t, corr).tau
-    M, h = control.dynamics(ctl, q, dq)
-    return np.concatenate([dq, np.linalg.solve(M, np.concatenate([[0.0], tau]) - h)])
+@control.jit
+def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
+    """Classical RK4 of the closed loop (control.law_closed_loop) from x with step h, until the
+    swing foot comes down through the ground after a quarter step: (1, t, y, f, y1, f1) of the
+    step that crosses, or (0, …) if the hip falls below hip_fallen or 3T pass."""
+    f, k2, k3, k4, f1 = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.empty(10)
+    y = x.copy()
+    control.law_closed_loop(law, corr, 0.0, y, f)
+    t = 0.0
+    while t < 3.0 * T:
+        control.law_closed_loop(law, corr, t + h / 2, y + h / 2 * f, k2)
+        control.law_closed_loop(law, corr, t + h / 2, y + h / 2 * k2, k3)
+        control.law_closed_loop(law, corr, t + h, y + h * k3, k4)
+        y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
+        control.law_closed_loop(law, corr, t + h, y1, f1)
+        th = law.A @ y1[:5]
+        if np.sum(hip_coef * np.cos(th)) < hip_fallen:
+            return 0, t, y, f, y1, f1
+        if t + h > 0.25 * T and np.sum(foot_coef * np.cos(th)) <= 0.0:
+            return 1, t, y, f, y1, f1
+        t, y, f = t + h, y1, f1.copy()
+    return 0, t, y, f, y, f
 
 
 def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
                 hip_fallen: float):
     """Post-impact state x (10,) → (next post-impact state (10,), step duration), or None if the
     hip falls below `hip_fallen` [m] or the foot does not come down within 3T. Classical RK4
-    with a fixed step (so that P is a smooth function of x for the finite differences); the
-    touchdown is located on the step's cubic Hermite interpolant."""
+    with a fixed step (so that P is a smooth function of x for the finite differences), compiled;
+    the touchdown is located on the step's cubic Hermite interpolant."""
     h = T / _STEPS
     x = np.asarray(x, dtype=float)
-    corr = control.correction(ctl, x[:5], x[5:], 0.0)
-    rhs = lambda t, y: _rhs(ctl, corr, t, y)  # noqa: E731
-    t, y, f = 0.0, x, rhs(0.0, x)
-    while t < 3.0 * T:
-        k2 = rhs(t + h / 2, y + h / 2 * f)
-        k3 = rhs(t + h / 2, y + h / 2 * k2)
-        k4 = rhs(t + h, y + h * k3)
-        y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
-        f1 = rhs(t + h, y1)
-        p = md.points(model, y1[:5])
-        if p[_HIP, 1] < hip_fallen:
-            return None
-        if t + h > 0.25 * T and p[_FOOT, 1] <= 0.0:
-            s = _crossing(model, y, f, y1, f1, h)
-            yc = _hermite(y, f, y1, f1, h, s)
-            return im.next_state(model, yc[:5], yc[5:])[0], t + s * h
-        t, y, f = t + h, y1, f1
-    return None
+    corr = control.correction(ctl, x[:5], x[5:], 0.0).array()
+    found, t, y, f, y1, f1 = _rk4_to_touchdown(ctl.law, corr, x, T, h, model.point_coef[_HIP],
+                                               model.point_coef[_FOOT], hip_fallen)
+    if not found:
+        return None
+    s = _crossing(model, y, f, y1, f1, h)
+    yc = _hermite(y, f, y1, f1, h, s)
+    return im.next_state(model, yc[:5], yc[5:])[0], t + s * h
 
 
 def _hermite(y0, f0, y1, f1, h, s):

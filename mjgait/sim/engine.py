@@ -1,0 +1,331 @@
+"""The walk loop, compiled: physics step after physics step, the controller, MuJoCo, the contacts.
+
+The run starts on the state in d, stance foot a, in the impact of a heel strike. Every physics
+step: the walker's state labelled by the stance leg (mjcf.TO_Q), the state the controller sees (a
+delay line of `delay_steps` physics steps), the torques (control.law_command), a push if one is
+due, `mj_step`, then the contacts, forces and foot positions from the walker's sensors (mjcf's
+`sensors`). A heel strike is a contact of the swing foot with the floor ahead of the stance foot;
+MuJoCo's impulse starts in the physics step of the first state in contact, t_touch. From then the
+legs swap roles. The soft contact absorbs the impact over `impact_duration` s: meanwhile the
+controller feeds back nothing the impulse changes (control.py) and every physics step is logged;
+its end, impact_t, closes the step. Otherwise samples are logged every `log_every` s.
+
+The Poincaré section is the touchdown surface, the swing foot's height over the floor = 0:
+impact_state is the pre-impact state (q, q̇) there, in the labelling of the step it ends,
+interpolated linearly between the two physics steps around the crossing (the state in between is
+free flight). Every physics step adds to its step's friction peak, of single support or of the
+impact (whose first physics step is the one that finds the swing foot in contact), and
+stance-load count (metrics.py). A fall ends the run: the hip below `min_hip_height`, anything but a
+foot on the floor, a non-finite state, or no heel strike within MAX_STEP·T.
+
+The loop (`_advance`, numba) calls MuJoCo's C `mj_step` on the raw mjModel/mjData pointers and
+returns to Python only at a heel strike (a schedule's change of gait, the progress line), when
+its sample buffer is full, and at the end. It is the one loop: a campaign's walkers are walked one
+after another through it (batch.py).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+from mjgait.sim import control, disturb, metrics, mjcf
+
+MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
+LOAD_SETTLE = 0.01  # s after touchdown before the stance foot's load is judged (issue 7's target)
+PUSH_AT = 0.0  # m: a push comes at mid-stance, the hip this far ahead of the stance foot
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+              mujoco.mjtWarning.mjWARN_BADQVEL)
+# sensordata of mjcf._sensors: per foot (found, Fx, Fy, Fz) on the floor, link touches, per foot
+# its position (x, y, z)
+_FOUND, _FX, _FZ, _LINKS, _AT = (0, 4), (1, 5), (3, 7), (8, 13), (13, 16)
+# a sample row: name → (first column, width)
+SAMPLES = {"t": 1, "qpos": 7, "qvel": 7, "ctrl": 4, "stance": 1, "q": 5, "dq": 5, "q_ref": 5,
+           "dq_ref": 5, "tau": 4, "foot_force": 4, "stance_foot": 2, "swing_height": 1}
+_SHAPES = {"foot_force": (2, 2)}
+_COLUMNS = int(sum(SAMPLES.values()))
+# the loop's state between calls: integers and floats, by name
+(STANCE, IMPACT, STRIKES, LAST, K, ROW, NLOG, PENDING, NTOUCH, NIMPACT) = range(10)
+(T_GAIT, T_NOW, T_TOUCH, NEXT_LOG, PREV_T, PREV_H, PUSH, T_STEP) = range(8)
+# what _advance returns
+STRIKE, DONE, LINK_DOWN, HIP_DOWN, STALLED, FULL = range(6)
+
+
+def _library() -> ctypes.CDLL:
+    """MuJoCo's shared library, the one the mujoco package's bindings have loaded."""
+    here = Path(mujoco.__file__).parent
+    found = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib")) \
+        + sorted(here.glob("mujoco.dll"))
+    if not found:
+        raise ImportError(f"no MuJoCo shared library in {here}")
+    return ctypes.CDLL(str(found[0]))
+
+
+_MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
+
+
+@intrinsic
+def _mj_step(typingctx, fn, m, d):
+    """mj_step(m, d) through the function pointer fn, all three raw addresses (uint64)."""
+    def codegen(context, builder, signature, args):
+        void_p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [void_p, void_p])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], void_p), builder.inttoptr(args[2], void_p)])
+        return context.get_dummy_value()
+    return types.void(types.uint64, types.uint64, types.uint64), codegen
+
+
+@control.jit
+def _ground(floor_x, floor_z, x):
+    """The floor's height [m] at world x: floor_z[i] from floor_x[i − 1] (floor_z[0] before
+    floor_x[0])."""
+    return floor_z[np.searchsorted(floor_x, x, side="right")]
+
+
+@control.jit
+def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist, fst, par,
+             to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
+             impact_t, physics):
+    """Step the walk (module docstring) from the state (ist, fst, corr, prev, ring) until a heel
+    strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt, log_every,
+    impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed step,
+    PUSH_AT)."""
+    dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
+    steps, lag, disturbed, push_at = int(par[5]), int(par[6]), int(par[7]), par[8]
+    eps = 0.25 * dt  # tolerance on sums of dt
+    q, dq = np.empty(5), np.empty(5)
+    seen_q, seen_dq = np.empty(5), np.empty(5)
+    tau, ref, now = np.empty(4), np.empty(10), np.empty(14)
+    force = np.empty((2, 2))
+    while True:
+        if ist[NLOG] >= log.shape[0]:
+            return FULL
+        t, stance = fst[T_NOW], ist[STANCE]
+        fst[T_STEP] = t
+        swing = 1 - stance
+        X = to_q[stance]
+        for i in range(5):
+            a, b = 0.0, 0.0
+            for j in range(5):
+                a += X[i, j] * qpos[2 + j]
+                b += X[i, j] * qvel[2 + j]
+            q[i], dq[i] = a, b
+        now[:7], now[7:] = qpos, qvel
+        if lag:  # the state `lag` physics steps ago, labelled by today's stance leg
+            slot = ist[K] % lag
+            old = ring[slot]
+            for i in range(5):
+                a, b = 0.0, 0.0
+                for j in range(5):
+                    a += X[i, j] * old[2 + j]
+                    b += X[i, j] * old[9 + j]
+                seen_q[i], seen_dq[i] = a, b
+            ring[slot] = now
+        else:
+            seen_q[:], seen_dq[:] = q, dq
+        impact = ist[IMPACT] == 1
+        if impact and t >= fst[T_TOUCH] + lasting - eps:  # the impact is over: single support
+            impact = False
+            ist[IMPACT] = 0
+            if ist[STRIKES]:
+                impact_t[ist[NIMPACT]] = t
+                ist[NIMPACT] += 1
+                ist[ROW] += 1
+            ist[LAST] = ist[STRIKES] == steps
+        last = ist[LAST] == 1
+        elapsed = t - fst[T_TOUCH]
+        if impact:  # no feedback on what the impulse changes: the outputs start here
+            control.law_correction(law, seen_q, seen_dq, elapsed, corr)
+        saturated = control.law_command(law, seen_q, seen_dq, elapsed, corr, tau, ref)
+        C = to_ctrl[stance]
+        for i in range(4):
+            c = 0.0
+            for j in range(4):
+                c += C[i, j] * tau[j]
+            ctrl[i] = c
+        row = ist[ROW]
+        physics[row, 4 if impact else 3] += saturated
+        pushed = (ist[PENDING] == 1 and ist[STRIKES] == disturbed - 1 and not impact
+                  and control.law_hip_x(law, q) >= push_at)
+        if pushed:
+            xfrc[0] = fst[PUSH]
+            ist[PENDING] = 0
+        _mj_step(fn, m_addr, d_addr)  # sensors are now those of the state at t
+        if pushed:
+            xfrc[0] = 0.0
+        touch_swing = sensed[_FOUND[swing]] > 0
+        other = False
+        for i in range(_LINKS[0], _LINKS[1]):
+            other = other or sensed[i] > 0
+        for foot in range(2):  # on the foot, from the floor
+            force[foot, 0], force[foot, 1] = -sensed[_FX[foot]], -sensed[_FZ[foot]]
+        at_sw, at_st = _AT[0] + 3 * swing, _AT[0] + 3 * stance
+        strike = (not impact and touch_swing and sensed[at_sw] > sensed[at_st])
+        # the step's friction peak (single support or impact) and unloaded count
+        peak = -1.0
+        for foot in range(2):
+            if force[foot, 1] > metrics.LOADED:
+                peak = max(peak, abs(force[foot, 0]) / force[foot, 1])
+        col = 1 if (impact or strike) else 0
+        if peak >= 0:
+            physics[row, col] = max(physics[row, col], peak)
+        if (not impact and not touch_swing and elapsed > LOAD_SETTLE
+                and force[stance, 1] < min_load):
+            physics[row, 2] += 1
+        height = sensed[at_sw + 2] - _ground(floor_x, floor_z, sensed[at_sw])
+        on_grid = t >= fst[NEXT_LOG] - eps
+        if impact or strike or last or on_grid:
+            r = log[ist[NLOG]]
+            r[0] = t
+            r[1:15] = now
+            r[15:19] = ctrl
+            r[19] = stance
+            r[20:25], r[25:30] = q, dq
+            r[30:40] = ref
+            r[40:44] = tau
+            r[44], r[45], r[46], r[47] = force[0, 0], force[0, 1], force[1, 0], force[1, 1]
+            r[48], r[49] = sensed[at_st], sensed[at_st + 2]
+            r[50] = height
+            ist[NLOG] += 1
+            while fst[NEXT_LOG] <= t + eps:
+                fst[NEXT_LOG] += every
+        ist[K] += 1
+        fst[T_NOW] = t + dt  # as mj_step advanced d.time
+        if other:
+            return LINK_DOWN
+        if not qpos[1] >= min_hip:  # also NaN, and MuJoCo's reset to qpos0
+            return HIP_DOWN
+        if last:
+            return DONE
+        if strike:  # the section: the swing foot's height crosses 0 since the last physics step
+            h0, h1 = fst[PREV_H], height
+            a = h0 / (h0 - h1) if h0 > h1 else 1.0
+            n = ist[NTOUCH]
+            for i in range(5):
+                impact_state[n, i] = (1 - a) * prev[i] + a * q[i]
+                impact_state[n, 5 + i] = (1 - a) * prev[5 + i] + a * dq[i]
+            touchdown_t[n] = (1 - a) * fst[PREV_T] + a * t
+            ist[NTOUCH] += 1
+            ist[STRIKES] += 1
+            ist[STANCE] = swing
+            fst[T_TOUCH] = t
+            ist[IMPACT] = 1
+        elif t - fst[T_TOUCH] > MAX_STEP * fst[T_GAIT]:
+            return STALLED
+        fst[PREV_T], fst[PREV_H] = t, height
+        prev[:5], prev[5:] = q, dq
+        if strike:
+            return STRIKE
+
+
+@dataclass
+class Events:
+    """What the loop records besides samples."""
+
+    touchdown_t: list = dataclasses.field(default_factory=list)
+    impact_state: list = dataclasses.field(default_factory=list)
+    impact_t: list = dataclasses.field(default_factory=list)
+    physics: list = dataclasses.field(default_factory=lambda: [[0.0, 0.0, 0, 0, 0]])  # per step
+    fell: bool = False
+    reason: str = ""
+    fall_step: int | None = None
+    fall_t: float | None = None
+
+    def fall(self, reason: str, step: int, t: float) -> None:
+        self.fell, self.reason, self.fall_step, self.fall_t = True, reason, step, t
+
+
+def fall_reason(d, link_on_floor: bool) -> str:
+    bad = [w for w in _BAD_STATE if d.warning[w].number]
+    if bad:
+        return "diverged: MuJoCo " + ", ".join(mujoco.mjtWarning(w).name for w in bad)
+    if not np.isfinite(d.qpos).all():
+        return "diverged: non-finite state"
+    return "a link touched the floor" if link_on_floor else "the hip fell below min_hip_height"
+
+
+def floor_of(step: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """disturb.floor_step's floor as (edges, heights) for `_ground`."""
+    if step is None:
+        return np.zeros(0), np.zeros(1)
+    return np.array([step[0]]), np.array([0.0, step[1]])
+
+
+def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
+    out, col = {}, 0
+    for name, width in SAMPLES.items():
+        block = log[:, col:col + width]
+        col += width
+        out[name] = block[:, 0].copy() if width == 1 else \
+            block.reshape(len(log), *_SHAPES.get(name, (width,))).copy()
+    out["stance"] = out["stance"].astype(int)
+    return out
+
+
+def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
+        dist: disturb.Disturbance = disturb.NONE, step: tuple[float, float] | None = None,
+        plan=None) -> tuple[dict[str, np.ndarray], Events]:
+    """Walk the walker (m, d built with sensors) until the impact of heel strike `steps` is
+    over, or a fall: its samples (SAMPLES, by name) and Events. `plan` (None: ctl throughout)
+    maps (k, t) to the controller of step k ≥ 2, taken at heel strike k − 1 at time t
+    (campaigns/schedule.py)."""
+    dt = m.opt.timestep
+    lag = dist.delay_steps(dt)
+    trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    ist = np.zeros(10, dtype=np.int64)
+    ist[IMPACT], ist[PENDING] = 1, int(bool(dist.push))
+    fst = np.array([ctl.T, d.time, 0.0, 0.0, 0.0, 0.0, disturb.push_force(dist, dt), d.time])
+    par = np.array([dt, sim.log_every, sim.impact_duration, sim.min_hip_height,
+                    sim.min_stance_load, steps, lag, disturb.DISTURBED_STEP, PUSH_AT], dtype=float)
+    to_q = np.stack([mjcf.TO_Q[s] for s in mjcf.STANCES])
+    to_ctrl = np.stack([mjcf.CTRL[s] for s in mjcf.STANCES])
+    floor_x, floor_z = floor_of(step)
+    ring = np.repeat(np.concatenate([d.qpos, d.qvel])[None], max(lag, 1), axis=0)
+    corr, prev = control.NO_CORRECTION.array(), np.zeros(10)
+    rows = (steps + 2) * (ctl.T / sim.log_every + sim.impact_duration / dt + 4) + 64
+    log = np.empty((int(rows), _COLUMNS))  # grown when full
+    touchdown_t, impact_t = np.zeros(steps + 2), np.zeros(steps + 2)
+    impact_state, physics = np.zeros((steps + 2, 10)), np.zeros((steps + 2, 5))
+    ev = Events()
+    report = 1 if steps <= 20 else 10
+    xfrc = d.xfrc_applied[trunk]
+    while True:
+        code = _advance(_MJ_STEP, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata,
+                        xfrc, ctl.law, corr, ist, fst, par, to_q, to_ctrl, floor_x, floor_z,
+                        ring, prev, log, touchdown_t, impact_state, impact_t, physics)
+        if code == FULL:
+            log = np.concatenate([log, np.empty_like(log)])
+            continue
+        if code != STRIKE:
+            break
+        strikes, t = int(ist[STRIKES]), float(fst[T_TOUCH])
+        if plan is not None:  # the gait of the step this heel strike begins
+            ctl = plan(strikes + 1, t)
+            fst[T_GAIT] = ctl.T
+        if progress and (strikes % report == 0 or strikes == steps):
+            x = float(d.sensordata[_AT[0] + 3 * ist[STANCE]])
+            print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
+                  f"foot at x = {x:.3f} m", file=sys.stderr)
+    n_touch, n_imp = int(ist[NTOUCH]), int(ist[NIMPACT])
+    ev.touchdown_t = touchdown_t[:n_touch].tolist()
+    ev.impact_state = list(impact_state[:n_touch])
+    ev.impact_t = impact_t[:n_imp].tolist()
+    ev.physics = physics[:ist[ROW] + 1].tolist()
+    t = float(fst[T_STEP])  # the time of the state the loop stepped last
+    if code in (LINK_DOWN, HIP_DOWN):
+        ev.fall(fall_reason(d, code == LINK_DOWN), n_imp + 1, t)
+    elif code == STALLED:
+        ev.fall("no heel strike", n_imp + 1, t)
+    if ev.fell and progress:
+        print(f"fell in step {ev.fall_step} at t = {ev.fall_t:.3f} s: {ev.reason}", file=sys.stderr)
+    return _samples(log[:ist[NLOG]]), ev
