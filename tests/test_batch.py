@@ -14,8 +14,7 @@ import numba
 import numpy as np
 import pytest
 
-from mjgait.sim import batch, disturb, engine, mjcf
-from mjgait.physics import model as md
+from mjgait.sim import batch, disturb, mjcf
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
 

@@ -61,12 +61,16 @@ STRIKE, DONE, LINK_DOWN, HIP_DOWN, STALLED, FULL = range(6)
 
 
 def _library() -> ctypes.CDLL:
-    """MuJoCo's shared library, the one the mujoco package's bindings have loaded."""
+    """MuJoCo's shared library, the one the mujoco package's bindings have loaded (beside them,
+    or wherever the process mapped it from)."""
     here = Path(mujoco.__file__).parent
-    found = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib")) \
-        + sorted(here.glob("mujoco.dll"))
+    found = [*here.glob("libmujoco.so*"), *here.glob("libmujoco*.dylib"), *here.glob("mujoco.dll")]
+    maps = Path("/proc/self/maps")
+    if not found and maps.is_file():
+        found = [Path(line.split()[-1]) for line in maps.read_text().splitlines()
+                 if "libmujoco" in line.split()[-1]]
     if not found:
-        raise ImportError(f"no MuJoCo shared library in {here}")
+        raise ImportError(f"no MuJoCo shared library beside {here} or mapped in this process")
     return ctypes.CDLL(str(found[0]))
 
 
