@@ -1,25 +1,36 @@
-"""Simulation throughput: `python benchmarks/bench_simulate.py [GAIT_FOLDER] [--steps N]`.
+"""Simulation throughput against bare MuJoCo, in one run:
+`python benchmarks/bench_simulate.py [GAIT_FOLDER] [--config NAME] [--steps N] [--repeats N]
+[--walkers N] [--whole]`.
 
-Walks the gait (default: the committed reference, tests/baseline/gait.npz) for N heel strikes
-(default: the config's 20) with the controller in the loop, every physics step, and prints
-simulated seconds per wall-clock second (target ≥ 5× real time), then what the loop's parts cost
-per physics step: MuJoCo's mj_step alone and the controller alone. Then the campaign engine
-(batch.py): BATCH walkers stepped together on this one core, aggregate simulated seconds per
-wall second (issue 8's target ≥ 20× real time per core), against the plain loop measured in the
-same run (the ratio).
+Bare MuJoCo: `mj_step` alone on the walk's own states (each logged sample's qpos, qvel and ctrl
+loaded, then one mj_step, in a compiled loop: the contacts the walk meets, nothing of Python), as
+physics steps per second and its real-time factor. Against it, each as a ratio:
+  - the control law alone a physics step (control.law_command on the same states, compiled):
+    the goal is ≤ 1 × mj_step;
+  - one walker, simulate.simulate (the compiled loop, the verdict's figures): goal ≥ 30 × real time
+    at 0.5 ms;
+  - the campaign engine, batch.walk of N walkers (rates perturbed 0…+5 %) on this one core:
+    goal ≥ 45 × real time and ≥ 0.7 of bare MuJoCo;
+  - with --whole, `mjgait simulate` as a whole on a fresh run folder of the gait (the walk, its
+    companion, the Poincaré analysis, the rerun log; api.simulate_gait): goal ≥ 0.35 of bare
+    MuJoCo's real-time factor.
+Each figure is the median of `repeats` runs; the compile is done (and cached) before timing.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
+import tempfile
 import time
 from pathlib import Path
 
 import mujoco
+import numba
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait.sim import control, mjcf
+from mjgait.sim import batch, control, engine
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -27,72 +38,105 @@ from mjgait.design.gait import Gait
 _DEFAULT_GAIT = Path(__file__).parents[1] / "tests" / "baseline"
 
 
-def bench_walk(config: cfg.Config, gait: Gait, steps: int, repeats: int) -> float:
-    """The plain loop's real-time factor."""
-    best, result = np.inf, None
+@numba.njit
+def _replay(fn, m_addr, d_addr, qpos, qvel, ctrl, d_qpos, d_qvel, d_ctrl, reps):
+    """mj_step once from each (qpos, qvel, ctrl) row, `reps` times over."""
+    for _ in range(reps):
+        for k in range(qpos.shape[0]):
+            d_qpos[:], d_qvel[:], d_ctrl[:] = qpos[k], qvel[k], ctrl[k]
+            engine.mj_step(fn, m_addr, d_addr)
+
+
+@numba.njit
+def _law(law, q, dq, corr, reps):
+    tau, ref, M, b = np.empty(4), np.empty(10), np.empty((5, 5)), np.empty(5)
+    for _ in range(reps):
+        for k in range(q.shape[0]):
+            control.law_command(law, q[k], dq[k], 0.1, corr, tau, ref, M, b)
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        result = sm.simulate(config, gait, steps=steps, progress=False)
-        best = min(best, time.perf_counter() - start)
-    simulated = float(result.t[-1])
-    s = result.summary
-    print(f"walk {steps} steps ({config.name}, {s['clock']} clock): {simulated:.2f} s simulated in "
-          f"{best:.2f} s wall (best of {repeats}) = {simulated / best:.1f}× real time "
-          f"(target ≥ 5×); {simulated / config.simulation.timestep / best:,.0f} physics steps/s")
-    error = s["step_error_last5"]  # None for a walk too short to have 5 settled steps
-    print(f"  verdict {s['verdict']}, passed {s['passed']}, step error (last 5) "
-          f"{'n/a' if error is None else f'{error:.4f}'}, {len(result.t)} samples")
-    return simulated / best
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
 
 
-def bench_parts(config: cfg.Config, gait: Gait, n: int = 20_000) -> None:
-    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config))
+def bare(config: cfg.Config, walk: sm.SimResult, repeats: int) -> float:
+    """Seconds per bare mj_step on the walk's states."""
+    m = mujoco.MjModel.from_xml_string(walk.xml)
     d = mujoco.MjData(m)
-    model = md.build(config.robot)
-    x = gait.fixed_point(model)
-    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x[:5], x[5:], "a", (0.0, 0.0))
-    start = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(m, d)
-    step = (time.perf_counter() - start) / n
-    ctl = control.controller(model, gait, sm.gains(config), config.simulation.clock)
-    q, dq, _ = gait.sample(np.linspace(0, gait.T, n))
-    start = time.perf_counter()
-    for i in range(n):
-        control.command(ctl, q[i], dq[i], 0.0, control.NO_CORRECTION)
-    command = (time.perf_counter() - start) / n
-    print(f"  per physics step: mj_step {step * 1e6:.1f} µs ({1 / step:,.0f} steps/s, a falling "
-          f"walker), control.command {command * 1e6:.1f} µs")
+    rows = (walk.qpos, walk.qvel, walk.ctrl)
+    run = lambda: _replay(engine.MJ_STEP, m._address, d._address, *rows,  # noqa: E731
+                          d.qpos, d.qvel, d.ctrl, 10)
+    run()
+    return median_time(run, repeats) / (10 * len(walk.t))
 
 
-def bench_batch(config: cfg.Config, gait: Gait, steps: int, n: int, plain: float) -> None:
-    """n walkers (rates perturbed by 0…+5 %, so they all walk) in one batch."""
-    from mjgait.sim import batch
-
-    walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
-    start = time.perf_counter()
-    results = batch.walk(config, gait, walks, steps=steps)
-    wall = time.perf_counter() - start
-    simulated = sum(float(r.t[-1]) for r in results)
-    walked = sum(r.summary["verdict"] == "walked" for r in results)
-    print(f"batch of {n} walkers, {steps} steps: {simulated:.1f} s simulated in {wall:.2f} s wall "
-          f"= {simulated / wall:.1f}× real time on one core (target ≥ 20×), "
-          f"{simulated / wall / plain:.2f}× the plain loop; {walked}/{n} walked")
+def law(config: cfg.Config, gait: Gait, walk: sm.SimResult, repeats: int) -> float:
+    """Seconds per control.law_command on the walk's states."""
+    ctl = control.controller(md.build(config.robot), gait, sm.gains(config),
+                             config.simulation.clock)
+    corr = control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
+    run = lambda: _law(ctl.law, walk.q, walk.dq, corr, 10)  # noqa: E731
+    run()
+    return median_time(run, repeats) / (10 * len(walk.t))
 
 
-if __name__ == "__main__":
+def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("gait", nargs="?", default=str(_DEFAULT_GAIT), help="folder of gait.npz")
     parser.add_argument("--config", default="rabbit")
     parser.add_argument("--steps", type=int, default=None)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--batch", type=int, nargs="*", default=[16, 32, 64],
-                        help="batch sizes of the campaign engine")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--walkers", type=int, default=32, help="the campaign engine's batch")
+    parser.add_argument("--whole", action="store_true", help="time `mjgait simulate` as a whole")
     args = parser.parse_args()
     config = cfg.load(args.config)
     gait = Gait.load(args.gait)
     steps = args.steps or config.simulation.steps
-    walk = bench_walk(config, gait, steps, args.repeats)
-    bench_parts(config, gait)
-    for n in args.batch:
-        bench_batch(config, gait, steps, n, walk)
+    dt = config.simulation.timestep
+    start = time.perf_counter()
+    walk = sm.simulate(config, gait, steps=steps, progress=False)
+    print(f"first walk (compiles or loads the cached loop): {time.perf_counter() - start:.1f} s; "
+          f"numba {numba.__version__}, mujoco {mujoco.__version__}, timestep {dt * 1e3:g} ms, "
+          f"{config.name}, {steps} steps, medians of {args.repeats}")
+    simulated = float(walk.t[-1])
+    step = bare(config, walk, args.repeats)
+    rt_bare = dt / step
+    print(f"bare mj_step on the walk's states: {step * 1e6:.2f} µs = {rt_bare:.1f}× real time")
+    cost = law(config, gait, walk, args.repeats)
+    print(f"control law alone: {cost * 1e6:.2f} µs a physics step = {cost / step:.2f}× mj_step "
+          f"(goal ≤ 1)")
+    wall = median_time(lambda: sm.simulate(config, gait, steps=steps, progress=False),
+                       args.repeats)
+    print(f"one walker (simulate.simulate, {simulated:.2f} s simulated): {wall:.3f} s = "
+          f"{simulated / wall:.1f}× real time (goal ≥ 30), {simulated / wall / rt_bare:.2f} of "
+          f"bare MuJoCo; verdict {walk.summary['verdict']}, passed {walk.summary['passed']}")
+    n = args.walkers
+    walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
+    results = []
+    wall = median_time(lambda: results.append(batch.walk(config, gait, walks, steps=steps)),
+                       max(1, args.repeats // 2))
+    total = sum(float(r.t[-1]) for r in results[-1])
+    walked = sum(r.summary["verdict"] == "walked" for r in results[-1])
+    print(f"campaign engine, {n} walkers on one core: {total:.1f} s simulated in {wall:.2f} s = "
+          f"{total / wall:.1f}× real time (goal ≥ 45), {total / wall / rt_bare:.2f} of bare "
+          f"MuJoCo (goal ≥ 0.7); {walked}/{n} walked")
+    if args.whole:
+        from mjgait import api
+        with tempfile.TemporaryDirectory() as tmp:
+            run = api.optimise_gait(config, out=Path(tmp) / "run").folder
+            wall = median_time(lambda: api.simulate_gait(run, steps=steps, force=True),
+                               max(1, args.repeats // 2))
+            sim = api.simulate_gait(run, steps=steps, force=True)
+        walked_s = 2 * float(sim.steps[-1]["t_end"])  # the companion walks as many steps
+        print(f"`mjgait simulate` as a whole (walk + companion, ≈{walked_s:.1f} s simulated, the "
+              f"analysis, the log): {wall:.2f} s = {walked_s / wall:.1f}× real time, "
+              f"{walked_s / wall / rt_bare:.2f} of bare MuJoCo (goal ≥ 0.35)")
+
+
+if __name__ == "__main__":
+    main()

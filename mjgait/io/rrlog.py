@@ -177,9 +177,9 @@ def _stick_figure(rec, root: str, times, pts: np.ndarray, stance=None) -> None:
     """Links as three strips a frame (stance leg, trunk, swing leg) and the six points."""
     n = len(pts)
     p = _xyz(pts)
-    strips = []
-    for frame in p:  # POINTS: stance_foot, stance_knee, hip, head, swing_knee, swing_foot
-        strips += [frame[[0, 1, 2]], frame[[2, 3]], frame[[2, 4, 5]]]
+    # POINTS: stance_foot, stance_knee, hip, head, swing_knee, swing_foot; three points a strip
+    # (the trunk's head twice), so that rerun takes them as one array
+    strips = p[:, [[0, 1, 2], [2, 3, 3], [2, 4, 5]]].reshape(3 * n, 3, 3)
     leg = np.zeros(n, dtype=int) if stance is None else np.asarray(stance, dtype=int) % 2
     colors = np.empty((n, 3, 3), dtype=np.uint8)
     colors[:, 0] = np.array(_LEG_COLORS, dtype=np.uint8)[leg]

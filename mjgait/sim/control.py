@@ -262,37 +262,34 @@ def law_correction(law, q, dq, elapsed, out):
 @jit
 def law_dynamics(law, q, dq, M, h):
     """M(q) (5, 5) and h = C q̇ + G (5,) of one state, into M and h: model.mass_matrix and
-    model.bias, M = Aᵀ (B ∘ cos(θi − θj) + diag I) A + rolling terms (model.py's header)."""
-    A = law.A
-    th, dth = np.zeros(5), np.zeros(5)
+    model.bias, M = Aᵀ (B ∘ cos(θi − θj) + diag I) A + rolling terms (model.py's header), with
+    cos(θi − θj) = ci cj + si sj and sin(θi − θj) = si cj − ci sj."""
+    A, B = law.A, law.B
+    w = np.zeros((5, 5))  # rows: θ, θ̇, sin θ, cos θ, (B ∘ sin(θi − θj)) θ̇² − g w sin θ
     for i in range(5):
         for j in range(5):
-            th[i] += A[i, j] * q[j]
-            dth[i] += A[i, j] * dq[j]
-    X = np.empty((5, 5))  # B ∘ cos(θi − θj) + diag I, in θ
-    inner = np.empty(5)  # (B ∘ sin(θi − θj)) θ̇² − g w sin θ
+            w[0, i] += A[i, j] * q[j]
+            w[1, i] += A[i, j] * dq[j]
+    th, dth, sn, cs, inner = w[0], w[1], w[2], w[3], w[4]
     for i in range(5):
-        acc = -law.gw[i] * np.sin(th[i])
+        sn[i], cs[i] = np.sin(th[i]), np.cos(th[i])
+    X = np.empty((2, 5, 5))  # B ∘ cos(θi − θj) + diag I, in θ; then that times A
+    XA = X[1]
+    XA[:, :] = 0.0
+    for i in range(5):
+        acc = -law.gw[i] * sn[i]
         for j in range(5):
-            d = th[i] - th[j]
-            X[i, j] = law.B[i, j] * np.cos(d)
-            acc += law.B[i, j] * np.sin(d) * dth[j] * dth[j]
-        X[i, i] += law.inertia[i]
+            X[0, i, j] = B[i, j] * (cs[i] * cs[j] + sn[i] * sn[j])
+            acc += B[i, j] * (sn[i] * cs[j] - cs[i] * sn[j]) * dth[j] * dth[j]
+        X[0, i, i] += law.inertia[i]
         inner[i] = acc
-    XA = np.zeros((5, 5))
     for i in range(5):
         for k in range(5):
-            x = X[i, k]
+            x = X[0, i, k]
             for j in range(5):
                 XA[i, j] += x * A[k, j]
     M[:, :] = 0.0
-    roll = np.zeros(5)  # r c_w = (r w ∘ cos θ) A
     h0 = 0.0
-    for k in range(5):
-        c = law.rw[k] * np.cos(th[k])
-        h0 += law.rw[k] * np.sin(th[k]) * dth[k] * dth[k]
-        for j in range(5):
-            roll[j] += c * A[k, j]
     for i in range(5):
         hi = 0.0
         for k in range(5):
@@ -302,28 +299,33 @@ def law_dynamics(law, q, dq, M, h):
                 for j in range(5):
                     M[i, j] += a * XA[k, j]
         h[i] = hi
-    for j in range(5):
-        M[0, j] += roll[j]
-        M[j, 0] += roll[j]
+        h0 += law.rw[i] * sn[i] * dth[i] * dth[i]
+    for j in range(5):  # r c_w = (r w ∘ cos θ) A
+        roll = 0.0
+        for k in range(5):
+            roll += law.rw[k] * cs[k] * A[k, j]
+        M[0, j] += roll
+        M[j, 0] += roll
     M[0, 0] += law.par[MR2]
     h[0] -= h0
 
 
 @jit
-def law_command(law, q, dq, elapsed, corr, tau, ref):
+def law_command(law, q, dq, elapsed, corr, tau, ref, M, b):
     """The torques τ (4,) for the state (q, q̇) `elapsed` s after the heel strike, outputs
     corrected by corr (10,): the module docstring's law. ref (10,) gets the gait's q at the phase
-    (uncorrected) and the gait's own q̇ there. Returns whether τ saturated."""
+    (uncorrected) and the gait's own q̇ there, M (5, 5) and b (5,) the state's M and C q̇ + G.
+    Returns whether τ saturated."""
     kp, kd = law.par[KP], law.par[KD]
     s, ds, j1, j2, djs = law_phase(law, q, dq, elapsed)
-    o = np.empty(16)
+    work = np.empty(28)  # (h, h', h'', ṡ) of the gait, then (h_c, h_c', h_c'')
+    o, hc = work[:16], work[16:]
     law_outputs(law, s, o)
-    hc = np.empty(12)
     law_correction_terms(corr, s, hc)
-    M, b = np.empty((5, 5)), np.empty(5)
     law_dynamics(law, q, dq, M, b)
     m00 = M[0, 0]
-    p1, w, k = np.empty(4), np.empty(4), np.empty(4)
+    rows = np.empty((4, 4))
+    p1, w, k, ddqa = rows[0], rows[1], rows[2], rows[3]
     for j in range(4):
         p = o[1 + j] + hc[j]
         p1[j] = o[6 + j] + hc[4 + j]
@@ -336,7 +338,6 @@ def law_command(law, q, dq, elapsed, corr, tau, ref):
         kw += k[j] * w[j]
         kp1 += k[j] * p1[j]
     f = kw / (1.0 - kp1)
-    ddqa = np.empty(4)
     ddq1 = -b[0] / m00
     for j in range(4):
         ddqa[j] = w[j] + p1[j] * f
@@ -360,16 +361,38 @@ def law_command(law, q, dq, elapsed, corr, tau, ref):
 
 @jit
 def law_closed_loop(law, corr, t, y, out):
-    """out (10,) = ẏ of y = (q, q̇) under the law: (q̇, M⁻¹((0, τ) − C q̇ − G))."""
+    """out (10,) = ẏ of y = (q, q̇) under the law: (q̇, M⁻¹((0, τ) − C q̇ − G)), M⁻¹ by
+    Cholesky (M is symmetric positive definite)."""
     q, dq = y[:5], y[5:]
-    tau, ref = np.empty(4), np.empty(10)
-    law_command(law, q, dq, t, corr, tau, ref)
-    M, b = np.empty((5, 5)), np.empty(5)
-    law_dynamics(law, q, dq, M, b)
-    rhs = -b
-    rhs[1:] += tau
+    work = np.empty(19)
+    tau, ref, r = work[:4], work[4:14], work[14:]
+    L = np.empty((5, 5))
+    law_command(law, q, dq, t, corr, tau, ref, L, r)  # L holds M, r holds C q̇ + G
+    r[0] = -r[0]
+    for i in range(4):
+        r[1 + i] = tau[i] - r[1 + i]
+    for j in range(5):  # M = L Lᵀ, in place (the lower triangle)
+        d = L[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, 5):
+            x = L[i, j]
+            for k in range(j):
+                x -= L[i, k] * L[j, k]
+            L[i, j] = x / L[j, j]
+    for i in range(5):  # L z = r, then Lᵀ q̈ = z
+        x = r[i]
+        for k in range(i):
+            x -= L[i, k] * r[k]
+        r[i] = x / L[i, i]
+    for i in range(4, -1, -1):
+        x = r[i]
+        for k in range(i + 1, 5):
+            x -= L[k, i] * r[k]
+        r[i] = x / L[i, i]
     out[:5] = dq
-    out[5:] = np.linalg.solve(M, rhs)
+    out[5:] = r
 
 
 # --- the same functions in Python terms -----------------------------------------------------
@@ -435,7 +458,7 @@ def command(ctl: Controller, q: np.ndarray, dq: np.ndarray, elapsed: float,
             corr: Correction) -> Command:
     """The torques for the state (q, q̇) `elapsed` s after the heel strike, outputs corrected by
     `corr`: the law of the module docstring."""
-    tau, ref = np.empty(4), np.empty(10)
+    tau, ref, M, b = np.empty(4), np.empty(10), np.empty((5, 5)), np.empty(5)
     saturated = law_command(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
-                            float(elapsed), corr.array(), tau, ref)
+                            float(elapsed), corr.array(), tau, ref, M, b)
     return Command(tau=tau, saturated=bool(saturated), q_ref=ref[:5], dq_ref=ref[5:])

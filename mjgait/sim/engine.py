@@ -74,11 +74,11 @@ def _library() -> ctypes.CDLL:
     return ctypes.CDLL(str(found[0]))
 
 
-_MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
+MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
 
 
 @intrinsic
-def _mj_step(typingctx, fn, m, d):
+def mj_step(typingctx, fn, m, d):
     """mj_step(m, d) through the function pointer fn, all three raw addresses (uint64)."""
     def codegen(context, builder, signature, args):
         void_p = ir.IntType(8).as_pointer()
@@ -110,7 +110,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
     q, dq = np.empty(5), np.empty(5)
     seen_q, seen_dq = np.empty(5), np.empty(5)
     tau, ref, now = np.empty(4), np.empty(10), np.empty(14)
-    force = np.empty((2, 2))
+    force, M, h = np.empty((2, 2)), np.empty((5, 5)), np.empty(5)
     while True:
         if ist[NLOG] >= log.shape[0]:
             return FULL
@@ -150,7 +150,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         elapsed = t - fst[T_TOUCH]
         if impact:  # no feedback on what the impulse changes: the outputs start here
             control.law_correction(law, seen_q, seen_dq, elapsed, corr)
-        saturated = control.law_command(law, seen_q, seen_dq, elapsed, corr, tau, ref)
+        saturated = control.law_command(law, seen_q, seen_dq, elapsed, corr, tau, ref, M, h)
         C = to_ctrl[stance]
         for i in range(4):
             c = 0.0
@@ -164,7 +164,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         if pushed:
             xfrc[0] = fst[PUSH]
             ist[PENDING] = 0
-        _mj_step(fn, m_addr, d_addr)  # sensors are now those of the state at t
+        mj_step(fn, m_addr, d_addr)  # sensors are now those of the state at t
         if pushed:
             xfrc[0] = 0.0
         touch_swing = sensed[_FOUND[swing]] > 0
@@ -304,7 +304,7 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     report = 1 if steps <= 20 else 10
     xfrc = d.xfrc_applied[trunk]
     while True:
-        code = _advance(_MJ_STEP, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata,
+        code = _advance(MJ_STEP, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata,
                         xfrc, ctl.law, corr, ist, fst, par, to_q, to_ctrl, floor_x, floor_z,
                         ring, prev, log, touchdown_t, impact_state, impact_t, physics)
         if code == FULL:

@@ -6,12 +6,15 @@ feet on the ground): z = (q2…q5, q̇1…q̇5), 9 numbers; q1 follows from the 
 ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z, the controller's
 post-impact correction fitted to z as in MuJoCo, until the swing foot comes down through the
 ground (after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point
-solves P(z) = z by Newton's method; DP by central differences.
+solves P(z) = z by Newton's method; DP by central differences. The integration is compiled
+(numba, with the law of control.py).
 The cycle is locally exponentially stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,23 +70,34 @@ def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
     """Classical RK4 of the closed loop (control.law_closed_loop) from x with step h, until the
     swing foot comes down through the ground after a quarter step: (1, t, y, f, y1, f1) of the
     step that crosses, or (0, …) if the hip falls below hip_fallen or 3T pass."""
-    f, k2, k3, k4, f1 = np.empty(10), np.empty(10), np.empty(10), np.empty(10), np.empty(10)
-    y = x.copy()
+    k = np.empty((6, 10))  # f, k2, k3, k4, f1 and the stage's state
+    f, k2, k3, k4, f1, z = k[0], k[1], k[2], k[3], k[4], k[5]
+    y, y1 = x.copy(), np.empty(10)
     control.law_closed_loop(law, corr, 0.0, y, f)
     t = 0.0
     while t < 3.0 * T:
-        control.law_closed_loop(law, corr, t + h / 2, y + h / 2 * f, k2)
-        control.law_closed_loop(law, corr, t + h / 2, y + h / 2 * k2, k3)
-        control.law_closed_loop(law, corr, t + h, y + h * k3, k4)
-        y1 = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
+        z[:] = y + h / 2 * f
+        control.law_closed_loop(law, corr, t + h / 2, z, k2)
+        z[:] = y + h / 2 * k2
+        control.law_closed_loop(law, corr, t + h / 2, z, k3)
+        z[:] = y + h * k3
+        control.law_closed_loop(law, corr, t + h, z, k4)
+        y1[:] = y + h / 6 * (f + 2 * k2 + 2 * k3 + k4)
         control.law_closed_loop(law, corr, t + h, y1, f1)
-        th = law.A @ y1[:5]
-        if np.sum(hip_coef * np.cos(th)) < hip_fallen:
+        hip, foot = 0.0, 0.0
+        for i in range(5):  # heights: Σ coef_i cos θ_i, θ = A q
+            th = 0.0
+            for j in range(5):
+                th += law.A[i, j] * y1[j]
+            hip += hip_coef[i] * np.cos(th)
+            foot += foot_coef[i] * np.cos(th)
+        if hip < hip_fallen:
             return 0, t, y, f, y1, f1
-        if t + h > 0.25 * T and np.sum(foot_coef * np.cos(th)) <= 0.0:
+        if t + h > 0.25 * T and foot <= 0.0:
             return 1, t, y, f, y1, f1
-        t, y, f = t + h, y1, f1.copy()
-    return 0, t, y, f, y, f
+        t = t + h
+        y[:], f[:] = y1, f1
+    return 0, t, y, f, y1, f1
 
 
 def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
@@ -139,15 +153,14 @@ def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: 
 
 
 def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP) -> np.ndarray:
-    """DP(z) (9, 9) by central differences of size `step`."""
-    cols = []
-    for i in range(z.size):
-        e = np.zeros_like(z)
-        e[i] = step
-        plus = poincare(model, ctl, z + e, q1_guess, T, hip_fallen)[0]
-        minus = poincare(model, ctl, z - e, q1_guess, T, hip_fallen)[0]
-        cols.append((plus - minus) / (2 * step))
-    return np.array(cols).T
+    """DP(z) (9, 9) by central differences of size `step`, the 18 maps on a thread each core
+    (the compiled integration runs without the GIL)."""
+    E = step * np.eye(z.size)
+    points = [z + e for e in E] + [z - e for e in E]
+    with cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        P = list(pool.map(lambda p: poincare(model, ctl, p, q1_guess, T, hip_fallen)[0],
+                          points))
+    return (np.array(P[:z.size]) - np.array(P[z.size:])).T / (2 * step)
 
 
 def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
