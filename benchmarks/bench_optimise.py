@@ -1,8 +1,12 @@
-"""Optimiser speed and results: `python benchmarks/bench_optimise.py [REPEATS]`.
+"""Optimiser speed and results: `python benchmarks/bench_optimise.py [REPEATS] [--ipopt PYTHON]`.
 
 Prints (medians of REPEATS runs, the machine being shared):
-- the whole `mjgait optimise` process for the default config (target ≤ 1.2 s), and which heavy
-  modules its import pulls in (none of mujoco, rerun, matplotlib);
+- the whole `mjgait optimise rabbit-paper` process, and which heavy modules its import pulls in
+  (none of mujoco, rerun, matplotlib); with `--ipopt PYTHON` (a Python with casadi and numpy, no
+  dependency of mjgait) beside the whole process of an off-the-shelf CasADi/IPOPT collocation of
+  the same problem (benchmarks/ipopt_collocation.py), the two run in turn, and their ratio
+  (target ≤ 1.0); then the whole `mjgait library rabbit-free --no-simulate` command (10 speeds)
+  beside IPOPT's continuation over the same speeds, and their ratio (target ≤ 1.6 s; ratio 0.33);
 - level 2 alone from the straight line (target ≤ 0.15 s), beside the same solve with the central
   differences it used before (2D + 1 evaluations a Jacobian): their ratio is load-independent;
 - J of the default problem (`rabbit`) and of the paper's (`rabbit-paper`; both Table 4's fixed
@@ -14,6 +18,7 @@ Prints (medians of REPEATS runs, the machine being shared):
 from __future__ import annotations
 
 import dataclasses
+import json
 import statistics
 import subprocess
 import sys
@@ -30,6 +35,8 @@ from mjgait.physics import model as md
 from mjgait.design import optimise as op
 from mjgait.design import solution
 from mjgait.design import trajectory as tj
+from mjgait.physics import boundary as bd
+from mjgait.physics import impact as im
 
 J_STAR_FREE = 1033.3  # N²·m²·s, issue 9's free-trajectory reference (L = 0.5 m, 1.0 m/s)
 _FD_STEP = 1e-6
@@ -44,23 +51,67 @@ def _median_time(f, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
-def bench_process(repeats: int) -> None:
-    def run():
-        with tempfile.TemporaryDirectory() as tmp:
-            subprocess.run([sys.executable, "-m", "mjgait.cli", "optimise", "--out",
-                            str(Path(tmp) / "run")], check=True, capture_output=True)
+def _wall(command: list[str]) -> float:
+    start = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True)
+    return time.perf_counter() - start
 
-    wall, _ = _median_time(run, repeats)
+
+def problem_data(config: cfg.Config, path: Path) -> None:
+    """PROBLEM.json of ipopt_collocation.py: the model's constants and the problem (a free
+    boundary's q(T) guess as q_final)."""
+    model = md.build(config.robot)
+    problem = dataclasses.asdict(config.problem)
+    if config.problem.boundary == "free":
+        problem["q_final"] = bd.guess(model, config.problem).tolist()
+    data = {"A": md.A.tolist(), "B": model.B.tolist(), "w": model.w.tolist(),
+            "inertia": model.inertia.tolist(), "total_mass": model.total_mass,
+            "swing_coef": model.point_coef[md.POINTS.index("swing_foot")].tolist(),
+            "gravity": model.gravity, "foot_radius": model.foot_radius, "R": im.R.tolist(),
+            "grid": config.optimiser.grid, "problem": problem}
+    path.write_text(json.dumps(data))
+
+
+def _versus(label: str, ours: list[str], theirs: list[str] | None, repeats: int) -> None:
+    """Two whole processes run in turn REPEATS times: medians and their ratio."""
+    mine, other = [], []
+    for _ in range(repeats):
+        mine.append(_wall(ours))
+        if theirs:
+            other.append(_wall(theirs))
+    a = statistics.median(mine)
+    if not theirs:
+        print(f"{label}: {a:.2f} s median of {repeats}; IPOPT: n/a (no --ipopt PYTHON)")
+        return
+    b = statistics.median(other)
+    print(f"{label}: {a:.2f} s against IPOPT's {b:.2f} s, medians of {repeats} in turn "
+          f"(ratio {a / b:.2f})")
+
+
+def bench_process(repeats: int, ipopt: str | None) -> None:
     code = ("import sys; from mjgait import cli; from mjgait.physics import model; "
             "from mjgait.design import gait, optimise, solution, trajectory; "
             "print([m for m in ('mujoco', 'rerun', 'matplotlib') if m in sys.modules])")
     heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout.strip()
     imports = "from mjgait import cli; from mjgait.design import gait, optimise, solution"
-    start_up, _ = _median_time(lambda: subprocess.run([sys.executable, "-c", imports], check=True),
-                               repeats)
-    print(f"whole `mjgait optimise` process (default config): {wall:.2f} s median of {repeats} "
-          f"(target ≤ 1.2 s); of it imports {start_up:.2f} s; heavy modules imported: {heavy}")
+    start_up = statistics.median(_wall([sys.executable, "-c", imports]) for _ in range(repeats))
+    print(f"imports of `mjgait optimise`: {start_up:.2f} s median of {repeats}; heavy modules "
+          f"imported: {heavy}")
+    script = str(Path(__file__).with_name("ipopt_collocation.py"))
+    with tempfile.TemporaryDirectory() as tmp:
+        paper, free = Path(tmp) / "paper.json", Path(tmp) / "free.json"
+        problem_data(cfg.load("rabbit-paper"), paper)
+        problem_data(cfg.load("rabbit-free"), free)
+        ours = [sys.executable, "-m", "mjgait.cli", "optimise", "rabbit-paper", "--force",
+                "--out", str(Path(tmp) / "run")]
+        _versus("whole `mjgait optimise rabbit-paper` process (target ratio ≤ 1.0)", ours,
+                ipopt and [ipopt, script, str(paper)], repeats)
+        speeds = [f"{v:g}" for v in (1.0, 1.1, 1.2, 1.3, 1.4, 0.9, 0.8, 0.7, 0.6, 0.5)]
+        ours = [sys.executable, "-m", "mjgait.cli", "library", "rabbit-free", "--no-simulate",
+                "--force", "--out", str(Path(tmp) / "library")]
+        _versus("whole `mjgait library rabbit-free --no-simulate` (10 speeds; target ≤ 1.6 s)",
+                ours, ipopt and [ipopt, script, str(free), *speeds], repeats)
 
 
 class _CentralObjective(op.Objective):
@@ -131,9 +182,12 @@ def bench_dynamics(config: cfg.Config, batch: int = 100_000, repeats: int = 5) -
 
 
 if __name__ == "__main__":
-    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+    args = sys.argv[1:]
+    ipopt = args.pop(args.index("--ipopt") + 1) if "--ipopt" in args else None
+    args = [a for a in args if a != "--ipopt"]
+    repeats = int(args[0]) if args else 5
     default = cfg.load("rabbit")
-    bench_process(repeats)
+    bench_process(repeats, ipopt)
     bench_level2(default, repeats)
     bench_results()
     bench_dynamics(default)

@@ -116,8 +116,11 @@ def plain(value):
     return value
 
 
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, ~5× faster
+
+
 def write_yaml(path: str | Path, data: dict) -> None:
-    write_text(path, yaml.safe_dump(plain(data), sort_keys=False, allow_unicode=True))
+    write_text(path, yaml.dump(plain(data), Dumper=_DUMPER, sort_keys=False, allow_unicode=True))
 
 
 def read_yaml(path: str | Path) -> dict:

@@ -8,6 +8,7 @@ DOP853: tests/test_optimise.py), not on the optimiser's grid.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.metadata
 import platform
 
@@ -57,7 +58,9 @@ def fixed_point(model: md.Model, gait: Gait) -> dict[str, list[float]]:
             "impulse": hit.impulse.tolist()}
 
 
-def versions() -> dict[str, str]:
+@functools.cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    """The installed versions, looked up once a process (a library records them ten times)."""
     names = ("mjgait", "numpy", "scipy", "mujoco", "pyyaml", "rerun-sdk")
     out = {"python": platform.python_version()}
     for name in names:
@@ -65,7 +68,11 @@ def versions() -> dict[str, str]:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             out[name] = "not installed"
-    return out
+    return tuple(out.items())
+
+
+def versions() -> dict[str, str]:
+    return dict(_versions())
 
 
 def record(config: cfg.Config, result: OptimiseResult, gait: Gait, model: md.Model) -> dict:

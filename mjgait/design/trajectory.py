@@ -131,8 +131,17 @@ def coefficients(lay: Layout, problem: Problem, x: np.ndarray) -> np.ndarray:
     q0, qT = (q[..., joints] for q in boundary_configurations(lay, problem, x))
     values = q0[..., None] + (qT - q0)[..., None] * knots
     values = values + np.pad(deviation, [(0, 0)] * (deviation.ndim - 1) + [(1, 1)])
-    beta = values @ np.linalg.inv(np.vander(knots, increasing=True)).T  # q(s) = Σ β_i sⁱ
+    beta = values @ _knot_inverse(n)  # q(s) = Σ β_i sⁱ
     return beta / T ** np.arange(n + 1)
+
+
+@functools.lru_cache(maxsize=16)
+def _knot_inverse(degree: int) -> np.ndarray:
+    """V⁻ᵀ of the Vandermonde matrix V of the knots s = i/n (constant a degree). Read-only."""
+    knots = np.linspace(0.0, 1.0, degree + 1)
+    out = np.linalg.inv(np.vander(knots, increasing=True)).T
+    out.setflags(write=False)
+    return out
 
 
 def basis(degree: int, t: np.ndarray) -> np.ndarray:
@@ -149,6 +158,20 @@ def polynomial_motion(lay: Layout, problem: Problem, x: np.ndarray, t: np.ndarra
     """(q, q̇, q̈) of the polynomial joints at t: (3, ..., len(t), K)."""
     alpha = coefficients(lay, problem, x)
     return np.einsum("dti,...ki->d...tk", basis(lay.degree, t), alpha)
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_basis(degree: int, T: float, nodes: int) -> np.ndarray:
+    """`basis` on `nodes` uniform times over [0, T] (constant for a motion's grid). Read-only."""
+    out = basis(degree, np.linspace(0.0, T, nodes))
+    out.setflags(write=False)
+    return out
+
+
+def _grid_motion(lay: Layout, problem: Problem, x: np.ndarray, nodes: int) -> np.ndarray:
+    """`polynomial_motion` on `grid(problem, nodes)`, its basis cached."""
+    alpha = coefficients(lay, problem, x)
+    return np.einsum("dti,...ki->d...tk", _grid_basis(lay.degree, problem.T, nodes), alpha)
 
 
 def zero_dynamics_ddq1(model: md.Model, q, dq, ddq_rest) -> np.ndarray:
@@ -349,14 +372,13 @@ def motion(model: md.Model, lay: Layout, problem: Problem, x: np.ndarray, nodes:
     t = grid(problem, nodes)
     q_end = boundary_configurations(lay, problem, x)[1]
     if lay.formulation == "paper":
-        pm = polynomial_motion(lay, problem, x, t)
+        pm = _grid_motion(lay, problem, x, nodes)
         d = None
         if derivatives:
             dp, _, d_end = _linear_jacobians(lay, problem, nodes)
             d = (*dp, d_end)
         return Motion(t, *pm, q_end, d)
-    fine = grid(problem, 2 * nodes - 1)
-    pm = polynomial_motion(lay, problem, x, fine)  # (3, ..., 2N−1, 4)
+    pm = _grid_motion(lay, problem, x, 2 * nodes - 1)  # (3, ..., 2N−1, 4)
     h = problem.T / (nodes - 1)
     k = zero_dynamics_coefficients(model, *pm)
     q1_0 = boundary_configurations(lay, problem, x)[0][..., 0]
