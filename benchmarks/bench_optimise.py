@@ -6,7 +6,7 @@ Prints (medians of REPEATS runs, the machine being shared):
   dependency of mjgait) beside the whole process of an off-the-shelf CasADi/IPOPT collocation of
   the same problem (benchmarks/ipopt_collocation.py), the two run in turn, and their ratio
   (target ≤ 1.0); then the whole `mjgait library rabbit-free --no-simulate` command (10 speeds)
-  beside IPOPT's continuation over the same speeds, and their ratio (target ≤ 1.6 s; ratio 0.33);
+  beside IPOPT's continuation over the same speeds, and their ratio (target ≤ 1.6 s);
 - level 2 alone from the straight line (target ≤ 0.15 s), beside the same solve with the central
   differences it used before (2D + 1 evaluations a Jacobian): their ratio is load-independent;
 - J of the default problem (`rabbit`) and of the paper's (`rabbit-paper`; both Table 4's fixed
