@@ -116,7 +116,7 @@ def plain(value):
     return value
 
 
-_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, 6× faster
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, ~5× faster
 
 
 def write_yaml(path: str | Path, data: dict) -> None:
