@@ -6,7 +6,7 @@ Bare MuJoCo: `mj_step` alone on the walk's own states (each logged sample's qpos
 loaded, then one mj_step, in a compiled loop: the contacts the walk meets, nothing of Python), as
 physics steps per second and its real-time factor. Against it, each as a ratio:
   - the control law alone a physics step (control.law_command on the same states, compiled):
-    the goal is ≤ 1 × mj_step;
+    the goal is ≤ 1 × mj_step; and the same law called from Python, one call a state;
   - one walker, simulate.simulate (the compiled loop, the verdict's figures): goal ≥ 30 × real time
     at 0.5 ms;
   - the campaign engine, batch.walk of N walkers (rates perturbed 0…+5 %) on this one core:
@@ -53,6 +53,22 @@ def _law(law, q, dq, corr, reps):
     for _ in range(reps):
         for k in range(q.shape[0]):
             control.law_command(law, q[k], dq[k], 0.1, corr, tau, ref, M, b)
+
+
+def law_from_python(config: cfg.Config, gait: Gait, walk: sm.SimResult, repeats: int) -> float:
+    """Seconds per control.law_command called from Python (numba's dispatch included)."""
+    ctl = control.controller(md.build(config.robot), gait, sm.gains(config),
+                             config.simulation.clock)
+    corr = control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
+    tau, ref, M, b = np.empty(4), np.empty(10), np.empty((5, 5)), np.empty(5)
+    rows = list(zip(walk.q, walk.dq))
+
+    def run():
+        for q, dq in rows:
+            control.law_command(ctl.law, q, dq, 0.1, corr, tau, ref, M, b)
+
+    run()
+    return median_time(run, repeats) / len(rows)
 
 
 def median_time(fn, repeats: int) -> float:
@@ -109,7 +125,8 @@ def main() -> None:
     print(f"bare mj_step on the walk's states: {step * 1e6:.2f} µs = {rt_bare:.1f}× real time")
     cost = law(config, gait, walk, args.repeats)
     print(f"control law alone: {cost * 1e6:.2f} µs a physics step = {cost / step:.2f}× mj_step "
-          f"(goal ≤ 1)")
+          f"(goal ≤ 1); called from Python instead: "
+          f"{law_from_python(config, gait, walk, args.repeats) * 1e6:.2f} µs")
     wall = median_time(lambda: sm.simulate(config, gait, steps=steps, progress=False),
                        args.repeats)
     print(f"one walker (simulate.simulate, {simulated:.2f} s simulated): {wall:.3f} s = "

@@ -26,8 +26,8 @@ D = disturb.Disturbance
 # enter. On an intended change of the loop, print digest(...) for each key and paste it here.
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "d85344780f45fbadc657959c092d15497a9a4efa07eb86a7d749fcd10d53c14c",
-        0.1: "1b4a897501cc817c208d71a7b619bdf5288f11a16599ba550443f5af11fc5faa"},
+        0.0: "9fcf194af252478e3192d1149695abb9b49f36c715e87bb00cea6596aef4f6ec",
+        0.1: "9b602203a7b358a7c4a1a7cf051b4e92e8a635545f342088e3d99faf90081d42"},
 }
 
 

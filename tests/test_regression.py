@@ -11,12 +11,13 @@ The baseline records the versions it was made with; the tolerances hold across p
 
 Tolerances. The walk is deterministic (runs on one machine agree bit for bit); what moves a
 figure is rounding: another mujoco, or the loop's order of operations, amplified ~4× a step by
-the settled walk's small chaotic attractor (docs/physics.md "Fast path and plain path"). Measured
+the settled walk's small chaotic attractor (docs/layout.md "One loop, compiled"). Measured
 with `python -m tests.test_regression --show` on mujoco 4.0.1 and 4.1.0 (numpy 2.4.6, scipy
 1.17.1, x86_64, OpenBLAS Haswell): the plain walk's figures, and the largest spread over nine
 pairs (each of the Python loop and issue 8's batched engine, undisturbed and +10 %, 4.0.1 against
 4.1.0; the two against each other on each version; and on 4.1.0 the compiled loop of issue 19
-against the Python loop, "compiled"). Each tolerance is 2 × that spread; a figure whose spread is
+against the Python loop, whose spreads are all within the others': 3.5e-4 in the decay rate,
+1.6e-5 in the step error). Each tolerance is 2 × that spread; a figure whose spread is
 rounding (< 1e-11: fixed in the first steps, before the attractor) gets 1e-6 in its unit.
 
     figure (walk)                  4.0.1        4.1.0        largest spread        tolerance
@@ -26,10 +27,10 @@ rounding (< 1e-11: fixed in the first steps, before the attractor) gets 1e-6 in 
     orbit_error_dq_settled         0.04104      0.04028      4.4e-3 (engine, ver)  9e-3 rad/s
     step_error_last5               0.001962     0.002106     7.0e-4 (+10 %, 4.0.1) 1.4e-3
     friction_single_support_of_mu  0.242400     0.242400     2.1e-5 (+10 %, ver)   4e-5
-    friction_strike_impulse_of_mu  0.471132     0.471132     1.3e-5 (compiled)     3e-5
+    friction_strike_impulse_of_mu  0.471132     0.471132     5.9e-6 (+10 %, ver)   1.2e-5
     slip_max                       4.502e-5     4.502e-5     2.1e-5 (4.1.0, eng.)  4.2e-5 m
     clearance_min                  0.0165783    0.0165783    1e-13                 1e-6 m
-    decay_rate (+10 %)             0.7744       0.7688       9.6e-3 (compiled)     0.02
+    decay_rate (+10 %)             0.7744       0.7688       5.8e-3 (4.0.1, eng.)  0.012
     torque_peak (+10 %)            137.252      137.252      7e-12                 1e-6 N·m
     max_abs_eigenvalue (analytic)  0.763060006  0.763060006  0                     1e-6
     push: disturbed step's duration and impact error, next step error: spread < 1e-12, 1e-6
@@ -78,7 +79,7 @@ TOLERANCES = {  # section: {figure: tolerance in its unit, either direction} (ta
         "orbit_error_dq_settled": 9e-3,  # rad/s
         "step_error_last5": 1.4e-3,  # rad and rad/s
         "friction_single_support_of_mu": 4e-5,  # of μ
-        "friction_strike_impulse_of_mu": 3e-5,  # of μ
+        "friction_strike_impulse_of_mu": 1.2e-5,  # of μ
         "slip_max": 4.2e-5,  # m per step
         "clearance_min": 1e-6,  # m
         "swing_load_max": 0.0,  # N
@@ -86,7 +87,7 @@ TOLERANCES = {  # section: {figure: tolerance in its unit, either direction} (ta
         "saturations": 0,  # physics steps
         "passed": 0,
     },
-    "perturbed": {"decay_rate": 0.02, "torque_peak": 1e-6, "saturations": 0, "passed": 0},
+    "perturbed": {"decay_rate": 0.012, "torque_peak": 1e-6, "saturations": 0, "passed": 0},
     "push": {"duration_error_disturbed": 1e-6, "impact_error_disturbed": 1e-6,
              "step_error_after": 1e-6, "slip_max": 1e-6, "saturations": 0, "unloaded_steps": 0,
              "passed": 0},
