@@ -1,10 +1,9 @@
 """Does MuJoCo walk the designed cycle? A gait walked, its cycle analysed, the two compared.
 
 An unperturbed walk is accompanied by a perturbed one (simulation.perturb) whose decay rate is
-compared with the analytic closed loop's max |λ|. A disturbed walk (disturb.py) runs on the
-campaign's engine (batch.py), so its verdict is `mjgait stress`'s on that case bit for bit
-(simulate.simulate is that engine's reference, tests/test_batch.py), and has no companion: its
-verdict is the survival criterion. What `mjgait simulate` writes of it: io/simrun.py.
+compared with the analytic closed loop's max |λ|. A disturbed walk (disturb.py) has no companion:
+its verdict is the survival criterion, `mjgait stress`'s on that case bit for bit (one loop,
+engine.py). What `mjgait simulate` writes of it: io/simrun.py.
 """
 
 from __future__ import annotations
@@ -72,14 +71,10 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
 
 
 def _walk(config, model, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.SimResult:
-    """The plain loop, or for a disturbance the campaign's engine."""
-    if not dist.active:
-        return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock, model=model)
-    from mjgait.sim import batch
-
-    print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
-    return batch.walk(config, gait, [batch.Walk(dist, perturb)], steps=steps, clock=clock,
-                      model=model)[0]
+    if dist.active:
+        print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
+    return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock, model=model,
+                       disturbance=dist)
 
 
 @dataclass(frozen=True)
