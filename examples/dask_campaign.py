@@ -6,8 +6,8 @@ the run folder is the built-in `rabbit` gait optimised into OUT/run, or --run RU
     python examples/dask_campaign.py --small /tmp/dask                      # 6-step walks, 1 axis
     python examples/dask_campaign.py --cluster tcp://HOST:8786 --run runs/default runs/dask
 
-Dask is an optional extra: pip install 'mjgait[cluster]'. A cluster's workers must see the run
-folder at the same path (a shared file system). Writes RUN/stress (stress.yaml, survival.png).
+Dask is an optional extra: pip install 'mjgait[cluster]'. A cluster's workers need mjgait, not
+the run folder (docs/stress.md, Campaign executor). Writes RUN/stress (stress.yaml, survival.png).
 """
 
 import argparse

@@ -1,8 +1,14 @@
-"""Shared fixtures: the robots every physics test runs on, random states, the default config."""
+"""Shared fixtures: the robots every physics test runs on, random states, the default config, and
+a real Dask cluster whose worker cannot read the client's files."""
 
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,3 +44,44 @@ def states() -> tuple[np.ndarray, np.ndarray]:
     """50 random states (q, q̇), (50, 5) each: angles within ±1 rad, rates within ±3 rad/s."""
     rng = np.random.default_rng(0)
     return rng.uniform(-1, 1, (50, 5)), rng.uniform(-3, 3, (50, 5))
+
+
+@pytest.fixture(scope="session")
+def blind_cluster(tmp_path_factory):
+    """A real `dask scheduler` and one `dask worker` process (no nanny, one thread) started from
+    the venv's `dask` CLI in a folder of their own, the worker blind to `disk`, the client's folder
+    (tests/blind_worker.py): (scheduler address, disk)."""
+    distributed = pytest.importorskip("distributed")
+    import blind_worker
+
+    dask = Path(sys.executable).with_name("dask")
+    if not dask.is_file():
+        pytest.skip(f"no dask CLI beside {sys.executable}")
+    disk, own = tmp_path_factory.mktemp("client"), tmp_path_factory.mktemp("worker")
+    env, file = {**os.environ, blind_worker.ENV: str(disk)}, own / "scheduler.json"
+    log = open(own / "cluster.log", "w")
+    commands = [[dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                 "--scheduler-file", file],
+                [dask, "worker", "--scheduler-file", file, "--no-nanny", "--nthreads", "1",
+                 "--no-dashboard", "--local-directory", own,
+                 "--preload", Path(blind_worker.__file__)]]
+    procs = []
+    try:
+        for command in commands:
+            procs.append(subprocess.Popen([str(c) for c in command], cwd=own, env=env,
+                                          stdout=log, stderr=log))
+            deadline = time.monotonic() + 60
+            while not file.is_file() and time.monotonic() < deadline:
+                time.sleep(0.1)
+        with distributed.Client(scheduler_file=str(file), timeout="60s") as client:
+            client.wait_for_workers(1, timeout=60)
+            address = client.scheduler.address
+        yield address, disk
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        log.close()

@@ -1,10 +1,12 @@
 """The campaign executor: outcomes keyed by their case, in order, the same in this process, on a
-local process pool and on a real Dask LocalCluster; a killed campaign resumes without redoing
-finished cases; a folder holding outcomes is never mixed into a new campaign silently."""
+local process pool and on a real Dask LocalCluster, with or without a shared payload; a killed
+campaign resumes without redoing finished cases; a folder holding outcomes is never mixed into a
+new campaign silently."""
 
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 import pytest
@@ -37,6 +39,16 @@ def evaluate(case: Case) -> Outcome:
 
 def evaluate_batch(cases: list[Case]) -> list[Outcome]:
     return [evaluate(c) for c in cases]
+
+
+def scaled(shared: dict, case: Case) -> Outcome:
+    """evaluate's outcome, y scaled by the campaign's shared payload."""
+    out = evaluate(case)
+    return dataclasses.replace(out, y=out.y * shared["scale"])
+
+
+def scaled_batch(shared: dict, cases: list[Case]) -> list[Outcome]:
+    return [scaled(shared, c) for c in cases]
 
 
 def _cases(tmp_path, n=7):
@@ -90,6 +102,34 @@ def test_pool_chunks_and_cluster_agree(tmp_path):
         remote = executor.run(cases, evaluate, tmp_path / "dask", cluster=cluster.scheduler_address,
                               progress=None)
     assert here == pool == batched == remote
+
+
+def test_the_shared_payload_reaches_every_worker_and_keep_runs_here(tmp_path):
+    """The payload (a dict, which Dask's scatter would spread if not wrapped) reaches fn in this
+    process, a local pool, batched and on a LocalCluster; keep runs in the client on every
+    answer; the payload is not part of a key."""
+    distributed = pytest.importorskip("distributed")
+    cases, _ = _cases(tmp_path, 5)
+    shared, kept = {"scale": 3.0}, []
+
+    def keep(case, answer):
+        kept.append(os.getpid())
+        return answer
+
+    def run(name, fn, **where):
+        return executor.run(cases, fn, tmp_path / name, shared=shared, keep=keep,
+                            progress=None, **where)
+
+    here = run("here", scaled, workers=1)
+    pool = run("pool", scaled, workers=2)
+    batched = run("batch", scaled_batch, workers=2, chunk=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+                                  processes=True) as cluster:
+        remote = run("dask", scaled, cluster=cluster.scheduler_address)
+    assert here == pool == batched == remote == [scaled(shared, c) for c in cases]
+    assert kept == [os.getpid()] * 4 * len(cases)
+    stored = sorted(p.stem for p in (tmp_path / "here" / executor.CASES).glob("*.yaml"))
+    assert stored == sorted(executor.key(c, scaled) for c in cases)
 
 
 def test_chunks_are_balanced_and_ordered():

@@ -13,6 +13,7 @@ import pytest
 from mjgait import api, cli, runio
 from mjgait.campaigns import stress, stress_out
 from mjgait import config as cfg
+from mjgait.sim import validate
 
 BASELINE = Path(__file__).parent / "baseline"
 
@@ -20,6 +21,16 @@ BASELINE = Path(__file__).parent / "baseline"
 SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 1.0},
                   {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
          "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
+TINY = {"axes": [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.15}]}
+# one round: the undisturbed walk and μ 0.1 and 0.2 below the floor's, the bracket then final
+
+
+def tiny(run: Path) -> Path:
+    """`run` with the TINY search and 1-step walks (a campaign of three short cases)."""
+    config = runio.read_yaml(run / runio.GAIT_YAML)["config"]
+    config = {**config, "stress": TINY, "simulation": {**config["simulation"], "steps": 1}}
+    runio.write_yaml(run / runio.GAIT_YAML, {"config": config})
+    return run
 
 
 @pytest.fixture()
@@ -58,6 +69,22 @@ def test_local_cluster_and_resumed_campaigns_agree(run):
         api.stress_gait(run, workers=1)
     api.stress_gait(run, workers=2, resume=True)
     assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
+
+
+def test_a_cluster_worker_never_reads_the_run_folder(run, blind_cluster):
+    """On a real scheduler and worker (`dask scheduler`, `dask worker`) whose worker runs in a
+    folder of its own and cannot open anything in the client's folder, the campaign's cases run
+    on the gait and config sent with it (that a cluster's campaign is the local one's:
+    test_local_cluster_and_resumed_campaigns_agree)."""
+    distributed = pytest.importorskip("distributed")
+    address, disk = blind_cluster
+    run = tiny(Path(shutil.copytree(run, disk / "stress-run")))
+    with distributed.Client(address) as client:  # the worker is blind to the run folder
+        with pytest.raises(PermissionError, match="blind worker"):
+            client.submit(Path.read_bytes, run / runio.GAIT_NPZ, pure=False).result()
+    result = api.stress_gait(run, cluster=address)
+    assert result.cases == 3 and len(list((run / stress_out.FOLDER / "cases").iterdir())) == 3
+    assert (run / stress_out.FOLDER / stress_out.YAML).is_file()
 
 
 def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):
@@ -117,13 +144,26 @@ def test_an_earlier_campaign_is_not_overwritten(run, capsys):
     assert (run / stress_out.FOLDER / "note.txt").read_text() == "mine"
 
 
-def test_a_case_of_a_changed_gait_is_refused(run):
-    """A case is keyed by its gait's digest: a worker that finds another gait on disk stops with
-    one error instead of storing that gait's outcome under the old key."""
+def test_a_case_of_a_changed_gait_is_refused(run, monkeypatch):
+    """A case is keyed by its gait's digest: a worker given another gait refuses it, and a
+    campaign whose gait files changed while it ran writes no stress.yaml."""
     stale = "0" * 16
     assert stress.digest(run) != stale
     with pytest.raises(runio.RunError, match="changed since the campaign began"):
-        stress._load(str(run), stale)
+        stress.walk_cases({stress.digest(run): validate.walkable(run)},
+                          [stress.Case(str(run), stale, "", 0.0)])
+    walkable = validate.walkable
+
+    def load_then_edit(folder):  # the gait re-optimised while its campaign runs
+        loaded = walkable(folder)
+        with open(folder / runio.GAIT_YAML, "a") as f:
+            f.write("# edited\n")
+        return loaded
+
+    monkeypatch.setattr(validate, "walkable", load_then_edit)
+    with pytest.raises(runio.RunError, match="changed since the campaign began"):
+        api.stress_gait(tiny(run), workers=1)
+    assert not (run / stress_out.FOLDER / stress_out.YAML).exists()
 
 
 def test_the_axes_the_config_names_are_stress_s():

@@ -2,7 +2,7 @@
 finished outcome stored atomically as its own file keyed by a hash of the case.
 
     outcomes = executor.run(cases, fn, folder, workers=None, cluster=None, resume=False,
-                            progress="stress")
+                            progress="stress", shared=None, keep=None)
 
 A case and its outcome are small YAML-able records: frozen dataclasses (fields of numbers, strings,
 bools, None, and tuples, lists or dicts of those) or plain dicts. `fn` is a picklable top-level
@@ -10,6 +10,14 @@ function case → outcome that is pure: the same case gives the same outcome whe
 random case carries its own seed). With `chunk=K`, fn instead takes a list of up to K cases and
 returns their outcomes in order (a batched simulator); chunks are formed from the cases still to
 run and must not change any outcome.
+
+The workers need not see the client's disk: whatever fn needs beyond its cases (a config, a gait)
+travels as `shared`, a picklable payload sent once to each worker (to a local process by the pool's
+initializer, to a Dask cluster by `client.scatter(..., broadcast=True)`), and fn is called
+fn(shared, case) (or fn(shared, chunk)). The payload is not part of a key: a case names what it
+depends on (its gait's digest, say). Only the client writes files: each outcome, and through
+`keep(case, answer) → outcome`, called here on each answer of fn before its outcome is stored, the
+case's own files (a walk's logs).
 
 `folder/cases/<key>.yaml` holds {fn, case, type, outcome}; key = the first 16 hex digits of the
 SHA-256 of fn's qualified name and the case's canonical YAML. Every outcome is returned as read
@@ -24,6 +32,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import functools
 import hashlib
 import importlib
 import multiprocessing
@@ -159,16 +168,19 @@ def cores() -> int:
 
 class Campaign:
     """A campaign folder and the workers its cases run on; `run(cases)` may be called many times
-    (an adaptive search, round after round) on the same pool or cluster. A context manager."""
+    (an adaptive search, round after round) on the same pool or cluster, which holds `shared`
+    from the first round to `close`. A context manager."""
 
     def __init__(self, folder: str | Path, fn: Callable, *, workers: int | None = None,
                  cluster: str | None = None, resume: bool = False,
-                 progress: str | None = "campaign", chunk: int | None = None):
+                 progress: str | None = "campaign", chunk: int | None = None,
+                 shared: Any = None, keep: Callable | None = None):
         check_workers(workers)
         if chunk is not None and (type(chunk) is not int or chunk < 1):
             raise ValueError(f"chunk = {chunk!r}: must be a whole number ≥ 1 or None")
         self.folder = Path(folder) / CASES
         self.fn, self.cluster, self.progress, self.chunk = fn, cluster, progress, chunk
+        self.shared, self.keep = shared, keep
         self.workers = workers or cores()
         finished = sorted(self.folder.glob("*.yaml")) if self.folder.is_dir() else []
         if finished and not resume:
@@ -200,7 +212,8 @@ class Campaign:
             raise runio.RunError(f"{path}: holds another case than its key says; delete it")
         return _rebuild(runio.need(data, "type", path, str), data.get("outcome"), path)
 
-    def _write(self, case, outcome) -> None:
+    def _write(self, case, answer) -> None:
+        outcome = answer if self.keep is None else self.keep(case, answer)
         runio.write_yaml(self.path(case), {"fn": _name(self.fn), "case": plain(case),
                                            "type": _kind(outcome), "outcome": plain(outcome)})
 
@@ -215,68 +228,73 @@ class Campaign:
         bar = _Progress(self.progress, len(unique), len(unique) - len(todo))
         if todo:
             if self._pool is None:
-                self._pool = _Pool(self.workers, self.cluster)
-            chunks = _chunks(todo, self.chunk, self.workers)
-            for chunk, outcomes in self._pool.map(self._call, chunks):
-                if len(outcomes) != len(chunk):
-                    raise RuntimeError(f"{_name(self.fn)} returned {len(outcomes)} outcomes "
+                self._pool = _Pool(self.workers, self.cluster, self.shared)
+            for chunk, answers in self._pool.map(self.fn, self.chunk is not None,
+                                                 _chunks(todo, self.chunk, self.workers)):
+                if len(answers) != len(chunk):
+                    raise RuntimeError(f"{_name(self.fn)} returned {len(answers)} outcomes "
                                        f"for {len(chunk)} cases")
-                for case, outcome in zip(chunk, outcomes):
-                    self._write(case, outcome)
+                for case, answer in zip(chunk, answers):
+                    self._write(case, answer)
                 bar.advance(len(chunk))
         return [self._read(c) for c in cases]
 
-    def _call(self, chunk: list) -> tuple[Callable, tuple]:
-        """(function, arguments) of one task."""
-        return (self.fn, (chunk,)) if self.chunk else (_one, (self.fn, chunk[0]))
+
+_PAYLOAD = None  # in a local pool's worker process: the campaign's shared payload (_install)
 
 
-def _one(fn: Callable, case) -> list:
-    """fn on one case, as a list (the shape of a batched fn's answer)."""
-    return [fn(case)]
+class _Installed:
+    """Stands, in a task, for the payload the pool's initializer put in the worker process."""
+
+
+def _install(shared) -> None:
+    global _PAYLOAD
+    _PAYLOAD = shared
+
+
+def _task(fn: Callable, shared, batched: bool, chunk: list) -> list:
+    """fn's answers on one chunk (batched) or on its one case, as a list; the shared payload
+    first unless there is none (None), _Installed meaning this process's."""
+    args = () if shared is None else (_PAYLOAD if shared is _Installed else shared,)
+    return list(fn(*args, chunk)) if batched else [fn(*args, chunk[0])]
 
 
 class _Pool:
-    """Where tasks run: this process (one worker), a local process pool, or a Dask cluster."""
+    """Where tasks run: this process (one worker), a local process pool, or a Dask cluster; the
+    shared payload sent to each worker once."""
 
-    def __init__(self, workers: int, cluster: str | None):
+    def __init__(self, workers: int, cluster: str | None, shared):
         self.client = self.executor = None
+        self.shared = shared
         if cluster is not None:
-            check_address(cluster)
-            try:
-                from distributed import Client
-            except ImportError:
-                raise runio.RunError("--cluster needs Dask: pip install 'mjgait[cluster]'") from None
-            try:
-                self.client = Client(cluster, timeout=f"{CONNECT_TIMEOUT}s")
-            except (OSError, TimeoutError, ValueError) as err:
-                raise runio.RunError(f"cannot reach the Dask scheduler {cluster!r}: "
-                                     f"{str(err).splitlines()[0]}") from None
+            self.client = _connect(cluster)
+            if shared is not None:  # in a list: scatter spreads a dict's values
+                [self.shared] = self.client.scatter([shared], broadcast=True, hash=False)
         elif workers > 1:
             self.executor = cf.ProcessPoolExecutor(
-                max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+                max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=None if shared is None else _install, initargs=(shared,))
+            self.shared = None if shared is None else _Installed
 
-    def map(self, task, chunks: list[list]):
-        """Yield (chunk, outcomes) as each chunk finishes, in any order."""
-        calls = {id(chunk): task(chunk) for chunk in chunks}
+    def map(self, fn: Callable, batched: bool, chunks: list[list]):
+        """Yield (chunk, answers) as each chunk finishes, in any order; a finished task's
+        future is dropped as it is yielded (its answer held nowhere else)."""
         if self.client is None and self.executor is None:
             for chunk in chunks:
-                fn, args = calls[id(chunk)]
-                yield chunk, fn(*args)
+                yield chunk, _task(fn, self.shared, batched, chunk)
             return
+        submit = self.executor.submit if self.client is None else functools.partial(
+            self.client.submit, pure=False)
+        futures = {submit(_task, fn, self.shared, batched, chunk): chunk for chunk in chunks}
         if self.client is not None:
             from distributed import as_completed
 
-            futures = {self.client.submit(fn, *args, pure=False): chunk
-                       for chunk in chunks for fn, args in [calls[id(chunk)]]}
             done = as_completed(futures)
         else:
-            futures = {self.executor.submit(fn, *args): chunk
-                       for chunk in chunks for fn, args in [calls[id(chunk)]]}
             done = cf.as_completed(futures)
         try:
             for future in done:
-                yield futures[future], future.result()
+                yield futures.pop(future), future.result()
         finally:
             for future in futures:
                 future.cancel()
@@ -288,12 +306,27 @@ class _Pool:
             self.executor.shutdown(cancel_futures=True)
 
 
+def _connect(cluster: str):
+    """A Dask client of the scheduler at `cluster`, or a one-line RunError."""
+    check_address(cluster)
+    try:
+        from distributed import Client
+    except ImportError:
+        raise runio.RunError("--cluster needs Dask: pip install 'mjgait[cluster]'") from None
+    try:
+        return Client(cluster, timeout=f"{CONNECT_TIMEOUT}s")
+    except (OSError, TimeoutError, ValueError) as err:
+        raise runio.RunError(f"cannot reach the Dask scheduler {cluster!r}: "
+                             f"{str(err).splitlines()[0]}") from None
+
+
 def run(cases: Sequence, fn: Callable, folder: str | Path, *, workers: int | None = None,
         cluster: str | None = None, resume: bool = False, progress: str | None = "campaign",
-        chunk: int | None = None) -> list:
+        chunk: int | None = None, shared: Any = None, keep: Callable | None = None) -> list:
     """The outcomes of `cases` under `fn`, in order, stored in folder/cases (module docstring):
     on `workers` local processes (default all cores; 1 runs here), or on the Dask scheduler at
-    `cluster` (tcp://HOST:PORT); `resume` reuses stored outcomes; `progress` labels the bar."""
+    `cluster` (tcp://HOST:PORT); `resume` reuses stored outcomes; `progress` labels the bar;
+    `shared` is sent to every worker once, `keep` turns each answer into its outcome here."""
     with Campaign(folder, fn, workers=workers, cluster=cluster, resume=resume,
-                  progress=progress, chunk=chunk) as campaign:
+                  progress=progress, chunk=chunk, shared=shared, keep=keep) as campaign:
         return campaign.run(cases)

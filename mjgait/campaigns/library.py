@@ -5,11 +5,13 @@ walked, the sim files of `mjgait simulate`), library.yaml (a row per speed: fold
 cost of transport and peak torque, the verdict, the optimiser's wall time; a failed speed says
 why) and library.png (J, cost of transport and peak torque against speed). The gaits come from
 continuation.py; the walks are cases of executor.py (a local pool or a Dask cluster), stored in
-runs/NAME/cases/. This module builds the cases and reads the outcomes; it runs nothing itself.
+runs/NAME/cases/, the gaits their shared payload; the client writes each walk's sim files. This
+module builds the cases and reads the outcomes; it runs nothing itself.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import shutil
@@ -84,25 +86,67 @@ def check_new(out: str | Path, force: bool) -> None:
 class WalkCase:
     """One gait of the library walked in MuJoCo as `mjgait simulate FOLDER --steps STEPS`."""
 
-    folder: str
+    folder: str  # the gait's run folder on the client, its key in the campaign's payload
     steps: int
 
 
-def walk(case: WalkCase) -> dict:
-    """The walk's verdict and figures (MuJoCo is deterministic: the same case, the same outcome);
-    writes the folder's sim files like `mjgait simulate --force`."""
-    from mjgait.io import simrun
+def _walkable(folder: Path):
+    """The run folder's gait ready to walk (validate.Walkable), or why it cannot be walked."""
+    from mjgait.sim import validate
 
     try:
-        out = simrun.simulate_run(Path(case.folder), steps=case.steps, force=True)
+        return validate.walkable(folder)
     except (ArithmeticError, RuntimeError, ValueError) as err:
-        return {"passed": False, "verdict": "error", "error": str(err).splitlines()[0]}
-    s = out["summary"]
+        return str(err)
+
+
+def _failed(err) -> dict:
+    return {"passed": False, "verdict": "error", "error": str(err).splitlines()[0]}
+
+
+def walk(walkers: dict, case: WalkCase) -> tuple[dict, object]:
+    """The walk's verdict and figures (MuJoCo is deterministic: the same case, the same outcome)
+    and its validate.Validation (None for an error), of the gait `walkers[case.folder]`."""
+    from mjgait.sim import validate
+
+    w = walkers[case.folder]
+    if isinstance(w, str):
+        return _failed(w), None
+    try:
+        v = validate.validate(w.config, w.model, w.gait, case.steps)
+    except (ArithmeticError, RuntimeError, ValueError) as err:
+        return _failed(err), None
+    s = v.record["summary"]
     return {"passed": bool(s["passed"]), "verdict": s["verdict"], "error": "",
             "cot": s["cot"], "torque_peak": s["torque_peak"], "speed": s["speed"],
             "steps": s["steps"], "friction_peak_of_mu": s["friction_peak_of_mu"],
             "slip_max": s["slip_max"],
-            "failed": sorted(k for k, c in s["checks"].items() if c["ok"] is False)}
+            "failed": sorted(k for k, c in s["checks"].items() if c["ok"] is False)}, v
+
+
+def _keep(walkers: dict, case: WalkCase, answer: tuple) -> dict:
+    """A walk's outcome, its sim files written into its folder here, on the client, like
+    `mjgait simulate --force`."""
+    from mjgait.io import simrun
+
+    outcome, v = answer
+    if v is not None:
+        w = walkers[case.folder]
+        simrun.write(Path(case.folder), w, v, w.config.simulation.clock)
+    return outcome
+
+
+def walk_gaits(folders: list[Path], steps: int, out: Path, *, workers: int | None = None,
+               cluster: str | None = None, progress: str | None = None) -> list[dict]:
+    """Each run folder's gait walked `steps` steps, its sim files written as by `mjgait simulate
+    --force`: the outcomes in order, cases of executor.py stored in out/cases, the gaits sent to
+    the workers with the campaign and the files written here."""
+    from mjgait.campaigns import executor
+
+    cases = [WalkCase(str(f), steps) for f in folders]
+    walkers = {c.folder: _walkable(Path(c.folder)) for c in cases}
+    return executor.run(cases, walk, out, workers=workers, cluster=cluster, progress=progress,
+                        shared=walkers, keep=functools.partial(_keep, walkers))
 
 
 def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
@@ -164,13 +208,13 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
     rows = list(rows)
     walk_time = None
     if simulate:
-        cases = {i: WalkCase(str(f), config.simulation.steps) for i, f in enumerate(folders)
-                 if f is not None and rows[i]["feasible"]}
+        walked = [i for i, f in enumerate(folders) if f is not None and rows[i]["feasible"]]
         t0 = time.perf_counter()
-        outcomes = executor.run(list(cases.values()), walk, out, workers=workers,
-                                cluster=cluster, progress="library walks" if progress else None)
+        outcomes = walk_gaits([folders[i] for i in walked], config.simulation.steps, out,
+                              workers=workers, cluster=cluster,
+                              progress="library walks" if progress else None)
         walk_time = time.perf_counter() - t0
-        for i, outcome in zip(cases, outcomes):
+        for i, outcome in zip(walked, outcomes):
             rows[i].update(walk=outcome, cot=outcome.get("cot"),
                            torque_peak=outcome.get("torque_peak"), verdict=outcome["verdict"],
                            passed=outcome["passed"])

@@ -11,15 +11,15 @@ does. Survival is metrics.survival: no fall in the config's steps (20), settled 
 within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
 
 The cases run on executor.py (a process pool or a Dask cluster), each walked by batch.py; the
-campaign folder is RUN/stress/cases. A case names its run folder by absolute path and the digest
-of its gait files (a cluster's workers read the same path: a shared file system). Same seed,
-same stress.yaml, wherever the cases ran and however often the campaign was resumed.
+campaign folder is RUN/stress/cases. A case names its run folder (the client's path, never read
+by a worker) and the digest of its gait files; the config and gait travel to the workers as the
+campaign's shared payload, so no worker reads the run folder. Same seed, same stress.yaml,
+wherever the cases ran and however often the campaign was resumed.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import shutil
 import time
@@ -75,7 +75,7 @@ AXES = {
 
 @dataclass(frozen=True)
 class Case:
-    run: str  # absolute path of the run folder
+    run: str  # absolute path of the run folder on the client
     digest: str  # of its gait.yaml and gait.npz: a changed gait is a new case
     axis: str  # "" for the undisturbed walk
     magnitude: float
@@ -102,21 +102,21 @@ def digest(folder: Path) -> str:
     return h.hexdigest()[:16]
 
 
-@functools.lru_cache(maxsize=4)
-def _load(run: str, digest_: str):
-    """The run's config and gait, which must still be the ones the case was made for."""
-    if digest(Path(run)) != digest_:
-        raise runio.RunError(f"{run}: its gait changed since the campaign began; rerun it "
-                             "with --force")
-    r = validate.walkable(Path(run))
-    return r.config, r.model, r.gait
+def _changed(run) -> runio.RunError:
+    """The error of a case whose gait is not the one the campaign began with."""
+    return runio.RunError(f"{run}: its gait changed since the campaign began; rerun it with "
+                          "--force")
 
 
-def walk_cases(cases: list[Case]) -> list[Outcome]:
-    """The survival outcome of each case (one run folder), the walkers stepped together."""
+def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list[Outcome]:
+    """The survival outcome of each case (one gait, `walkers[case.digest]`: the campaign's shared
+    payload), the walkers stepped together."""
     from mjgait.sim import batch, metrics
 
-    config, model, gait = _load(cases[0].run, cases[0].digest)
+    if cases[0].digest not in walkers:
+        raise _changed(cases[0].run)
+    walker = walkers[cases[0].digest]
+    config, model, gait = walker.config, walker.model, walker.gait
     results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases], model=model)
     out = []
     for case, r in zip(cases, results):
@@ -275,6 +275,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     if cluster is not None:
         executor.check_address(cluster)
     run = runio.existing_run(run).resolve()
+    dig = digest(run)
     walker = validate.walkable(run)
     config, gait = walker.config, walker.gait
     settings = config.stress
@@ -282,7 +283,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
     plots.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
-    dig, mu0, dt = digest(run), config.problem.mu, config.simulation.timestep
+    mu0, dt = config.problem.mu, config.simulation.timestep
     coarse = settings.quick_coarser if quick else 1.0
     seeds = basin_seeds(seed, settings.quick_samples if quick else settings.basin_samples)
     searches = {name: _Search(axis, axis.resolution * coarse if not axis.whole
@@ -293,7 +294,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     outcomes: dict[Case, Outcome] = {}
     start = time.monotonic()
     with executor.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
-                           progress="stress", chunk=64) as camp:
+                           progress="stress", chunk=64, shared={dig: walker}) as camp:
         nominal = Case(str(run), dig, "", 0.0)
         while True:
             todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds)
@@ -305,6 +306,8 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                 outcomes[c] = o
             for (n, a), cs in todo.items():
                 searches[n].results[a] = all(outcomes[c].passed for c in cs)
+    if digest(run) != dig:  # the gait walked is not the one the files now hold
+        raise _changed(run)
     data = _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
     if required:
         data["required"] = {n: AXES[n].value(n, a, mu0, dt) for n, a in required.items()}

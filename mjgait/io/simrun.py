@@ -28,10 +28,15 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
     clock = clock or config.simulation.clock
     perturb = config.simulation.perturb if perturb is None else perturb
     v = validate.validate(config, run.model, gait, steps, perturb, clock, dist)
+    write(folder, run, v, clock)
+    return v.record
+
+
+def write(folder: Path, run: validate.Walkable, v: validate.Validation, clock: str) -> None:
+    """The files of validation `v` of the run in `folder` (module docstring)."""
     runio.write_text(folder / runio.WALKER_XML, v.result.xml)
     runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(v.result, k) for k in sm.NPZ_FIELDS})
     runio.write_yaml(folder / runio.SIM_YAML, v.record)
     runio.write_yaml(folder / runio.GAIT_YAML,
                      {**run.record, "stability": {"clock": clock, **v.analysis.as_dict()}})
-    rrlog.write_rrd(folder / runio.SIM_RRD, run.model, gait, v.result)
-    return v.record
+    rrlog.write_rrd(folder / runio.SIM_RRD, run.model, run.gait, v.result)
