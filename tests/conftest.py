@@ -58,21 +58,25 @@ def blind_cluster(tmp_path_factory):
     if not dask.is_file():
         pytest.skip(f"no dask CLI beside {sys.executable}")
     disk, own = tmp_path_factory.mktemp("client"), tmp_path_factory.mktemp("worker")
-    env, file = {**os.environ, blind_worker.ENV: str(disk)}, own / "scheduler.json"
+    code = str(Path(blind_worker.__file__).parents[1])  # the worker runs the mjgait under test
+    env = {**os.environ, blind_worker.ENV: str(disk),
+           "PYTHONPATH": os.pathsep.join([code, *filter(None, [os.environ.get("PYTHONPATH")])])}
+    file = own / "scheduler.json"
     log = open(own / "cluster.log", "w")
-    commands = [[dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                 "--scheduler-file", file],
-                [dask, "worker", "--scheduler-file", file, "--no-nanny", "--nthreads", "1",
-                 "--no-dashboard", "--local-directory", own,
-                 "--preload", Path(blind_worker.__file__)]]
     procs = []
+
+    def start(*command) -> None:
+        procs.append(subprocess.Popen([str(c) for c in (dask, *command)], cwd=own, env=env,
+                                      stdout=log, stderr=log))
+
     try:
-        for command in commands:
-            procs.append(subprocess.Popen([str(c) for c in command], cwd=own, env=env,
-                                          stdout=log, stderr=log))
-            deadline = time.monotonic() + 60
-            while not file.is_file() and time.monotonic() < deadline:
-                time.sleep(0.1)
+        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+              "--scheduler-file", file)
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        start("worker", "--scheduler-file", file, "--no-nanny", "--nthreads", "1",
+              "--no-dashboard", "--local-directory", own, "--preload", blind_worker.__file__)
         with distributed.Client(scheduler_file=str(file), timeout="60s") as client:
             client.wait_for_workers(1, timeout=60)
             address = client.scheduler.address

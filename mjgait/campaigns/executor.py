@@ -31,6 +31,7 @@ concurrent.futures, Dask's `Client.submit`/`as_completed`, and pytest's cache).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import dataclasses
 import functools
 import hashlib
@@ -256,7 +257,21 @@ def _task(fn: Callable, shared, batched: bool, chunk: list) -> list:
     """fn's answers on one chunk (batched) or on its one case, as a list; the shared payload
     first unless there is none (None), _Installed meaning this process's."""
     args = () if shared is None else (_PAYLOAD if shared is _Installed else shared,)
-    return list(fn(*args, chunk)) if batched else [fn(*args, chunk[0])]
+    try:
+        return list(fn(*args, chunk)) if batched else [fn(*args, chunk[0])]
+    finally:
+        _trim()
+
+
+def _trim() -> None:
+    """Hand the heap a task freed back to the OS (glibc's malloc_trim, as Dask advises for its
+    workers; elsewhere nothing), so that a worker's resident memory stays at one task's peak
+    however many tasks it runs: without it a 50-walk chunk left it ~5 MB higher each time
+    (benchmarks/bench_memory.py)."""
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 class _Pool:
