@@ -267,7 +267,7 @@ def _trim() -> None:
     """Hand the heap a task freed back to the OS (glibc's malloc_trim, as Dask advises for its
     workers; elsewhere nothing), so that a worker's resident memory stays at one task's peak
     however many tasks it runs: without it a 50-walk chunk left it ~5 MB higher each time
-    (benchmarks/bench_memory.py)."""
+    (docs/benchmarks.md#bench_memory)."""
     try:
         ctypes.CDLL(None).malloc_trim(0)
     except (OSError, AttributeError):
