@@ -117,6 +117,7 @@ def plain(value):
 
 
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same text, ~5× faster
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # and the same data
 
 
 def write_yaml(path: str | Path, data: dict) -> None:
@@ -127,7 +128,7 @@ def read_yaml(path: str | Path) -> dict:
     """A YAML file holding a mapping."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_LOADER)
     except OSError as err:
         raise RunError(f"cannot read {path}: {err.strerror}") from None
     except UnicodeDecodeError as err:

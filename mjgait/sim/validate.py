@@ -8,6 +8,7 @@ engine.py). What `mjgait simulate` writes of it: io/simrun.py.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,17 +92,22 @@ def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None 
              perturb: float = 0.0, clock: str | None = None,
              dist: disturb.Disturbance = disturb.NONE) -> Validation:
     """Walk the gait (module docstring), an unperturbed walk with its perturbed companion, and
-    analyse its cycle; `model` is config.robot's."""
+    analyse its cycle; `model` is config.robot's. The three run on threads at once (the
+    compiled loop and integration hold no GIL); the walk alone reports its steps."""
     clock = clock or config.simulation.clock
-    result = _walk(config, model, gait, steps, perturb, clock, dist)
-    companion = None
-    if perturb == 0 and not dist.active:
-        print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates)",
-              file=sys.stderr)
-        companion = sm.simulate(config, gait, steps=steps, perturb=config.simulation.perturb,
-                                clock=clock, model=model)
-    print("Poincaré map of the analytic closed loop …", file=sys.stderr, flush=True)
-    analysis = analyse(config, gait, clock, model)
+    with cf.ThreadPoolExecutor(max_workers=3) as pool:
+        walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist)
+        beside = None
+        if perturb == 0 and not dist.active:
+            print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates) and "
+                  f"the Poincaré map of the analytic closed loop, beside the walk",
+                  file=sys.stderr, flush=True)
+            beside = pool.submit(sm.simulate, config, gait, steps=steps,
+                                 perturb=config.simulation.perturb, clock=clock, model=model,
+                                 progress=False)
+        analysing = pool.submit(analyse, config, gait, clock, model)
+        result, analysis = walking.result(), analysing.result()
+        companion = beside.result() if beside else None
     decay = (companion or result).summary["decay_rate"]
     source = (f"the perturbed companion run (+{config.simulation.perturb:.0%} joint rates)"
               if companion else "this run")
