@@ -218,11 +218,15 @@ def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: boo
 
 
 def walk_schedule(run: str | Path, schedule, *, steps_each: int = 8, mode: str = "gaits",
-                  force: bool = False) -> ScheduleResult:
+                  force: bool = False, workers: int | None = None,
+                  cluster: str | None = None) -> ScheduleResult:
     """Walk `schedule` (speeds of the library in folder `run`, '0.6,1.0' or a tuple) with
-    `steps_each` steps a speed, changing gait at heel strikes (schedule.py)."""
+    `steps_each` steps a speed, changing gait at heel strikes (schedule.py); the transition gaits
+    it lacks solved on `workers` local processes (default all cores) or the Dask scheduler
+    `cluster` (chains.py)."""
     from mjgait.campaigns import schedule as sc
 
-    record = sc.run(run, schedule, steps_each, mode=mode, force=force)
+    record = sc.run(run, schedule, steps_each, mode=mode, force=force, workers=workers,
+                    cluster=cluster)
     return ScheduleResult(passed=record["verdict"]["passed"], record=record,
                           folder=Path(run) / sc.FOLDER)

@@ -113,6 +113,10 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
 def cmd_simulate(args) -> int:
     if args.schedule is not None:
         return _schedule(args)
+    given = [f"--{k}" for k in ("workers", "cluster") if getattr(args, k) is not None]
+    if given:
+        raise cfg.ConfigError(f"{', '.join(given)} solve a schedule's transition gaits: only "
+                              "with --schedule")
     return _simulate(args.run, args, args.force)
 
 
@@ -129,7 +133,8 @@ def _schedule(args) -> int:
         raise cfg.ConfigError(f"--schedule walks the library's own plan: {', '.join(ignored)} "
                               "cannot be combined with it")
     result = api.walk_schedule(args.run, args.schedule, steps_each=args.steps_each,
-                               mode=args.transition, force=args.force)
+                               mode=args.transition, force=args.force, workers=args.workers,
+                               cluster=args.cluster)
     v = result.record["verdict"]
     print(f"schedule {result.record['schedule']} m/s, {args.steps_each} steps each, "
           f"{result.record['mode']} transitions: "
@@ -272,6 +277,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--transition", choices=schedule.MODES, default="gaits",
                    help="how the gait changes between speeds (default gaits: optimised "
                    "transition gaits; schedule.py)")
+    s.add_argument("--workers", type=_positive,
+                   help="--schedule: local processes solving its transition gaits "
+                        "(default: all cores)")
+    s.add_argument("--cluster", metavar="ADDRESS",
+                   help="--schedule: Dask scheduler tcp://HOST:PORT solving them")
     s.set_defaults(func=cmd_simulate)
 
     r = sub.add_parser("run", help="optimise, then simulate")

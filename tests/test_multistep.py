@@ -119,11 +119,12 @@ def test_the_chained_jacobians_are_the_central_differences(two_steps):
 def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monkeypatch):
     out, _, steps = two_steps
 
-    def no_one_step(folder, u, w, rows):  # the walk is to take the 2-step chain
+    def no_one_step(folder, u, w, rows, report=None):  # the walk is to take the 2-step chain
         return transitions.Transition(u, w, folder, None, None, float("nan"), False, "no")
 
     monkeypatch.setattr(transitions, "solve", no_one_step)  # the library's chains: 2 steps
-    record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
+    record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False,
+                          workers=1)  # one process: the mock is this one's
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []
     assert [s["gait"] for s in walked[8:11]] == ["v0.80-v0.70-2steps/step1",

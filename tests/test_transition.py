@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from mjgait import cli, runio
-from mjgait.campaigns import library, schedule, transitions
+from mjgait.campaigns import chains, library, schedule, transitions
 from mjgait.design import transition
 from mjgait import config as cfg
 from mjgait.design import gait as gt
@@ -32,7 +33,7 @@ def small_library(tmp_path_factory):
     free = dataclasses.replace(free, problem=dataclasses.replace(free.problem, stance_load_min=0.0))
     record = library.build(free, out, LIBRARY, simulate=False, progress=False)
     rows = {r["speed"]: r for r in record["gaits"]}
-    chain, why = transitions.chain(out, U, W, rows, free.transitions, progress=False)
+    chain, why = chains.chain(out, U, W, rows, free.transitions, progress=False)
     return out, rows, chain, why
 
 
@@ -151,10 +152,15 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     assert same == config.problem  # every limit the library's
 
 
-def _no_chain(folder, u, w, rows, K):
+def _no_chain(folder, u, w, rows, K, report=None):
     """multistep.solve with no K-step transition feasible."""
     return [transitions.Transition(u, w, folder, None, None, 1.0, False, "no", (k, K))
             for k in range(1, K + 1)]
+
+
+def _rows(speeds) -> dict:
+    """A library's rows ({speed: row}) as the mocked solves need them: their folders."""
+    return {v: {"folder": library.folder_name(v)} for v in speeds}
 
 
 def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(monkeypatch):
@@ -162,15 +168,15 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
     feasible = {(1.2, 1.0), (1.0, 0.8)}  # nothing leaves 1.4; 1.2 → 0.8 is not feasible
     asked = []
 
-    def solve(folder, u, w, rows):
+    def solve(folder, u, w, rows, report=None):
         asked.append((u, w))
         ok = (u, w) in feasible
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(transitions, "solve_chain", _no_chain)
-    steps, ramps = transitions.chain(None, 1.4, 0.8, {v: {} for v in speeds},
-                                         cfg.Transitions(), progress=False)
+    steps, ramps = chains.chain(Path("lib"), 1.4, 0.8, _rows(speeds), cfg.Transitions(),
+                                progress=False, workers=1)
     assert [s if isinstance(s, float) else (s.u, s.w) for s in steps] == [1.2, (1.2, 1.0),
                                                                             (1.0, 0.8)]
     assert asked[:3] == [(1.4, 0.8), (1.4, 1.2), (1.4, 1.3)] and len(ramps) == 1
@@ -181,14 +187,14 @@ def test_a_chain_tries_the_target_then_two_speeds_on_then_one_and_else_ramps(mon
 
 
 def test_a_speed_up_with_no_feasible_transition_switches_to_the_target(monkeypatch):
-    def solve(folder, u, w, rows):
+    def solve(folder, u, w, rows, report=None):
         ok = (u, w) == (0.8, 0.9)
         return transitions.Transition(u, w, folder, None, None, 1.0, ok, "" if ok else "no")
 
     monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(transitions, "solve_chain", _no_chain)
-    steps, why = transitions.chain(None, 0.8, 1.2, {v: {} for v in (0.8, 0.9, 1.0, 1.1, 1.2)},
-                                       cfg.Transitions(), progress=False)
+    steps, why = chains.chain(Path("lib"), 0.8, 1.2, _rows((0.8, 0.9, 1.0, 1.1, 1.2)),
+                              cfg.Transitions(), progress=False, workers=1)
     assert [(s.u, s.w) for s in steps] == [(0.8, 0.9)] and "the 1.2 m/s gait" in why[0]
 
 
@@ -199,11 +205,11 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
     the 2-step one is)."""
     asked = []
 
-    def solve(folder, u, w, rows):
+    def solve(folder, u, w, rows, report=None):
         asked.append((u, w, 1))
         return transitions.Transition(u, w, folder, None, None, 1.0, False, "no")
 
-    def steps(folder, u, w, rows, K):
+    def steps(folder, u, w, rows, K, report=None):
         asked.append((u, w, K))
         ok = (u, w, K) == (1.4, 1.2, 2)  # only the last chain tried is feasible
         return [transitions.Transition(u, w, folder, None, None, 1.0, ok, "", (k, K))
@@ -211,8 +217,8 @@ def test_a_hop_no_one_step_makes_is_tried_in_multistep_steps_before_a_shorter_ho
 
     monkeypatch.setattr(transitions, "solve", solve)
     monkeypatch.setattr(transitions, "solve_chain", steps)
-    walked, ramps = transitions.chain(None, 1.4, 1.2, {v: {} for v in (1.2, 1.3, 1.4)},
-                                          cfg.Transitions(steps=order), progress=False)
+    walked, ramps = chains.chain(Path("lib"), 1.4, 1.2, _rows((1.2, 1.3, 1.4)),
+                                 cfg.Transitions(steps=order), progress=False, workers=1)
     assert asked == [(1.4, 1.2, K) for K in asked_ks] and ramps == []
     assert [t.key for t in walked] == [(1.4, 1.2, 1, 2), (1.4, 1.2, 2, 2)]
     assert [transitions.label(t.key) for t in walked][1] == "v1.40-v1.20-2steps/step2"

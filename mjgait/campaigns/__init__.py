@@ -6,7 +6,8 @@ executor     a pure function over many cases on a local process pool or a Dask c
 stress       `mjgait stress`: each disturbance axis bracketed and bisected
 stress_out   stress.yaml, survival.png and a rerun log per axis
 library      `mjgait library`: gaits over speeds, each a run folder, each walked
-transitions  a library's transition gaits, solved, judged and cached, and the chains of them
+transitions  a library's transition gaits, solved, judged and cached
+chains       which transitions a speed change walks, their candidates solved in parallel
 schedule     a schedule of speeds walked through a library, the gait changed at heel strikes
 
 The top of the house: only api and cli import it.

@@ -11,7 +11,8 @@ gets its gait (`mode`):
           cached in the library's transitions/ (run folders vU-vW/, vU-vW-Ksteps/stepk/).
           At a speed with no feasible transition gait toward v_i, a speed-up switches to v_i's
           gait there (as `direct`) and a slow-down walks one step of the library gait
-          next-but-one toward v_i (as `ramp`) and goes on (transitions.chain;
+          next-but-one toward v_i (as `ramp`) and goes on (chains.chain: the candidates
+          solved `workers` at a time, each solve's progress on stderr;
           transition.yaml's `ramped` says where and why);
   ramp    the library's own gaits are the transition gaits: a change of more than MAX_CHANGE
           walks n − 1 evenly spaced library gaits first (n = ⌈|v_i − v_{i−1}| / MAX_CHANGE⌉), one
@@ -163,14 +164,17 @@ def _label(key) -> str:
 
 
 def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int = 8,
-        mode: str = "gaits", force: bool = False, progress: bool = True) -> dict:
+        mode: str = "gaits", force: bool = False, progress: bool = True,
+        workers: int | None = None, cluster: str | None = None) -> dict:
     """Walk `schedule` through the library in `folder`; write folder/transition/ (sim.npz,
     walker.xml, sim.rrd with the schedule's timeline, transition.yaml, speed.png) and, in mode
-    `gaits`, the transition gaits it lacks into folder/transitions/. Returns what transition.yaml
-    holds."""
+    `gaits`, the transition gaits it lacks into folder/transitions/, solved on `workers` local
+    processes (default all cores; 1: here) or the Dask scheduler `cluster` (chains.chain).
+    Returns what transition.yaml holds."""
     from mjgait.io import plots, rrlog
     from mjgait.sim import simulate as sm
-    from mjgait.campaigns import transitions
+    from mjgait.campaigns import chains as ch
+    from mjgait.campaigns import executor
 
     schedule = parse_schedule(schedule) if isinstance(schedule, str) else tuple(schedule)
     if type(steps_each) is not int or steps_each < JUDGED[1]:
@@ -178,6 +182,9 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
                               f"{JUDGED[1]} (the verdict judges steps {JUDGED[0]}–{JUDGED[1]})")
     if mode not in MODES:
         raise cfg.ConfigError(f"mode {mode!r}: must be one of {list(MODES)}")
+    executor.check_workers(workers)
+    if cluster is not None:
+        executor.check_address(cluster)
     folder = Path(folder)
     out = folder / FOLDER
     config, model, gaits, speeds, rows = _gaits(folder, set(schedule))
@@ -188,8 +195,8 @@ def run(folder: str | Path, schedule: tuple[float, ...] | str, steps_each: int =
     if mode == "gaits":
         for u, v in zip(schedule, schedule[1:]):
             if (u, v) not in chains:
-                chains[u, v], why = transitions.chain(folder, u, v, rows,
-                                                          config.transitions, progress)
+                chains[u, v], why = ch.chain(folder, u, v, rows, config.transitions,
+                                             progress, workers, cluster)
                 ramps += [{"from": u, "to": v, "why": w} for w in why]
     solved = {t.key: t for chain in chains.values() for t in chain if not _is_speed(t)}
     chains = {key: [t if _is_speed(t) else t.key for t in chain]

@@ -9,20 +9,7 @@ passive ankle starts at A's q̇1(0)). Feasible means every constraint met on the
 (solution.check) and a phase θ that increases through the step (control.reference). A K-step
 chain's steps are each checked as a one-step transition between the chain's states (boundary
 `transition`); the chain is feasible if every step is.
-Chains (`chain`): a speed change walks transitions through library speeds, each to the target or
-to a library speed at most two away, each tried as one step and then as chains of
-`transitions.steps` (3, 2) steps for a hop straight to the target, the longer first, the change
-spread thinnest (measured on rolling feet: 1.0 → 1.4 m/s in 2 steps on `rabbit-free` asks 0.8 μ at
-162 N just after its first heel strike and slides in MuJoCo; where the 3-step chain is feasible
-the schedule passed; docs/library.md has the latest walk), and
-`transitions.steps_via` (2, 3) for a hop to a speed on the way, the shorter first, so that two hops
-(rabbit-library's 1.4 → 1.2 → 0.8 m/s: 3 + 3) still leave steps 5–8 on the target's orbit
-(measured: 3 + 3 left 0.8 m/s +7.7 %). One step out of 1.4 m/s or into 1.3–1.4 m/s exceeds τmax or
-the friction cone (measured). From a speed with none feasible, a speed-up switches to the target's
-gait, whose zero dynamics converges on it (schedule.py's `direct` passes), and a slow-down walks
-one step of the library gait next-but-one toward the target and goes on from there (a direct
-switch from 1.4 to 0.8 m/s falls on `rabbit-library`; ramping to the neighbour leaves too few
-steps: both measured).
+Which transitions a speed change walks, and the progress lines of their solves: chains.py.
 Cache: LIB/transitions/vU-vW/ is a normal run folder (gait.yaml, with `transition`: from, to,
 feasible, why, key, depends_on; gait.npz), infeasible pairs included; a K-step transition's steps
 are vU-vW-Ksteps/step1/ …. A cached solve is read only if its `key` is the digest of what it
@@ -35,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,6 +113,28 @@ def cached(out: Path, key: str) -> bool:
     return isinstance(info, dict) and info.get("key") == key
 
 
+def _outs(library_folder: Path, u: float, w: float, K: int) -> list[Path]:
+    """The cache folders of the transition u → w in K steps (a folder a step)."""
+    root = library_folder / FOLDER
+    return ([root / folder_name(u, w)] if K == 1 else
+            [root / chain_folder_name(u, w, k, K) for k in range(1, K + 1)])
+
+
+def stored(library_folder: Path, u: float, w: float, rows: dict, K: int = 1) -> list | None:
+    """The K steps (a Transition each) of the transition u → w read from their cache folders if
+    their key is today's (`cache_key`), else None."""
+    outs, key = _outs(library_folder, u, w, K), cache_key(library_folder, rows, u, w, K)["key"]
+    if not all(cached(o, key) for o in outs):
+        return None
+    return [_read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
+
+
+def broken(library_folder: Path, u: float, w: float, K: int, config_a, why: str) -> list:
+    """The K steps of a transition u → w whose solve broke down (not cached): infeasible, no gait."""
+    return [Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
+            for k, o in enumerate(_outs(library_folder, u, w, K), 1)]
+
+
 def _verdict(model, config, result, gait) -> tuple[dict, bool, str]:
     """gait.yaml's record, and whether the transition is usable (module docstring) and why not."""
     record = solution.record(config, result, gait, model)
@@ -152,21 +160,21 @@ def _ends(library_folder: Path, rows: dict, u: float, w: float):
     return config_a, gait_a, gait_b, md.build(config_a.robot)
 
 
-def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
+def solve(library_folder: Path, u: float, w: float, rows: dict, report=None) -> Transition:
     """The transition u → w of the library (rows: {speed: library.yaml row}), read from its cache
     folder if its key is today's (`cache_key`) or solved and written there; a solve that breaks
-    down (a diverged rollout) is an infeasible transition, not cached."""
-    out = library_folder / FOLDER / folder_name(u, w)
-    key = cache_key(library_folder, rows, u, w)
-    if cached(out, key["key"]):
-        return _read(out, u, w)
+    down (a diverged rollout) is an infeasible transition, not cached. report(record): each
+    homotopy step's, as transition.one_step's."""
+    if (hit := stored(library_folder, u, w, rows)) is not None:
+        return hit[0]
+    out, key = library_folder / FOLDER / folder_name(u, w), cache_key(library_folder, rows, u, w)
     config_a, gait_a, gait_b, model = _ends(library_folder, rows, u, w)
     x_a = gait_a.fixed_point(model)
     knots = _knots(library_folder / rows[u]["folder"], config_a)
     L = config_a.problem.step_length
     for T in (2 * L / (u + w), L / u, L / w):
         try:
-            config, result = tr.one_step(config_a, gait_a, gait_b, x_a, knots, T, model)
+            config, result = tr.one_step(config_a, gait_a, gait_b, x_a, knots, T, model, report)
             gait = gt.from_solution(model, tj.of_config(config), config.problem, result.x)
         except (ArithmeticError, RuntimeError, ValueError) as err:
             config, gait, ok, why = None, None, False, f"the solve broke down: {err}"
@@ -175,7 +183,7 @@ def solve(library_folder: Path, u: float, w: float, rows: dict) -> Transition:
         if ok:
             break
     if gait is None:
-        return Transition(u, w, out, config_a, None, float("nan"), False, why)
+        return broken(library_folder, u, w, 1, config_a, why)[0]
     record["transition"] = {"from": u, "to": w, "feasible": ok, "why": why,
                             "from_folder": rows[u]["folder"], "to_folder": rows[w]["folder"],
                             **key}
@@ -198,16 +206,16 @@ def chain_folder_name(u: float, w: float, k: int, K: int) -> str:
     return f"{folder_name(u, w)}-{K}steps/step{k}"
 
 
-def solve_chain(library_folder: Path, u: float, w: float, rows: dict, K: int) -> list:
+def solve_chain(library_folder: Path, u: float, w: float, rows: dict, K: int,
+                report=None) -> list:
     """The K steps (a Transition each) of the K-step transition u → w of the library
     (multistep.py), read from their cache folders if their key is today's (`cache_key`)
     or solved and written there; feasible only if every step is (each Transition's `feasible` is
-    the chain's, its `why` names the failing steps)."""
-    root = library_folder / FOLDER
-    outs = [root / chain_folder_name(u, w, k, K) for k in range(1, K + 1)]
-    key = cache_key(library_folder, rows, u, w, K)
-    if all(cached(o, key["key"]) for o in outs):
-        return [_read(o, u, w, (k, K)) for k, o in enumerate(outs, 1)]
+    the chain's, its `why` names the failing steps). report(record): each homotopy step's, as
+    multistep.homotopy's."""
+    if (hit := stored(library_folder, u, w, rows, K)) is not None:
+        return hit
+    outs, key = _outs(library_folder, u, w, K), cache_key(library_folder, rows, u, w, K)
     config_a, gait_a, gait_b, model = _ends(library_folder, rows, u, w)
     x_a = gait_a.fixed_point(model)
     Ts = multistep.durations(config_a.problem.step_length, u, w, K)
@@ -219,15 +227,14 @@ def solve_chain(library_folder: Path, u: float, w: float, rows: dict, K: int) ->
         for origin in ((0, 1) if u > w else (1, 0)):  # the faster gait first
             speed = (u, w)[origin]
             knots = _knots(library_folder / rows[speed]["folder"], config_a)
-            obj, x, tried = multistep.homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin)
+            obj, x, tried = multistep.homotopy(raised, (gait_a, gait_b), knots, Ts, model, origin,
+                                               report)
             fates += tried
             if tried[-1]["homotopy"] == 1.0 and tried[-1]["violation"] <= 1.0:
                 break
         steps = obj.steps(x)
     except (ArithmeticError, RuntimeError, ValueError, np.linalg.LinAlgError) as err:
-        why = f"the solve broke down: {err}"
-        return [Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
-                for k, o in enumerate(outs, 1)]
+        return broken(library_folder, u, w, K, config_a, f"the solve broke down: {err}")
     wall = time.perf_counter() - t0
     parts = [_check(model, config_a, obj, x, k, m, ev, fates, wall)
              for k, (m, ev) in enumerate(steps)]
@@ -271,52 +278,3 @@ def _check(model, config_a, obj: multistep.Objective, x, k: int, m, ev, fates: l
                                  f"{last['violation']:.3g} tolerances")
     return config, gait, record, ok, why
 
-
-def chain(library_folder: Path, u: float, w: float, rows: dict, settings: cfg.Transitions,
-          progress: bool = True) -> tuple[list, list[str]]:
-    """The steps from u to w through library speeds: at each speed the transition gait straight
-    to w if feasible, else to the next-but-one library speed toward w, else to the neighbour.
-    At a speed with none feasible: speeding up, the chain stops (the walk switches to w's gait,
-    as schedule.py's `direct`); slowing down, one step of the library gait next-but-one toward
-    w (as `ramp`), and on from there (module docstring). Each hop is tried as one step, then as
-    chains of `settings.steps` steps (to w) or `settings.steps_via` (to a speed on the way;
-    settings: the library config's `transitions`). Returns the steps (a Transition, or a library
-    speed) and why each stop or ramp step was needed."""
-    speeds = sorted(rows)
-    here, target, out, ramps = speeds.index(u), speeds.index(w), [], []
-    while here != target:
-        way = 1 if target > here else -1
-        hops = [h for h in dict.fromkeys((target, here + 2 * way, here + way))
-                if 0 < (h - here) * way and (h - target) * way <= 0]
-        tried = []
-        for hop in hops:
-            for K in (1, *(settings.steps if hop == target else settings.steps_via)):
-                steps = ([solve(library_folder, speeds[here], speeds[hop], rows)] if K == 1
-                         else solve_chain(library_folder, speeds[here], speeds[hop], rows, K))
-                tried.append(steps[0])
-                if steps[0].feasible:
-                    break
-            if tried[-1].feasible:
-                break
-        if tried[-1].feasible:
-            out += steps
-            here = speeds.index(steps[0].w)
-            if progress:
-                for t in steps:
-                    part = f" (step {t.step[0]} of {t.step[1]})" if t.step[1] > 1 else ""
-                    print(f"transition gait {t.u:g} → {t.w:g} m/s{part}: J = {t.J:.1f} "
-                          f"({t.folder})", file=sys.stderr, flush=True)
-            continue
-        why = "; ".join(f"{x.u:g} → {x.w:g} m/s in {x.step[1]}: {x.why}" for x in tried)
-        if way > 0:
-            ramps.append(f"no feasible transition gait from {speeds[here]:g} m/s: the "
-                         f"{w:g} m/s gait from there ({why})")
-            here = target
-        else:
-            here = hops[1] if len(hops) > 1 else hops[0]
-            out.append(speeds[here])
-            ramps.append(f"no feasible transition gait from {tried[0].u:g} m/s: one step of "
-                         f"the {speeds[here]:g} m/s gait ({why})")
-        if progress:
-            print(ramps[-1], file=sys.stderr, flush=True)
-    return out, ramps

@@ -31,7 +31,7 @@ from B's, the start moves to A's fixed point; if that stops, from the other. Mea
 `rabbit-library`: from the slower gait the homotopy stalls at its first step (1.0 → 1.2 m/s in
 two steps: SLSQP's line search fails with the durations shortened, and succeeds with the end
 state moved alone), and 1.2 → 1.4 m/s in two steps is feasible from B's gait. Which chains are
-tried, and how each solved step is checked and cached: campaigns/transitions.py.
+tried: campaigns/chains.py; how each solved step is checked and cached: campaigns/transitions.py.
 """
 
 from __future__ import annotations
@@ -165,10 +165,10 @@ def durations(L: float, u: float, w: float, K: int) -> list[float]:
     return [float(2 * L / (a + b)) for a, b in zip(v, v[1:])]
 
 
-def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
+def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int, report=None):
     """Level 2 through `transitions.homotopy` problems from `origin`'s gait (0: A, 1: B) to the
     chain's (module docstring; transition.homotopy) → (objective, x, solver record) of the
-    last step solved. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
+    last step solved; report(each step's record) as it is solved, if given. `gaits` (A, B), `knots` the origin's, `config` with the transition's degree
     and grid. From A the end state moves to B's; from B the start moves to A's (the pre-impact
     state before it interpolated, placed and struck: impact.next_state)."""
     K = len(Ts)
@@ -194,6 +194,8 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int):
                       "violation": violation, "iterations": nit, "message": str(message),
                       "wall_time": time.perf_counter() - t0})
         last.update(obj=obj, x=x)
+        if report is not None:
+            report(fates[-1])
         return violation
 
     transition.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],

@@ -79,16 +79,21 @@ def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int
             break
 
 
-def one_step(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model):
+def one_step(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model,
+             report=None):
     """Level 2 through `transitions.homotopy` end states from A's to B's (module docstring) →
-    (config, result) of the last step solved."""
+    (config, result) of the last step solved; report(record) after each step if given (record:
+    {T, homotopy: λ, J, violation in tolerances, wall_time s})."""
     last = {"x": knots}
 
     def solve(lam, end):
         config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
-        with contextlib.redirect_stderr(io.StringIO()):  # one line a transition, not a solve
+        with contextlib.redirect_stderr(io.StringIO()):  # the caller reports, not the solver
             result = op.refine(config, last["x"], origin=f"homotopy step {lam:.2f} from A's knots")
         last.update(x=result.x, config=config, result=result)
+        if report is not None:
+            report({"T": T, "homotopy": float(lam), "J": float(result.J),
+                    "violation": float(result.max_violation), "wall_time": result.wall_time})
         return result.max_violation
 
     homotopy(model, config_a.problem.step_length, np.concatenate([gait_a.q[-1], gait_a.dq[-1]]),
