@@ -6,12 +6,14 @@ gaits), and the chained problem's Jacobians against central differences."""
 from __future__ import annotations
 
 import dataclasses
+import re
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mjgait.campaigns import library, schedule, transitions
+from mjgait.campaigns import chains, library, schedule, transitions
 from mjgait.design import multistep, solution, transition
 from mjgait import runio
 from mjgait import config as cfg
@@ -162,3 +164,27 @@ def test_a_one_step_chain_is_optimise_s_transition_problem():
     n = single.layout.size
     assert np.allclose(dJ1, dJ2[:n], rtol=1e-10, atol=1e-9)
     assert np.allclose(dg1, dg2[:, :n], rtol=1e-10, atol=1e-9)
+
+
+def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps, tmp_path,
+                                                                      capfd):
+    """U → W tried as one step, then in 2 steps (the fixture's chains), each time into a copy of
+    the library without its cache: one at a time here, and both at once on two worker
+    processes (executor.py). The same steps (keys, J, dense gaits) and reasons come back."""
+    out, rows, _ = two_steps
+    settings = gt.load_run(out / rows[U]["folder"])[0].transitions
+    walked = {}
+    for workers in (1, 2):
+        lib = tmp_path / f"workers{workers}"
+        shutil.copytree(out, lib, ignore=shutil.ignore_patterns(transitions.FOLDER))
+        walked[workers] = lib, *chains.chain(lib, U, W, rows, settings, workers=workers)
+    (lib_1, one, why_1), (lib_2, two, why_2) = walked[1], walked[2]
+    assert [t.key for t in two] == [t.key for t in one] and why_2 == why_1
+    assert [t.folder.relative_to(lib_2) for t in two] == [t.folder.relative_to(lib_1)
+                                                          for t in one]
+    assert [t.J for t in two] == [t.J for t in one] and all(t.feasible for t in two)
+    assert all(np.array_equal(a.gait.q, b.gait.q) and np.array_equal(a.gait.dq, b.gait.dq)
+               for a, b in zip(one, two))
+    err = capfd.readouterr().err  # the workers' lines too
+    assert "candidate 2/2: 2 steps: solving" in err
+    assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: candidate [12] taken", err)

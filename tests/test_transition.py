@@ -5,6 +5,7 @@ another gait's orbit, checked against the physics independently of the optimiser
 from __future__ import annotations
 
 import dataclasses
+import re
 import shutil
 from pathlib import Path
 
@@ -124,7 +125,8 @@ def test_a_transition_boundary_needs_its_rates():
 def test_a_bad_schedule_is_one_error_line(small_library, capsys):
     out, _, _, _ = small_library
     for argv, says in ((["--schedule", "0.6,0.75"], "not a speed of the library"),
-                       (["--schedule", "0.6,x"], "expected speeds")):
+                       (["--schedule", "0.6,x"], "expected speeds"),
+                       (["--workers", "2"], "only with --schedule")):
         code = cli.main(["simulate", str(out), *argv, "--force"])
         err = capsys.readouterr().err.strip().splitlines()
         assert code == cli.EXIT_BAD_INPUT and len(err) == 1 and says in err[0]
@@ -281,3 +283,31 @@ def test_a_changed_library_gait_is_solved_again(quick_library, tmp_path, K):
     assert [t.config.optimiser.stages[-1].maxiter for t in again] == [3] * K
     assert all(runio.read_yaml(t.folder / runio.GAIT_YAML)["transition"]["key"] != k
                for t, k in zip(again, keys))
+
+
+def test_a_chain_reports_each_candidate_its_homotopy_steps_and_its_outcome(quick_library,
+                                                                          tmp_path, capsys):
+    """0.9 → 1.0 m/s in the quick library (one homotopy step a solve), solved here into a copy
+    without its cache: a line for the change, and for candidate 1 (one step) its start, its
+    homotopy step and its outcome, in that order; solved again, it is read from the cache."""
+    out, rows = quick_library
+    lib = tmp_path / "lib"
+    shutil.copytree(out, lib, ignore=shutil.ignore_patterns(transitions.FOLDER))
+    settings = gt.load_run(lib / rows[0.9]["folder"])[0].transitions
+    chains.chain(lib, 0.9, 1.0, rows, settings, workers=1)
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "transitions 0.9 → 1 m/s: 3 candidates, the first feasible taken"
+    head = re.escape("transitions 0.9 → 1 m/s, candidate 1/3: one step: ")
+    figures = r"J = \S+, worst violation \S+ tolerances, [\d.]+ s"
+    patterns = ("solving", rf"homotopy step 1/1 \(T = [\d.]+ s\): {figures}",
+                r"(in)?feasible, J = \S+, [\d.]+ s(: .+)?")
+    found = [next(i for i, line in enumerate(err) if re.fullmatch(head + p, line))
+             for p in patterns]
+    assert found == sorted(found)
+    assert any(re.fullmatch(r"transitions 0.9 → 1 m/s, candidate 2/3: 3 steps: homotopy step "
+                            rf"1/1 \(from [AB]'s gait\): {figures}", line) for line in err)
+    chains.chain(lib, 0.9, 1.0, rows, settings, workers=1)
+    err = capsys.readouterr().err.splitlines()
+    assert any(re.fullmatch(head + r"(in)?feasible, J = \S+, read from the cache(: .+)?", line)
+               for line in err)
+    assert not any("homotopy step" in line for line in err)

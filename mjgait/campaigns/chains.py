@@ -59,6 +59,11 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def _rows(case: Candidate) -> dict:
+    """The library.yaml rows a solve reads ({speed: {folder}}) of the candidate's two gaits."""
+    return {case.u: {"folder": case.from_folder}, case.w: {"folder": case.to_folder}}
+
+
 def _homotopy_line(case: Candidate, record: dict) -> str:
     """A homotopy step's progress line (transition.one_step's or multistep.homotopy's record)."""
     where = f"T = {record['T']:.3f} s" if "T" in record else f"from {record['from']}'s gait"
@@ -70,12 +75,10 @@ def _homotopy_line(case: Candidate, record: dict) -> str:
 def _solve(case: Candidate) -> list:
     """The candidate's steps (a Transition each), solved or read from the cache by
     transitions.solve / solve_chain, its progress on stderr if it has a label."""
-    library_folder = Path(case.folder)
-    rows = {case.u: {"folder": case.from_folder}, case.w: {"folder": case.to_folder}}
-    solved = []
+    library_folder, rows, reported = Path(case.folder), _rows(case), []
 
     def report(record):
-        solved.append(record)
+        reported.append(record)
         _say(_homotopy_line(case, record))
 
     hook = None if case.label is None else report
@@ -86,7 +89,7 @@ def _solve(case: Candidate) -> list:
              else transitions.solve_chain(library_folder, case.u, case.w, rows, case.steps, hook))
     if case.label is not None:
         t, J = steps[0], sum(s.J for s in steps)
-        took = ("read from the cache" if not solved and t.gait is not None
+        took = ("read from the cache" if not reported and t.gait is not None
                 else f"{time.perf_counter() - t0:.1f} s")
         _say(f"{case.label}: {'feasible' if t.feasible else 'infeasible'}, J = {J:.1f}, {took}"
              + ("" if t.feasible else f": {t.why}"))
@@ -104,8 +107,7 @@ def _read_back(case: Candidate, outcome: dict) -> list:
     """A candidate solved by `attempt` elsewhere: its steps from the cache, or, a solve that
     broke down (not cached), infeasible with the outcome's why."""
     library_folder = Path(case.folder)
-    rows = {case.u: {"folder": case.from_folder}, case.w: {"folder": case.to_folder}}
-    steps = transitions.stored(library_folder, case.u, case.w, rows, case.steps)
+    steps = transitions.stored(library_folder, case.u, case.w, _rows(case), case.steps)
     if steps is not None:
         return steps
     config_a = gt.load_run(library_folder / case.from_folder)[0]

@@ -130,7 +130,8 @@ def stored(library_folder: Path, u: float, w: float, rows: dict, K: int = 1) -> 
 
 
 def broken(library_folder: Path, u: float, w: float, K: int, config_a, why: str) -> list:
-    """The K steps of a transition u → w whose solve broke down (not cached): infeasible, no gait."""
+    """The K steps of the transition u → w whose solve broke down (not cached): infeasible, no
+    gait, `why` the error."""
     return [Transition(u, w, o, config_a, None, float("nan"), False, why, (k, K))
             for k, o in enumerate(_outs(library_folder, u, w, K), 1)]
 
@@ -277,4 +278,3 @@ def _check(model, config_a, obj: multistep.Objective, x, k: int, m, ev, fates: l
         ok, why = False, why or (f"homotopy stopped at {last['homotopy']:.2f}, worst violation "
                                  f"{last['violation']:.3g} tolerances")
     return config, gait, record, ok, why
-
