@@ -179,12 +179,15 @@ def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps,
         shutil.copytree(out, lib, ignore=shutil.ignore_patterns(transitions.FOLDER))
         walked[workers] = lib, *chains.chain(lib, U, W, rows, settings, workers=workers)
     (lib_1, one, why_1), (lib_2, two, why_2) = walked[1], walked[2]
-    assert [t.key for t in two] == [t.key for t in one] and why_2 == why_1
-    assert [t.folder.relative_to(lib_2) for t in two] == [t.folder.relative_to(lib_1)
-                                                          for t in one]
-    assert [t.J for t in two] == [t.J for t in one] and all(t.feasible for t in two)
-    assert all(np.array_equal(a.gait.q, b.gait.q) and np.array_equal(a.gait.dq, b.gait.dq)
-               for a, b in zip(one, two))
+    assert why_2 == why_1 and len(two) == len(one)  # the same reasons where none is feasible
+    for a, b in zip(one, two):
+        if isinstance(a, float):  # none feasible: a ramp step, a library speed
+            assert b == a
+            continue
+        assert (b.key, b.feasible, b.J) == (a.key, a.feasible, a.J)
+        assert b.folder.relative_to(lib_2) == a.folder.relative_to(lib_1)
+        assert np.array_equal(a.gait.q, b.gait.q) and np.array_equal(a.gait.dq, b.gait.dq)
     err = capfd.readouterr().err  # the workers' lines too
     assert "candidate 2/2: 2 steps: solving" in err
-    assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: candidate [12] taken", err)
+    assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: (candidate [12] taken|none "
+                     r"feasible)", err)
