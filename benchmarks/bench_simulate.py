@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait.sim import batch, control, engine
+from mjgait.sim import batch, control, engine, mjcf
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -81,8 +81,9 @@ def median_time(fn, repeats: int) -> float:
 
 
 def bare(config: cfg.Config, walk: sm.SimResult, repeats: int) -> float:
-    """Seconds per bare mj_step on the walk's states."""
-    m = mujoco.MjModel.from_xml_string(walk.xml)
+    """Seconds per bare mj_step on the walk's states, the walker as the loop steps it (with its
+    sensors)."""
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(config, sensors=True))
     d = mujoco.MjData(m)
     rows = (walk.qpos, walk.qvel, walk.ctrl)
     run = lambda: _replay(engine.MJ_STEP, m._address, d._address, *rows,  # noqa: E731
