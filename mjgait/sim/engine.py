@@ -97,6 +97,17 @@ def _ground(floor_x, floor_z, x):
 
 
 @control.jit
+def _labelled(X, state, q, dq):
+    """(q, q̇) = X (qpos[2:], qvel[2:]) of a walker state (qpos, qvel) (14,): mjcf.to_paper."""
+    for i in range(5):
+        a, b = 0.0, 0.0
+        for j in range(5):
+            a += X[i, j] * state[2 + j]
+            b += X[i, j] * state[9 + j]
+        q[i], dq[i] = a, b
+
+
+@control.jit
 def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist, fst, par,
              to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
              impact_t, physics):
@@ -117,23 +128,11 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         t, stance = fst[T_NOW], ist[STANCE]
         fst[T_STEP] = t
         swing = 1 - stance
-        X = to_q[stance]
-        for i in range(5):
-            a, b = 0.0, 0.0
-            for j in range(5):
-                a += X[i, j] * qpos[2 + j]
-                b += X[i, j] * qvel[2 + j]
-            q[i], dq[i] = a, b
         now[:7], now[7:] = qpos, qvel
+        _labelled(to_q[stance], now, q, dq)
         if lag:  # the state `lag` physics steps ago, labelled by today's stance leg
             slot = ist[K] % lag
-            old = ring[slot]
-            for i in range(5):
-                a, b = 0.0, 0.0
-                for j in range(5):
-                    a += X[i, j] * old[2 + j]
-                    b += X[i, j] * old[9 + j]
-                seen_q[i], seen_dq[i] = a, b
+            _labelled(to_q[stance], ring[slot], seen_q, seen_dq)
             ring[slot] = now
         else:
             seen_q[:], seen_dq[:] = q, dq
