@@ -22,9 +22,10 @@ from mjgait.design import optimise as op
 
 BASELINE = Path(__file__).parent / "baseline"
 LIBRARY = "0.6:0.8:3"  # m/s
-U, W = 0.8, 0.7  # m/s: a slow-down in the small library, solved in 2 steps on every BLAS kernel
-#                  tried (0.8 → 0.6 solves on some machines' last bits and not on others': a
-#                  fragile solve is no test fixture)
+U, W = 0.7, 0.8  # m/s: a speed-up in the small library, feasible in 2 steps on OpenBLAS's Haswell,
+#                  Sandybridge and Prescott (Katmai) kernels, J = 464.839104, 592.010869 on each
+#                  (3e-10 apart); 0.8 → 0.7, 0.6 → 0.7 and 0.7 → 0.6 m/s come out infeasible on
+#                  Haswell (an AMD EPYC), though 0.8 → 0.7 solved on other machines' last bits
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +61,9 @@ def test_the_chain_starts_on_a_lands_each_step_on_the_next_and_ends_on_b(two_ste
     L = steps[0].config.problem.step_length
     foot = md.points(model, first.q[-1])[md.POINTS.index("swing_foot")]
     assert np.abs(foot - [L, 0.0]).max() < 1e-3  # the middle step lands a step length on
-    # T_k = L / mean speed of step k, the speeds 0.8 → 0.7 → 0.6 m/s: 0.5/0.75, 0.5/0.65 s
-    assert [t.gait.T for t in steps] == pytest.approx([0.5 / 0.775, 0.5 / 0.725], rel=1e-12)
+    # T_k = L / mean speed of step k, the speeds U → (U + W)/2 → W
+    means = [(3 * U + W) / 4, (U + 3 * W) / 4]
+    assert [t.gait.T for t in steps] == pytest.approx([L / v for v in means], rel=1e-12)
 
 
 def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two_steps):
@@ -91,7 +93,7 @@ def test_a_solved_chain_is_read_back_from_its_run_folders(two_steps):
     out, rows, steps = two_steps
     again = transitions.solve_chain(out, U, W, rows, 2)
     assert [t.folder for t in again] == [
-        out / transitions.FOLDER / f"v0.80-v0.70-2steps/step{k}" for k in (1, 2)]
+        out / transitions.FOLDER / transitions.chain_folder_name(U, W, k, 2) for k in (1, 2)]
     assert [t.key for t in again] == [t.key for t in steps]
     assert np.array_equal(again[1].gait.q, steps[1].gait.q)
 
@@ -126,8 +128,9 @@ def test_a_schedule_walks_the_two_steps_onto_b_s_orbit_in_mujoco(two_steps, monk
     record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
     walked, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["ramped"] == []
-    assert [s["gait"] for s in walked[8:11]] == ["v0.80-v0.70-2steps/step1",
-                                                 "v0.80-v0.70-2steps/step2", "v0.70"]
+    assert [s["gait"] for s in walked[8:11]] == [
+        transitions.chain_folder_name(U, W, 1, 2), transitions.chain_folder_name(U, W, 2, 2),
+        library.folder_name(W)]
     for s, t in zip(walked[8:10], steps):  # each step walks its design's speed
         assert s["speed"] == pytest.approx(t.config.problem.step_length / t.gait.T, rel=0.02)
     assert walked[10]["speed"] == pytest.approx(W, rel=0.01)  # on B's orbit at once

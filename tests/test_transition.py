@@ -20,8 +20,9 @@ from mjgait.physics import model as md
 from mjgait.design import solution
 
 LIBRARY = "0.6:0.8:3"  # m/s
-U, W = 0.6, 0.7  # m/s: the direct transition between them solves on every BLAS kernel tried
-#                  (0.6 → 0.8 m/s in one step solves on some machines' last bits only)
+U, W = 0.7, 0.8  # m/s: the direct transition between them solves on OpenBLAS's Haswell,
+#                  Sandybridge and Prescott (Katmai) kernels, J = 1010.15440 on each (2e-10 apart);
+#                  0.6 → 0.8 and 0.6 → 0.7 m/s in one step solve on some machines' last bits only
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +93,7 @@ def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library)
 def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):
     out, rows, chain, _ = small_library
     again = transitions.solve(out, U, W, rows)
-    assert again.folder == chain[0].folder == out / transitions.FOLDER / "v0.60-v0.70"
+    assert again.folder == chain[0].folder == out / transitions.FOLDER / transitions.folder_name(U, W)
     assert again.J == chain[0].J and np.array_equal(again.gait.q, chain[0].gait.q)
     config, _, _ = gt.load_run(again.folder)
     assert config.problem.boundary == "transition"
@@ -103,7 +104,8 @@ def test_a_schedule_through_the_transition_meets_its_speeds_in_mujoco(small_libr
     record = schedule.run(out, f"{U},{W}", steps_each=8, progress=False)
     steps, verdict = record["steps"], record["verdict"]
     assert not record["fell"] and record["mode"] == "gaits"
-    assert steps[8]["gait"] == "v0.60-v0.70" and steps[9]["gait"] == "v0.70"
+    assert steps[8]["gait"] == transitions.folder_name(U, W)
+    assert steps[9]["gait"] == library.folder_name(W)
     for seg in verdict["segments"]:
         assert abs(seg["error"]) <= schedule.SPEED_TOLERANCE, seg
     assert steps[9]["speed"] == pytest.approx(W, rel=0.03)  # on B's orbit from its first step
