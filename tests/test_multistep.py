@@ -173,7 +173,8 @@ def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps,
                                                                       capfd):
     """U → W tried as one step, then in 2 steps (the fixture's chains), each time into a copy of
     the library without its cache: one at a time here, and both at once on two worker
-    processes (executor.py). The same steps (keys, J, dense gaits) and reasons come back."""
+    processes (executor.py). The same steps (keys, feasibility) and reasons come back, J and the
+    dense gaits to rounding: a worker process may sum in another order (7.6e-11 of J measured)."""
     out, rows, _ = two_steps
     settings = gt.load_run(out / rows[U]["folder"])[0].transitions
     walked = {}
@@ -187,9 +188,10 @@ def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps,
         if isinstance(a, float):  # none feasible: a ramp step, a library speed
             assert b == a
             continue
-        assert (b.key, b.feasible, b.J) == (a.key, a.feasible, a.J)
+        assert (b.key, b.feasible) == (a.key, a.feasible) and b.J == pytest.approx(a.J, rel=1e-8)
         assert b.folder.relative_to(lib_2) == a.folder.relative_to(lib_1)
-        assert np.array_equal(a.gait.q, b.gait.q) and np.array_equal(a.gait.dq, b.gait.dq)
+        assert np.allclose(a.gait.q, b.gait.q, atol=1e-7) and np.allclose(a.gait.dq, b.gait.dq,
+                                                                           atol=1e-6)
     err = capfd.readouterr().err  # the workers' lines too
     assert "candidate 2/2: 2 steps: solving" in err
     assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: (candidate [12] taken|none "
