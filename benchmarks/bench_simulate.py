@@ -57,15 +57,13 @@ def _law(law, q, dq, corr, reps):
 
 def law_from_python(config: cfg.Config, gait: Gait, walk: sm.SimResult, repeats: int) -> float:
     """Seconds per control.law_command called from Python (numba's dispatch included)."""
-    ctl = control.controller(md.build(config.robot), gait, sm.gains(config),
-                             config.simulation.clock)
-    corr = control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
+    law_, corr = _law_and_correction(config, gait, walk)
     tau, ref, M, b = np.empty(4), np.empty(10), np.empty((5, 5)), np.empty(5)
     rows = list(zip(walk.q, walk.dq))
 
     def run():
         for q, dq in rows:
-            control.law_command(ctl.law, q, dq, 0.1, corr, tau, ref, M, b)
+            control.law_command(law_, q, dq, 0.1, corr, tau, ref, M, b)
 
     run()
     return median_time(run, repeats) / len(rows)
@@ -92,12 +90,17 @@ def bare(config: cfg.Config, walk: sm.SimResult, repeats: int) -> float:
     return median_time(run, repeats) / (10 * len(walk.t))
 
 
-def law(config: cfg.Config, gait: Gait, walk: sm.SimResult, repeats: int) -> float:
-    """Seconds per control.law_command on the walk's states."""
+def _law_and_correction(config: cfg.Config, gait: Gait, walk: sm.SimResult):
+    """The walk's Law and the correction at its first sample."""
     ctl = control.controller(md.build(config.robot), gait, sm.gains(config),
                              config.simulation.clock)
-    corr = control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
-    run = lambda: _law(ctl.law, walk.q, walk.dq, corr, 10)  # noqa: E731
+    return ctl.law, control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
+
+
+def law(config: cfg.Config, gait: Gait, walk: sm.SimResult, repeats: int) -> float:
+    """Seconds per control.law_command on the walk's states."""
+    law_, corr = _law_and_correction(config, gait, walk)
+    run = lambda: _law(law_, walk.q, walk.dq, corr, 10)  # noqa: E731
     run()
     return median_time(run, repeats) / (10 * len(walk.t))
 

@@ -93,9 +93,7 @@ class Controller:
     clock: str  # one of config.CLOCKS
     ref: Reference
     T: float  # s, the gait's step duration
-    s_until: float  # the phase at which the post-impact correction has vanished
     law: Law
-    hip_coef: tuple[float, float]  # the hip = c1 e1 + c2 e2
 
 
 @dataclass(frozen=True)
@@ -168,8 +166,7 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
               rw=model.foot_radius * model.w, par=par)
-    return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, s_until=s_until, law=law,
-                      hip_coef=(c1, c2))
+    return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, law=law)
 
 
 # --- the compiled law on one state ----------------------------------------------------------
@@ -396,11 +393,6 @@ def law_closed_loop(law, corr, t, y, out):
 
 
 # --- the same functions in Python terms -----------------------------------------------------
-
-def hip_x(ctl: Controller, q: np.ndarray) -> float:
-    """θ = x of the hip over the stance foot [m] of one state (the phase clock's s)."""
-    return float(law_hip_x(ctl.law, np.asarray(q, dtype=float)))
-
 
 def outputs(ctl: Controller, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(h, h', h'') (5,) each of all five joints and the gait's ṡ at phase s (law_outputs)."""
