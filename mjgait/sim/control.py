@@ -30,6 +30,7 @@ model.py is the batched oracle they are tested against.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -71,7 +72,8 @@ class Reference:
 
 class Law(NamedTuple):
     """What the compiled law reads: the reference's tables, the model's constants (dynamics'
-    formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0)."""
+    formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0,
+    the trunk's lean δ [rad])."""
 
     s: np.ndarray  # (N,)
     table: np.ndarray  # (N − 1, 4, 10)
@@ -81,10 +83,10 @@ class Law(NamedTuple):
     gw: np.ndarray  # (5,) g·w
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
-    par: np.ndarray  # (8,)
+    par: np.ndarray  # (9,)
 
 
-KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK = range(8)  # Law.par
+KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN = range(9)  # Law.par
 
 
 @dataclass(frozen=True)
@@ -161,12 +163,20 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
     s_until = float(np.interp(gains.correction_until * gait.T, ref.t, ref.s))
     c1, c2 = float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])
     par = np.array([gains.kp, gains.kd, gains.tau_max, s_until, c1, c2,
-                    model.total_mass * model.foot_radius**2, float(clock == "time")])
+                    model.total_mass * model.foot_radius**2, float(clock == "time"), 0.0])
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
               rw=model.foot_radius * model.w, par=par)
     return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, law=law)
+
+
+def leaned(ctl: Controller, lean: float) -> Controller:
+    """ctl with the trunk leaned back by δ = `lean` rad: q3 + δ, q4 − δ, so θ3 − δ and the legs
+    unchanged (the step-to-step regulator's parameter, regulator.py)."""
+    par = ctl.law.par.copy()
+    par[LEAN] = lean
+    return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
 
 
 # --- the compiled law on one state ----------------------------------------------------------
@@ -195,7 +205,15 @@ def law_hip_x(law, q):
 @jit
 def law_outputs(law, s, out):
     """out (16,) = (h, h', h'') (5 each) and the gait's ṡ at phase s: Hermite inside the gait,
-    the second-order Taylor expansion in s at the nearer end outside it (ṡ held)."""
+    the second-order Taylor expansion in s at the nearer end outside it (ṡ held); h of q3 and q4
+    shifted by ± the lean."""
+    _gait_outputs(law, s, out)
+    out[2] += law.par[LEAN]
+    out[3] -= law.par[LEAN]
+
+
+@jit
+def _gait_outputs(law, s, out):
     S = law.s
     n = S.shape[0]
     if s <= S[0] or s >= S[n - 1]:

@@ -280,8 +280,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         plan=None) -> tuple[dict[str, np.ndarray], Events]:
     """Walk the walker (m, d built with sensors) until the impact of heel strike `steps` is
     over, or a fall: its samples (SAMPLES, by name) and Events. `plan` (None: ctl throughout)
-    maps (k, t) to the controller of step k ≥ 2, taken at heel strike k − 1 at time t
-    (campaigns/schedule.py)."""
+    maps (k, t, x) to the controller of step k ≥ 2, taken at heel strike k − 1: t its touchdown
+    time, x its pre-impact state (q, q̇) (a schedule, the step-to-step regulator)."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -312,8 +312,9 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         if code != STRIKE:
             break
         strikes, t = int(ist[STRIKES]), float(fst[T_TOUCH])
-        if plan is not None:  # the gait of the step this heel strike begins
-            ctl = plan(strikes + 1, t)
+        if plan is not None:  # the controller of the step this heel strike begins
+            n = ist[NTOUCH] - 1
+            ctl = plan(strikes + 1, float(touchdown_t[n]), impact_state[n].copy())
             fst[T_GAIT] = ctl.T
         if progress and (strikes % report == 0 or strikes == steps):
             x = float(d.sensordata[_AT[0] + 3 * ist[STANCE]])

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait.sim import control, disturb, engine, metrics, mjcf
+from mjgait.sim import control, disturb, engine, metrics, mjcf, regulator, stability
 from mjgait.physics import model as md
+from mjgait import runio
 from mjgait.config import Config
 from mjgait.design.gait import Gait
 
@@ -67,6 +68,22 @@ def gains(config: Config) -> control.Gains:
                          correction_until=sim.correction_until)
 
 
+def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
+               config: Config) -> regulator.Regulation | None:
+    """The step-to-step regulator's constants for this gait and controller (None when
+    simulation.speed_gain is 0)."""
+    sim = config.simulation
+    if not sim.speed_gain:
+        return None
+    try:
+        slope = stability.zero_dynamics_slope(model, ctl, gait, sim.min_hip_height)
+    except RuntimeError as err:
+        raise runio.RunError(f"the step-to-step regulator (simulation.speed_gain; 0 turns it "
+                             f"off) needs the analytic closed loop's step: {err}") from None
+    return regulator.Regulation(gain=sim.speed_gain, max_lean=sim.max_lean, pole=slope,
+                                rate=regulator.mean_rate(ctl, gait))
+
+
 def start_state(model: md.Model, gait: Gait, perturb: float,
                 dist: disturb.Disturbance) -> np.ndarray:
     """The post-impact start (q, q̇) (10,): the gait's fixed point, its rates × (1 + perturb),
@@ -97,7 +114,9 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     ctl = control.controller(model, gait, gains(config), clock)
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
-    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, step)
+    reg = regulation(model, ctl, gait, config) if steps > 1 else None
+    plan = None if reg is None else regulator.Planner(ctl, reg, x0)
+    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, step, plan)
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
                   steps, dist)
 
@@ -116,7 +135,7 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
     d = mujoco.MjData(m)
     controllers: dict[int, control.Controller] = {}
 
-    def plan(k: int, t: float = 0.0) -> control.Controller:
+    def plan(k: int, t: float = 0.0, x=None) -> control.Controller:
         gait = gait_of_step(k, t)
         if id(gait) not in controllers:
             controllers[id(gait)] = control.controller(model, gait, gains(config), sim.clock)

@@ -8,7 +8,9 @@ post-impact correction fitted to z as in MuJoCo, until the swing foot comes down
 ground (after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point
 solves P(z) = z by Newton's method; DP by central differences. The integration is compiled
 (numba, with the law of control.py).
-The cycle is locally exponentially stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
+With the step-to-step regulator (regulator.py) the map carries its lean and last error too: the
+eigenvalues are the whole step map's. The cycle is locally exponentially stable iff every
+|λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-from mjgait.sim import control
+from mjgait.design.gait import Gait
+from mjgait.sim import control, regulator
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
 
 STEP = 1e-5  # central-difference step on z [rad, rad/s]
+SLOPE_STEP = 0.01  # relative change of the post-impact rates for the zero dynamics' slope
 _STEPS = 1000  # RK4 steps per gait duration
 _FOOT = md.POINTS.index("swing_foot")
 _HIP = md.POINTS.index("hip")
@@ -31,11 +35,12 @@ _HIP = md.POINTS.index("hip")
 @dataclass(frozen=True)
 class Stability:
     fixed_point: np.ndarray  # (10,) post-impact (q, q̇) of the closed loop
-    eigenvalues: np.ndarray  # (9,) complex, by decreasing magnitude
+    eigenvalues: np.ndarray  # (9,) complex, by decreasing magnitude; (11,) with the regulator
     max_abs: float
     step: float  # finite-difference step used
     residual: float  # ‖P(z*) − z*‖ at the fixed point found
     duration: float  # s, step time of the closed-loop cycle
+    lean: float | None = None  # rad, the regulator's lean on the cycle (None: no regulator)
 
     @property
     def stable(self) -> bool:
@@ -45,8 +50,9 @@ class Stability:
         return {"eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
                 "max_abs": self.max_abs, "stable": self.stable, "fd_step": self.step,
                 "fixed_point": self.fixed_point.tolist(), "fixed_point_residual": self.residual,
-                "step_duration": self.duration,
-                "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)"}
+                "step_duration": self.duration, "lean": self.lean,
+                "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)" + (
+                    "" if self.lean is None else ", the regulator's lean δ and last error e")}
 
 
 def on_ground(model: md.Model, z: np.ndarray, q1_guess: float) -> np.ndarray:
@@ -102,8 +108,9 @@ def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
 
 def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
                 hip_fallen: float):
-    """Post-impact state x (10,) → (next post-impact state (10,), step duration), or None if the
-    hip falls below `hip_fallen` [m] or the foot does not come down within 3T. Classical RK4
+    """Post-impact state x (10,) → (next post-impact state (10,), step duration, pre-impact state
+    (10,)), or None if the hip falls below `hip_fallen` [m] or the foot does not come down within
+    3T. Classical RK4
     with a fixed step (so that P is a smooth function of x for the finite differences), compiled;
     the touchdown is located on the step's cubic Hermite interpolant."""
     h = T / _STEPS
@@ -115,7 +122,24 @@ def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: floa
         return None
     s = _crossing(model, y, f, y1, f1, h)
     yc = _hermite(y, f, y1, f1, h, s)
-    return im.next_state(model, yc[:5], yc[5:])[0], t + s * h
+    return im.next_state(model, yc[:5], yc[5:])[0], t + s * h, yc
+
+
+def zero_dynamics_slope(model: md.Model, ctl: control.Controller, gait: Gait,
+                        hip_fallen: float) -> float:
+    """a = d(the next step's post-impact θ̇) / d(post-impact θ̇) at the gait's fixed point, by
+    central differences of two steps from it with its rates × (1 ± SLOPE_STEP): the slope of the
+    zero dynamics' step map (the post-impact correction zeroes the other directions)."""
+    x = gait.fixed_point(model)
+    rates = []
+    for sign in (1.0, -1.0):
+        out = single_step(model, ctl, np.concatenate([x[:5], x[5:] * (1 + sign * SLOPE_STEP)]),
+                          gait.T, hip_fallen)
+        if out is None:
+            raise RuntimeError("the analytic closed loop fell within one step")
+        rates.append(control.phase_state(ctl, out[0][:5], out[0][5:], 0.0)[1])
+    rate = control.phase_state(ctl, x[:5], x[5:], 0.0)[1]
+    return float((rates[0] - rates[1]) / (2 * SLOPE_STEP * rate))
 
 
 def _hermite(y0, f0, y1, f1, h, s):
@@ -143,40 +167,53 @@ def _crossing(model, y0, f0, y1, f1, h) -> float:
 
 
 def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: float, T: float,
-             hip_fallen: float):
-    """P(z) on the reduced section, with the full next state and the step duration."""
-    x = np.concatenate([on_ground(model, z, q1_guess), z[4:]])
-    out = single_step(model, ctl, x, T, hip_fallen)
+             hip_fallen: float, reg: regulator.Regulation | None = None):
+    """P(z) on the reduced section, with the full next state and the step duration. With the
+    regulator, z carries (δ, e_{k−1}) after the 9 section coordinates and P updates them."""
+    x = np.concatenate([on_ground(model, z[:9], q1_guess), z[4:9]])
+    law = ctl if reg is None else control.leaned(ctl, z[9])
+    out = single_step(model, law, x, T, hip_fallen)
     if out is None:
         raise RuntimeError("the analytic closed loop fell within one step")
-    return reduce(out[0]), out[0], out[1]
+    x_next, duration, x_pre = out
+    Pz = reduce(x_next)
+    if reg is not None:
+        st = regulator.start(ctl, x)
+        e = regulator.error(ctl, reg, st, x_pre[:5], duration)
+        Pz = np.concatenate([Pz, [regulator.lean(reg, z[9], e, z[10]), e]])
+    return Pz, x_next, duration
 
 
-def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP) -> np.ndarray:
-    """DP(z) (9, 9) by central differences of size `step`, the 18 maps on a thread each core
-    (the compiled integration runs without the GIL)."""
+def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP,
+             reg: regulator.Regulation | None = None) -> np.ndarray:
+    """DP(z) by central differences of size `step`, the maps on a thread each core (the
+    compiled integration runs without the GIL)."""
     E = step * np.eye(z.size)
     points = [z + e for e in E] + [z - e for e in E]
     with cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        P = list(pool.map(lambda p: poincare(model, ctl, p, q1_guess, T, hip_fallen)[0],
+        P = list(pool.map(lambda p: poincare(model, ctl, p, q1_guess, T, hip_fallen, reg)[0],
                           points))
     return (np.array(P[:z.size]) - np.array(P[z.size:])).T / (2 * step)
 
 
 def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
-            hip_fallen: float, step: float = STEP, newton: int = 4) -> Stability:
+            hip_fallen: float, step: float = STEP, newton: int = 4,
+            reg: regulator.Regulation | None = None) -> Stability:
     """Fixed point of P near the post-impact state x0 (10,) by chord-Newton steps with DP(x0),
-    and the eigenvalues of DP there (x0 is the gait's fixed point: DP moves by O(‖z* − z0‖))."""
-    z = reduce(x0)
+    and the eigenvalues of DP there (x0 is the gait's fixed point: DP moves by O(‖z* − z0‖)).
+    With the regulator `reg` the map is the whole step's: the section, the lean and the last
+    error (11 eigenvalues), started at δ = e = 0."""
+    z = reduce(x0) if reg is None else np.concatenate([reduce(x0), [0.0, 0.0]])
     q1 = float(x0[0])
-    D = jacobian(model, ctl, z, q1, T, hip_fallen, step)
+    D = jacobian(model, ctl, z, q1, T, hip_fallen, step, reg)
     for _ in range(newton):
-        Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen)
+        Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen, reg)
         if np.linalg.norm(Pz - z) < 1e-10:
             break
         z = z - np.linalg.solve(D - np.eye(z.size), Pz - z)
-    Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen)
+    Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen, reg)
     eig = np.linalg.eigvals(D)
     eig = eig[np.argsort(-np.abs(eig))]
     return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),
-                     step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration)
+                     step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration,
+                     lean=None if reg is None else float(z[9]))

@@ -48,12 +48,14 @@ def walkable(folder: Path) -> Walkable:
 
 def analyse(config: cfg.Config, gait: Gait, clock: str,
             model: md.Model | None = None) -> stability.Stability:
-    """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point."""
+    """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point, the
+    step-to-step regulator's lean and error in it when the config has one."""
     model = model or md.build(config.robot)
     ctl = control.controller(model, gait, sm.gains(config), clock)
     try:
         return stability.analyse(model, ctl, gait.fixed_point(model), gait.T,
-                                 config.simulation.min_hip_height)
+                                 config.simulation.min_hip_height,
+                                 reg=sm.regulation(model, ctl, gait, config))
     except RuntimeError as err:  # the config's controller cannot walk this gait even on the model
         raise runio.RunError(f"the {clock}-clock closed loop of this run's config and gait: "
                              f"{err}") from None
