@@ -267,7 +267,7 @@ class Simulation:
     #                               design's − 1| within it (issue 8), besides not falling
     noslip_iterations: int = 0  # MuJoCo's noslip passes after the main solver (0: off;
     #                             benchmarks/contact_convergence.py measures 20)
-    speed_gain: float = 0.1  # rad of trunk lean per unit of settled speed error, at each heel
+    speed_gain: float = 0.0  # rad of trunk lean per unit of settled speed error, at each heel
     #                          strike (sim/regulator.py); 0: no step-to-step regulation
     max_lean: float = 0.15  # rad, the regulator's largest lean
 

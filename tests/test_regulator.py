@@ -1,0 +1,110 @@
+"""The step-to-step speed regulator (sim/regulator.py): the lean it sets, its settled-error
+estimate, the whole step map it makes, and what it does to a heavier trunk in MuJoCo."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjgait.design.gait import Gait
+from mjgait.physics import model as md
+from mjgait.sim import control, disturb, regulator, simulate, stability, validate
+
+REFERENCE = Path(__file__).parent / "baseline"  # the committed reference gait
+
+
+GAIN = 0.1  # rad per unit settled speed error (docs/decisions.md)
+
+
+def _gain(config, gain: float):
+    return dataclasses.replace(config, simulation=dataclasses.replace(config.simulation,
+                                                                      speed_gain=gain))
+
+
+@pytest.fixture(scope="module")
+def regulated(rabbit):
+    return _gain(rabbit, GAIN)
+
+
+@pytest.fixture(scope="module")
+def setup(regulated):
+    model = md.build(regulated.robot)
+    gait = Gait.load(REFERENCE)
+    ctl = control.controller(model, gait, simulate.gains(regulated), regulated.simulation.clock)
+    return model, gait, ctl, simulate.regulation(model, ctl, gait, regulated)
+
+
+def test_the_default_config_walks_without_it(rabbit, setup):
+    model, gait, ctl, _ = setup
+    assert rabbit.simulation.speed_gain == 0
+    assert simulate.regulation(model, ctl, gait, rabbit) is None
+
+
+def test_a_lean_turns_the_trunk_back_and_leaves_the_legs(setup):
+    model, gait, ctl, _ = setup
+    lean = 0.05
+    for s in np.linspace(ctl.ref.s[0] - 0.02, ctl.ref.s[-1] + 0.02, 7):  # and beyond the ends
+        h, dh, ddh, _ = control.outputs(ctl, s)
+        hl, dhl, ddhl, _ = control.outputs(control.leaned(ctl, lean), s)
+        assert np.allclose(hl - h, [0, 0, lean, -lean, 0], atol=1e-15)
+        assert np.array_equal(dhl, dh) and np.array_equal(ddhl, ddh)
+        th, thl = md.theta(h), md.theta(hl)
+        assert thl[2] == pytest.approx(th[2] - lean, abs=1e-15)  # the trunk, back
+        assert np.allclose(np.delete(thl, 2), np.delete(th, 2), atol=1e-15)  # the legs kept
+
+
+def test_the_settled_estimate_ignores_a_decaying_transient_and_integrates_an_offset(setup):
+    reg = setup[3]
+    e0 = -0.12
+    assert regulator.lean(reg, 0.01, reg.pole * e0, e0) == pytest.approx(0.01, abs=1e-15)
+    assert regulator.lean(reg, 0.01, 0.02, 0.02) == pytest.approx(0.01 + reg.gain * 0.02)
+    assert regulator.lean(reg, 0.0, 10.0, 0.0) == reg.max_lean  # clipped
+
+
+def test_the_zero_dynamics_slope_is_the_step_maps_leading_eigenvalue(rabbit, setup):
+    model, gait, ctl, reg = setup
+    plain = stability.analyse(model, ctl, gait.fixed_point(model), gait.T,
+                              rabbit.simulation.min_hip_height)
+    assert reg.pole == pytest.approx(plain.max_abs, rel=5e-3)
+
+
+def test_the_whole_step_map_is_stable_with_the_lean_near_zero_on_the_model(regulated, setup):
+    model, gait, ctl, reg = setup
+    whole = validate.analyse(regulated, gait, regulated.simulation.clock, model)
+    assert len(whole.eigenvalues) == 11 and whole.stable
+    assert abs(whole.lean) < 2e-3  # the analytic closed loop walks its own gait's speed
+    assert whole.residual < 1e-8
+    # the regulator's one measured error on the cycle is the gait's own speed
+    x = whole.fixed_point
+    out = stability.single_step(model, control.leaned(ctl, whole.lean), x, gait.T,
+                                regulated.simulation.min_hip_height)
+    e = regulator.error(ctl, reg, regulator.start(ctl, x), out[2][:5], out[1])
+    assert abs(e) < 1e-6
+
+
+def test_a_heavier_trunk_walks_the_designed_duration_only_with_the_regulator(rabbit, regulated):
+    gait = Gait.load(REFERENCE)
+    heavy = disturb.Disturbance(mass_scale=1.5)
+    on = simulate.simulate(regulated, gait, progress=False, disturbance=heavy)
+    off = simulate.simulate(rabbit, gait, progress=False, disturbance=heavy)
+    assert on.summary["verdict"] == off.summary["verdict"] == "walked"
+    assert abs(on.summary["duration_error_settled"]) < 0.01, on.summary
+    assert off.summary["duration_error_settled"] < -0.03, off.summary  # the model's error
+    assert on.summary["passed"] and not off.summary["passed"]
+
+
+def test_the_planner_leans_each_step_from_what_it_measured(setup):
+    model, gait, ctl, reg = setup
+    x0 = gait.fixed_point(model)
+    plan = regulator.Planner(ctl, reg, x0)
+    x_pre = np.concatenate([gait.q[-1], gait.dq[-1]])
+    slow = 1.1 * gait.T  # steps 10 % long: too slow, so lean forward (δ < 0)
+    for k in (2, 3, 4):
+        law = plan(k, (k - 1) * slow, x_pre)
+    assert plan.leans[:2] == [0.0, 0.0] and plan.leans[2] < 0  # from the second measured step
+    assert plan.leans[2] == pytest.approx(reg.gain * (1 / 1.1 - 1), rel=1e-4)
+    assert plan.leans[3] < plan.leans[2]
+    assert law.law.par[control.LEAN] == plan.leans[-1]
