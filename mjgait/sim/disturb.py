@@ -14,7 +14,8 @@
                         post-impact section (the swing foot's height stays 0), drawn from
                         basin_seed
 
-Where: `world` (the config MuJoCo simulates: μ, trunk), `floor_step` (the MJCF's step),
+Where: `world` (the config MuJoCo simulates: μ, trunk), `floor_step` (the MJCF's step, and the
+walk loop's floor),
 `start` (the basin offset), and in simulate's loop `push_force` and the delay line.
 """
 
@@ -119,24 +120,6 @@ def floor_step(config: Config, d: Disturbance) -> tuple[float, float] | None:
         return None
     L = config.problem.step_length
     return ((DISTURBED_STEP - _EDGE) * L, float(d.step_height))
-
-
-def ground(step: tuple[float, float] | None, x: float) -> float:
-    """The floor's height [m] at world x under floor_step `step`: the swing foot's height above
-    it is the Poincaré section's coordinate."""
-    return step[1] if step is not None and x >= step[0] else 0.0
-
-
-class FloorRows:
-    """`ground` of each of n walkers' floor steps (None: flat), as arrays made once."""
-
-    def __init__(self, steps: list):
-        self.edge = np.array([np.inf if s is None else s[0] for s in steps])
-        self.high = np.array([0.0 if s is None else s[1] for s in steps])
-
-    def ground(self, x: np.ndarray) -> np.ndarray:
-        """The floor's height under each walker's x, (n,)."""
-        return np.where(x >= self.edge, self.high, 0.0)
 
 
 def basin_direction(model: md.Model, x_plus: np.ndarray, seed: int) -> np.ndarray:
