@@ -8,7 +8,8 @@ fitted decay per step:
   integral    δ += k e_k on the measured step's mean-speed error (k = 0.1 rad)
   pi-duration δ += kp Δe + ki e on the step duration's error T/T_k − 1 (0.3, 0.05 rad)
   pi-preimpact  the same on the pre-impact hip speed's error (0.3, 0.1 rad)
-  settled     regulator.py: δ += k ê∞, ê∞ = (e_k − a e_{k−1}) / (1 − a) (k = 0.1 rad)
+  settled     regulator.py: δ −= g ê∞ / S, ê∞ = (e_k − a e_{k−1}) / (1 − a) (g = 0.3; on this
+              gait S = −2.97 / rad, so 0.10 rad per unit error)
 
     python benchmarks/regulator_laws.py
 """
@@ -42,7 +43,7 @@ class Law:
         if self.name == "settled":
             self.st = regulator.update(self.ctl, self.reg, self.st, x_pre, t)
             return control.leaned(self.ctl, self.st.lean)
-        e_speed = regulator.error(self.ctl, self.reg, self.st, x_pre[:5], t)
+        e_speed = regulator.error(self.ctl, self.reg.rate, self.st, x_pre[:5], t)
         duration = t - self.st.t
         self.st = dataclasses.replace(self.st, t=t, theta=control.law_hip_x(
             self.ctl.law, im.relabel(x_pre[:5])))
@@ -84,7 +85,7 @@ def walk(config, model, gait, law_name, mass_scale, perturb):
 def main() -> None:
     base = cfg.load("rabbit")
     config = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
-                                                                      speed_gain=0.1))
+                                                                      speed_gain=0.3))
     model, gait = md.build(config.robot), Gait.load(REFERENCE)
     print(f"{'law':>13} | {'walk':>12} | duration settled | step error | decay")
     for name in ("none", "integral", "pi-duration", "pi-preimpact", "settled"):

@@ -267,8 +267,8 @@ class Simulation:
     #                               design's − 1| within it (issue 8), besides not falling
     noslip_iterations: int = 0  # MuJoCo's noslip passes after the main solver (0: off;
     #                             benchmarks/contact_convergence.py measures 20)
-    speed_gain: float = 0.0  # rad of trunk lean per unit of settled speed error, at each heel
-    #                          strike (sim/regulator.py); 0: no step-to-step regulation
+    speed_gain: float = 0.0  # the fraction of the settled speed error the trunk's lean removes
+    #                          at each heel strike (sim/regulator.py); 0: no regulation
     max_lean: float = 0.15  # rad, the regulator's largest lean
 
     def check(self, where: str) -> None:
@@ -279,7 +279,7 @@ class Simulation:
             if getattr(self, key) <= 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if not 0 <= self.speed_gain <= 1:
-            raise ConfigError(f"{where}.speed_gain = {self.speed_gain!r}: must be in [0, 1] rad")
+            raise ConfigError(f"{where}.speed_gain = {self.speed_gain!r}: must be in [0, 1]")
         if not 0 < self.max_lean <= 0.5:
             raise ConfigError(f"{where}.max_lean = {self.max_lean!r}: must be in (0, 0.5] rad")
         for key in ("max_swing_load", "min_stance_load", "noslip_iterations"):

@@ -16,7 +16,7 @@ from mjgait.sim import control, disturb, regulator, simulate, stability, validat
 REFERENCE = Path(__file__).parent / "baseline"  # the committed reference gait
 
 
-GAIN = 0.1  # rad per unit settled speed error (docs/decisions.md)
+GAIN = 0.3  # the fraction of the settled speed error removed a step (docs/decisions.md)
 
 
 def _gain(config, gain: float):
@@ -71,6 +71,18 @@ def test_the_zero_dynamics_slope_is_the_step_maps_leading_eigenvalue(rabbit, set
     assert reg.pole == pytest.approx(plain.max_abs, rel=5e-3)
 
 
+def test_the_settled_sensitivity_is_that_of_a_lean_held_for_many_steps(rabbit, setup):
+    model, gait, ctl, reg = setup
+    lean, x = 0.01, gait.fixed_point(model)
+    for _ in range(40):  # 0.76⁴⁰ ≈ 2e-5 of the transient left
+        start = x
+        x, duration, x_pre = stability.single_step(model, control.leaned(ctl, lean), start,
+                                                   gait.T, rabbit.simulation.min_hip_height)
+    e = regulator.error(ctl, reg.rate, regulator.start(ctl, start), x_pre[:5], duration)
+    assert e / lean == pytest.approx(reg.sensitivity, rel=0.02)  # measured 1.2 % apart
+    assert reg.sensitivity < 0 and reg.gain == pytest.approx(GAIN / -reg.sensitivity)
+
+
 def test_the_whole_step_map_is_stable_with_the_lean_near_zero_on_the_model(regulated, setup):
     model, gait, ctl, reg = setup
     whole = validate.analyse(regulated, gait, regulated.simulation.clock, model)
@@ -81,7 +93,7 @@ def test_the_whole_step_map_is_stable_with_the_lean_near_zero_on_the_model(regul
     x = whole.fixed_point
     out = stability.single_step(model, control.leaned(ctl, whole.lean), x, gait.T,
                                 regulated.simulation.min_hip_height)
-    e = regulator.error(ctl, reg, regulator.start(ctl, x), out[2][:5], out[1])
+    e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), out[2][:5], out[1])
     assert abs(e) < 1e-6
 
 

@@ -74,8 +74,8 @@ simulation:
   min_hip_height: 0.4                # m
   survival_error: 0.02               # a disturbed walk survives: settled duration and length
                                      # within 2 % of the design (issue 8; `mjgait stress`)
-  speed_gain: 0.0                    # rad of trunk lean per unit settled speed error at each heel
-                                     # strike (sim/regulator.py; 0.1 regulates a heavier trunk)
+  speed_gain: 0.0                    # the fraction of the settled speed error the trunk lean removes
+                                     # at each heel strike (sim/regulator.py; 0 off, 0.3 regulates)
   max_lean: 0.15                     # rad, the regulator's largest lean
 transitions:                         # transition gaits between a library's speeds (`--schedule`)
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order

@@ -13,7 +13,9 @@ heading for is
     ê∞_k = (e_k − a e_{k−1}) / (1 − a).
 Integral action on ê∞ (not on e_k, which would wind up over every transient the gait corrects by
 itself) sets the lean δ (control.leaned: θ3 − δ, the trunk back for δ > 0) of step k + 1,
-    δ_{k+1} = clip(δ_k + gain · ê∞_k, ±max_lean),   from the second measured step on.
+    δ_{k+1} = clip(δ_k − g ê∞_k / S, ±max_lean),   from the second measured step on,
+S the settled error of a lean held (e∞ = S δ; stability.speed_response), so that each step
+removes the fraction g (simulation.speed_gain) of the settled error whatever the robot.
 A model error that moves the settled speed (a heavier trunk) is integrated away; a start off the
 orbit (a push, +10 % rates) leaves ê∞ ≈ 0. docs/decisions.md has the laws measured against it.
 """
@@ -33,10 +35,11 @@ from mjgait.sim import control
 class Regulation:
     """The law's constants for one gait and controller."""
 
-    gain: float  # rad of lean per unit of settled speed error (simulation.speed_gain)
+    gain: float  # rad of lean per unit of settled speed error: simulation.speed_gain / −S
     max_lean: float  # rad (simulation.max_lean)
-    pole: float  # a, the zero dynamics' step-map slope (stability.zero_dynamics_slope)
+    pole: float  # a, the zero dynamics' step-map slope (stability.speed_response)
     rate: float  # v̄ [m/s], the gait's mean hip speed over the stance foot
+    sensitivity: float  # S [1/rad], the settled speed error of a lean held (speed_response)
 
 
 @dataclass(frozen=True)
@@ -60,11 +63,11 @@ def start(ctl: control.Controller, x_post: np.ndarray) -> State:
                  measured=0)
 
 
-def error(ctl: control.Controller, reg: Regulation, st: State, q_pre: np.ndarray,
+def error(ctl: control.Controller, rate: float, st: State, q_pre: np.ndarray,
           t: float) -> float:
-    """e_k of the step that ends with the touchdown at (q_pre, t)."""
+    """e_k of the step that ends with the touchdown at (q_pre, t), v̄ = `rate`."""
     travel = control.law_hip_x(ctl.law, q_pre) - st.theta
-    return travel / (t - st.t) / reg.rate - 1.0
+    return travel / (t - st.t) / rate - 1.0
 
 
 def lean(reg: Regulation, lean_k: float, e: float, e_before: float) -> float:
@@ -76,7 +79,7 @@ def lean(reg: Regulation, lean_k: float, e: float, e_before: float) -> float:
 def update(ctl: control.Controller, reg: Regulation, st: State, x_pre: np.ndarray,
            t: float) -> State:
     """The state after the touchdown at (x_pre, t): the next step's lean and start."""
-    e = error(ctl, reg, st, x_pre[:5], t)
+    e = error(ctl, reg.rate, st, x_pre[:5], t)
     new = lean(reg, st.lean, e, st.error) if st.measured >= 1 else st.lean
     return State(lean=new, error=e, theta=control.law_hip_x(ctl.law, im.relabel(x_pre[:5])),
                  t=t, measured=st.measured + 1)

@@ -9,6 +9,7 @@ by physics step, what a heel strike, the section and a fall are: engine.py.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
 
 import mujoco
@@ -68,6 +69,10 @@ def gains(config: Config) -> control.Gains:
                          correction_until=sim.correction_until)
 
 
+_RESPONSES: dict = {}  # stability.speed_response by gait and controller: a campaign's worker
+#                       walks one gait many times
+
+
 def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
                config: Config) -> regulator.Regulation | None:
     """The step-to-step regulator's constants for this gait and controller (None when
@@ -75,13 +80,21 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
     sim = config.simulation
     if not sim.speed_gain:
         return None
+    key = (hashlib.sha1(b"".join(a.tobytes() for a in (gait.t, gait.q, gait.dq, gait.ddq)))
+           .hexdigest(), repr(config.robot), ctl.law.par.tobytes(), ctl.clock, sim.min_hip_height)
     try:
-        slope = stability.zero_dynamics_slope(model, ctl, gait, sim.min_hip_height)
+        if key not in _RESPONSES:
+            _RESPONSES[key] = stability.speed_response(model, ctl, gait, sim.min_hip_height)
+        pole, S = _RESPONSES[key]
     except RuntimeError as err:
         raise runio.RunError(f"the step-to-step regulator (simulation.speed_gain; 0 turns it "
                              f"off) needs the analytic closed loop's step: {err}") from None
-    return regulator.Regulation(gain=sim.speed_gain, max_lean=sim.max_lean, pole=slope,
-                                rate=regulator.mean_rate(ctl, gait))
+    if not S < 0:
+        raise runio.RunError(f"the step-to-step regulator (simulation.speed_gain; 0 turns it "
+                             f"off): leaning the trunk back does not slow this gait (settled "
+                             f"speed error {S:+.3g} per rad)")
+    return regulator.Regulation(gain=sim.speed_gain / -S, max_lean=sim.max_lean, pole=pole,
+                                rate=regulator.mean_rate(ctl, gait), sensitivity=S)
 
 
 def start_state(model: md.Model, gait: Gait, perturb: float,

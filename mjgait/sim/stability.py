@@ -26,7 +26,7 @@ from mjgait.physics import impact as im
 from mjgait.physics import model as md
 
 STEP = 1e-5  # central-difference step on z [rad, rad/s]
-SLOPE_STEP = 0.01  # relative change of the post-impact rates for the zero dynamics' slope
+SLOPE_STEP = 0.01  # relative rate change, and lean [rad], for the zero dynamics' response
 _STEPS = 1000  # RK4 steps per gait duration
 _FOOT = md.POINTS.index("swing_foot")
 _HIP = md.POINTS.index("hip")
@@ -125,21 +125,40 @@ def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: floa
     return im.next_state(model, yc[:5], yc[5:])[0], t + s * h, yc
 
 
-def zero_dynamics_slope(model: md.Model, ctl: control.Controller, gait: Gait,
-                        hip_fallen: float) -> float:
-    """a = d(the next step's post-impact θ̇) / d(post-impact θ̇) at the gait's fixed point, by
-    central differences of two steps from it with its rates × (1 ± SLOPE_STEP): the slope of the
-    zero dynamics' step map (the post-impact correction zeroes the other directions)."""
+def speed_response(model: md.Model, ctl: control.Controller, gait: Gait,
+                   hip_fallen: float) -> tuple[float, float]:
+    """(a, S) of the closed loop at the gait's fixed point, for the regulator. a: the zero
+    dynamics' step-map slope, d(next post-impact θ̇) / d(post-impact θ̇), by central differences
+    of two steps with the rates × (1 ± SLOPE_STEP). S [1/rad]: the settled speed error
+    (regulator.error) of a lean held, e∞ = S δ, by central differences in δ = ± SLOPE_STEP, each
+    e∞ from three steps: the first brings the trunk onto the leaned constraints, then the zero
+    dynamics' e_k − e∞ shrinks by a a step, so e∞ = (e_3 − a e_2) / (1 − a)."""
     x = gait.fixed_point(model)
-    rates = []
-    for sign in (1.0, -1.0):
-        out = single_step(model, ctl, np.concatenate([x[:5], x[5:] * (1 + sign * SLOPE_STEP)]),
-                          gait.T, hip_fallen)
+    rate = control.phase_state(ctl, x[:5], x[5:], 0.0)[1]
+    v_bar = regulator.mean_rate(ctl, gait)
+
+    def step(law, start):
+        out = single_step(model, law, start, gait.T, hip_fallen)
         if out is None:
             raise RuntimeError("the analytic closed loop fell within one step")
-        rates.append(control.phase_state(ctl, out[0][:5], out[0][5:], 0.0)[1])
-    rate = control.phase_state(ctl, x[:5], x[5:], 0.0)[1]
-    return float((rates[0] - rates[1]) / (2 * SLOPE_STEP * rate))
+        x_next, duration, x_pre = out
+        return x_next, regulator.error(ctl, v_bar, regulator.start(ctl, start), x_pre[:5],
+                                       duration)
+
+    h = SLOPE_STEP
+    r = []
+    for sign in (1.0, -1.0):
+        y = step(ctl, np.concatenate([x[:5], x[5:] * (1 + sign * h)]))[0]
+        r.append(control.phase_state(ctl, y[:5], y[5:], 0.0)[1] / rate)
+    a = (r[0] - r[1]) / (2 * h)
+    settled = []
+    for sign in (1.0, -1.0):
+        law, y, e = control.leaned(ctl, sign * h), x, []
+        for _ in range(3):
+            y, e_k = step(law, y)
+            e.append(e_k)
+        settled.append((e[2] - a * e[1]) / (1 - a))
+    return float(a), float((settled[0] - settled[1]) / (2 * h))
 
 
 def _hermite(y0, f0, y1, f1, h, s):
@@ -178,8 +197,7 @@ def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: 
     x_next, duration, x_pre = out
     Pz = reduce(x_next)
     if reg is not None:
-        st = regulator.start(ctl, x)
-        e = regulator.error(ctl, reg, st, x_pre[:5], duration)
+        e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), x_pre[:5], duration)
         Pz = np.concatenate([Pz, [regulator.lean(reg, z[9], e, z[10]), e]])
     return Pz, x_next, duration
 
