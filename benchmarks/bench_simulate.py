@@ -92,8 +92,7 @@ def bare(config: cfg.Config, walk: sm.SimResult, repeats: int) -> float:
 
 def _law_and_correction(config: cfg.Config, gait: Gait, walk: sm.SimResult):
     """The walk's Law and the correction at its first sample."""
-    ctl = control.controller(md.build(config.robot), gait, sm.gains(config),
-                             config.simulation.clock)
+    ctl = sm.controller(md.build(config.robot), gait, config, config.simulation.clock)
     return ctl.law, control.correction(ctl, walk.q[0], walk.dq[0], 0.0).array()
 
 

@@ -69,7 +69,7 @@ def walk(config, model, gait, law_name, mass_scale, perturb):
     d = mujoco.MjData(m)
     x0 = sm.start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
-    ctl = control.controller(model, gait, sm.gains(config), sim.clock)
+    ctl = sm.controller(model, gait, config, sim.clock)
     reg = sm.regulation(model, ctl, gait, config)
     plan = None
     if law_name != "none":

@@ -270,6 +270,13 @@ class Simulation:
     speed_gain: float = 0.0  # the fraction of the settled speed error the trunk's lean removes
     #                          at each heel strike (sim/regulator.py); 0: no regulation
     max_lean: float = 0.15  # rad, the regulator's largest lean
+    reach_drop: float = 0.5  # past the designed touchdown the swing foot descends this many m a
+    #                          m of the hip's travel (sim/reach.py); 0: the gait's Taylor extension
+    reach_forward: float = 0.5  # m the foot moves ahead of the hip a m of descent
+    reach_coast: float = 0.02  # m of the hip's travel over which the rates blend (coast) in
+    recovery_height: float = 0.005  # m: a heel strike this far off the floor's design height
+    #                                 (from the joint angles) starts a recovery step
+    recovery_until: float = 0.9  # a recovery step's correction_until
 
     def check(self, where: str) -> None:
         for key in ("timestep", "kp", "kd", "impratio", "log_every",
@@ -280,6 +287,19 @@ class Simulation:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be positive")
         if not 0 <= self.speed_gain <= 1:
             raise ConfigError(f"{where}.speed_gain = {self.speed_gain!r}: must be in [0, 1]")
+        if not 0 <= self.reach_drop <= 5:
+            raise ConfigError(f"{where}.reach_drop = {self.reach_drop!r}: must be in [0, 5] m/m")
+        if not 0 <= self.reach_forward <= 5:
+            raise ConfigError(f"{where}.reach_forward = {self.reach_forward!r}: must be in [0, 5] "
+                              "m/m")
+        if not 0 < self.reach_coast <= 1:
+            raise ConfigError(f"{where}.reach_coast = {self.reach_coast!r}: must be in (0, 1] m")
+        if not self.recovery_height > 0:
+            raise ConfigError(f"{where}.recovery_height = {self.recovery_height!r}: must be "
+                              "positive")
+        if not self.correction_until <= self.recovery_until <= 1:
+            raise ConfigError(f"{where}.recovery_until = {self.recovery_until!r}: must be in "
+                              f"[correction_until = {self.correction_until!r}, 1]")
         if not 0 < self.max_lean <= 0.5:
             raise ConfigError(f"{where}.max_lean = {self.max_lean!r}: must be in (0, 0.5] rad")
         for key in ("max_swing_load", "min_stance_load", "noslip_iterations"):

@@ -111,7 +111,7 @@ def test_a_heavier_trunk_walks_the_designed_duration_only_with_the_regulator(rab
 def test_the_planner_leans_each_step_from_what_it_measured(setup):
     model, gait, ctl, reg = setup
     x0 = gait.fixed_point(model)
-    plan = regulator.Planner(ctl, reg, x0)
+    plan = regulator.Planner(model, ctl, reg, None, x0)
     x_pre = np.concatenate([gait.q[-1], gait.dq[-1]])
     slow = 1.1 * gait.T  # steps 10 % long: too slow, so lean forward (δ < 0)
     for k in (2, 3, 4):

@@ -20,7 +20,7 @@ def main() -> None:
     from mjgait import config as cfg
     from mjgait.design.gait import Gait
     from mjgait.physics import model as md
-    from mjgait.sim import control, simulate, stability
+    from mjgait.sim import simulate, stability
 
     config = cfg.load("rabbit")
     model = md.build(config.robot)
@@ -29,7 +29,7 @@ def main() -> None:
     v = np.tile([1.0, 0, 0, 0, 0], (len(t), 1))
     gait = Gait(t=t, q=q, dq=v, ddq=0 * v, tau=np.zeros((len(t), 4)))
     simulate.simulate(config, gait, steps=0, progress=False, model=model)
-    ctl = control.controller(model, gait, simulate.gains(config), config.simulation.clock)
+    ctl = simulate.controller(model, gait, config, config.simulation.clock)
     stability.single_step(model, ctl, np.concatenate([q[0], v[0]]), 0.004, -1.0)
     print(f"compiled (or loaded from numba's cache) the walk loop, the law and the Poincaré "
           f"map's integration in {time.perf_counter() - start:.1f} s", file=sys.stderr)

@@ -40,6 +40,7 @@ import numpy as np
 from mjgait.physics import model as md
 from mjgait.config import CLOCKS
 from mjgait.design.gait import Gait
+from mjgait.sim import reach as rc
 
 _HIP = md.POINTS.index("hip")
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -136,31 +137,49 @@ def _gait_phase(model: md.Model, gait: Gait, clock: str):
     return phase(model, gait.q), ds, dds
 
 
-def reference(model: md.Model, gait: Gait, clock: str) -> Reference:
-    """The gait's h(s), h'(s) = q̇/ṡ and h''(s) = (q̈ − h' s̈)/ṡ² at its samples."""
+def reference(model: md.Model, gait: Gait, clock: str, past: rc.Reach | None = None) -> Reference:
+    """The gait's h(s), h'(s) = q̇/ṡ and h''(s) = (q̈ − h' s̈)/ṡ² at its samples; then, given
+    `past`, the reach past its touchdown (reach.py; in θ, mapped to the clock's s with ṡ held)."""
     s, ds, dds = _gait_phase(model, gait, clock)
     if np.any(np.diff(s) <= 0) or np.any(ds <= 0):
         what = "θ (hip over the stance foot)" if clock == "phase" else "time"
         raise ValueError(f"the gait's phase {what} does not increase through the step")
+    q = gait.q
     h1 = gait.dq / ds[:, None]
     h2 = (gait.ddq - h1 * dds[:, None]) / ds[:, None] ** 2
+    t = gait.t
+    if past is not None:
+        rate = float(md.point_jacobian(model.point_coef[_HIP], q[-1])[0] @ gait.dq[-1])  # θ̇(T)
+        in_theta = (h1[-1], h2[-1]) if clock == "phase" else (gait.dq[-1] / rate,
+                                                               gait.ddq[-1] / rate**2)
+        D, Q, Q1, Q2 = rc.tail(model, past, q[-1], *in_theta)
+        scale = 1.0 if clock == "phase" else rate  # ds/dθ
+        t = np.concatenate([t, gait.T + D / rate])
+        s = np.concatenate([s, s[-1] + D / scale])
+        q = np.concatenate([q, Q])
+        h1 = np.concatenate([h1, Q1 * scale])
+        h2 = np.concatenate([h2, Q2 * scale**2])
+        ds = np.concatenate([ds, np.full(len(D), ds[-1])])
     L = np.diff(s)[:, None]
     table = np.zeros((len(s) - 1, 4, 10))
-    table[:, 0, :5], table[:, 1, :5] = gait.q[:-1], L * h1[:-1]
-    table[:, 2, :5], table[:, 3, :5] = gait.q[1:], L * h1[1:]
+    table[:, 0, :5], table[:, 1, :5] = q[:-1], L * h1[:-1]
+    table[:, 2, :5], table[:, 3, :5] = q[1:], L * h1[1:]
     table[:, 0, 5:], table[:, 1, 5:] = h1[:-1], L * h2[:-1]
     table[:, 2, 5:], table[:, 3, 5:] = h1[1:], L * h2[1:]
     return Reference(s=np.ascontiguousarray(s, dtype=float), table=table,
-                     linear=np.column_stack([h2, ds]), t=gait.t)
+                     linear=np.column_stack([h2, ds]), t=t)
 
 
-def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Controller:
+def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
+               past: rc.Reach | None = None) -> Controller:
+    """The controller of the gait; past its touchdown the reference is the reach `past`
+    (reach.py), or None: the Taylor extension of law_outputs."""
     if clock not in CLOCKS:
         raise ValueError(f"clock {clock!r}: must be one of {list(CLOCKS)}")
     if np.any(model.point_coef[_HIP, 2:] != 0):
         raise ValueError("the phase assumes the hip is on links 1 and 2 (model.py's header)")
-    ref = reference(model, gait, clock)
-    s_until = float(np.interp(gains.correction_until * gait.T, ref.t, ref.s))
+    ref = reference(model, gait, clock, past)
+    s_until = phase_at(ref, gait.T, gains.correction_until)
     c1, c2 = float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])
     par = np.array([gains.kp, gains.kd, gains.tau_max, s_until, c1, c2,
                     model.total_mass * model.foot_radius**2, float(clock == "time"), 0.0])
@@ -171,12 +190,20 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str) -> Control
     return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, law=law)
 
 
-def leaned(ctl: Controller, lean: float) -> Controller:
+def leaned(ctl: Controller, lean: float, s_until: float | None = None) -> Controller:
     """ctl with the trunk leaned back by δ = `lean` rad: q3 + δ, q4 − δ, so θ3 − δ and the legs
-    unchanged (the step-to-step regulator's parameter, regulator.py)."""
+    unchanged; and, given, the post-impact correction gone by the phase s_until (the
+    step-to-step controller's parameters, regulator.py)."""
     par = ctl.law.par.copy()
     par[LEAN] = lean
+    if s_until is not None:
+        par[S_UNTIL] = s_until
     return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
+
+
+def phase_at(ref: Reference, T: float, fraction: float) -> float:
+    """The gait's phase at `fraction` of its step duration T."""
+    return float(np.interp(fraction * T, ref.t, ref.s))
 
 
 # --- the compiled law on one state ----------------------------------------------------------

@@ -1,6 +1,8 @@
-"""Step-to-step speed regulation: at each heel strike, the trunk's lean for the next step from the
-walked steps' mean speeds (event-based, as Westervelt, Grizzle & Canudas de Wit, IEEE TAC 2003,
-regulate the walking rate through one parameter of the virtual constraints at each impact).
+"""Step-to-step control: at each heel strike, the next step's parameters from what the walk
+measured. The speed regulator sets the trunk's lean from the walked steps' mean speeds
+(event-based, as Westervelt, Grizzle & Canudas de Wit, IEEE TAC 2003, regulate the walking rate
+through one parameter of the virtual constraints at each impact); the recovery step answers a
+floor found off its designed height.
 
 Step k's mean speed error, measured at its heel strike,
     e_k = (θ⁻_k − θ⁺_{k−1}) / (t_k − t_{k−1}) / v̄ − 1,
@@ -18,6 +20,14 @@ S the settled error of a lean held (e∞ = S δ; stability.speed_response), so t
 removes the fraction g (simulation.speed_gain) of the settled error whatever the robot.
 A model error that moves the settled speed (a heavier trunk) is integrated away; a start off the
 orbit (a push, +10 % rates) leaves ê∞ ≈ 0. docs/decisions.md has the laws measured against it.
+
+Recovery (after Park, Ramezani & Grizzle, IEEE T-RO 2013, who estimate a step-down's height at
+impact from the joint angles): the floor at the new stance foot, relative to the old one, is the
+swing foot's height over the stance foot at the touchdown, md.swing_height(q⁻). When it is more
+than `height` off the design's 0, the step that begins takes its post-impact correction over a
+longer part of the step (simulation.recovery_until instead of correction_until), so the walker,
+off its orbit after the unexpected landing, is not driven back within half a step at torques
+past the motors' limit (docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -28,6 +38,7 @@ import numpy as np
 
 from mjgait.design.gait import Gait
 from mjgait.physics import impact as im
+from mjgait.physics import model as md
 from mjgait.sim import control
 
 
@@ -40,6 +51,13 @@ class Regulation:
     pole: float  # a, the zero dynamics' step-map slope (stability.speed_response)
     rate: float  # v̄ [m/s], the gait's mean hip speed over the stance foot
     sensitivity: float  # S [1/rad], the settled speed error of a lean held (speed_response)
+
+
+@dataclass(frozen=True)
+class Recovery:
+    height: float  # m: a floor this far off the design's at a heel strike starts a recovery step
+    s_until: float  # the recovery step's phase by which its correction is gone
+    s_normal: float  # every other step's
 
 
 @dataclass(frozen=True)
@@ -86,14 +104,26 @@ def update(ctl: control.Controller, reg: Regulation, st: State, x_pre: np.ndarra
 
 
 class Planner:
-    """engine.run's `plan`: the controller of each step, leaned by the regulator; `leans` holds
-    every step's δ (step 1's first)."""
+    """engine.run's `plan`: the controller of each step, leaned by the regulator `reg` and
+    recovering after a floor off its height (`recovery`), either None for none; `leans` and
+    `floors` hold every step's δ and the floor found at the heel strike that began it (step 1's
+    first: 0, 0)."""
 
-    def __init__(self, ctl: control.Controller, reg: Regulation, x_post: np.ndarray):
-        self.ctl, self.reg, self.state = ctl, reg, start(ctl, x_post)
-        self.leans = [0.0]
+    def __init__(self, model: md.Model, ctl: control.Controller, reg: Regulation | None,
+                 recovery: Recovery | None, x_post: np.ndarray):
+        self.model, self.ctl, self.reg, self.recovery = model, ctl, reg, recovery
+        self.state = start(ctl, x_post)
+        self.leans, self.floors = [0.0], [0.0]
 
     def __call__(self, k: int, t: float, x_pre: np.ndarray) -> control.Controller:
-        self.state = update(self.ctl, self.reg, self.state, np.asarray(x_pre), t)
+        x_pre = np.asarray(x_pre)
+        if self.reg is not None:
+            self.state = update(self.ctl, self.reg, self.state, x_pre, t)
+        floor = float(md.swing_height(self.model, x_pre[:5]))
         self.leans.append(self.state.lean)
-        return control.leaned(self.ctl, self.state.lean)
+        self.floors.append(floor)
+        s_until = None
+        if self.recovery is not None:
+            s_until = (self.recovery.s_until if abs(floor) > self.recovery.height
+                       else self.recovery.s_normal)
+        return control.leaned(self.ctl, self.state.lean, s_until)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait.sim import control, disturb, engine, metrics, mjcf, regulator, stability
+from mjgait.sim import control, disturb, engine, metrics, mjcf, reach, regulator, stability
 from mjgait.physics import model as md
 from mjgait import runio
 from mjgait.config import Config
@@ -63,6 +63,14 @@ NPZ_FIELDS = tuple(engine.SAMPLES) + ("touchdown_t", "impact_state", "impact_t",
                                       "physics")  # sim.npz
 
 
+def controller(model: md.Model, gait: Gait, config: Config, clock: str) -> control.Controller:
+    """The config's controller of the gait (its gains, and its reach past the touchdown)."""
+    sim = config.simulation
+    past = (reach.Reach(drop=sim.reach_drop, forward=sim.reach_forward, coast=sim.reach_coast)
+            if sim.reach_drop else None)
+    return control.controller(model, gait, gains(config), clock, past)
+
+
 def gains(config: Config) -> control.Gains:
     sim = config.simulation
     return control.Gains(kp=sim.kp, kd=sim.kd, tau_max=config.problem.tau_max,
@@ -97,6 +105,16 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
                                 rate=regulator.mean_rate(ctl, gait), sensitivity=S)
 
 
+def recovery_of(ctl: control.Controller, config: Config) -> regulator.Recovery | None:
+    """The recovery step's constants (None when simulation.recovery_until is correction_until)."""
+    sim = config.simulation
+    if sim.recovery_until == sim.correction_until:
+        return None
+    return regulator.Recovery(height=sim.recovery_height,
+                              s_until=control.phase_at(ctl.ref, ctl.T, sim.recovery_until),
+                              s_normal=control.phase_at(ctl.ref, ctl.T, sim.correction_until))
+
+
 def start_state(model: md.Model, gait: Gait, perturb: float,
                 dist: disturb.Disturbance) -> np.ndarray:
     """The post-impact start (q, q̇) (10,): the gait's fixed point, its rates × (1 + perturb),
@@ -124,11 +142,13 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     xml = mjcf.config_xml(world, step)
     m = mujoco.MjModel.from_xml_string(mjcf.config_xml(world, step, sensors=True))
     d = mujoco.MjData(m)
-    ctl = control.controller(model, gait, gains(config), clock)
+    ctl = controller(model, gait, config, clock)
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     reg = regulation(model, ctl, gait, config) if steps > 1 else None
-    plan = None if reg is None else regulator.Planner(ctl, reg, x0)
+    recovery = recovery_of(ctl, config)
+    plan = (None if reg is None and recovery is None else
+            regulator.Planner(model, ctl, reg, recovery, x0))
     samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, step, plan)
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
                   steps, dist)
@@ -151,7 +171,7 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
     def plan(k: int, t: float = 0.0, x=None) -> control.Controller:
         gait = gait_of_step(k, t)
         if id(gait) not in controllers:
-            controllers[id(gait)] = control.controller(model, gait, gains(config), sim.clock)
+            controllers[id(gait)] = controller(model, gait, config, sim.clock)
         return controllers[id(gait)]
 
     first = gait_of_step(1, 0.0)

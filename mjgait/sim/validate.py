@@ -51,7 +51,7 @@ def analyse(config: cfg.Config, gait: Gait, clock: str,
     """Eigenvalues of the analytic closed loop's Poincaré map at the gait's fixed point, the
     step-to-step regulator's lean and error in it when the config has one."""
     model = model or md.build(config.robot)
-    ctl = control.controller(model, gait, sm.gains(config), clock)
+    ctl = sm.controller(model, gait, config, clock)
     try:
         return stability.analyse(model, ctl, gait.fixed_point(model), gait.T,
                                  config.simulation.min_hip_height,
