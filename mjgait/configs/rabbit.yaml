@@ -77,6 +77,12 @@ simulation:
   speed_gain: 0.0                    # the fraction of the settled speed error the trunk lean removes
                                      # at each heel strike (sim/regulator.py; 0 off, 0.3 regulates)
   max_lean: 0.15                     # rad, the regulator's largest lean
+  reach_drop: 0.5                    # past the designed touchdown the swing foot reaches down, m a m
+                                     # of the hip's travel (sim/reach.py; 0: the gait's Taylor extension)
+  reach_forward: 0.5                 # and ahead of the hip, m a m of descent
+  reach_coast: 0.02                  # m of the hip's travel over which the reach blends in
+  recovery_height: 0.005             # m: a heel strike this far off the floor's height (joint angles)
+  recovery_until: 0.9                # starts a recovery step, its correction gone at 0.9 of the step
 transitions:                         # transition gaits between a library's speeds (`--schedule`)
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order
   steps_via: [2, 3]                  # ... for a hop to a library speed on the way

@@ -1,0 +1,52 @@
+"""Blind floor steps against the reference past the touchdown and the recovery step
+(docs/decisions.md): the committed gait under the default config, a floor step at step 3's
+touchdown, each variant walked 20 steps; prints, per height, PASS (the survival verdict of
+`mjgait simulate --step-height`) or how it failed.
+
+    python benchmarks/blind_steps.py
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from mjgait import config as cfg
+from mjgait.design.gait import Gait
+from mjgait.sim import disturb, simulate as sm
+
+REFERENCE = Path(__file__).parent.parent / "tests" / "baseline"
+HEIGHTS = (-0.015, -0.03, -0.05, -0.08, -0.10, -0.11, 0.02, 0.025)  # m
+VARIANTS = {  # name: simulation settings over the default config's
+    "taylor": {"reach_drop": 0.0, "recovery_until": 0.5},
+    "taylor+recovery": {"reach_drop": 0.0},
+    "reach": {"recovery_until": 0.5},
+    "reach+recovery": {},
+    "reach coast 0.05+recovery": {"reach_coast": 0.05},
+    "reach drop 1+recovery": {"reach_drop": 1.0},
+}
+
+
+def outcome(summary: dict) -> str:
+    if summary["passed"]:
+        return "PASS"
+    if summary["verdict"] == "fell":
+        return f"fell {summary['fall_step']}"
+    failed = [k for k, c in summary["survival"]["checks"].items() if c["ok"] is not True]
+    return "x " + ",".join(k.split("_")[0] for k in failed)
+
+
+def main() -> None:
+    base, gait = cfg.load("rabbit"), Gait.load(REFERENCE)
+    print(f"{'variant':>26} | " + " | ".join(f"{1000 * h:+5.0f} mm" for h in HEIGHTS))
+    for name, settings in VARIANTS.items():
+        config = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
+                                                                          **settings))
+        cells = [outcome(sm.simulate(config, gait, progress=False,
+                                     disturbance=disturb.Disturbance(step_height=h)).summary)
+                 for h in HEIGHTS]
+        print(f"{name:>26} | " + " | ".join(f"{c:>8}" for c in cells), flush=True)
+
+
+if __name__ == "__main__":
+    main()
