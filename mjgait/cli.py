@@ -107,6 +107,10 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
     print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
           + (f"{decay:.4f} (ratio {stab['ratio']:.3f}, agree within ×{stab['agreement_factor']}: "
              f"{stab['agree']})" if decay is not None else "not measured"))
+    gsn = stab.get("gait_sensitivity_norm")
+    if gsn:
+        print(f"  gait sensitivity norm to the floor's height at a touchdown: {gsn['norm']:.3g} "
+              f"(step duration {gsn['duration']:.3g} s/m, length {gsn['length']:.3g} m/m)")
     print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'}; written to {folder}/")
 
 

@@ -22,12 +22,14 @@ BASELINE = Path(__file__).parent / "baseline"
 D = disturb.Disturbance
 # sha256 of (t, qpos, qvel, ctrl, foot_force, impact_state, physics) of the default 20-step walk
 # of tests/baseline/gait.npz (perturb 0 and 0.1), by what its rounding depends on: (mujoco,
-# numba, machine). The loop's arithmetic is its own (numba, no BLAS), so numpy's kernel does not
-# enter. On an intended change of the loop, print digest(...) for each key and paste it here.
+# numba, machine). The loop's arithmetic is its own (numba, no BLAS), and the reference a nominal
+# walk reaches is elementwise numpy (up to reach.GRACE past the touchdown), so numpy's kernel does
+# not enter. On an intended change of the loop, print digest(...) for each key and paste it here
+# (last: the reach past the touchdown, issue 18).
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "9fcf194af252478e3192d1149695abb9b49f36c715e87bb00cea6596aef4f6ec",
-        0.1: "9b602203a7b358a7c4a1a7cf051b4e92e8a635545f342088e3d99faf90081d42"},
+        0.0: "c5a3893349722492a2d7001a22ab864cfabc1127b4ab2fa29678ea96515e71ba",
+        0.1: "b62f7910574fdfd7c257406a58d34b973a82fb6ee55d22d86788ce2eec423968"},
 }
 
 

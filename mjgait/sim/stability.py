@@ -41,6 +41,7 @@ class Stability:
     residual: float  # ‖P(z*) − z*‖ at the fixed point found
     duration: float  # s, step time of the closed-loop cycle
     lean: float | None = None  # rad, the regulator's lean on the cycle (None: no regulator)
+    sensitivity: dict | None = None  # gait_sensitivity's norms
 
     @property
     def stable(self) -> bool:
@@ -51,6 +52,7 @@ class Stability:
                 "max_abs": self.max_abs, "stable": self.stable, "fd_step": self.step,
                 "fixed_point": self.fixed_point.tolist(), "fixed_point_residual": self.residual,
                 "step_duration": self.duration, "lean": self.lean,
+                "gait_sensitivity_norm": self.sensitivity,
                 "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)" + (
                     "" if self.lean is None else ", the regulator's lean δ and last error e")}
 
@@ -72,10 +74,11 @@ def reduce(x: np.ndarray) -> np.ndarray:
 
 
 @control.jit
-def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
+def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen, floor):
     """Classical RK4 of the closed loop (control.law_closed_loop) from x with step h, until the
-    swing foot comes down through the ground after a quarter step: (1, t, y, f, y1, f1) of the
-    step that crosses, or (0, …) if the hip falls below hip_fallen or 3T pass."""
+    swing foot comes down through the floor (`floor` m over the stance foot's) after a quarter
+    step: (1, t, y, f, y1, f1) of the step that crosses, or (0, …) if the hip falls below
+    hip_fallen or 3T pass."""
     k = np.empty((6, 10))  # f, k2, k3, k4, f1 and the stage's state
     f, k2, k3, k4, f1, z = k[0], k[1], k[2], k[3], k[4], k[5]
     y, y1 = x.copy(), np.empty(10)
@@ -99,7 +102,7 @@ def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
             foot += foot_coef[i] * np.cos(th)
         if hip < hip_fallen:
             return 0, t, y, f, y1, f1
-        if t + h > 0.25 * T and foot <= 0.0:
+        if t + h > 0.25 * T and foot <= floor:
             return 1, t, y, f, y1, f1
         t = t + h
         y[:], f[:] = y1, f1
@@ -107,20 +110,20 @@ def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen):
 
 
 def single_step(model: md.Model, ctl: control.Controller, x: np.ndarray, T: float,
-                hip_fallen: float):
+                hip_fallen: float, floor: float = 0.0):
     """Post-impact state x (10,) → (next post-impact state (10,), step duration, pre-impact state
     (10,)), or None if the hip falls below `hip_fallen` [m] or the foot does not come down within
-    3T. Classical RK4
+    3T; the touchdown where the swing foot is `floor` m over the stance foot. Classical RK4
     with a fixed step (so that P is a smooth function of x for the finite differences), compiled;
     the touchdown is located on the step's cubic Hermite interpolant."""
     h = T / _STEPS
     x = np.asarray(x, dtype=float)
     corr = control.correction(ctl, x[:5], x[5:], 0.0).array()
     found, t, y, f, y1, f1 = _rk4_to_touchdown(ctl.law, corr, x, T, h, model.point_coef[_HIP],
-                                               model.point_coef[_FOOT], hip_fallen)
+                                               model.point_coef[_FOOT], hip_fallen, floor)
     if not found:
         return None
-    s = _crossing(model, y, f, y1, f1, h)
+    s = _crossing(model, y, f, y1, f1, h, floor)
     yc = _hermite(y, f, y1, f1, h, s)
     return im.next_state(model, yc[:5], yc[5:])[0], t + s * h, yc
 
@@ -166,16 +169,16 @@ def _hermite(y0, f0, y1, f1, h, s):
             + (-2 * s**3 + 3 * s**2) * y1 + (s**3 - s**2) * h * f1)
 
 
-def _crossing(model, y0, f0, y1, f1, h) -> float:
-    """s ∈ [0, 1] where the swing foot height on the interpolant is zero (secant-bisection)."""
+def _crossing(model, y0, f0, y1, f1, h, floor) -> float:
+    """s ∈ [0, 1] where the swing foot height on the interpolant is `floor` (secant-bisection)."""
     lo, hi = 0.0, 1.0
-    g_lo = float(md.swing_height(model, y0[:5]))
-    g_hi = float(md.swing_height(model, y1[:5]))
+    g_lo = float(md.swing_height(model, y0[:5])) - floor
+    g_hi = float(md.swing_height(model, y1[:5])) - floor
     for _ in range(60):
         s = lo - g_lo * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
         if not lo < s < hi:
             s = 0.5 * (lo + hi)
-        g = float(md.swing_height(model, _hermite(y0, f0, y1, f1, h, s)[:5]))
+        g = float(md.swing_height(model, _hermite(y0, f0, y1, f1, h, s)[:5])) - floor
         if abs(g) < 1e-14:
             break
         if g > 0:
@@ -232,6 +235,62 @@ def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
     Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen, reg)
     eig = np.linalg.eigvals(D)
     eig = eig[np.argsort(-np.abs(eig))]
+    w = x_next if reg is None else np.concatenate([x_next, z[9:]])
     return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),
                      step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration,
-                     lean=None if reg is None else float(z[9]))
+                     lean=None if reg is None else float(z[9]),
+                     sensitivity=gait_sensitivity(model, ctl, w, T, hip_fallen, reg, step))
+
+
+FLOOR_STEP = 1e-4  # m, the central difference in the floor's height
+SENSITIVITY_STEPS = 200  # steps of the response summed at most (it decays as max |λ|^k)
+
+
+def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
+    """The whole step map on w = (post-impact x (10,), and with the regulator δ, e_{k−1}),
+    the floor `floor` m over the stance foot's at the touchdown: (next w, (duration [s],
+    length [m]: the swing ankle's x over the stance ankle at the touchdown))."""
+    x = w[:10]
+    law = ctl if reg is None else control.leaned(ctl, w[10])
+    out = single_step(model, law, x, T, hip_fallen, floor)
+    if out is None:
+        raise RuntimeError("the analytic closed loop fell within one step")
+    x_next, duration, x_pre = out
+    indicators = np.array([duration, md.points(model, x_pre[:5])[_FOOT, 0]])
+    if reg is None:
+        return x_next, indicators
+    e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), x_pre[:5], duration)
+    return np.concatenate([x_next, [regulator.lean(reg, w[10], e, w[11]), e]]), indicators
+
+
+def gait_sensitivity(model: md.Model, ctl: control.Controller, w: np.ndarray, T: float,
+                     hip_fallen: float, reg: regulator.Regulation | None = None,
+                     step: float = STEP) -> dict:
+    """The gait sensitivity norm (Hobbelen & Wisse, IEEE T-RO 2007) of the cycle through w (the
+    whole step map's state at its fixed point, _full_step): the 2-norm of the gait indicators'
+    response g_k, over the disturbed step and every step after, to the floor at one touchdown
+    raised by 1 m, linearised: g_0 = D, g_k = C A^(k−1) B (A, B the step map's derivatives in the
+    state and the floor's height, C, D the indicators'), by central differences (`step` in w,
+    FLOOR_STEP in the floor) on threads. Step duration [s/m], step length [m/m], and both."""
+    E = step * np.eye(w.size)
+    cases = ([(w + e, 0.0) for e in E] + [(w - e, 0.0) for e in E]
+             + [(w, FLOOR_STEP), (w, -FLOOR_STEP)])
+    with cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        out = list(pool.map(lambda c: _full_step(model, ctl, c[0], T, hip_fallen, reg, c[1]),
+                            cases))
+    n = w.size
+    A = (np.array([o[0] for o in out[:n]]) - np.array([o[0] for o in out[n:2 * n]])).T / (2 * step)
+    C = (np.array([o[1] for o in out[:n]]) - np.array([o[1] for o in out[n:2 * n]])).T / (2 * step)
+    B = (out[-2][0] - out[-1][0]) / (2 * FLOOR_STEP)
+    g = [(out[-2][1] - out[-1][1]) / (2 * FLOOR_STEP)]
+    v = B
+    for _ in range(SENSITIVITY_STEPS):
+        g.append(C @ v)
+        v = A @ v
+        if np.linalg.norm(v) < 1e-9 * np.linalg.norm(B):
+            break
+    g = np.array(g)
+    return {"duration": float(np.linalg.norm(g[:, 0])), "length": float(np.linalg.norm(g[:, 1])),
+            "norm": float(np.linalg.norm(g)), "steps": len(g),
+            "disturbance": "the floor's height at one touchdown [m]",
+            "indicators": "step duration [s], step length [m]"}

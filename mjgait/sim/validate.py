@@ -66,6 +66,7 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
     is within AGREEMENT (MuJoCo's soft impact is not the rigid map)."""
     ratio = None if decay is None else decay / analysis.max_abs
     return {"max_abs_eigenvalue": analysis.max_abs,
+            "gait_sensitivity_norm": analysis.sensitivity,
             "eigenvalue_abs": [float(abs(e)) for e in analysis.eigenvalues],
             "mujoco_decay_rate": decay,
             "ratio": ratio,
