@@ -127,3 +127,23 @@ def test_mujoco_decay_agrees_with_the_largest_eigenvalue(rabbit, setup, phase):
     early = (dist[4] / dist[0]) ** (1 / 4)
     assert early == pytest.approx(phase.max_abs, rel=0.015), dist[:5]
     assert run.summary["decay_rate"] == pytest.approx(phase.max_abs, rel=0.03)
+
+
+def test_the_gait_sensitivity_norm_is_the_walks_response_to_a_floor_step(rabbit, setup, phase):
+    """Hobbelen & Wisse's norm, linearised, against the analytic walk itself: the floor 0.1 mm
+    lower at one touchdown, then flat; the 2-norm of the step durations' and lengths' deviations
+    over the steps, per m (at 1 mm the length's is 5.5 % lower: not linear)."""
+    model, gait, _ = setup
+    ctl = _controller(rabbit, model, gait)
+    x, h = phase.fixed_point, -1e-4
+    T0 = phase.duration
+    L0 = md.points(model, stability.single_step(model, ctl, x, gait.T, HIP)[2][:5])[-1, 0]
+    dT, dL = [], []
+    for k in range(60):
+        x, T, x_pre = stability.single_step(model, ctl, x, gait.T, HIP, h if k == 0 else 0.0)
+        dT.append(T - T0)
+        dL.append(md.points(model, x_pre[:5])[-1, 0] - L0)
+    gsn = phase.sensitivity
+    assert gsn["duration"] == pytest.approx(np.linalg.norm(dT) / abs(h), rel=0.02)
+    assert gsn["length"] == pytest.approx(np.linalg.norm(dL) / abs(h), rel=0.02)
+    assert gsn["norm"] == pytest.approx(np.hypot(gsn["duration"], gsn["length"]))
