@@ -93,6 +93,22 @@ class Robot:
 
 
 @dataclass(frozen=True)
+class Robust:
+    """Design against blind floor steps (issue 18): the swing foot clears a step up of `step_up`
+    m whose edge is anywhere from over the stance foot to `edge` step lengths ahead of it
+    (constraints.step_clearance)."""
+
+    step_up: float  # m
+    edge: float = 0.5  # of the step length (the stress campaign's floor step: halfway)
+
+    def check(self, where: str) -> None:
+        if not 0 < self.step_up <= 0.3:
+            raise ConfigError(f"{where}.step_up = {self.step_up!r}: must be in (0, 0.3] m")
+        if not 0 < self.edge < 1:
+            raise ConfigError(f"{where}.edge = {self.edge!r}: must be in (0, 1) step lengths")
+
+
+@dataclass(frozen=True)
 class Problem:
     """The gait problem of the paper's Tables 3–4 and constraints 1–8.
 
@@ -119,6 +135,7 @@ class Problem:
     stance_load_min: float = 0.0  # N, the stance foot's normal force ≥ it at every node
     dq_initial: tuple[float, ...] | None = None  # rad/s, q̇(0) of a `transition` boundary
     dq_final: tuple[float, ...] | None = None  # rad/s, q̇(T) of a `transition` boundary
+    robust: Robust | None = None  # design against blind floor steps; None: the nominal floor
 
     @property
     def T(self) -> float:
@@ -155,6 +172,8 @@ class Problem:
             if value is not None and len(value) != 5:
                 raise ConfigError(f"{where}.{key} = {list(value)!r}: needs 5 "
                                   f"{'rates' if rates else 'angles'}")
+        if self.robust is not None:
+            self.robust.check(f"{where}.robust")
         if self.trunk_lean_max is not None and self.trunk_lean_max <= 0:
             raise ConfigError(
                 f"{where}.trunk_lean_max = {self.trunk_lean_max!r}: must be positive or null")

@@ -104,3 +104,22 @@ def test_the_recovery_step_follows_the_floor_found_at_the_heel_strike(rabbit, bo
 def test_bad_step_to_step_settings_are_one_clear_error(rabbit, key, value, message):
     with pytest.raises(ConfigError, match=message):
         _sim(rabbit, **{key: value}).simulation.check("simulation")
+
+
+def test_the_robust_design_clears_a_step_up_over_its_window_and_nothing_outside(rabbit):
+    from mjgait import config as cfg
+    from mjgait.design import constraints as cs
+    problem = dataclasses.replace(rabbit.problem, robust=cfg.Robust(step_up=0.05, edge=0.5))
+    model, gait = md.build(rabbit.robot), Gait.load(REFERENCE)
+    margin = cs.step_clearance(model, problem, gait.q)
+    foot = md.points(model, gait.q[1:-1])[:, _FOOT]
+    L, ramp = problem.step_length, cs.STEP_RAMP * problem.step_length
+    inside = (foot[:, 0] >= 0) & (foot[:, 0] <= 0.5 * L)
+    outside = (foot[:, 0] <= -ramp) | (foot[:, 0] >= 0.5 * L + ramp)
+    assert inside.any() and outside.any()
+    assert np.allclose(margin[inside], foot[inside, 1] - 0.05, atol=1e-15)
+    assert np.allclose(margin[outside], foot[outside, 1], atol=1e-15)
+    assert margin[inside].min() < 0  # the nominal gait lifts its foot ~20 mm there: it trips
+    for bad, message in (({"step_up": 0.0}, "step_up"), ({"step_up": 0.05, "edge": 1.0}, "edge")):
+        with pytest.raises(ConfigError, match=message):
+            cfg.Robust(**bad).check("problem.robust")

@@ -19,6 +19,9 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, ẏ_swing(T) ≥ vy_min             m/s
   + trunk (optional) |θ3| ≤ trunk_lean_max: a free boundary can otherwise hang the trunk
                     below the hip as a pendulum (J 956 < J* = 1033 at L = 0.5 m, 1 m/s)  rad
+  + step clearance (optional, problem.robust) y_swing ≥ h·w(x_swing): over a blind step up of
+                    h whose edge is anywhere in [0, edge·L] ahead of the stance foot, w the
+                    window 1 there, 0 beyond ramps of STEP_RAMP·L (smoothstep)             m
 Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3, Simpson's rule.
 With the motion's derivatives (`trajectory.Motion.d`) every value comes with its exact Jacobian
 with respect to the decision vector, by the chain rule through model.py's closed forms.
@@ -42,8 +45,10 @@ from mjgait.design.trajectory import Motion
 TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
-             "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3}
+             "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3,
+             "step_clearance": 1e-3}
 _SWING = md.POINTS.index("swing_foot")
+STEP_RAMP = 0.1  # of the step length: the step clearance window's ramps
 EXACT_RESIDUAL = 0.05  # N·m: an `exact` gait's dense residual (integration and differencing error)
 #                        is 0.0005–0.0069 on good gaits (measured: the default's 0.0037, library,
 #                        transition and chained gaits, tall-biped, rabbit-hardware); the default
@@ -82,6 +87,24 @@ def clearance(model: md.Model, problem: Problem, t, q) -> np.ndarray:
     s = t[1:-1] / problem.T
     height = md.swing_height(model, q[..., 1:-1, :])
     return height - problem.clearance * 4 * s * (1 - s)
+
+
+def _window(problem: Problem, x):
+    """(w, dw/dx) of the step clearance window at the swing foot's x (module docstring)."""
+    L, edge = problem.step_length, problem.robust.edge * problem.step_length
+    r = STEP_RAMP * L
+    rise, fall = np.clip((x + r) / r, 0, 1), np.clip((edge + r - x) / r, 0, 1)
+    S, dS = (lambda u: u * u * (3 - 2 * u)), (lambda u: 6 * u * (1 - u))
+    inside_rise, inside_fall = (x > -r) & (x < 0), (x > edge) & (x < edge + r)
+    w = S(rise) * S(fall)
+    dw = dS(rise) / r * S(fall) * inside_rise - S(rise) * dS(fall) / r * inside_fall
+    return w, dw
+
+
+def step_clearance(model: md.Model, problem: Problem, q) -> np.ndarray:
+    """y_swing − h·w(x_swing) at the inner nodes (module docstring)."""
+    foot = md.points(model, q[..., 1:-1, :])[..., _SWING, :]
+    return foot[..., 1] - problem.robust.step_up * _window(problem, foot[..., 0])[0]
 
 
 def two_sided(value, bound) -> np.ndarray:
@@ -180,6 +203,8 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         inequalities["trunk"] = two_sided(md.theta(q)[..., 2:3], problem.trunk_lean_max)
     if problem.stance_load_min > 0:
         inequalities["stance_load"] = F[..., 1] - problem.stance_load_min
+    if problem.robust is not None:
+        inequalities["step_clearance"] = step_clearance(model, problem, q)
     if problem.boundary == "transition":
         equalities = {"boundary_rates": boundary_rates(problem, formulation, dq)}
     elif problem.boundary == "chained":
@@ -221,11 +246,19 @@ def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation,
     Dvel = md.point_velocity_jacobian(coef, q[-1], dq[-1]) @ Dq[-1] \
         + md.point_jacobian(coef, q[-1]) @ Ddq[-1]
     inner = slice(1, -1)
-    height = np.einsum("nk,nkd->nd", md.point_jacobian(coef, q[inner])[:, 1], Dq[inner])
+    J_inner = md.point_jacobian(coef, q[inner])
+    height = np.einsum("nk,nkd->nd", J_inner[:, 1], Dq[inner])
+
+    def step_clearance_jacobian():
+        x = md.points(model, q[inner])[:, _SWING, 0]
+        dx = np.einsum("nk,nkd->nd", J_inner[:, 0], Dq[inner])
+        return height - problem.robust.step_up * _window(problem, x)[1][:, None] * dx
+
     jac = {
         "knees": lambda: ((1 - 2 * q[:, [1, 4], None] / problem.knee_max)
                           * Dq[:, [1, 4]]).reshape(-1, Dq.shape[-1]),
         "clearance": lambda: height,
+        "step_clearance": step_clearance_jacobian,
         "torques": lambda: _two_sided_jacobian(ev.tau, problem.tau_max, Df[:, 1:]),
         "rates": lambda: _two_sided_jacobian(dq, problem.dq_max, Ddq),
         "friction": lambda: _linear(lambda a: friction(problem, a), DF),
@@ -258,7 +291,7 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
             "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
             "touchdown_velocity": 1.0, "trunk": 0.1, "stance_load": 0.1 * weight,
             "impact_invariance": 0.1, "configuration": 0.01, "touchdown": 0.01,
-            "boundary_rates": 0.1}
+            "boundary_rates": 0.1, "step_clearance": 0.01}
 
 
 # Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
@@ -271,9 +304,10 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
-           "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3)}
+           "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3),
+           "step_clearance_margin": ("m", 1e-3)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
-                  "lift_off_velocity", "touchdown_vy"}
+                  "lift_off_velocity", "touchdown_vy", "step_clearance_margin"}
 
 
 def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tuple]:
@@ -324,6 +358,8 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
         "impulse_normal": (hit.impulse[1], 0.0),
         "lift_off_velocity": (hit.lift_velocity[1], 0.0),
     }
+    if problem.robust is not None:
+        entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
     if problem.trunk_lean_max is not None:
         entries["trunk_lean_peak"] = (np.abs(md.theta(q)[:, 2]).max(), problem.trunk_lean_max)
     if problem.touchdown_vx_max is not None:
