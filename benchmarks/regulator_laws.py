@@ -64,7 +64,7 @@ class Law:
 def walk(config, model, gait, law_name, mass_scale, perturb):
     sim = config.simulation
     dist = disturb.Disturbance(mass_scale=mass_scale)
-    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(disturb.world(config, dist), None,
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(disturb.world(config, dist),
                                                        sensors=True))
     d = mujoco.MjData(m)
     x0 = sm.start_state(model, gait, perturb, dist)
@@ -76,7 +76,7 @@ def walk(config, model, gait, law_name, mass_scale, perturb):
         plan = Law(law_name, ctl, reg, x0, gait.T)
         x_star = np.concatenate([gait.q[-1], gait.dq[-1]])
         plan.v_star = control.phase_state(ctl, x_star[:5], x_star[5:], 0.0)[1]
-    samples, ev = engine.run(m, d, ctl, sim, sim.steps, False, dist, None, plan)
+    samples, ev = engine.run(m, d, ctl, sim, sim.steps, False, dist, (), plan)
     res = sm.judged(sm.raw_result(samples, ev, ""), config, model, gait, ev, sim.clock, perturb,
                     sim.steps, dist)
     return res.summary

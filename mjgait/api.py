@@ -55,7 +55,8 @@ class SimulationResult:
 
 @dataclass(frozen=True)
 class StressResult:
-    """A stress campaign: per axis {flag, unit, survived, failed, cases, probes}, as stress.yaml."""
+    """A stress campaign: per axis {flag, unit, survived, failed, regulated, not_regulated, cases,
+    probes}, as stress.yaml."""
 
     axes: dict
     undisturbed_passes: bool
@@ -64,7 +65,7 @@ class StressResult:
     record: dict  # everything stress.yaml holds
     folder: Path  # RUN/stress
     paths: tuple[Path, ...]
-    shortfalls: dict  # axis → why, for each `require`d axis that survived less ({} if none)
+    shortfalls: dict  # axis (or axis:regulated) → why, for each requirement not met ({} if none)
 
 
 @dataclass(frozen=True)
@@ -133,8 +134,9 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
     """Walk the gait of run folder `run` in MuJoCo for `steps` heel strikes (default: its config's),
     joint rates scaled by 1 + perturb (None: the config's simulation.perturb); an unperturbed walk
     gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
-    survival verdict of `mjgait stress`. Writes walker.xml, sim.npz, sim.yaml, sim.rrd and
-    gait.yaml's stability; an earlier simulation is replaced only with `force`."""
+    `survived` verdict of `mjgait stress` (summary.survival: `regulated` too). Writes
+    walker.xml, sim.npz, sim.yaml, sim.rrd and gait.yaml's stability; an earlier simulation is
+    replaced only with `force`."""
     from mjgait.io import simrun
     from mjgait.sim import disturb
 
@@ -155,17 +157,20 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
 
 def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
                 workers: int | None = None, cluster: str | None = None, resume: bool = False,
-                force: bool = False, require=()) -> StressResult:
+                force: bool = False, require=(), axes=None) -> StressResult:
     """Bracket and bisect each disturbance axis (stress.py) for run folder `run`'s gait, on
     `workers` local processes (default all cores) or the Dask scheduler `cluster`
     (tcp://HOST:PORT); writes RUN/stress (stress.yaml, survival.png, logs/AXIS.rrd, cases/).
     An earlier campaign is completed with `resume`, replaced with `force`, else an error.
-    `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`): the
-    axes that must survive at least that much; those that do not are in `shortfalls`."""
+    `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`;
+    "axis:regulated=value" for its `regulated`): the boundaries that must reach at least that
+    much; those that do not are in `shortfalls`. `axes` (["rough", …] or "rough,noise"; None:
+    the config's stress.axes, else stress.DEFAULT): the axes searched."""
     from mjgait.campaigns import stress, stress_out
 
     data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,
-                               cluster=cluster, resume=resume, force=force, require=require)
+                               cluster=cluster, resume=resume, force=force, require=require,
+                               axes=axes)
     folder = Path(run).resolve() / stress_out.FOLDER
     record = {k: v for k, v in data.items() if k != "wall_time"}
     logs = tuple(sorted((folder / stress_out.LOGS).glob("*.rrd")))

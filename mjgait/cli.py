@@ -66,7 +66,18 @@ def _disturbance(args):
     return disturb.Disturbance(**given) if given else None
 
 
-_DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radius", "basin_seed")
+_DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radius", "basin_seed",
+                "rough", "rough_seed", "slope", "payload", "payload_at", "noise", "noise_seed")
+
+
+def _point(text: str) -> tuple[float, float]:
+    """X,Z [m] → (x, z)."""
+    try:
+        x, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Z (two numbers in m, e.g. "
+                                         "0.1,0.3)") from None
+    return x, z
 
 
 def _simulate(folder, args, force: bool) -> int:
@@ -91,8 +102,11 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
         print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
     if "survival" in s:
         v = s["survival"]
+        steps = v["exempt_steps"]
+        exempt = (f"{steps[0]}–{steps[-1]}" if len(steps) > 2 else steps) if steps else "none"
         print(f"  survival (disturbance {', '.join(f'{k} {x}' for k, x in s['disturbance'].items() if x != disturb.NONE.as_dict()[k])}; "
-              f"exempt steps {v['exempt_steps'] or 'none'}):")
+              f"exempt steps {exempt}): {'survived' if v['survived'] else 'did NOT survive'}, "
+              f"{'regulated' if v['regulated'] else 'NOT regulated'}")
         for name, c in v["checks"].items():
             flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
             print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
@@ -184,13 +198,15 @@ def cmd_run(args) -> int:
 def cmd_stress(args) -> int:
     result = api.stress_gait(args.run, quick=args.quick, seed=args.seed, workers=args.workers,
                              cluster=args.cluster, resume=args.resume, force=args.force,
-                             require=args.require)
+                             require=args.require, axes=args.axes)
     print(f"stress: {result.cases} cases in {result.wall_time:.0f} s; undisturbed walk "
-          f"{'survives' if result.undisturbed_passes else 'FAILS'} the criterion")
-    print(f"  {'axis':14s} {'flag':14s} {'survived':>10s} {'failed':>10s} {'cases':>6s}")
+          f"{'is regulated' if result.undisturbed_passes else 'FAILS the criterion'}")
+    print(f"  {'axis':14s} {'flag':14s} {'survived':>10s} {'failed':>10s} {'regulated':>10s} "
+          f"{'not reg.':>10s} {'cases':>6s}")
     for name, a in result.axes.items():
         print(f"  {name:14s} {a['flag']:14s} {_value(a['survived'])} {_value(a['failed'])} "
-              f"{a['cases']:6d}  {a['unit']}")
+              f"{_value(a['regulated'])} {_value(a['not_regulated'])} {a['cases']:6d}  "
+              f"{a['unit']}")
     print(f"  written to {result.folder}/")
     if not result.undisturbed_passes:
         print("stress: FAILED: the undisturbed walk fails the survival criterion", file=sys.stderr)
@@ -262,6 +278,21 @@ def parser() -> argparse.ArgumentParser:
                        help="start offset in the post-impact section, radius R (rad and rad/s)")
         g.add_argument("--basin-seed", type=int, metavar="N",
                        help="seed of the --basin direction (default 0)")
+        g.add_argument("--rough", type=float, metavar="H",
+                       help="rough floor from step 3 on: its height changes by U[−H, H] at "
+                            "every step [m]")
+        g.add_argument("--rough-seed", type=int, metavar="N",
+                       help="seed of the --rough floor (default 0)")
+        g.add_argument("--slope", type=float, metavar="DEG",
+                       help="uniform slope [degrees], + uphill (gravity turned in MuJoCo)")
+        g.add_argument("--payload", type=float, metavar="KG",
+                       help="point mass on the trunk in MuJoCo only [kg] (default at its top)")
+        g.add_argument("--payload-at", type=_point, metavar="X,Z",
+                       help="where: from the trunk's centre of mass, z up the trunk [m]")
+        g.add_argument("--noise", type=float, metavar="RAD",
+                       help="Gaussian encoder noise on the q the controller sees, RMS [rad]")
+        g.add_argument("--noise-seed", type=int, metavar="N",
+                       help="seed of the --noise (default 0)")
 
     o = sub.add_parser("optimise", help="optimise a gait into runs/NAME")
     gait_args(o)
@@ -300,7 +331,11 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=0, help="seed of the basin's directions")
     st.add_argument("--require", nargs="+", default=(), metavar="AXIS=VALUE",
                     help="exit 1 if an axis survives less than VALUE (its flag's unit, as the "
-                         "survived column), e.g. push_forward=13 mu=0.4")
+                         "survived column), e.g. push_forward=13 mu=0.4; AXIS:regulated=VALUE "
+                         "gates the regulated column")
+    st.add_argument("--axes", metavar="A,B,C",
+                    help="search only these axes (default: the config's stress.axes, else "
+                         "the default set)")
     st.set_defaults(func=cmd_stress)
     lb = sub.add_parser("library", help="gaits over speeds, each walked in MuJoCo")
     lb.add_argument("config", nargs="?", default="rabbit-library",

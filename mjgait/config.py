@@ -348,14 +348,16 @@ _TRANSITION_INTS = {"homotopy": (1, 100), "extra_degree": (0, 4), "grid_refine":
 
 
 STRESS_AXES = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up",
-               "delay", "basin")  # stress.AXES's names (a test checks they agree)
+               "delay", "basin", "rough", "slope_up", "slope_down", "payload",
+               "noise")  # stress.AXES's names (a test checks they agree)
 
 
 @dataclass(frozen=True)
 class AxisSearch:
     """One axis's search (stress.py), in place of its default ladder: the magnitudes
     first·2^j ≤ top, then bisected until failed − survived ≤ resolution (the magnitude's unit:
-    N·s, μ below the floor's, × trunk mass above 1, m, physics steps of delay, the basin's radius)."""
+    N·s, μ below the floor's, × trunk mass above 1, m, physics steps of delay, the basin's radius,
+    m of a rough floor, degrees of slope, kg of payload, rad RMS of noise)."""
 
     name: str
     first: float
@@ -378,9 +380,13 @@ class Stress:
     """`mjgait stress`'s search (stress.py's docstring; its AXES give each axis's default
     ladder)."""
 
-    axes: tuple[AxisSearch, ...] = ()  # the axes searched, each with its ladder; () = every axis
+    axes: tuple[AxisSearch, ...] = ()  # the axes searched, each with its ladder; () = stress's
+    #                                    DEFAULT axes on their default ladders
     basin_samples: int = 16  # seeded directions a basin radius must survive
-    quick_samples: int = 4  # ... with --quick
+    samples: int = 10  # seeds (floors, noises) a rough floor's height or a noise level walks
+    share: float = 0.9  # ... which passes when this share of them do (rounded up)
+    rough_steps: int = 100  # steps a rough floor is walked
+    quick_samples: int = 4  # basin directions and seeds with --quick
     quick_coarser: float = 4.0  # --quick: every resolution × this
     probes: int = 3  # interior points a bisection round: the bracket shrinks (probes + 1)× a round
 
@@ -391,10 +397,13 @@ class Stress:
         for i, axis in enumerate(self.axes):
             axis.check(f"{where}.axes[{i}]")
         for key, (lo, hi) in {"basin_samples": (1, 1024), "quick_samples": (1, 1024),
+                              "samples": (1, 1024), "rough_steps": (8, 10000),
                               "probes": (1, 15)}.items():
             if not lo <= getattr(self, key) <= hi:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in "
                                   f"[{lo}, {hi}]")
+        if not 0 < self.share <= 1:
+            raise ConfigError(f"{where}.share = {self.share!r}: must be in (0, 1]")
         if not 1.0 <= self.quick_coarser <= 100.0:
             raise ConfigError(f"{where}.quick_coarser = {self.quick_coarser!r}: must be in "
                               "[1, 100]")

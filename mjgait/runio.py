@@ -9,6 +9,7 @@ problem: a file that is unreadable, not YAML or npz, of the wrong type, shape or
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import os
 import shutil
@@ -103,8 +104,18 @@ def write_text(path: str | Path, text: str) -> None:
     write_bytes(path, text.encode())
 
 
+WHEN_SET = {"recorded": "when set"}  # a dataclass field's metadata: `plain` leaves it out at its
+#                                      default (a field added later: the records that leave it
+#                                      unset keep their form, and a campaign's case its key)
+
+
 def plain(value):
-    """YAML-safe data: tuples as lists, numpy scalars and arrays as Python numbers and lists."""
+    """YAML-safe data: dataclasses as dicts of their fields (less WHEN_SET ones at their default),
+    tuples as lists, numpy scalars and arrays as Python numbers and lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not (f.metadata.get("recorded") == WHEN_SET["recorded"]
+                        and getattr(value, f.name) == f.default)}
     if isinstance(value, dict):
         return {k: plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -105,7 +105,8 @@ def test_a_heavier_trunk_walks_the_designed_duration_only_with_the_regulator(rab
     assert on.summary["verdict"] == off.summary["verdict"] == "walked"
     assert abs(on.summary["duration_error_settled"]) < 0.01, on.summary
     assert off.summary["duration_error_settled"] < -0.03, off.summary  # the model's error
-    assert on.summary["passed"] and not off.summary["passed"]
+    assert on.summary["survival"]["regulated"] and not off.summary["survival"]["regulated"]
+    assert off.summary["survival"]["survived"]  # it walks, friction and slip within limits
 
 
 def test_the_planner_leans_each_step_from_what_it_measured(setup):

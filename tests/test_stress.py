@@ -1,19 +1,24 @@
 """`mjgait stress` end to end on a small campaign (two axes, a 6-step criterion): the same
 stress.yaml in this process, on a real Dask LocalCluster and after resuming a campaign that lost
-cases; survived and failed reproduced by `simulate` with the axis's flag; bad input one error."""
+cases; survived and failed reproduced by `simulate` with the axis's flag; both verdicts'
+boundaries, `--axes`, a seeded axis's share and first passage reproduced walk by walk; the
+earlier axes' cases keep their keys; bad input one error."""
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import math
 import shutil
 from pathlib import Path
 
 import pytest
+import yaml
 
 from mjgait import api, cli, runio
-from mjgait.campaigns import stress, stress_out
+from mjgait.campaigns import executor, stress, stress_out
 from mjgait import config as cfg
-from mjgait.sim import validate
+from mjgait.sim import disturb, validate
 
 BASELINE = Path(__file__).parent / "baseline"
 
@@ -21,6 +26,12 @@ BASELINE = Path(__file__).parent / "baseline"
 SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 1.0},
                   {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
          "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
+MORE = {"axes": [*SMALL["axes"],
+                 {"name": "trunk_mass", "first": 0.25, "top": 4.0, "resolution": 0.25},
+                 {"name": "rough", "first": 0.01, "top": 0.04, "resolution": 0.01}],
+        "basin_samples": 2, "samples": 3, "share": 0.6, "rough_steps": 8}
+# the ladders of two more axes, each searched only when --axes names it: rough on 3 floors of 8
+# steps, a height passing when ⌈0.6 · 3⌉ = 2 of them do
 TINY = {"axes": [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.15}]}
 # one round: the undisturbed walk and μ 0.1 and 0.2 below the floor's, the bracket then final
 
@@ -33,17 +44,26 @@ def tiny(run: Path) -> Path:
     return run
 
 
-@pytest.fixture()
-def run(tmp_path, rabbit) -> Path:
-    """A run folder of the reference gait whose walks are 6 steps (5 settled)."""
-    folder = tmp_path / "run"
+def _run(folder: Path, rabbit, search: dict) -> Path:
+    """A run folder of the reference gait whose walks are 6 steps (5 settled), searched by
+    `search` (the run config's stress section)."""
     folder.mkdir()
     config = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
                                                                         steps=6))
-    data = cfg.to_dict(config) | {"stress": SMALL}  # the search is the run config's section
+    data = cfg.to_dict(config) | {"stress": search}
     runio.write_yaml(folder / runio.GAIT_YAML, {"config": data})
     shutil.copy(BASELINE / runio.GAIT_NPZ, folder / runio.GAIT_NPZ)
     return folder
+
+
+@pytest.fixture()
+def run(tmp_path, rabbit) -> Path:
+    return _run(tmp_path / "run", rabbit, SMALL)
+
+
+@pytest.fixture()
+def more(tmp_path, rabbit) -> Path:
+    return _run(tmp_path / "more", rabbit, MORE)
 
 
 def test_local_cluster_and_resumed_campaigns_agree(run):
@@ -122,7 +142,12 @@ def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):
     (["--require", "push_forward"], "AXIS=VALUE"),
     (["--require", "push_forward=nan"], "not a disturbance"),
     (["--require", "push_forward=-2"], "not a disturbance"),
-    (["--require", "push_forward=2", "push_forward=3"], "given twice")])
+    (["--require", "push_forward=2", "push_forward=3"], "given twice"),
+    (["--require", "push_forward:bogus=3"], "is no verdict"),
+    (["--require", "push_forward:regulated=3", "push_forward:regulated=4"], "given twice"),
+    (["--axes", "nope"], "--axes 'nope': no such axis"),
+    (["--axes", "mu,mu"], "name each axis once"),
+    (["--axes", "mu", "--require", "push_forward=3"], "no axis 'push_forward' in this campaign")])
 def test_bad_input_is_one_line_and_writes_nothing(run, capsys, argv, message):
     try:
         code = cli.main(["stress", str(run), *argv])
@@ -178,5 +203,86 @@ def test_the_search_is_the_run_config_s_and_recorded(run):
     assert list(record["axes"]) == ["push_forward", "basin"]
     assert record["axes"]["basin"]["samples"] == SMALL["quick_samples"] == 3
     assert record["search"]["axes"] == SMALL["axes"]
-    probes = [a for a, _ in record["axes"]["push_forward"]["probes"]]
-    assert probes[:5] == [0.0, 2.0, 4.0, 8.0, 16.0]  # its ladder: first·2^j up to top
+    probes = [a for a, *_ in record["axes"]["push_forward"]["probes"]]
+    assert probes[:4] == [0.0, 2.0, 4.0, 8.0] and 16.0 in probes  # its ladder: first·2^j up to
+    #                                                                  top, then bisections
+
+
+def _walk(run: Path, *flags) -> dict:
+    """`mjgait simulate RUN FLAGS` (exit 0 exactly when it survives): its summary."""
+    code = cli.main(["simulate", str(run), "--force", *map(str, flags)])
+    summary = runio.read_yaml(run / runio.SIM_YAML)["summary"]
+    assert code == (0 if summary["survival"]["survived"] else cli.EXIT_FAILED)
+    return summary
+
+
+def test_survived_and_regulated_are_two_boundaries_each_reproduced(more, capsys):
+    """A heavier trunk walks on well past where it settles at the designed pace: on `--axes
+    trunk_mass` (the config's ladder) both verdicts' boundaries are found, the regulated one
+    lower, and each value passes or fails its verdict when walked alone; `--require` gates
+    `survived` by default and `regulated` when asked."""
+    record = api.stress_gait(more, workers=1, axes="trunk_mass").record
+    assert list(record["axes"]) == ["trunk_mass"]
+    t = record["axes"]["trunk_mass"]
+    assert None not in (t["survived"], t["failed"], t["regulated"], t["not_regulated"])
+    assert t["regulated"] < t["survived"]
+    for value, verdict, passes in ((t["survived"], "survived", True),
+                                   (t["failed"], "survived", False),
+                                   (t["regulated"], "regulated", True),
+                                   (t["not_regulated"], "regulated", False)):
+        assert _walk(more, "--mass-scale", value)["survival"][verdict] is passes, (verdict, value)
+    probes = {p[0]: p[1:] for p in t["probes"]}
+    assert probes[t["survived"]][0] is True and probes[t["failed"]][0] is False
+    assert probes[t["regulated"]] == [True, True] and probes[t["not_regulated"]][1] is False
+    gate = ["stress", str(more), "--resume", "--workers", "1", "--axes", "trunk_mass",
+            "--require"]
+    assert cli.main([*gate, f"trunk_mass={t['survived']}"]) == 0
+    capsys.readouterr()
+    assert cli.main([*gate, f"trunk_mass:regulated={t['survived']}"]) == cli.EXIT_FAILED
+    err = capsys.readouterr().err
+    assert f"trunk_mass:regulated regulated {t['regulated']:.4g}, required" in err
+    assert runio.read_yaml(more / stress_out.FOLDER / stress_out.YAML)["shortfalls"].keys() == \
+        {"trunk_mass:regulated"}
+
+
+def test_a_seeded_axis_passes_by_its_share_of_seeds(more):
+    """The rough floor: each height walked on `samples` seeded floors of `rough_steps` steps,
+    passing when ⌈share · n⌉ survive; its shares and mean steps to the first fall are those of
+    the same walks alone, `--rough H --rough-seed N --steps 8`."""
+    r = api.stress_gait(more, workers=1, axes=["rough"]).record["axes"]["rough"]
+    assert (r["samples"], r["share"], r["walk_steps"]) == (3, 0.6, 8)
+    seeds, passed = stress.sample_seeds(0, 3), {p[0]: p[1] for p in r["probes"]}
+    assert r["failed"] is not None and r["failed_seed"] in seeds
+    fell = False
+    for value, share_survived, share_regulated, passage in r["fractions"]:
+        walks = [_walk(more, "--rough", value, "--rough-seed", s, "--steps", 8) for s in seeds]
+        survived = [w["survival"]["survived"] for w in walks]
+        assert share_survived == pytest.approx(sum(survived) / 3)
+        assert share_regulated == pytest.approx(sum(w["survival"]["regulated"]
+                                                    for w in walks) / 3)
+        assert passed[value] is (sum(survived) >= math.ceil(0.6 * 3))
+        steps = [w["steps"] for w in walks if w["verdict"] == "fell"]
+        assert passage == (sum(steps) / len(steps) if steps else None)
+        fell = fell or bool(steps)
+    assert fell, "no height of the ladder fell: the first passage is untested"
+    failed = _walk(more, "--rough", r["failed"], "--rough-seed", r["failed_seed"], "--steps", 8)
+    assert not failed["survival"]["survived"]
+
+
+def test_the_earlier_axes_cases_keep_their_keys():
+    """A case of the earlier axes is keyed as before issue 18: the new Disturbance and Case
+    fields at their defaults are left out of its record (runio.WHEN_SET), and written when set."""
+    case = stress.Case("/runs/x", "0123456789abcdef", "push_forward", 10.0,
+                       disturb.Disturbance(push=10.0))
+    before = {"run": "/runs/x", "digest": "0123456789abcdef", "axis": "push_forward",
+              "magnitude": 10.0,
+              "disturbance": {"push": 10.0, "mu": None, "mass_scale": 1.0, "step_height": 0.0,
+                              "delay": 0.0, "basin_radius": 0.0, "basin_seed": 0}}
+    text = yaml.safe_dump({"fn": "mjgait.campaigns.stress:walk_cases", "case": before},
+                          sort_keys=True)
+    assert executor.key(case, stress.walk_cases) == hashlib.sha256(text.encode()).hexdigest()[:16]
+    rough = stress.Case("/runs/x", "0123456789abcdef", "rough", 0.01,
+                        disturb.Disturbance(rough=0.01, rough_seed=3), steps=100)
+    record = executor.plain(rough)
+    assert record["steps"] == 100 and record["disturbance"]["rough_seed"] == 3
+    assert "noise" not in record["disturbance"]

@@ -59,9 +59,7 @@ def _name(obj) -> str:
 
 
 def plain(record) -> Any:
-    """A case or outcome as plain YAML data (a dataclass as a dict of its fields)."""
-    if dataclasses.is_dataclass(record) and not isinstance(record, type):
-        record = dataclasses.asdict(record)
+    """A case or outcome as plain YAML data (a dataclass as a dict of its fields: runio.plain)."""
     return runio.plain(record)
 
 

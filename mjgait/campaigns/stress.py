@@ -1,14 +1,19 @@
 """`mjgait stress`: how large a disturbance of each kind a gait and its controller survive.
 
 For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; AXES). The search per axis:
-bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket
-(survived, failed) with `stress.probes` interior points a round until it is narrower than the
-axis's resolution. The run's config section `stress:` (config.Stress) names the axes searched,
-their ladders (default: AXES's), the basin's directions and the --quick coarsening. `survived`
-is the largest magnitude that passed below the smallest that failed.
-The basin's magnitude is a radius, which passes when every one of its seeded sample directions
-does. Survival is metrics.survival: no fall in the config's steps (20), settled duration and length
-within simulation.survival_error of the design, friction and slip limits outside the disturbed step.
+bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket with
+`stress.probes` interior points a round until it is narrower than the axis's resolution, once for
+each of the two verdicts (metrics.survival): `survived` (no fall, friction and slip limits outside
+the disturbed steps) and `regulated` (survived, and the settled duration and length within
+simulation.survival_error of the design). Each verdict's boundary is the largest magnitude that
+passed below the smallest that failed. The run's config section `stress:` (config.Stress) names
+the axes searched (`--axes` overrides), their ladders (default: AXES's), the seeded samples and
+the --quick coarsening.
+
+Sampled axes: a basin radius passes when every one of its seeded directions does; a rough floor's
+height or a noise level when at least ⌈share · n⌉ of its n seeds (stress.samples) do, a rough
+floor walked rough_steps (100) steps (Byl & Tedrake's metastable walking: the share of floors
+survived, and the mean steps to the first fall of those that fall).
 
 The cases run on executor.py (a process pool or a Dask cluster), each walked by batch.py; the
 campaign folder is RUN/stress/cases. A case names its run folder (the client's path, never read
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -35,6 +41,7 @@ from mjgait import runio
 from mjgait.sim import validate
 from mjgait.config import ConfigError
 
+VERDICTS = ("survived", "regulated")  # metrics.survival's; `--require` gates the first by default
 
 
 @dataclass(frozen=True)
@@ -52,13 +59,15 @@ class Axis:
     def value(self, name: str, a: float, mu0: float, dt: float) -> float:
         """The flag's value at magnitude a."""
         return {"push_forward": a, "push_backward": -a, "mu": mu0 - a, "trunk_mass": 1.0 + a,
-                "step_down": -a, "step_up": a, "delay": a * dt, "basin": a}[name]
+                "step_down": -a, "step_up": a, "delay": a * dt, "basin": a, "rough": a,
+                "slope_up": a, "slope_down": -a, "payload": a, "noise": a}[name]
 
     def magnitude(self, name: str, v: float, mu0: float, dt: float) -> float:
-        """The magnitude a of the flag's value v, the inverse of `value`; a backward push or a
-        step down may be given by its size (30 for −30)."""
+        """The magnitude a of the flag's value v, the inverse of `value`; a backward push, a
+        step down or a downhill slope may be given by its size (30 for −30)."""
         return {"push_forward": v, "push_backward": abs(v), "mu": mu0 - v, "trunk_mass": v - 1.0,
-                "step_down": abs(v), "step_up": v, "delay": v / dt, "basin": v}[name]
+                "step_down": abs(v), "step_up": v, "delay": v / dt, "basin": v, "rough": v,
+                "slope_up": v, "slope_down": abs(v), "payload": v, "noise": v}[name]
 
 
 AXES = {
@@ -70,7 +79,18 @@ AXES = {
     "step_up": Axis("--step-height", "m", 0.0025, 0.08, 0.001),
     "delay": Axis("--delay", "s", 1, 128, 1, whole=True),  # physics steps
     "basin": Axis("--basin", "rad and rad/s", 0.025, 0.8, 0.005),
+    "rough": Axis("--rough", "m", 0.0025, 0.08, 0.001),
+    "slope_up": Axis("--slope", "°", 0.05, 16.0, 0.01),
+    "slope_down": Axis("--slope", "°", 0.05, 16.0, 0.01),
+    "payload": Axis("--payload", "kg", 0.125, 32.0, 0.05),  # at the trunk's top
+    "noise": Axis("--noise", "rad", 0.0005, 0.064, 0.0001),
 }
+DEFAULT = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up", "delay",
+           "basin")  # searched unless the config's stress.axes or --axes names others
+_FLAGS = {"push_forward": "push", "push_backward": "push", "mu": "mu", "trunk_mass": "mass_scale",
+          "step_down": "step_height", "step_up": "step_height", "delay": "delay",
+          "slope_up": "slope", "slope_down": "slope", "payload": "payload"}  # one-case axes
+SEEDED = ("rough", "noise")  # axes walked on stress.samples seeds, passing by stress.share
 
 
 @dataclass(frozen=True)
@@ -80,11 +100,13 @@ class Case:
     axis: str  # "" for the undisturbed walk
     magnitude: float
     disturbance: disturb.Disturbance = field(default_factory=disturb.Disturbance)
+    steps: int | None = field(default=None, metadata=runio.WHEN_SET)  # None: the config's
 
 
 @dataclass(frozen=True)
 class Outcome:
-    passed: bool  # the survival verdict
+    survived: bool  # metrics.survival's two verdicts
+    regulated: bool
     verdict: str  # walked / fell
     reason: str
     steps: int  # steps walked
@@ -92,7 +114,17 @@ class Outcome:
     length_error_settled: float | None
     friction_outside: float | None  # of μ
     slip_outside: float | None  # m
-    failed: tuple = ()  # the survival checks that failed
+    failed: tuple = ()  # the checks that failed
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The seeds of a campaign's sampled axes, from its --seed."""
+
+    basin: tuple[int, ...]  # one direction each
+    seeds: tuple[int, ...]  # one floor or noise each (SEEDED axes)
+    share: float  # of them a magnitude's walks must pass
+    rough_steps: int
 
 
 def digest(folder: Path) -> str:
@@ -117,14 +149,18 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
         raise _changed(cases[0].run)
     walker = walkers[cases[0].digest]
     config, model, gait = walker.config, walker.model, walker.gait
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance) for c in cases], model=model)
+    results = batch.walk(config, gait, [batch.Walk(c.disturbance, steps=c.steps) for c in cases],
+                         model=model)
     out = []
     for case, r in zip(cases, results):
-        v = metrics.survival(r.summary, list(r.steps), config, case.disturbance.exempt_steps())
+        steps = config.simulation.steps if case.steps is None else case.steps
+        v = metrics.survival(r.summary, list(r.steps), config,
+                             case.disturbance.exempt_steps(steps))
         c = v["checks"]
         out.append(Outcome(
-            passed=v["passed"], verdict=r.summary["verdict"], reason=r.summary["reason"],
-            steps=r.summary["steps"], duration_error_settled=c["duration_error_settled"]["value"],
+            survived=v["survived"], regulated=v["regulated"], verdict=r.summary["verdict"],
+            reason=r.summary["reason"], steps=r.summary["steps"],
+            duration_error_settled=c["duration_error_settled"]["value"],
             length_error_settled=c["length_error_settled"]["value"],
             friction_outside=c["friction_of_mu_outside"]["value"],
             slip_outside=c["slip_per_step_outside"]["value"],
@@ -132,6 +168,21 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
                          if x["ok"] is not True)
             + (("fell",) if r.summary["verdict"] != "walked" else ())))
     return out
+
+
+def passes(name: str, outcomes: list[Outcome], verdict: str, share: float) -> bool:
+    """Whether a magnitude passes `verdict` (VERDICTS) from its cases' outcomes: a SEEDED axis's
+    when at least ⌈share · n⌉ of its n seeds do, any other when every case does."""
+    ok = [getattr(o, verdict) for o in outcomes]
+    if name in SEEDED:
+        return sum(ok) >= math.ceil(share * len(ok) - 1e-9)
+    return all(ok)
+
+
+def first_passage(outcomes: list[Outcome]) -> float | None:
+    """The mean steps walked before the fall, over the cases that fall (None: none falls)."""
+    fell = [o.steps for o in outcomes if o.verdict != "walked"]
+    return float(np.mean(fell)) if fell else None
 
 
 class _Search:
@@ -168,49 +219,73 @@ class _Search:
 
 
 def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
-           seeds: list[int]) -> list[Case]:
+           samples: Samples) -> list[Case]:
     axis = AXES[name]
     value = axis.value(name, a, mu0, dt)
     if a == 0:
         return [Case(run, dig, "", 0.0)]
+    D = disturb.Disturbance
     if name == "basin":
-        return [Case(run, dig, name, a, disturb.Disturbance(basin_radius=value, basin_seed=s))
-                for s in seeds]
-    key = {"--push": "push", "--mu": "mu", "--mass-scale": "mass_scale",
-           "--step-height": "step_height", "--delay": "delay"}[axis.flag]
-    return [Case(run, dig, name, a, disturb.Disturbance(**{key: value}))]
+        return [Case(run, dig, name, a, D(basin_radius=value, basin_seed=s))
+                for s in samples.basin]
+    if name == "rough":
+        return [Case(run, dig, name, a, D(rough=value, rough_seed=s), steps=samples.rough_steps)
+                for s in samples.seeds]
+    if name == "noise":
+        return [Case(run, dig, name, a, D(noise=value, noise_seed=s)) for s in samples.seeds]
+    return [Case(run, dig, name, a, D(**{_FLAGS[name]: value}))]
 
 
-def searched(settings) -> dict[str, Axis]:
-    """The axes a campaign searches (config.Stress `axes`; none given: every axis of AXES), each
-    with its ladder."""
-    if not settings.axes:
-        return dict(AXES)
-    return {a.name: dataclasses.replace(AXES[a.name], first=a.first, top=a.top,
-                                        resolution=a.resolution) for a in settings.axes}
+def searched(settings, names=None) -> dict[str, Axis]:
+    """The axes a campaign searches: `names` (--axes: a list or "a,b,c"), else the config's
+    stress.axes, else DEFAULT; each on the config's ladder where stress.axes gives one, else on
+    AXES's. A name that is no axis, or one given twice, is one ConfigError."""
+    ladders = {a.name: a for a in settings.axes}
+    if names is None:
+        names = list(ladders) or list(DEFAULT)
+    elif isinstance(names, str):
+        names = [n.strip() for n in names.split(",")]
+    names = list(names)
+    for n in names:
+        if n not in AXES:
+            raise ConfigError(f"--axes {n!r}: no such axis (the axes are {', '.join(AXES)})")
+    if not names or len(set(names)) < len(names):
+        raise ConfigError(f"--axes {','.join(names)!r}: name each axis once, at least one")
+    out = {}
+    for n in names:
+        a = ladders.get(n)
+        out[n] = AXES[n] if a is None else dataclasses.replace(
+            AXES[n], first=a.first, top=a.top, resolution=a.resolution)
+    return out
 
 
 def requirements(spec, mu0: float, dt: float, axes=AXES) -> dict[str, float]:
-    """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {axis: the magnitude it must
-    survive}, VALUE in the flag's unit as stress.yaml's `survived` prints it. Bad input is one
-    ConfigError naming the entry."""
+    """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {AXIS or AXIS:regulated: the
+    magnitude it must pass}, VALUE in the flag's unit as stress.yaml's boundaries print it;
+    AXIS=VALUE (or AXIS:survived=VALUE) gates `survived`, AXIS:regulated=VALUE `regulated`. Bad
+    input is one ConfigError naming the entry."""
     items = list(spec.items()) if isinstance(spec, dict) else [_pair(e) for e in spec]
     out = {}
-    for name, value in items:
+    for entry, value in items:
+        name, _, verdict = str(entry).partition(":")
         if name not in axes:
-            raise ConfigError(f"--require {name}={value}: no axis {name!r} in this campaign; "
+            raise ConfigError(f"--require {entry}={value}: no axis {name!r} in this campaign; "
                               f"its axes are {', '.join(axes)}")
+        if verdict not in ("", *VERDICTS):
+            raise ConfigError(f"--require {entry}={value}: {verdict!r} is no verdict; AXIS=VALUE "
+                              f"gates survived, AXIS:regulated=VALUE regulated")
         try:
             a = AXES[name].magnitude(name, float(value), mu0, dt)
         except (TypeError, ValueError):
             a = float("nan")
         if not np.isfinite(a) or a <= 0:
-            raise ConfigError(f"--require {name}={value}: not a disturbance of that axis "
+            raise ConfigError(f"--require {entry}={value}: not a disturbance of that axis "
                               f"(a finite {AXES[name].unit or 'value'} beyond the undisturbed "
                               f"{AXES[name].value(name, 0.0, mu0, dt):g})")
-        if name in out:
-            raise ConfigError(f"--require {name}: given twice")
-        out[name] = float(a)
+        key = name if verdict in ("", "survived") else f"{name}:{verdict}"
+        if key in out:
+            raise ConfigError(f"--require {key}: given twice")
+        out[key] = float(a)
     return out
 
 
@@ -223,23 +298,34 @@ def _pair(entry) -> tuple[str, str]:
 
 
 def shortfalls(data: dict, required: dict[str, float], mu0: float, dt: float) -> dict[str, str]:
-    """The required axes whose survived magnitude falls short, each with both figures. An axis
-    whose smallest probe already failed (survived None) falls short of any requirement."""
+    """The requirements (`requirements`' keys) whose boundary falls short, each with both
+    figures. An axis whose smallest probe already failed (its boundary None) falls short of any
+    requirement."""
     out = {}
-    for name, a in required.items():
+    for key, a in required.items():
+        name, _, verdict = key.partition(":")
         entry = data["axes"][name]
-        got = entry["survived"]
+        got = entry[verdict or "survived"]
         got_a = 0.0 if got is None else AXES[name].magnitude(name, got, mu0, dt)
         if got_a < a * (1 - 1e-9):
             want = AXES[name].value(name, a, mu0, dt)
-            out[name] = (f"survived {'nothing' if got is None else format(got, '.4g')}, "
-                         f"required {want:.4g} {entry['unit']}".rstrip())
+            out[key] = (f"{verdict or 'survived'} {'nothing' if got is None else format(got, '.4g')}"
+                        f", required {want:.4g} {entry['unit']}".rstrip())
     return out
 
 
-def basin_seeds(seed: int, n: int) -> list[int]:
-    """The sample directions' seeds of a campaign seed."""
+def sample_seeds(seed: int, n: int) -> list[int]:
+    """The first n sample seeds of a campaign seed (a longer list begins as a shorter one)."""
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
+
+
+def samples(settings, seed: int, quick: bool) -> Samples:
+    """The sampled axes' seeds: --quick walks stress.quick_samples basin directions and seeds."""
+    n_basin = settings.quick_samples if quick else settings.basin_samples
+    n_seeded = settings.quick_samples if quick else settings.samples
+    return Samples(basin=tuple(sample_seeds(seed, n_basin)),
+                   seeds=tuple(sample_seeds(seed, n_seeded)), share=settings.share,
+                   rough_steps=settings.rough_steps)
 
 
 def check_args(seed, workers) -> None:
@@ -266,9 +352,10 @@ def prepare(run: Path, resume: bool, force: bool) -> Path:
 
 def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int | None = None,
                  cluster: str | None = None, resume: bool = False, force: bool = False,
-                 require=()) -> dict:
-    """Search every axis (module docstring); write RUN/stress; what stress.yaml holds, with
-    `required` and `shortfalls` (`requirements`, `shortfalls`) when `require` names axes."""
+                 require=(), axes=None) -> dict:
+    """Search the axes (`searched`; module docstring); write RUN/stress; what stress.yaml
+    holds, with `required` and `shortfalls` (`requirements`, `shortfalls`) when `require` names
+    axes."""
     check_args(seed, workers)
     if resume and force:
         raise ConfigError("--resume keeps the campaign and --force discards it: pass one")
@@ -279,72 +366,88 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     walker = validate.walkable(run)
     config, gait = walker.config, walker.gait
     settings = config.stress
-    axes = searched(settings)
+    axes = searched(settings, axes)
     required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
     plots.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
     mu0, dt = config.problem.mu, config.simulation.timestep
     coarse = settings.quick_coarser if quick else 1.0
-    seeds = basin_seeds(seed, settings.quick_samples if quick else settings.basin_samples)
-    searches = {name: _Search(axis, axis.resolution * coarse if not axis.whole
-                              else max(1.0, round(axis.resolution * coarse / 2)),
-                              min(axis.top, mu0 - 0.05) if name == "mu" else axis.top,
-                              settings.probes)
-                for name, axis in axes.items()}
+    seeds = samples(settings, seed, quick)
+    searches = {(name, verdict): _Search(axis, axis.resolution * coarse if not axis.whole
+                                         else max(1.0, round(axis.resolution * coarse / 2)),
+                                         min(axis.top, mu0 - 0.05) if name == "mu" else axis.top,
+                                         settings.probes)
+                for name, axis in axes.items() for verdict in VERDICTS}
     outcomes: dict[Case, Outcome] = {}
     start = time.monotonic()
     with executor.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
                            progress="stress", chunk=64, shared={dig: walker}) as camp:
         nominal = Case(str(run), dig, "", 0.0)
         while True:
-            todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds)
-                    for n, s in searches.items() for a in s.probes()}
+            probes = dict.fromkeys((n, a) for (n, _), s in searches.items() for a in s.probes())
+            todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds) for n, a in probes}
             if not todo:
                 break
             cases = [nominal] + [c for cs in todo.values() for c in cs]
             for c, o in zip(cases, camp.run(cases)):
                 outcomes[c] = o
             for (n, a), cs in todo.items():
-                searches[n].results[a] = all(outcomes[c].passed for c in cs)
+                for verdict in VERDICTS:  # both searches learn from every case
+                    searches[n, verdict].results[a] = passes(
+                        n, [outcomes[c] for c in cs], verdict, seeds.share)
     if digest(run) != dig:  # the gait walked is not the one the files now hold
         raise _changed(run)
-    data = _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
+    data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
     if required:
-        data["required"] = {n: AXES[n].value(n, a, mu0, dt) for n, a in required.items()}
+        data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
+                            for k, a in required.items()}
         data["shortfalls"] = shortfalls(data, required, mu0, dt)
 
     stress_out.write(run, folder, config, walker.model, gait, data, outcomes)
     return {**data, "wall_time": time.monotonic() - start}
 
 
-def _summary(config, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -> dict:
-    axes = {}
-    for name, s in searches.items():
-        axis = AXES[name]
-        lo, hi = s.bounds()
+def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -> dict:
+    out = {}
+    for name, axis in axes.items():
+        (lo, hi), (r_lo, r_hi) = (searches[name, v].bounds() for v in VERDICTS)
+        tried = searches[name, "survived"].results
+        regulated = searches[name, "regulated"].results
+
+        def value(a):
+            return None if a is None else axis.value(name, a, mu0, dt)
+
+        def cases(a):
+            return _cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds)
+
         entry = {"flag": axis.flag, "unit": axis.unit,
-                 "survived": None if lo is None else axis.value(name, lo, mu0, dt),
-                 "failed": None if hi is None else axis.value(name, hi, mu0, dt),
-                 "cases": sum(len(_cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds))
-                              for a in s.results if a),
-                 "probes": [[axis.value(name, a, mu0, dt), ok]
-                            for a, ok in sorted(s.results.items())]}
-        if name == "basin":
-            entry["samples"] = len(seeds)
+                 "survived": value(lo), "failed": value(hi),
+                 "regulated": value(r_lo), "not_regulated": value(r_hi),
+                 "cases": sum(len(cases(a)) for a in tried if a),
+                 "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())]}
+        if name in ("basin", *SEEDED):
+            entry["samples"] = len(cases(axis.first))
             if hi is not None:
-                bad = [c for c in _cases(name, hi, nominal.run, nominal.digest, mu0, dt, seeds)
-                       if not outcomes[c].passed]
-                entry["failed_seed"] = bad[0].disturbance.basin_seed
-        axes[name] = entry
+                bad = [c.disturbance for c in cases(hi) if not outcomes[c].survived]
+                entry["failed_seed"] = getattr(bad[0], f"{name}_seed")
+        if name in SEEDED:
+            entry["share"] = seeds.share
+            entry["walk_steps"] = seeds.rough_steps if name == "rough" else config.simulation.steps
+            entry["fractions"] = [  # value, share survived, share regulated, first passage
+                [value(a), *(float(np.mean([getattr(outcomes[c], v) for c in cases(a)]))
+                             for v in VERDICTS), first_passage([outcomes[c] for c in cases(a)])]
+                for a in sorted(tried) if a]
+        out[name] = entry
     nom = outcomes[nominal]
     sim = config.simulation
     return {"run": nominal.run, "seed": seed, "quick": quick, "steps": sim.steps,
             "criterion": {"survival_error": sim.survival_error,
                           "max_friction_ratio": sim.max_friction_ratio, "max_slip": sim.max_slip,
                           "exempt": {"push, step": disturb.DISTURBED_STEP,
-                                     "basin": disturb.START_STEP}},
+                                     "basin": disturb.START_STEP,
+                                     "rough": f"{disturb.DISTURBED_STEP} on"},
+                          "share": seeds.share},
             "search": runio.plain(dataclasses.asdict(config.stress)),
-            "undisturbed_passes": nom.passed,
+            "undisturbed_passes": nom.regulated,
             "cases": len(outcomes),
-            "axes": axes}
-
+            "axes": out}

@@ -86,9 +86,13 @@ transitions:                         # transition gaits between a library's spee
   stance_load: 30.0                  # N: a chained step's stance load at least this
   friction_margin: 0.2               # every chained step but the last: cone mu·(1 − margin) at most
 stress:                              # `mjgait stress`'s search (stress.py)
-  axes: []                           # [] = every axis on its default ladder; else a list of
-  #                                    {name, first, top, resolution}: those axes, those ladders
+  axes: []                           # [] = the default axes (stress.DEFAULT), each on its
+  #                                    default ladder; else a list of {name, first, top,
+  #                                    resolution}: those axes, those ladders (--axes: others)
   basin_samples: 16                  # seeded directions a basin radius must survive
-  quick_samples: 4                   # ... with --quick
+  samples: 10                        # seeds (floors, noises) a rough height or noise level walks
+  share: 0.9                         # it passes when this share of them do, rounded up: 9 of 10
+  rough_steps: 100                   # steps a rough floor is walked (Byl & Tedrake's first passage)
+  quick_samples: 4                   # basin directions and seeds with --quick
   quick_coarser: 4.0                 # --quick: every resolution × this
   probes: 3                          # interior points a bisection round

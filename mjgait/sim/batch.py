@@ -23,12 +23,15 @@ class Walk:
 
     disturbance: disturb.Disturbance = disturb.NONE
     perturb: float = 0.0
+    steps: int | None = None  # heel strikes; None: walk's `steps`
 
 
 def walk(config: Config, gait: Gait, walks: list[Walk], steps: int | None = None,
          clock: str | None = None, model: md.Model | None = None) -> list[sm.SimResult]:
-    """simulate.simulate of each walk, in order. `model`: the analytic model of config.robot, if
-    the caller has built it."""
+    """simulate.simulate of each walk, in order, `steps` heel strikes unless the walk gives its
+    own (None: the config's). `model`: the analytic model of config.robot, if the caller has
+    built it."""
     model = model or md.build(config.robot)
-    return [sm.simulate(config, gait, steps=steps, perturb=w.perturb, clock=clock, progress=False,
+    return [sm.simulate(config, gait, steps=steps if w.steps is None else w.steps,
+                        perturb=w.perturb, clock=clock, progress=False,
                         disturbance=w.disturbance, model=model) for w in walks]

@@ -13,10 +13,25 @@
     basin_radius  rad, rad/s  the start state x⁺ + r u, u a unit 10-vector (q, q̇) in the
                         post-impact section (the swing foot's height stays 0), drawn from
                         basin_seed
+    rough         m     a rough floor: from step 3's touchdown on, the floor's height changes by
+                        u_k ~ U[−rough, +rough] at every step's edge (k − ½) L, k ≥ 3 (the
+                        floor step's placement), a random walk of heights drawn from rough_seed
+    slope         °     a uniform slope, + uphill: gravity turned by it in the sagittal plane,
+                        g (−sin α, 0, −cos α), the floor staying z = 0 (exact for a plane)
+    payload       kg    a point mass fixed to the trunk in MuJoCo only, at payload_at (x, z) from
+                        the trunk's centre of mass in its frame (z up the trunk; None: the trunk's
+                        top, the point of its axis farthest from the hip, where a load changes the
+                        trunk's moment p·z and inertia p·z² about the hip most; issue 18 recalls
+                        RABBIT walking with +10 kg on its torso)
+    noise         rad   zero-mean Gaussian encoder noise of RMS `noise` on each of the five
+                        angles q the controller sees, drawn afresh every physics step from
+                        noise_seed; q̇ stays clean (differentiated white noise would have RMS
+                        √2·noise/dt, 2800× noise at dt = 0.5 ms, which no robot feeds back: its
+                        rates come from a filter or a tachometer, whose noise is another axis)
 
-Where: `world` (the config MuJoCo simulates: μ, trunk), `floor_step` (the MJCF's step, and the
-walk loop's floor),
-`start` (the basin offset), and in simulate's loop `push_force` and the delay line.
+Where: `world` (the config MuJoCo simulates: μ, trunk), `scene` (the MJCF's floor, gravity and
+payload, and the walk loop's floor), `start` (the basin offset), and in the walk loop
+(engine.py) `push_force`, the delay line and the encoder noise.
 """
 
 from __future__ import annotations
@@ -27,14 +42,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjgait import runio
 from mjgait.physics import model as md
 from mjgait.config import Config, ConfigError
+from mjgait.sim import mjcf
 
 DISTURBED_STEP = 3  # the push, and the step's touchdown: late enough that the walk has settled
 #                     from its start (steps 1–2), early enough to leave 5 settled steps of 20
 START_STEP = 1  # the basin offset acts on the start, so step 1 is its disturbed step
 _EDGE = 0.5  # the step's edge, as a fraction of the step length before the design's landing
 _SECTION_ITERATIONS = 3  # Newton steps back onto the section (quadratic: 1e-12 m after 3)
+_MAX_SLOPE = 45.0  # degrees: no foot of μ ≤ 1 stands on a steeper floor
+_MAX_NOISE = 1.0  # rad RMS
+_SEEDS = 2 ** 32  # numba's generator takes a 32-bit seed
+_LATER = runio.WHEN_SET  # issue 18's fields: left out of a case's record at their defaults, so
+#                          the cases of the earlier axes keep their keys
 
 
 @dataclass(frozen=True)
@@ -46,33 +68,42 @@ class Disturbance:
     delay: float = 0.0  # s
     basin_radius: float = 0.0  # rad and rad/s together
     basin_seed: int = 0
+    rough: float = dataclasses.field(default=0.0, metadata=_LATER)  # m
+    rough_seed: int = dataclasses.field(default=0, metadata=_LATER)
+    slope: float = dataclasses.field(default=0.0, metadata=_LATER)  # degrees, + uphill
+    payload: float = dataclasses.field(default=0.0, metadata=_LATER)  # kg
+    payload_at: tuple[float, float] | None = dataclasses.field(default=None, metadata=_LATER)
+    noise: float = dataclasses.field(default=0.0, metadata=_LATER)  # rad RMS
+    noise_seed: int = dataclasses.field(default=0, metadata=_LATER)
 
     @property
     def active(self) -> bool:
         """Anything other than the nominal walk."""
-        return self != Disturbance(basin_seed=self.basin_seed)
+        return self != Disturbance(basin_seed=self.basin_seed, rough_seed=self.rough_seed,
+                                   payload_at=self.payload_at, noise_seed=self.noise_seed)
 
-    def exempt_steps(self) -> tuple[int, ...]:
-        """Steps where the survival criterion does not judge friction and sliding: the step a
-        push or a floor step disturbs, the first step of an offset start. μ, trunk mass and delay
-        act on every step, so none is exempt for them."""
-        steps = set()
+    def exempt_steps(self, steps: int) -> tuple[int, ...]:
+        """Steps (of a walk of `steps`) where the survival criterion does not judge friction and
+        sliding: the step a push or a floor step disturbs, every step from it on over a rough
+        floor (each lands on a new height), the first step of an offset start. μ, trunk mass,
+        delay, slope, payload and noise act on every step, so none is exempt for them."""
+        exempt = set()
         if self.push or self.step_height:
-            steps.add(DISTURBED_STEP)
+            exempt.add(DISTURBED_STEP)
+        if self.rough:
+            exempt.update(range(DISTURBED_STEP, steps + 1))
         if self.basin_radius:
-            steps.add(START_STEP)
-        return tuple(sorted(steps))
+            exempt.add(START_STEP)
+        return tuple(sorted(exempt))
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     def check(self, config: Config) -> None:
         """ConfigError naming the field for a value no walk can have."""
-        for name in ("push", "mass_scale", "step_height", "delay", "basin_radius"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value):
-                raise ConfigError(f"{name} = {value!r}: must be a finite number")
+        for name in ("push", "mass_scale", "step_height", "delay", "basin_radius", "rough",
+                     "slope", "payload", "noise"):
+            _finite(name, getattr(self, name))
         if self.mu is not None and (isinstance(self.mu, bool) or not isinstance(
                 self.mu, (int, float)) or not 0 < self.mu < math.inf):
             raise ConfigError(f"mu = {self.mu!r}: must be a positive finite number")
@@ -92,14 +123,41 @@ class Disturbance:
         if not 0 <= self.basin_radius <= 1:
             raise ConfigError(f"basin_radius = {self.basin_radius!r}: must be in [0, 1] "
                               "(rad and rad/s)")
-        if type(self.basin_seed) is not int or self.basin_seed < 0:
-            raise ConfigError(f"basin_seed = {self.basin_seed!r}: must be a whole number ≥ 0")
+        for name in ("basin_seed", "rough_seed", "noise_seed"):
+            seed = getattr(self, name)
+            if type(seed) is not int or not 0 <= seed < _SEEDS:
+                raise ConfigError(f"{name} = {seed!r}: must be a whole number in [0, 2³²)")
+        if not 0 <= self.rough < reach:
+            raise ConfigError(f"rough = {self.rough!r} m: must be in [0, the legs' reach "
+                              f"{reach:g} m)")
+        if not abs(self.slope) < _MAX_SLOPE:
+            raise ConfigError(f"slope = {self.slope!r}°: must be within ±{_MAX_SLOPE:g}°")
+        if self.payload < 0:
+            raise ConfigError(f"payload = {self.payload!r} kg: must be ≥ 0")
+        if self.payload_at is not None:
+            at = self.payload_at
+            if not (isinstance(at, tuple) and len(at) == 2):
+                raise ConfigError(f"payload_at = {at!r}: must be (x, z) in m")
+            for value in at:
+                _finite("payload_at", value)
+            trunk = config.robot.trunk
+            if math.hypot(*at) > trunk.length:
+                raise ConfigError(f"payload_at = {at!r} m: must be within the trunk's length "
+                                  f"{trunk.length:g} m of its centre of mass")
+        if not 0 <= self.noise <= _MAX_NOISE:
+            raise ConfigError(f"noise = {self.noise!r} rad: must be in [0, {_MAX_NOISE:g}] rad "
+                              "RMS")
 
     def delay_steps(self, timestep: float) -> int:
         return round(self.delay / timestep)
 
 
 NONE = Disturbance()
+
+
+def _finite(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{name} = {value!r}: must be a finite number")
 
 
 def world(config: Config, d: Disturbance) -> Config:
@@ -113,13 +171,47 @@ def world(config: Config, d: Disturbance) -> Config:
                                problem=problem)
 
 
-def floor_step(config: Config, d: Disturbance) -> tuple[float, float] | None:
-    """(x of the edge, height) of the floor's step [m], or None: the design's stance foot of step
-    k is at (k − 1) L, its landing at k L."""
-    if not d.step_height:
-        return None
+def floor(config: Config, d: Disturbance, steps: int) -> tuple[tuple[float, float], ...]:
+    """The floor of a walk of `steps`: its edges and the heights beyond them, ((x, z), …) [m],
+    z = 0 before the first edge. The design's stance foot of step k is at (k − 1) L, its landing
+    at k L; an edge halfway, at (k − ½) L. A floor step: one edge, k = 3, at step_height. A rough
+    floor: an edge for each k = 3 … steps + 1 (one past the last landing), the height beyond edge
+    k step_height + Σ_{j=3..k} u_j, u_j ~ U[−rough, rough] drawn in turn from rough_seed (so a
+    longer walk's floor begins as a shorter one's)."""
+    if not (d.step_height or d.rough):
+        return ()
     L = config.problem.step_length
-    return ((DISTURBED_STEP - _EDGE) * L, float(d.step_height))
+    if not d.rough:
+        return (((DISTURBED_STEP - _EDGE) * L, float(d.step_height)),)
+    k = np.arange(DISTURBED_STEP, max(steps, DISTURBED_STEP) + 2)
+    u = np.random.default_rng(d.rough_seed).uniform(-d.rough, d.rough, len(k))
+    return tuple(zip(((k - _EDGE) * L).tolist(), (d.step_height + np.cumsum(u)).tolist()))
+
+
+def gravity(config: Config, d: Disturbance) -> tuple[float, float] | None:
+    """Gravity (x, z) [m/s²] in the floor's frame on a slope α = d.slope (+ uphill, toward +x):
+    g (−sin α, −cos α); None on the level."""
+    if not d.slope:
+        return None
+    a, g = math.radians(d.slope), config.robot.gravity
+    return (-g * math.sin(a), -g * math.cos(a))
+
+
+def payload(config: Config, d: Disturbance) -> mjcf.PointMass | None:
+    """The payload as a point mass in the trunk's frame (origin the hip, z up the trunk), or None:
+    at payload_at from the trunk's centre of mass, by default its top."""
+    if not d.payload:
+        return None
+    trunk = config.robot.trunk
+    x, z = d.payload_at if d.payload_at is not None else (0.0, trunk.length - trunk.com)
+    return mjcf.PointMass(mass=float(d.payload), at=(float(x), trunk.com + float(z)))
+
+
+def scene(config: Config, d: Disturbance, steps: int) -> mjcf.Scene:
+    """What MuJoCo simulates besides the robot under d, on a walk of `steps`: the floor, gravity,
+    the payload."""
+    return mjcf.Scene(floor=floor(config, d, steps), gravity=gravity(config, d),
+                      payload=payload(config, d))
 
 
 def basin_direction(model: md.Model, x_plus: np.ndarray, seed: int) -> np.ndarray:

@@ -2,9 +2,9 @@
 
 The run starts on the state in d, stance foot a, in the impact of a heel strike. Every physics
 step: the walker's state labelled by the stance leg (mjcf.TO_Q), the state the controller sees (a
-delay line of `delay_steps` physics steps), the torques (control.law_command), a push if one is
-due, `mj_step`, then the contacts, forces and foot positions from the walker's sensors (mjcf's
-`sensors`). A heel strike is a contact of the swing foot with the floor ahead of the stance foot;
+delay line of `delay_steps` physics steps, then the encoder noise on its q: disturb.py), the
+torques (control.law_command), a push if one is due, `mj_step`, then the contacts, forces and
+foot positions from the walker's sensors (mjcf's `sensors`). A heel strike is a contact of the swing foot with the floor ahead of the stance foot;
 MuJoCo's impulse starts in the physics step of the first state in contact, t_touch. From then the
 legs swap roles. The soft contact absorbs the impact over `impact_duration` s: meanwhile the
 controller feeds back nothing the impulse changes (control.py) and every physics step is logged;
@@ -50,7 +50,8 @@ _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS
 _FOUND, _FX, _FZ, _LINKS, _AT = (0, 4), (1, 5), (3, 7), (8, 13), (13, 16)
 # a sample row: name → (first column, width)
 SAMPLES = {"t": 1, "qpos": 7, "qvel": 7, "ctrl": 4, "stance": 1, "q": 5, "dq": 5, "q_ref": 5,
-           "dq_ref": 5, "tau": 4, "foot_force": 4, "stance_foot": 2, "swing_height": 1}
+           "dq_ref": 5, "tau": 4, "foot_force": 4, "stance_foot": 2, "swing_height": 1,
+           "q_seen": 5}
 _SHAPES = {"foot_force": (2, 2)}
 _COLUMNS = int(sum(SAMPLES.values()))
 # the loop's state between calls: integers and floats, by name
@@ -97,6 +98,12 @@ def _ground(floor_x, floor_z, x):
 
 
 @control.jit
+def _seed(seed):
+    """Seed this thread's generator of the compiled code (numba's own, not numpy's)."""
+    np.random.seed(seed)
+
+
+@control.jit
 def _labelled(X, state, q, dq):
     """(q, q̇) = X (qpos[2:], qvel[2:]) of a walker state (qpos, qvel) (14,): mjcf.to_paper."""
     for i in range(5):
@@ -114,9 +121,9 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
     """Step the walk (module docstring) from the state (ist, fst, corr, prev, ring) until a heel
     strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt, log_every,
     impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed step,
-    PUSH_AT)."""
+    PUSH_AT, encoder noise RMS)."""
     dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
-    steps, lag, disturbed, push_at = int(par[5]), int(par[6]), int(par[7]), par[8]
+    steps, lag, disturbed, push_at, noise = int(par[5]), int(par[6]), int(par[7]), par[8], par[9]
     eps = 0.25 * dt  # tolerance on sums of dt
     q, dq = np.empty(5), np.empty(5)
     seen_q, seen_dq = np.empty(5), np.empty(5)
@@ -136,6 +143,9 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             ring[slot] = now
         else:
             seen_q[:], seen_dq[:] = q, dq
+        if noise > 0:  # the encoders' noise, fresh every physics step
+            for i in range(5):
+                seen_q[i] += noise * np.random.standard_normal()
         impact = ist[IMPACT] == 1
         if impact and t >= fst[T_TOUCH] + lasting - eps:  # the impact is over: single support
             impact = False
@@ -199,6 +209,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             r[44], r[45], r[46], r[47] = force[0, 0], force[0, 1], force[1, 0], force[1, 1]
             r[48], r[49] = sensed[at_st], sensed[at_st + 2]
             r[50] = height
+            r[51:56] = seen_q
             ist[NLOG] += 1
             while fst[NEXT_LOG] <= t + eps:
                 fst[NEXT_LOG] += every
@@ -257,11 +268,10 @@ def fall_reason(d, link_on_floor: bool) -> str:
     return "a link touched the floor" if link_on_floor else "the hip fell below min_hip_height"
 
 
-def floor_of(step: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
-    """disturb.floor_step's floor as (edges, heights) for `_ground`."""
-    if step is None:
-        return np.zeros(0), np.zeros(1)
-    return np.array([step[0]]), np.array([0.0, step[1]])
+def floor_of(floor: tuple[tuple[float, float], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """mjcf.Scene's floor as (edges, heights) for `_ground`."""
+    return (np.array([e for e, _ in floor], dtype=float),
+            np.array([0.0] + [h for _, h in floor], dtype=float))
 
 
 def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
@@ -276,10 +286,11 @@ def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
-        dist: disturb.Disturbance = disturb.NONE, step: tuple[float, float] | None = None,
+        dist: disturb.Disturbance = disturb.NONE, floor: tuple[tuple[float, float], ...] = (),
         plan=None) -> tuple[dict[str, np.ndarray], Events]:
-    """Walk the walker (m, d built with sensors) until the impact of heel strike `steps` is
-    over, or a fall: its samples (SAMPLES, by name) and Events. `plan` (None: ctl throughout)
+    """Walk the walker (m, d built with sensors, on `floor`: mjcf.Scene's) until the impact of
+    heel strike `steps` is over, or a fall: its samples (SAMPLES, by name) and Events; the
+    encoder noise drawn from dist.noise_seed, so a walk repeats. `plan` (None: ctl throughout)
     maps (k, t, x) to the controller of step k ≥ 2, taken at heel strike k − 1: t its touchdown
     time, x its pre-impact state (q, q̇) (a schedule, the step-to-step regulator)."""
     dt = m.opt.timestep
@@ -289,10 +300,13 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     ist[IMPACT], ist[PENDING] = 1, int(bool(dist.push))
     fst = np.array([ctl.T, d.time, 0.0, 0.0, 0.0, 0.0, disturb.push_force(dist, dt), d.time])
     par = np.array([dt, sim.log_every, sim.impact_duration, sim.min_hip_height,
-                    sim.min_stance_load, steps, lag, disturb.DISTURBED_STEP, PUSH_AT], dtype=float)
+                    sim.min_stance_load, steps, lag, disturb.DISTURBED_STEP, PUSH_AT,
+                    dist.noise], dtype=float)
     to_q = np.stack([mjcf.TO_Q[s] for s in mjcf.STANCES])
     to_ctrl = np.stack([mjcf.CTRL[s] for s in mjcf.STANCES])
-    floor_x, floor_z = floor_of(step)
+    floor_x, floor_z = floor_of(floor)
+    if dist.noise:
+        _seed(dist.noise_seed)
     ring = np.repeat(np.concatenate([d.qpos, d.qvel])[None], max(lag, 1), axis=0)
     corr, prev = control.NO_CORRECTION.array(), np.zeros(10)
     rows = (steps + 2) * (ctl.T / sim.log_every + sim.impact_duration / dt + 4) + 64

@@ -279,20 +279,23 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
 
 
 def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int, ...]) -> dict:
-    """The campaign's survival verdict on a disturbed walk (issue 8): no fall over the steps
-    asked; the settled (last LAST steps) duration and length within simulation.survival_error of
-    the design; the verdict's friction and slip limits at every step but the `exempt` ones (the
-    disturbed step). A figure the walk cannot measure is n/a, and fails: survival is claimed
-    only for what was measured."""
+    """The campaign's two verdicts on a disturbed walk (issues 8, 18). `survived`: no fall over
+    the steps asked, and the verdict's friction and slip limits at every step but the `exempt`
+    ones (the disturbed steps). `regulated`: survived, and the settled (last LAST steps) duration
+    and length within simulation.survival_error of the design. A figure the walk cannot measure is
+    n/a, and fails: a verdict is claimed only for what was measured."""
     sim = config.simulation
     friction, slip = worst(steps, "friction_peak", exempt), worst(steps, "slip", exempt)
-    checks = {
-        "duration_error_settled": check(summary["duration_error_settled"], sim.survival_error,
-                                         True),
-        "length_error_settled": check(summary["length_error_settled"], sim.survival_error, True),
+    limits = {
         "friction_of_mu_outside": check(friction, sim.max_friction_ratio),
         "slip_per_step_outside": check(slip, sim.max_slip),
     }
+    settled = {
+        "duration_error_settled": check(summary["duration_error_settled"], sim.survival_error,
+                                         True),
+        "length_error_settled": check(summary["length_error_settled"], sim.survival_error, True),
+    }
     walked = summary["verdict"] == "walked"
-    return {"passed": passed(walked, checks, strict=True), "checks": checks,
-            "exempt_steps": list(exempt)}
+    survived = passed(walked, limits, strict=True)
+    return {"survived": survived, "regulated": survived and passed(walked, settled, strict=True),
+            "checks": {**settled, **limits}, "exempt_steps": list(exempt)}

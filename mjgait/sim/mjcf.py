@@ -10,6 +10,10 @@ its link at zero joint angle, +z pointing up the link, so θ_femur = θ3 + hip a
 and the motor torques follow by virtual work (`torques_to_ctrl`). World z is the model's y; the
 floor is lowered by the foot radius, so a foot point at z = 0 touches it.
 
+A Scene adds what a disturbance changes in MuJoCo only (disturb.scene): a floor of segments
+(one box geom per segment), gravity turned for a slope, and a point-mass payload merged into the
+trunk's inertial by the parallel-axis theorem (`loaded`).
+
 `pinned_xml` is the same chain hinged to the world at the stance ankle, on a slide along x: the
 tests' oracle for M and C q̇ + G, whose qpos = S q (`pinned_map`) is constant in q: the slide
 x = r q1 (the rolling foot, model.py) and the hinges a signed copy of q.
@@ -19,6 +23,7 @@ Regenerate the committed model with `python -m mjgait.mjcf` (writes mjcf/rabbit.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +45,53 @@ _AXIAL = 0.01  # inertia about a link's own (z) axis, as a fraction of I; x gets
 _HIP = md.POINTS.index("hip")
 _STEP_HALF = (50.0, 0.5)  # m, half length and half width of a floor step's box: past any walk
 _STEP_BASE = 0.1  # m, a step's box reaches this far below the lower floor level
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """A load fixed to the trunk: its mass [kg] at (x, z) in the trunk's frame [m] (origin the
+    hip, z up the trunk)."""
+
+    mass: float
+    at: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What MuJoCo simulates besides the robot and the config (disturb.scene)."""
+
+    floor: tuple[tuple[float, float], ...] = ()  # edges (x, height beyond it) [m], x increasing;
+    #                                              height 0 before the first
+    gravity: tuple[float, float] | None = None  # (x, z) [m/s²]; None: (0, −robot.gravity)
+    payload: PointMass | None = None
+
+
+FLAT = Scene()
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """A body's mass [kg], centre of mass (x, z) in its frame [m] and principal moments
+    (I_x, I_y, I_z) about it [kg·m²]; motion is about y."""
+
+    mass: float
+    com: tuple[float, float]
+    moments: tuple[float, float, float]
+
+
+def loaded(link: Link, z: float, load: PointMass) -> Inertial:
+    """The link (centre of mass at (0, z), I about it; the axial moment _AXIAL·I) and a point mass
+    merged, by the parallel-axis theorem: m = m₁ + m₂, c = (m₁ c₁ + m₂ c₂) / m, and with
+    S_x = Σ mᵢ (xᵢ − c_x)², S_z = Σ mᵢ (zᵢ − c_z)²: I_y = I + S_x + S_z (the one moment the
+    planar motion feels), I_x = I + S_z, I_z = _AXIAL·I + S_x (the product of inertia −Σ mᵢ δx δz
+    left out: it couples rotations about x and z only, which the planar walker never makes)."""
+    parts = ((link.mass, np.array([0.0, z])), (load.mass, np.array(load.at, dtype=float)))
+    mass = sum(m for m, _ in parts)
+    com = sum(m * p for m, p in parts) / mass
+    sx, sz = (sum(m * (p[i] - com[i]) ** 2 for m, p in parts) for i in (0, 1))
+    i = link.inertia
+    return Inertial(mass=float(mass), com=(float(com[0]), float(com[1])),
+                    moments=(float(i + sz), float(i + sx + sz), float(_AXIAL * i + sx)))
 
 # (θ3, hip_a, knee_a, hip_b, knee_b) = X q, from θ3 = q1 − q2 − q3 and the leg map above
 _FROM_Q = {
@@ -99,6 +151,14 @@ def _inertial(link: Link, z: float) -> str:
             f'diaginertia="{_vec(i, i, round(_AXIAL * i, 9))}"/>')
 
 
+def _trunk_inertial(trunk: Link, payload: PointMass | None) -> str:
+    if payload is None:
+        return _inertial(trunk, trunk.com)
+    body = loaded(trunk, trunk.com, payload)
+    return (f'<inertial pos="{_vec(body.com[0], 0, body.com[1])}" mass="{_f(body.mass)}" '
+            f'diaginertia="{_vec(*body.moments)}"/>')
+
+
 def _leg(side: str, robot: Robot) -> str:
     femur, tibia = robot.femur, robot.tibia
     shin_end = _f(round(_SHIN_GAP - tibia.length, 9))
@@ -116,22 +176,37 @@ def _leg(side: str, robot: Robot) -> str:
       </body>"""
 
 
-def _floor(r_foot: float, step: tuple[float, float] | None) -> str:
-    """The floor plane (a foot point at z = 0 touches it) and, for step = (x_edge, h), a box
-    `step` whose top is the floor at height h beyond x_edge (h > 0), or the floor before x_edge
-    with the plane h lower (h < 0)."""
+def _floor(r_foot: float, floor: tuple[tuple[float, float], ...]) -> str:
+    """The floor (a foot point at z = 0 touches it; Scene.floor's segments). Flat: a plane. One
+    edge (x_edge, h): the plane at the lower level and a box `step` whose top is the higher one
+    (beyond x_edge for h > 0, before it for h < 0). More: a box `floor_i` per segment i (0 before
+    the first edge), its top the segment's height, over its x span (the first and last reaching
+    2·50 m past their edge), each down to _STEP_BASE below the lowest, over the plane there."""
     z0 = -r_foot
-    if step is None:
-        return (f'<geom name="floor" type="plane" pos="0 0 {_f(z0)}" size="0 0 0.1" contype="1"\n'
-                f'          rgba="0.6 0.6 0.6 1"/>')
-    edge, h = step
-    low, high = z0 + min(h, 0.0), z0 + max(h, 0.0)
-    half_z = 0.5 * (high - low) + 0.5 * _STEP_BASE
-    x = edge + _STEP_HALF[0] if h > 0 else edge - _STEP_HALF[0]
-    return (f'<geom name="floor" type="plane" pos="0 0 {_f(low)}" size="0 0 0.1" contype="1" '
-            f'rgba="0.6 0.6 0.6 1"/>\n'
-            f'    <geom name="step" type="box" pos="{_vec(x, 0, high - half_z)}" '
-            f'size="{_vec(_STEP_HALF[0], _STEP_HALF[1], half_z)}" contype="1" '
+    plane = '<geom name="floor" type="plane" pos="0 0 {}" size="0 0 0.1" contype="1"{}' \
+            'rgba="0.6 0.6 0.6 1"/>'
+    if not floor:
+        return plane.format(_f(z0), "\n          ")
+    if len(floor) == 1:
+        ((edge, h),) = floor
+        low, high = z0 + min(h, 0.0), z0 + max(h, 0.0)
+        x = edge + _STEP_HALF[0] if h > 0 else edge - _STEP_HALF[0]
+        return plane.format(_f(low), " ") + "\n    " + _box("step", x, _STEP_HALF[0], low, high)
+    edges = [e for e, _ in floor]
+    heights = [0.0] + [h for _, h in floor]
+    low = z0 + min(heights)
+    bounds = [edges[0] - 2 * _STEP_HALF[0], *edges, edges[-1] + 2 * _STEP_HALF[0]]
+    boxes = [_box(f"floor_{i}", 0.5 * (a + b), 0.5 * (b - a), low, z0 + h)
+             for i, (a, b, h) in enumerate(zip(bounds, bounds[1:], heights))]
+    return "\n    ".join([plane.format(_f(low - _STEP_BASE), " "), *boxes])
+
+
+def _box(name: str, x: float, half_x: float, low: float, top: float) -> str:
+    """A floor box centred at x, half length half_x, its top at `top`, its bottom _STEP_BASE
+    below `low`."""
+    half_z = 0.5 * (top - low) + 0.5 * _STEP_BASE
+    return (f'<geom name="{name}" type="box" pos="{_vec(x, 0, top - half_z)}" '
+            f'size="{_vec(half_x, _STEP_HALF[1], half_z)}" contype="1" '
             f'rgba="0.5 0.5 0.55 1"/>')
 
 
@@ -148,11 +223,12 @@ def _sensors() -> str:
 
 
 def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
-               name: str = "custom", step: tuple[float, float] | None = None,
-               sensors: bool = False) -> str:
+               name: str = "custom", scene: Scene = FLAT, sensors: bool = False) -> str:
     """The floating planar walker: motors ±tau_max [N·m], floor friction mu, from config `name`;
-    a floor step (x_edge, height) [m] if given; the sensors of `_sensors` if asked."""
+    the scene's floor, gravity and payload; the sensors of `_sensors` if asked."""
     trunk, r_foot, cap = robot.trunk, robot.foot_radius, _f(_LINK_RADIUS)
+    gravity = (f"0 0 {_f(-robot.gravity)}" if scene.gravity is None
+               else _vec(scene.gravity[0], 0, scene.gravity[1]))
     solref, solimp = _vec(*sim.solref), _vec(*sim.solimp)
     noslip = f' noslip_iterations="{sim.noslip_iterations}"' if sim.noslip_iterations else ""
     legs = _leg("a", robot) + _leg("b", robot)
@@ -172,7 +248,7 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
        Elliptic cones with impratio {_f(sim.impratio)} make friction hard relative to the normal
        force, so a foot inside the cone does not creep; Newton converges these stiff contacts in
        few iterations; implicitfast is MuJoCo's recommended integrator. -->
-  <option timestep="{_f(sim.timestep)}" gravity="0 0 {_f(-robot.gravity)}" integrator="implicitfast"
+  <option timestep="{_f(sim.timestep)}" gravity="{gravity}" integrator="implicitfast"
           cone="elliptic" solver="Newton" impratio="{_f(sim.impratio)}"{noslip}/>
   <default>
     <joint type="hinge" axis="0 1 0" damping="0" armature="0"/>
@@ -188,12 +264,12 @@ def walker_xml(robot: Robot, sim: Simulation, mu: float, tau_max: float,
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <!-- a foot point at z = 0 touches the floor -->
-    {_floor(r_foot, step)}
+    {_floor(r_foot, scene.floor)}
     <body name="trunk">
       <joint name="rootx" type="slide" axis="1 0 0"/>
       <joint name="rootz" type="slide" axis="0 0 1"/>
       <joint name="rooty"/>
-      {_inertial(trunk, trunk.com)}
+      {_trunk_inertial(trunk, scene.payload)}
       <geom name="trunk" type="capsule" size="{cap}" fromto="0 0 0 0 0 {_f(trunk.length)}"
             rgba="0.5 0.5 0.5 1"/>
       <site name="hip" size="0.03"/>
@@ -250,11 +326,10 @@ def pinned_xml(robot: Robot) -> str:
 """
 
 
-def config_xml(config: Config, step: tuple[float, float] | None = None,
-               sensors: bool = False) -> str:
+def config_xml(config: Config, scene: Scene = FLAT, sensors: bool = False) -> str:
     """walker_xml for a loaded config."""
     return walker_xml(config.robot, config.simulation, config.problem.mu, config.problem.tau_max,
-                      config.name, step, sensors)
+                      config.name, scene, sensors)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,7 @@ class SimResult:
     foot_force: np.ndarray  # (K, 2, 2) contact (Fx, Fz) on foot a, foot b, world frame [N]
     stance_foot: np.ndarray  # (K, 2) world (x, z) of the stance foot point [m]
     swing_height: np.ndarray  # (K,) z of the swing foot point (0 = touching) [m]
+    q_seen: np.ndarray  # (K, 5) the q the controller saw: delayed, with encoder noise
     touchdown_t: np.ndarray  # (S,) s, the swing foot's height crosses 0: the section
     impact_state: np.ndarray  # (S, 10) (q, q̇) there, pre-impact, labelled by the step it ends
     impact_t: np.ndarray  # (S,) s, end of each heel strike's impact (t_touch + impact_duration)
@@ -112,7 +113,8 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
              model: md.Model | None = None) -> SimResult:
     """Walk `steps` heel strikes (default config.simulation.steps) from the gait's fixed point,
     its joint rates scaled by (1 + perturb), with the `clock` (default the config's), under
-    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict.
+    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict
+    (metrics.survival: survived; its `regulated` beside it).
     `model`: the analytic model of config.robot, if the caller has built it."""
     sim = config.simulation
     steps = sim.steps if steps is None else steps
@@ -120,16 +122,16 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     dist = disturbance or disturb.NONE
     world = disturb.world(config, dist)
     model = model or md.build(config.robot)
-    step = disturb.floor_step(config, dist)
-    xml = mjcf.config_xml(world, step)
-    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(world, step, sensors=True))
+    scene = disturb.scene(config, dist, steps)
+    xml = mjcf.config_xml(world, scene)
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(world, scene, sensors=True))
     d = mujoco.MjData(m)
     ctl = control.controller(model, gait, gains(config), clock)
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     reg = regulation(model, ctl, gait, config) if steps > 1 else None
     plan = None if reg is None else regulator.Planner(ctl, reg, x0)
-    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, step, plan)
+    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan)
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
                   steps, dist)
 
@@ -174,7 +176,7 @@ def raw_result(samples: dict[str, np.ndarray], ev: engine.Events, xml: str) -> S
 def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: engine.Events,
            clock: str, perturb: float, steps: int, dist: disturb.Disturbance) -> SimResult:
     """raw with its per-step figures and summary (metrics.py), friction against the floor's μ;
-    under a disturbance, summary.passed is the survival verdict (metrics.survival)."""
+    under a disturbance, summary.passed is metrics.survival's `survived`."""
     world = disturb.world(config, dist)
     start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
@@ -183,7 +185,7 @@ def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: engi
     per_step = metrics.per_step(raw, model, gait, world, outcome)
     summary = metrics.summary(per_step, raw, model, gait, world, outcome)
     if dist.active:
-        verdict = metrics.survival(summary, per_step, config, dist.exempt_steps())
-        summary = {**summary, "passed": verdict["passed"], "nominal_passed": summary["passed"],
+        verdict = metrics.survival(summary, per_step, config, dist.exempt_steps(steps))
+        summary = {**summary, "passed": verdict["survived"], "nominal_passed": summary["passed"],
                    "disturbance": dist.as_dict(), "survival": verdict}
     return dataclasses.replace(raw, steps=tuple(per_step), summary=summary)
