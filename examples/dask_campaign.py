@@ -2,7 +2,7 @@
 Without --cluster it starts a real distributed.LocalCluster (2 worker processes, 1 thread each);
 the run folder is the built-in `rabbit` gait optimised into OUT/run, or --run RUN.
 
-    python examples/dask_campaign.py runs/dask                              # every axis, --quick
+    python examples/dask_campaign.py runs/dask                              # default axes, --quick
     python examples/dask_campaign.py --small /tmp/dask                      # 6-step walks, 1 axis
     python examples/dask_campaign.py --cluster tcp://HOST:8786 --run runs/default runs/dask
 
@@ -20,9 +20,9 @@ from pathlib import Path
 import mjgait
 
 # --small: walks of 6 steps (5 settled), one axis on a coarse ladder: the actuators' delay,
-# 2, 4, 8, 16 physics steps of 0.5 ms (quick: bracketed to 8 steps, no bisection)
+# 8, 16, 32, 64 physics steps of 0.5 ms (quick: bracketed to 32 steps, no bisection)
 SMALL = {"simulation": {"steps": 6},
-         "stress": {"axes": [{"name": "delay", "first": 2, "top": 16, "resolution": 4}]}}
+         "stress": {"axes": [{"name": "delay", "first": 8, "top": 64, "resolution": 32}]}}
 
 
 def optimise(run: Path, small: bool, force: bool) -> Path:

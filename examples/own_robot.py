@@ -1,7 +1,7 @@
 """Your own robot from a YAML: the built-in `rabbit` carrying a 4 kg payload on its trunk, written
 to OUT/rabbit-payload.yaml, then optimised, walked in MuJoCo and stress-tested (--quick).
 
-    python examples/own_robot.py runs/payload          # 20-step walks, every stress axis
+    python examples/own_robot.py runs/payload          # 20-step walks, the default stress axes
     python examples/own_robot.py --small /tmp/payload  # 6-step walks, the floor-friction axis only
 
 Edit ROBOT for your robot (any link or key of the YAML's `robot:` section). Writes the YAML and
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
           f"{'survives' if stress.undisturbed_passes else 'FAILS'}")
     for name, axis in stress.axes.items():
         print(f"  {name}: survived {figure(axis['survived'])}, failed {figure(axis['failed'])} "
-              f"{axis['unit']} ({axis['flag']})")
+              f"{axis['unit']} ({axis['flag']}); regulated {figure(axis['regulated'])}")
     written = dict.fromkeys((*gait.paths, *walk.paths, *stress.paths[:2]))
     print(f"written: {' '.join(str(p) for p in written)}")
     return 0 if walk.passed and stress.undisturbed_passes else 1

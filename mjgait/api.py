@@ -165,7 +165,7 @@ def stress_gait(run: str | Path, *, quick: bool = False, seed: int = 0,
     `require` ({axis: value} or ["axis=value", …], values as stress.yaml's `survived`;
     "axis:regulated=value" for its `regulated`): the boundaries that must reach at least that
     much; those that do not are in `shortfalls`. `axes` (["rough", …] or "rough,noise"; None:
-    the config's stress.axes, else stress.DEFAULT): the axes searched."""
+    the config's stress.axes, else stress_axes.DEFAULT): the axes searched."""
     from mjgait.campaigns import stress, stress_out
 
     data = stress.run_campaign(Path(run), quick=quick, seed=seed, workers=workers,

@@ -349,7 +349,7 @@ _TRANSITION_INTS = {"homotopy": (1, 100), "extra_degree": (0, 4), "grid_refine":
 
 STRESS_AXES = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up",
                "delay", "basin", "rough", "slope_up", "slope_down", "payload",
-               "noise")  # stress.AXES's names (a test checks they agree)
+               "noise")  # stress_axes.AXES's names (a test checks they agree)
 
 
 @dataclass(frozen=True)

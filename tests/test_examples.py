@@ -144,7 +144,7 @@ def test_dask_campaign(runs):
                  r"tcp://127\.0\.0\.1:\d+")
     assert (run / "stress" / "survival.png").stat().st_size > 1000
     (survived, failed), = _survived(lines, run / "stress" / "stress.yaml", ["delay"]).values()
-    assert 0 < survived < failed <= 0.008  # s: the ladder's 2–16 physics steps of 0.5 ms
+    assert 0 < survived < failed <= 0.032  # s: the ladder's 8–64 physics steps of 0.5 ms
 
 
 @pytest.mark.parametrize("name, args, says", [

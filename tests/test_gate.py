@@ -1,13 +1,17 @@
-"""The robustness gate: the committed gait's quick stress campaign survives today's figures.
+"""The robustness gate: the committed gait's quick stress campaigns survive today's figures.
 
 `mjgait stress RUN --quick --require GATE…` on tests/baseline/gait.npz with the default config
-(the run folder made here as `mjgait optimise` would leave it) exits 0 only if every axis survives
+(the run folder made here as `mjgait optimise` would leave it) exits 0 only if every axis reaches
 at least its GATE value, and 1 naming each that does not (tests/test_stress.py checks that exit on
-a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6 (`mjgait stress RUN --quick`, 137 cases):
-push +13.75 / −30 N·s, μ 0.375, trunk ×1.25, step −15 / +20 mm, delay 2.5 ms, basin 0.469. Each
-GATE is that figure less one resolution of the quick search (stress.AXES' resolution × 4; the
-delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
-boundary by a bracket, a loss of robustness moves it further.
+a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 (`mjgait stress RUN
+--quick`, 152 cases in 64 s; `mjgait stress RUN --quick --axes
+rough,slope_up,slope_down,payload,noise`, 158 cases in 79 s), survived / regulated where they
+differ: push +13.75 / −30 N·s, μ 0.375, trunk ×4.969 / ×1.25, step −15 / +20 mm, delay 19 /
+2.5 ms, basin 0.4625; rough ±10 mm, slope +1.212° / +0.0625° and −2.25° / −0.05°, payload
+6.688 / 0.3125 kg, noise 3.125 mrad. Each GATE is that figure less one resolution of the quick
+search (stress_axes.AXES' resolution × 4; the delay's 2 physics steps), the width of the
+final bracket: another release's rounding may move a boundary by a bracket, a loss of robustness
+moves it further. `AXIS:regulated` gates the regulated boundary.
 """
 
 from __future__ import annotations
@@ -15,24 +19,37 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
+
 from mjgait import cli, runio
-from mjgait.campaigns import stress, stress_out
+from mjgait.campaigns import stress_axes, stress_out
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"
-GATE = {"push_forward": 11.75, "push_backward": -28.0, "mu": 0.415, "trunk_mass": 1.17,
-        "step_down": -0.007, "step_up": 0.016, "delay": 0.0015, "basin": 0.44}
+GATE = {"push_forward": 11.75, "push_backward": -28.0, "mu": 0.415, "trunk_mass": 4.88,
+        "trunk_mass:regulated": 1.17, "step_down": -0.007, "step_up": 0.016, "delay": 0.018,
+        "delay:regulated": 0.0015, "basin": 0.44}  # the default axes
+NAMED = {"rough": 0.006, "slope_up": 1.17, "slope_up:regulated": 0.0225, "slope_down": -2.21,
+         "slope_down:regulated": -0.01, "payload": 6.48, "payload:regulated": 0.11,
+         "noise": 0.0027}  # the axes run when named
 
 
-def test_the_committed_gait_passes_its_stress_gate(tmp_path, capsys):
+def test_every_axis_is_gated():
+    assert {k.partition(":")[0] for k in GATE} == set(stress_axes.DEFAULT)
+    assert {k.partition(":")[0] for k in (*GATE, *NAMED)} == set(stress_axes.AXES)
+
+
+@pytest.mark.parametrize("gate, axes", [(GATE, ()), (NAMED, ("--axes", ",".join(
+    dict.fromkeys(k.partition(":")[0] for k in NAMED))))], ids=["default", "named"])
+def test_the_committed_gait_passes_its_stress_gate(tmp_path, capsys, gate, axes):
     run = tmp_path / "run"
     run.mkdir()
     runio.write_yaml(run / runio.GAIT_YAML, {"config": cfg.to_dict(cfg.load("rabbit"))})
     shutil.copy(BASELINE / runio.GAIT_NPZ, run / runio.GAIT_NPZ)
-    assert set(GATE) == set(stress.AXES)  # every axis gated
-    code = cli.main(["stress", str(run), "--quick", "--require",
-                     *(f"{name}={value}" for name, value in GATE.items())])
+    code = cli.main(["stress", str(run), "--quick", *axes, "--require",
+                     *(f"{name}={value}" for name, value in gate.items())])
     out = capsys.readouterr()
     assert code == 0, out.err[-2000:] + out.out
     record = runio.read_yaml(run / stress_out.FOLDER / stress_out.YAML)
     assert record["shortfalls"] == {} and record["undisturbed_passes"] is True
+    assert set(record["required"]) == set(gate)

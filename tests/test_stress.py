@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from mjgait import api, cli, runio
-from mjgait.campaigns import executor, stress, stress_out
+from mjgait.campaigns import executor, stress, stress_axes, stress_out
 from mjgait import config as cfg
 from mjgait.sim import disturb, validate
 
@@ -193,7 +193,7 @@ def test_a_case_of_a_changed_gait_is_refused(run, monkeypatch):
 
 def test_the_axes_the_config_names_are_stress_s():
     """config.py (data only) names the axes a `stress:` section may search: they are AXES's."""
-    assert cfg.STRESS_AXES == tuple(stress.AXES)
+    assert cfg.STRESS_AXES == tuple(stress_axes.AXES)
 
 
 def test_the_search_is_the_run_config_s_and_recorded(run):

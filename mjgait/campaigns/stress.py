@@ -1,6 +1,7 @@
 """`mjgait stress`: how large a disturbance of each kind a gait and its controller survive.
 
-For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; AXES). The search per axis:
+For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; the axes: stress_axes.py).
+The search per axis:
 bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket with
 `stress.probes` interior points a round until it is narrower than the axis's resolution, once for
 each of the two verdicts (metrics.survival): `survived` (no fall, friction and slip limits outside
@@ -34,63 +35,13 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait.campaigns import executor, stress_out
+from mjgait.campaigns import executor, stress_axes, stress_out
+from mjgait.campaigns.stress_axes import AXES, FLAGS, SEEDED, VERDICTS, Axis
 from mjgait.sim import disturb
 from mjgait.io import plots
 from mjgait import runio
 from mjgait.sim import validate
 from mjgait.config import ConfigError
-
-VERDICTS = ("survived", "regulated")  # metrics.survival's; `--require` gates the first by default
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One kind of disturbance: magnitude a ≥ 0 ↦ the flag's value, searched on a0·2^j ≤ top."""
-
-    flag: str  # the `mjgait simulate` flag that reproduces a case
-    unit: str
-    first: float  # a0
-    top: float  # largest magnitude tried
-    resolution: float  # the search stops when failed − survived ≤ it (quick: × quick_coarser;
-    #                    a whole-number axis, physics steps of delay, × quick_coarser / 2)
-    whole: bool = False  # magnitudes are whole numbers (physics steps of delay)
-
-    def value(self, name: str, a: float, mu0: float, dt: float) -> float:
-        """The flag's value at magnitude a."""
-        return {"push_forward": a, "push_backward": -a, "mu": mu0 - a, "trunk_mass": 1.0 + a,
-                "step_down": -a, "step_up": a, "delay": a * dt, "basin": a, "rough": a,
-                "slope_up": a, "slope_down": -a, "payload": a, "noise": a}[name]
-
-    def magnitude(self, name: str, v: float, mu0: float, dt: float) -> float:
-        """The magnitude a of the flag's value v, the inverse of `value`; a backward push, a
-        step down or a downhill slope may be given by its size (30 for −30)."""
-        return {"push_forward": v, "push_backward": abs(v), "mu": mu0 - v, "trunk_mass": v - 1.0,
-                "step_down": abs(v), "step_up": v, "delay": v / dt, "basin": v, "rough": v,
-                "slope_up": v, "slope_down": abs(v), "payload": v, "noise": v}[name]
-
-
-AXES = {
-    "push_forward": Axis("--push", "N·s", 2.5, 80.0, 0.5),
-    "push_backward": Axis("--push", "N·s", 2.5, 80.0, 0.5),
-    "mu": Axis("--mu", "", 0.05, 0.65, 0.01),  # magnitude μ0 − μ; top keeps μ ≥ 0.05 at μ0 0.7
-    "trunk_mass": Axis("--mass-scale", "× trunk mass", 0.125, 4.0, 0.02),
-    "step_down": Axis("--step-height", "m", 0.01, 0.32, 0.002),
-    "step_up": Axis("--step-height", "m", 0.0025, 0.08, 0.001),
-    "delay": Axis("--delay", "s", 1, 128, 1, whole=True),  # physics steps
-    "basin": Axis("--basin", "rad and rad/s", 0.025, 0.8, 0.005),
-    "rough": Axis("--rough", "m", 0.0025, 0.08, 0.001),
-    "slope_up": Axis("--slope", "°", 0.05, 16.0, 0.01),
-    "slope_down": Axis("--slope", "°", 0.05, 16.0, 0.01),
-    "payload": Axis("--payload", "kg", 0.125, 32.0, 0.05),  # at the trunk's top
-    "noise": Axis("--noise", "rad", 0.0005, 0.064, 0.0001),
-}
-DEFAULT = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up", "delay",
-           "basin")  # searched unless the config's stress.axes or --axes names others
-_FLAGS = {"push_forward": "push", "push_backward": "push", "mu": "mu", "trunk_mass": "mass_scale",
-          "step_down": "step_height", "step_up": "step_height", "delay": "delay",
-          "slope_up": "slope", "slope_down": "slope", "payload": "payload"}  # one-case axes
-SEEDED = ("rough", "noise")  # axes walked on stress.samples seeds, passing by stress.share
 
 
 @dataclass(frozen=True)
@@ -233,85 +184,7 @@ def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
                 for s in samples.seeds]
     if name == "noise":
         return [Case(run, dig, name, a, D(noise=value, noise_seed=s)) for s in samples.seeds]
-    return [Case(run, dig, name, a, D(**{_FLAGS[name]: value}))]
-
-
-def searched(settings, names=None) -> dict[str, Axis]:
-    """The axes a campaign searches: `names` (--axes: a list or "a,b,c"), else the config's
-    stress.axes, else DEFAULT; each on the config's ladder where stress.axes gives one, else on
-    AXES's. A name that is no axis, or one given twice, is one ConfigError."""
-    ladders = {a.name: a for a in settings.axes}
-    if names is None:
-        names = list(ladders) or list(DEFAULT)
-    elif isinstance(names, str):
-        names = [n.strip() for n in names.split(",")]
-    names = list(names)
-    for n in names:
-        if n not in AXES:
-            raise ConfigError(f"--axes {n!r}: no such axis (the axes are {', '.join(AXES)})")
-    if not names or len(set(names)) < len(names):
-        raise ConfigError(f"--axes {','.join(names)!r}: name each axis once, at least one")
-    out = {}
-    for n in names:
-        a = ladders.get(n)
-        out[n] = AXES[n] if a is None else dataclasses.replace(
-            AXES[n], first=a.first, top=a.top, resolution=a.resolution)
-    return out
-
-
-def requirements(spec, mu0: float, dt: float, axes=AXES) -> dict[str, float]:
-    """`--require AXIS=VALUE …` (or a mapping AXIS: VALUE) → {AXIS or AXIS:regulated: the
-    magnitude it must pass}, VALUE in the flag's unit as stress.yaml's boundaries print it;
-    AXIS=VALUE (or AXIS:survived=VALUE) gates `survived`, AXIS:regulated=VALUE `regulated`. Bad
-    input is one ConfigError naming the entry."""
-    items = list(spec.items()) if isinstance(spec, dict) else [_pair(e) for e in spec]
-    out = {}
-    for entry, value in items:
-        name, _, verdict = str(entry).partition(":")
-        if name not in axes:
-            raise ConfigError(f"--require {entry}={value}: no axis {name!r} in this campaign; "
-                              f"its axes are {', '.join(axes)}")
-        if verdict not in ("", *VERDICTS):
-            raise ConfigError(f"--require {entry}={value}: {verdict!r} is no verdict; AXIS=VALUE "
-                              f"gates survived, AXIS:regulated=VALUE regulated")
-        try:
-            a = AXES[name].magnitude(name, float(value), mu0, dt)
-        except (TypeError, ValueError):
-            a = float("nan")
-        if not np.isfinite(a) or a <= 0:
-            raise ConfigError(f"--require {entry}={value}: not a disturbance of that axis "
-                              f"(a finite {AXES[name].unit or 'value'} beyond the undisturbed "
-                              f"{AXES[name].value(name, 0.0, mu0, dt):g})")
-        key = name if verdict in ("", "survived") else f"{name}:{verdict}"
-        if key in out:
-            raise ConfigError(f"--require {key}: given twice")
-        out[key] = float(a)
-    return out
-
-
-def _pair(entry) -> tuple[str, str]:
-    """AXIS=VALUE → (AXIS, VALUE)."""
-    name, sep, value = str(entry).partition("=")
-    if not sep:
-        raise ConfigError(f"--require {entry!r}: expected AXIS=VALUE, e.g. push_forward=13")
-    return name.strip(), value.strip()
-
-
-def shortfalls(data: dict, required: dict[str, float], mu0: float, dt: float) -> dict[str, str]:
-    """The requirements (`requirements`' keys) whose boundary falls short, each with both
-    figures. An axis whose smallest probe already failed (its boundary None) falls short of any
-    requirement."""
-    out = {}
-    for key, a in required.items():
-        name, _, verdict = key.partition(":")
-        entry = data["axes"][name]
-        got = entry[verdict or "survived"]
-        got_a = 0.0 if got is None else AXES[name].magnitude(name, got, mu0, dt)
-        if got_a < a * (1 - 1e-9):
-            want = AXES[name].value(name, a, mu0, dt)
-            out[key] = (f"{verdict or 'survived'} {'nothing' if got is None else format(got, '.4g')}"
-                        f", required {want:.4g} {entry['unit']}".rstrip())
-    return out
+    return [Case(run, dig, name, a, D(**{FLAGS[name]: value}))]
 
 
 def sample_seeds(seed: int, n: int) -> list[int]:
@@ -366,11 +239,11 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
     walker = validate.walkable(run)
     config, gait = walker.config, walker.gait
     settings = config.stress
-    axes = searched(settings, axes)
-    required = requirements(require, config.problem.mu, config.simulation.timestep, axes)
+    axes = stress_axes.searched(settings, axes)
+    mu0, dt = config.problem.mu, config.simulation.timestep
+    required = stress_axes.requirements(require, mu0, dt, axes)
     plots.pyplot()  # a missing matplotlib is bad input, before any walk
     folder = prepare(run, resume, force)
-    mu0, dt = config.problem.mu, config.simulation.timestep
     coarse = settings.quick_coarser if quick else 1.0
     seeds = samples(settings, seed, quick)
     searches = {(name, verdict): _Search(axis, axis.resolution * coarse if not axis.whole
@@ -397,17 +270,25 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                         n, [outcomes[c] for c in cs], verdict, seeds.share)
     if digest(run) != dig:  # the gait walked is not the one the files now hold
         raise _changed(run)
-    data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt)
+    failures = {}  # each axis's first case that did not survive at its failed magnitude
+    for name in axes:
+        hi = searches[name, "survived"].bounds()[1]
+        if hi is not None:
+            failures[name] = next(c for c in _cases(name, hi, str(run), dig, mu0, dt, seeds)
+                                  if not outcomes[c].survived)
+    data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
+                    failures)
     if required:
         data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
                             for k, a in required.items()}
-        data["shortfalls"] = shortfalls(data, required, mu0, dt)
+        data["shortfalls"] = stress_axes.shortfalls(data, required, mu0, dt)
 
-    stress_out.write(run, folder, config, walker.model, gait, data, outcomes)
+    stress_out.write(folder, config, walker.model, gait, data, failures)
     return {**data, "wall_time": time.monotonic() - start}
 
 
-def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt) -> dict:
+def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
+             failures) -> dict:
     out = {}
     for name, axis in axes.items():
         (lo, hi), (r_lo, r_hi) = (searches[name, v].bounds() for v in VERDICTS)
@@ -427,9 +308,8 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                  "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())]}
         if name in ("basin", *SEEDED):
             entry["samples"] = len(cases(axis.first))
-            if hi is not None:
-                bad = [c.disturbance for c in cases(hi) if not outcomes[c].survived]
-                entry["failed_seed"] = getattr(bad[0], f"{name}_seed")
+            if name in failures:
+                entry["failed_seed"] = getattr(failures[name].disturbance, f"{name}_seed")
         if name in SEEDED:
             entry["share"] = seeds.share
             entry["walk_steps"] = seeds.rough_steps if name == "rough" else config.simulation.steps

@@ -84,7 +84,7 @@ transitions:                         # transition gaits between a library's spee
   stance_load: 30.0                  # N: a chained step's stance load at least this
   friction_margin: 0.2               # every chained step but the last: cone mu·(1 − margin) at most
 stress:                              # `mjgait stress`'s search (stress.py)
-  axes: []                           # [] = the default axes (stress.DEFAULT), each on its
+  axes: []                           # [] = the default axes (stress_axes.DEFAULT), each on its
   #                                    default ladder; else a list of {name, first, top,
   #                                    resolution}: those axes, those ladders (--axes: others)
   basin_samples: 16                  # seeded directions a basin radius must survive

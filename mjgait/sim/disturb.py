@@ -123,10 +123,12 @@ class Disturbance:
         if not 0 <= self.basin_radius <= 1:
             raise ConfigError(f"basin_radius = {self.basin_radius!r}: must be in [0, 1] "
                               "(rad and rad/s)")
-        for name in ("basin_seed", "rough_seed", "noise_seed"):
-            seed = getattr(self, name)
-            if type(seed) is not int or not 0 <= seed < _SEEDS:
-                raise ConfigError(f"{name} = {seed!r}: must be a whole number in [0, 2³²)")
+        for name in ("basin_seed", "rough_seed"):
+            if type(getattr(self, name)) is not int or getattr(self, name) < 0:
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: must be a whole number ≥ 0")
+        if type(self.noise_seed) is not int or not 0 <= self.noise_seed < _SEEDS:
+            raise ConfigError(f"noise_seed = {self.noise_seed!r}: must be a whole number in "
+                              "[0, 2³²) (the compiled loop's generator takes 32 bits)")
         if not 0 <= self.rough < reach:
             raise ConfigError(f"rough = {self.rough!r} m: must be in [0, the legs' reach "
                               f"{reach:g} m)")
