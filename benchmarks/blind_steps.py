@@ -1,7 +1,7 @@
 """Blind floor steps against the reference past the touchdown and the recovery step
 (docs/decisions.md): the committed gait under the default config, a floor step at step 3's
-touchdown, each variant walked 20 steps; prints, per height, PASS (the survival verdict of
-`mjgait simulate --step-height`) or how it failed.
+touchdown, each variant walked 20 steps; prints, per height, the verdicts of `mjgait simulate
+--step-height` (REG: regulated; SURV: survived, not regulated) or how it failed to survive.
 
     python benchmarks/blind_steps.py
 """
@@ -28,8 +28,11 @@ VARIANTS = {  # name: simulation settings over the default config's
 
 
 def outcome(summary: dict) -> str:
-    if summary["passed"]:
-        return "PASS"
+    """REG (regulated), SURV (survived, not regulated), or how it failed to survive."""
+    if summary["survival"]["regulated"]:
+        return "REG"
+    if summary["survival"]["survived"]:
+        return "SURV"
     if summary["verdict"] == "fell":
         return f"fell {summary['fall_step']}"
     failed = [k for k, c in summary["survival"]["checks"].items() if c["ok"] is not True]
