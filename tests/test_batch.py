@@ -28,8 +28,8 @@ D = disturb.Disturbance
 # (last: the reach past the touchdown, issue 18).
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "c5a3893349722492a2d7001a22ab864cfabc1127b4ab2fa29678ea96515e71ba",
-        0.1: "b62f7910574fdfd7c257406a58d34b973a82fb6ee55d22d86788ce2eec423968"},
+        0.0: "44f4462b046149c3efd36c005192b0377a6311f8535a237690f7c59fd2e7cce9",
+        0.1: "4cde8699e97e7c23f9557d30352de2b97318bd8e4fda7b7079aab126f76e8c18"},
 }
 
 

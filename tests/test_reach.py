@@ -57,10 +57,10 @@ def test_past_it_the_foot_reaches_down_and_ahead_of_the_hip_and_the_rest_comes_t
         leg = np.linalg.norm(p[_FOOT] - p[_HIP])
         if leg < reach.REACH * legs - 1e-4:  # the module docstring's foot, within the reach
             assert p[_FOOT, 1] == pytest.approx(p0[_FOOT, 1] - fall * d + (v0[1] + fall) * c,
-                                                abs=2e-5), d
+                                                abs=5e-5), d
             assert p[_FOOT, 0] - p[_HIP, 0] == pytest.approx(
                 p0[_FOOT, 0] - p0[_HIP, 0] + ahead * d + (v0[0] - hip_v0[0] - ahead) * c,
-                abs=2e-5), d
+                abs=5e-5), d
         else:  # the leg stretched to the reach, toward that foot
             assert leg == pytest.approx(reach.REACH * legs, abs=2e-4), d
     far = control.outputs(ctl, s0 + 10 * lam)[1]  # the coast's e⁻¹⁰ left

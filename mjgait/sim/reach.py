@@ -3,7 +3,9 @@ than designed (blind: the controller does not know the floor).
 
 The controller's outputs are the gait's as functions of the phase θ (the hip's x over the stance
 foot). For GRACE past the gait's end θ_T they are its second-order Taylor extension, as before (a
-nominal walk's soft contact is found within 0.6 mm of θ_T: its walk is unchanged); a swing foot
+nominal walk's soft contact is found within 0.6 mm of θ_T, so its walk is unchanged; and the
+phase the law computes from encoders with 3 mrad RMS of noise scatters ~3.4 mm, so noise alone
+does not start the reach, which at a 2 mm grace it did: docs/decisions.md); a swing foot
 that has not found the floor by then follows this reach, over Δ = θ − θ_T − GRACE ≥ 0 (′ = d/dθ
 there, x_0 the Taylor extension's value there, λ = `coast`, c(Δ) = λ (1 − e^(−Δ/λ))):
   the stance knee q2 and the trunk's angle θ3 coast to rest,   x(Δ) = x_0 + x′ c(Δ);
@@ -30,7 +32,7 @@ from mjgait.physics import model as md
 
 _HIP, _FOOT = md.POINTS.index("hip"), md.POINTS.index("swing_foot")
 REACH = 0.995  # of the leg's length (femur + tibia): the knee kept off its singular stretch
-GRACE = 0.002  # m of the hip's travel past θ_T on the gait's own Taylor extension
+GRACE = 0.01  # m of the hip's travel past θ_T on the gait's own Taylor extension
 SAMPLES = 40  # over 4λ, and as many again to SPAN
 SPAN = 0.5  # of the leg's length: the hip's travel sampled past θ_T (the Taylor extension of
 #             the last sample's after it)
