@@ -7,11 +7,12 @@ a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 (`mjgait 
 --quick`, 155 cases in 31 s, with the reach past the touchdown and the recovery step; `mjgait
 stress RUN --quick --axes rough,slope_up,slope_down,payload,noise`, 158 cases in 56 s; a quiet
 host, 2026-12-21), survived / regulated where they differ: push +14.38 / −30 N·s, μ 0.375, trunk
-×4.969 / ×1.25, step −90 / +20 mm, delay 19 / 2.5 ms, basin 0.4625; rough ±10 mm, slope +1.212° / +0.0625° and −2.25° / −0.05°, payload
-6.688 / 0.3125 kg, noise 3.125 mrad. Each GATE is that figure less one resolution of the quick
-search (stress_axes.AXES' resolution × 4; the delay's 2 physics steps), the width of the
-final bracket: another release's rounding may move a boundary by a bracket, a loss of robustness
-moves it further. `AXIS:regulated` gates the regulated boundary.
+×4.969 / ×1.25, step −90 / +20 mm, delay 19 / 2.5 ms, basin 0.4625; rough ±10 mm, slope
++1.212° / +0.0625° and −2.25° / −0.05°, payload 6.688 / 0.3125 kg, noise 3.125 mrad. Each GATE
+is that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
+delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
+boundary by a bracket, a loss of robustness moves it further. `AXIS:regulated` gates the
+regulated boundary.
 """
 
 from __future__ import annotations
