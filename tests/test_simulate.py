@@ -345,3 +345,22 @@ def test_divergence_is_named(rabbit):
     assert engine.fall_reason(d, link_on_floor=False) == "diverged: non-finite state"
     d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # as mj_checkAcc leaves it
     assert "mjWARN_BADQACC" in engine.fall_reason(d, link_on_floor=False)
+
+
+def test_a_fall_before_the_grid_logs_after_an_impact_still_gives_each_steps_figures(rabbit):
+    """A walk that ends (a fall) within log_every of a heel strike's impact end has no sample at
+    or after that end: the step's figures take its last sample (a traceback in a campaign, once)."""
+    gait = Gait.load(Path(__file__).parent / "baseline")
+    model = md.build(rabbit.robot)
+    walk = sm.simulate(rabbit, gait, steps=3, progress=False)
+    cut = int(np.searchsorted(walk.t, walk.impact_t[-1])) - 1  # the last sample before it
+    short = dataclasses.replace(walk, **{name: getattr(walk, name)[:cut]
+                                         for name in engine.SAMPLES})
+    assert short.t[-1] < short.impact_t[-1]
+    start = np.concatenate([gait.q[-1], gait.dq[-1]])
+    outcome = metrics.Outcome(fell=True, reason="a link touched the floor", fall_step=4,
+                              fall_t=float(short.t[-1]), start_t=rabbit.simulation.impact_duration,
+                              start_state=start, clock="phase", perturb=0.0, steps_asked=3)
+    steps = metrics.per_step(short, model, gait, rabbit, outcome)
+    assert len(steps) == 3 and steps[2]["length"] == pytest.approx(walk.steps[2]["length"],
+                                                                    abs=0.01)

@@ -84,8 +84,10 @@ def gait_step_length(model: md.Model, gait: Gait) -> float:
 def _windows(res, start_t: float) -> list[tuple[int, int, int]]:
     """(a, b, c) sample indices of each completed step: its first sample at or after the end of
     the previous impact, its touchdown (the last sample labelled with its stance), its first
-    sample at or after the end of its heel strike's impact."""
-    ends = np.searchsorted(res.t, np.concatenate([[start_t], res.impact_t]))
+    sample at or after the end of its heel strike's impact (the last sample if the walk fell
+    before one was logged after it: the loop logs on its grid, and a fall ends the log)."""
+    ends = np.minimum(np.searchsorted(res.t, np.concatenate([[start_t], res.impact_t])),
+                      len(res.t) - 1)
     touches = np.flatnonzero(np.diff(res.stance))
     return [(int(a), int(b), int(c)) for a, b, c in zip(ends[:-1], touches, ends[1:])]
 
