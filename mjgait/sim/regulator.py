@@ -114,6 +114,8 @@ class Planner:
         self.model, self.ctl, self.reg, self.recovery = model, ctl, reg, recovery
         self.state = start(ctl, x_post)
         self.leans, self.floors = [0.0], [0.0]
+        self._made: dict[tuple, control.Controller] = {}  # by (δ, s_until): without the
+        #                                                  regulator, two in a whole walk
 
     def __call__(self, k: int, t: float, x_pre: np.ndarray) -> control.Controller:
         x_pre = np.asarray(x_pre)
@@ -126,4 +128,7 @@ class Planner:
         if self.recovery is not None:
             s_until = (self.recovery.s_until if abs(floor) > self.recovery.height
                        else self.recovery.s_normal)
-        return control.leaned(self.ctl, self.state.lean, s_until)
+        key = (self.state.lean, s_until)
+        if key not in self._made:
+            self._made[key] = control.leaned(self.ctl, *key)
+        return self._made[key]

@@ -193,16 +193,8 @@ def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: 
     """P(z) on the reduced section, with the full next state and the step duration. With the
     regulator, z carries (δ, e_{k−1}) after the 9 section coordinates and P updates them."""
     x = np.concatenate([on_ground(model, z[:9], q1_guess), z[4:9]])
-    law = ctl if reg is None else control.leaned(ctl, z[9])
-    out = single_step(model, law, x, T, hip_fallen)
-    if out is None:
-        raise RuntimeError("the analytic closed loop fell within one step")
-    x_next, duration, x_pre = out
-    Pz = reduce(x_next)
-    if reg is not None:
-        e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), x_pre[:5], duration)
-        Pz = np.concatenate([Pz, [regulator.lean(reg, z[9], e, z[10]), e]])
-    return Pz, x_next, duration
+    w, (duration, _) = _full_step(model, ctl, np.concatenate([x, z[9:]]), T, hip_fallen, reg, 0.0)
+    return np.concatenate([reduce(w[:10]), w[10:]]), w[:10], duration
 
 
 def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP,
