@@ -150,7 +150,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             run = api.optimise_gait(config, out=Path(tmp) / "run").folder
             wall = median_time(lambda: api.simulate_gait(run, steps=steps, force=True),
-                               max(1, args.repeats // 2))
+                               args.repeats)
             sim = api.simulate_gait(run, steps=steps, force=True)
         walked_s = 2 * float(sim.steps[-1]["t_end"])  # the companion walks as many steps
         print(f"`mjgait simulate` as a whole (walk + companion, ≈{walked_s:.1f} s simulated, the "

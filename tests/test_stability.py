@@ -101,10 +101,27 @@ def test_linearisation_does_not_depend_on_the_step(rabbit, setup, phase):
     model, gait, x0 = setup
     ctl = _controller(rabbit, model, gait)
     z = stability.reduce(phase.fixed_point)
-    D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-5)
-    D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-4)
+    D1 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-5)[0]
+    D2 = stability.jacobian(model, ctl, z, phase.fixed_point[0], gait.T, HIP, step=1e-4)[0]
     assert np.abs(D1 - D2).max() < 0.01 * np.abs(D1).max()
     assert abs(np.abs(np.linalg.eigvals(D2)).max() - phase.max_abs) < 1e-3
+
+
+def test_the_section_jacobian_is_the_reduced_maps_own(rabbit, setup):
+    """DP = R A L through the section's chart equals central differences of P on the section
+    itself, z ± 1e-5 e_j, to the differences' own noise (measured: 9e-4 of DP's largest entry,
+    as between steps 1e-5 and 1e-4; max |λ| to 6e-10)."""
+    model, gait, x0 = setup
+    ctl = _controller(rabbit, model, gait)
+    z = stability.reduce(x0)
+    D = stability.jacobian(model, ctl, z, x0[0], gait.T, HIP)[0]
+    E = 1e-5 * np.eye(9)
+    direct = np.array([stability.poincare(model, ctl, z + e, x0[0], gait.T, HIP)[0]
+                       - stability.poincare(model, ctl, z - e, x0[0], gait.T, HIP)[0]
+                       for e in E]).T / 2e-5
+    assert np.abs(D - direct).max() < 5e-3 * np.abs(direct).max()
+    assert np.abs(np.linalg.eigvals(D)).max() == pytest.approx(
+        np.abs(np.linalg.eigvals(direct)).max(), abs=1e-6)
 
 
 def test_the_map_is_the_hybrid_zero_dynamics(phase):

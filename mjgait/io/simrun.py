@@ -7,6 +7,7 @@ sim.rrd (rerun), and adds `stability` to gait.yaml.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 from pathlib import Path
 
 from mjgait import runio
@@ -33,10 +34,14 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
 
 
 def write(folder: Path, run: validate.Walkable, v: validate.Validation, clock: str) -> None:
-    """The files of validation `v` of the run in `folder` (module docstring)."""
+    """The files of validation `v` of the run in `folder` (module docstring); sim.npz is
+    compressed on a thread beside the rest (zlib runs without the GIL)."""
     runio.write_text(folder / runio.WALKER_XML, v.result.xml)
-    runio.write_npz(folder / runio.SIM_NPZ, **{k: getattr(v.result, k) for k in sm.NPZ_FIELDS})
-    runio.write_yaml(folder / runio.SIM_YAML, v.record)
-    runio.write_yaml(folder / runio.GAIT_YAML,
-                     {**run.record, "stability": {"clock": clock, **v.analysis.as_dict()}})
-    rrlog.write_rrd(folder / runio.SIM_RRD, run.model, run.gait, v.result)
+    with cf.ThreadPoolExecutor(max_workers=1) as pool:
+        npz = pool.submit(runio.write_npz, folder / runio.SIM_NPZ,
+                          **{k: getattr(v.result, k) for k in sm.NPZ_FIELDS})
+        runio.write_yaml(folder / runio.SIM_YAML, v.record)
+        runio.write_yaml(folder / runio.GAIT_YAML,
+                         {**run.record, "stability": {"clock": clock, **v.analysis.as_dict()}})
+        rrlog.write_rrd(folder / runio.SIM_RRD, run.model, run.gait, v.result)
+        npz.result()

@@ -64,12 +64,28 @@ NPZ_FIELDS = tuple(engine.SAMPLES) + ("touchdown_t", "impact_state", "impact_t",
                                       "physics")  # sim.npz
 
 
+_CONTROLLERS: dict = {}  # controller() by gait and settings: a campaign's worker walks one gait
+#                         many times, and building one (its reach's tables) costs ~10 % of a walk
+_CACHED = 16  # controllers kept at most (a library's worker walks several gaits)
+
+
+def _gait_key(gait: Gait) -> str:
+    return hashlib.sha1(b"".join(a.tobytes() for a in (gait.t, gait.q, gait.dq, gait.ddq))
+                        ).hexdigest()
+
+
 def controller(model: md.Model, gait: Gait, config: Config, clock: str) -> control.Controller:
-    """The config's controller of the gait (its gains, and its reach past the touchdown)."""
+    """The config's controller of the gait (its gains, and its reach past the touchdown), made
+    once per process for each gait and settings."""
     sim = config.simulation
     past = (reach.Reach(drop=sim.reach_drop, forward=sim.reach_forward, coast=sim.reach_coast)
             if sim.reach_drop else None)
-    return control.controller(model, gait, gains(config), clock, past)
+    key = (_gait_key(gait), repr(config.robot), repr(gains(config)), clock, repr(past))
+    if key not in _CONTROLLERS:
+        if len(_CONTROLLERS) >= _CACHED:
+            del _CONTROLLERS[next(iter(_CONTROLLERS))]
+        _CONTROLLERS[key] = control.controller(model, gait, gains(config), clock, past)
+    return _CONTROLLERS[key]
 
 
 def gains(config: Config) -> control.Gains:
@@ -89,8 +105,8 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
     sim = config.simulation
     if not sim.speed_gain:
         return None
-    key = (hashlib.sha1(b"".join(a.tobytes() for a in (gait.t, gait.q, gait.dq, gait.ddq)))
-           .hexdigest(), repr(config.robot), ctl.law.par.tobytes(), ctl.clock, sim.min_hip_height)
+    key = (_gait_key(gait), repr(config.robot), ctl.law.par.tobytes(), ctl.clock,
+           sim.min_hip_height)
     try:
         if key not in _RESPONSES:
             _RESPONSES[key] = stability.speed_response(model, ctl, gait, sim.min_hip_height)

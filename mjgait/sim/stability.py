@@ -6,8 +6,9 @@ feet on the ground): z = (q2…q5, q̇1…q̇5), 9 numbers; q1 follows from the 
 ground. P(z): integrate single support M q̈ + C q̇ + G = (0, τ(q, q̇, t)) from z, the controller's
 post-impact correction fitted to z as in MuJoCo, until the swing foot comes down through the
 ground (after a quarter step), apply the plastic impact and relabel (impact.py). The fixed point
-solves P(z) = z by Newton's method; DP by central differences. The integration is compiled
-(numba, with the law of control.py).
+solves P(z) = z by Newton's method; DP = R A L, A the whole step map's Jacobian in the full
+state by central differences, L and R the section's chart and its inverse's derivatives. The
+integration is compiled (numba, with the law of control.py).
 With the step-to-step regulator (regulator.py) the map carries its lean and last error too: the
 eigenvalues are the whole step map's. The cycle is locally exponentially stable iff every
 |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
@@ -26,6 +27,8 @@ from mjgait.physics import impact as im
 from mjgait.physics import model as md
 
 STEP = 1e-5  # central-difference step on z [rad, rad/s]
+FLOOR_STEP = 1e-4  # m, the central difference in the floor's height
+SENSITIVITY_STEPS = 200  # steps of the response summed at most (it decays as max |λ|^k)
 SLOPE_STEP = 0.01  # relative rate change, and lean [rad], for the zero dynamics' response
 _STEPS = 1000  # RK4 steps per gait duration
 _FOOT = md.POINTS.index("swing_foot")
@@ -197,28 +200,67 @@ def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: 
     return np.concatenate([reduce(w[:10]), w[10:]]), w[:10], duration
 
 
-def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP,
-             reg: regulator.Regulation | None = None) -> np.ndarray:
-    """DP(z) by central differences of size `step`, the maps on a thread each core (the
-    compiled integration runs without the GIL)."""
-    E = step * np.eye(z.size)
-    points = [z + e for e in E] + [z - e for e in E]
+@dataclass(frozen=True)
+class StepDerivatives:
+    """The whole step map's derivatives at w (_full_step): w' ≈ w'* + A δw + B δh and the gait
+    indicators (duration, length) ≈ g* + C δw + D δh, δh the floor's height at the touchdown."""
+    A: np.ndarray  # (n, n)
+    B: np.ndarray  # (n,)
+    C: np.ndarray  # (2, n)
+    D: np.ndarray  # (2,)
+
+
+def step_derivatives(model, ctl, w, T, hip_fallen, reg=None, step: float = STEP) -> StepDerivatives:
+    """A, B, C, D by central differences (`step` in w, FLOOR_STEP in the floor), the 2n + 2 maps
+    on a thread each core (the compiled integration runs without the GIL)."""
+    E = step * np.eye(w.size)
+    cases = ([(w + e, 0.0) for e in E] + [(w - e, 0.0) for e in E]
+             + [(w, FLOOR_STEP), (w, -FLOOR_STEP)])
     with cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        P = list(pool.map(lambda p: poincare(model, ctl, p, q1_guess, T, hip_fallen, reg)[0],
-                          points))
-    return (np.array(P[:z.size]) - np.array(P[z.size:])).T / (2 * step)
+        out = list(pool.map(lambda c: _full_step(model, ctl, c[0], T, hip_fallen, reg, c[1]),
+                            cases))
+    n = w.size
+    ws, gs = np.array([o[0] for o in out]), np.array([o[1] for o in out])
+    return StepDerivatives(A=(ws[:n] - ws[n:2 * n]).T / (2 * step),
+                           B=(ws[-2] - ws[-1]) / (2 * FLOOR_STEP),
+                           C=(gs[:n] - gs[n:2 * n]).T / (2 * step),
+                           D=(gs[-2] - gs[-1]) / (2 * FLOOR_STEP))
+
+
+def section_chart(model: md.Model, x: np.ndarray, extra: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(L, R) at a post-impact x on the section: L = ∂w/∂z (the chart z ↦ w, q1 from the swing
+    foot on the ground: ∂q1/∂q_j = −(∂y/∂q_j)/(∂y/∂q1)) and R = ∂z/∂w (reduce), with `extra`
+    coordinates (the regulator's) carried through; so DP = R A L (the chain rule)."""
+    dy = md.swing_height_gradient(model, x[:5])
+    L = np.zeros((10 + extra, 9 + extra))
+    L[0, :4] = -dy[1:] / dy[0]
+    L[1:, :] = np.eye(9 + extra)
+    R = np.zeros((9 + extra, 10 + extra))
+    R[:, 1:] = np.eye(9 + extra)
+    return L, R
+
+
+def jacobian(model, ctl, z, q1_guess, T, hip_fallen, step: float = STEP,
+             reg: regulator.Regulation | None = None) -> tuple[np.ndarray, StepDerivatives]:
+    """DP(z) = R A L (section_chart) from the whole step map's derivatives at the state on the
+    section, and those derivatives."""
+    x = np.concatenate([on_ground(model, z[:9], q1_guess), z[4:9]])
+    derivs = step_derivatives(model, ctl, np.concatenate([x, z[9:]]), T, hip_fallen, reg, step)
+    L, R = section_chart(model, x, z.size - 9)
+    return R @ derivs.A @ L, derivs
 
 
 def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
             hip_fallen: float, step: float = STEP, newton: int = 4,
             reg: regulator.Regulation | None = None) -> Stability:
     """Fixed point of P near the post-impact state x0 (10,) by chord-Newton steps with DP(x0),
-    and the eigenvalues of DP there (x0 is the gait's fixed point: DP moves by O(‖z* − z0‖)).
-    With the regulator `reg` the map is the whole step's: the section, the lean and the last
-    error (11 eigenvalues), started at δ = e = 0."""
+    the eigenvalues of DP there and the gait sensitivity norm from the same derivatives (x0 is
+    the gait's fixed point: they move by O(‖z* − z0‖)). With the regulator `reg` the map is the
+    whole step's: the section, the lean and the last error (11 eigenvalues), started at
+    δ = e = 0."""
     z = reduce(x0) if reg is None else np.concatenate([reduce(x0), [0.0, 0.0]])
     q1 = float(x0[0])
-    D = jacobian(model, ctl, z, q1, T, hip_fallen, step, reg)
+    D, derivs = jacobian(model, ctl, z, q1, T, hip_fallen, step, reg)
     for _ in range(newton):
         Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen, reg)
         if np.linalg.norm(Pz - z) < 1e-10:
@@ -227,15 +269,10 @@ def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
     Pz, x_next, duration = poincare(model, ctl, z, q1, T, hip_fallen, reg)
     eig = np.linalg.eigvals(D)
     eig = eig[np.argsort(-np.abs(eig))]
-    w = x_next if reg is None else np.concatenate([x_next, z[9:]])
     return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),
                      step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration,
                      lean=None if reg is None else float(z[9]),
-                     sensitivity=gait_sensitivity(model, ctl, w, T, hip_fallen, reg, step))
-
-
-FLOOR_STEP = 1e-4  # m, the central difference in the floor's height
-SENSITIVITY_STEPS = 200  # steps of the response summed at most (it decays as max |λ|^k)
+                     sensitivity=gait_sensitivity(derivs))
 
 
 def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
@@ -255,31 +292,16 @@ def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
     return np.concatenate([x_next, [regulator.lean(reg, w[10], e, w[11]), e]]), indicators
 
 
-def gait_sensitivity(model: md.Model, ctl: control.Controller, w: np.ndarray, T: float,
-                     hip_fallen: float, reg: regulator.Regulation | None = None,
-                     step: float = STEP) -> dict:
-    """The gait sensitivity norm (Hobbelen & Wisse, IEEE T-RO 2007) of the cycle through w (the
-    whole step map's state at its fixed point, _full_step): the 2-norm of the gait indicators'
-    response g_k, over the disturbed step and every step after, to the floor at one touchdown
-    raised by 1 m, linearised: g_0 = D, g_k = C A^(k−1) B (A, B the step map's derivatives in the
-    state and the floor's height, C, D the indicators'), by central differences (`step` in w,
-    FLOOR_STEP in the floor) on threads. Step duration [s/m], step length [m/m], and both."""
-    E = step * np.eye(w.size)
-    cases = ([(w + e, 0.0) for e in E] + [(w - e, 0.0) for e in E]
-             + [(w, FLOOR_STEP), (w, -FLOOR_STEP)])
-    with cf.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        out = list(pool.map(lambda c: _full_step(model, ctl, c[0], T, hip_fallen, reg, c[1]),
-                            cases))
-    n = w.size
-    A = (np.array([o[0] for o in out[:n]]) - np.array([o[0] for o in out[n:2 * n]])).T / (2 * step)
-    C = (np.array([o[1] for o in out[:n]]) - np.array([o[1] for o in out[n:2 * n]])).T / (2 * step)
-    B = (out[-2][0] - out[-1][0]) / (2 * FLOOR_STEP)
-    g = [(out[-2][1] - out[-1][1]) / (2 * FLOOR_STEP)]
-    v = B
+def gait_sensitivity(derivs: StepDerivatives) -> dict:
+    """The gait sensitivity norm (Hobbelen & Wisse, IEEE T-RO 2007) of the cycle: the 2-norm of
+    the gait indicators' response g_k, over the disturbed step and every step after, to the floor
+    at one touchdown raised by 1 m, linearised: g_0 = D, g_k = C A^(k−1) B (step_derivatives).
+    Step duration [s/m], step length [m/m], and both."""
+    g, v = [derivs.D], derivs.B
     for _ in range(SENSITIVITY_STEPS):
-        g.append(C @ v)
-        v = A @ v
-        if np.linalg.norm(v) < 1e-9 * np.linalg.norm(B):
+        g.append(derivs.C @ v)
+        v = derivs.A @ v
+        if np.linalg.norm(v) < 1e-9 * np.linalg.norm(derivs.B):
             break
     g = np.array(g)
     return {"duration": float(np.linalg.norm(g[:, 0])), "length": float(np.linalg.norm(g[:, 1])),
