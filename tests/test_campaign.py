@@ -97,7 +97,7 @@ def test_pool_chunks_and_cluster_agree(tmp_path):
     pool = executor.run(cases, evaluate, tmp_path / "pool", workers=2, progress=None)
     batched = executor.run(cases, evaluate_batch, tmp_path / "batch", workers=2, chunk=4,
                            progress=None)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
                                   processes=True) as cluster:
         remote = executor.run(cases, evaluate, tmp_path / "dask", cluster=cluster.scheduler_address,
                               progress=None)
@@ -123,7 +123,7 @@ def test_the_shared_payload_reaches_every_worker_and_keep_runs_here(tmp_path):
     here = run("here", scaled, workers=1)
     pool = run("pool", scaled, workers=2)
     batched = run("batch", scaled_batch, workers=2, chunk=2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
                                   processes=True) as cluster:
         remote = run("dask", scaled, cluster=cluster.scheduler_address)
     assert here == pool == batched == remote == [scaled(shared, c) for c in cases]

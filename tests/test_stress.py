@@ -77,7 +77,7 @@ def test_local_cluster_and_resumed_campaigns_agree(run):
     logs = {p.name for p in (run / stress_out.FOLDER / stress_out.LOGS).iterdir()}
     assert "push_forward.rrd" in logs  # its bracket has a failed case: its log is written
     assert logs == {f"{name}.rrd" for name, a in axes.items() if a["failed"] is not None}
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
                                   processes=True) as cluster:
         api.stress_gait(run, cluster=cluster.scheduler_address, force=True)
     assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
