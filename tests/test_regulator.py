@@ -121,3 +121,42 @@ def test_the_planner_leans_each_step_from_what_it_measured(setup):
     assert plan.leans[2] == pytest.approx(reg.gain * (1 / 1.1 - 1), rel=1e-4)
     assert plan.leans[3] < plan.leans[2]
     assert law.law.par[control.LEAN] == plan.leans[-1]
+
+
+def _walk_with_plan(config, model, gait, dist, steps=12):
+    """engine.run as simulate.simulate calls it, with a plan that records the pre-impact state
+    it is handed at each heel strike and keeps the controller."""
+    import mujoco
+    from mjgait.sim import engine, mjcf
+    scene = disturb.scene(config, dist, steps)
+    m = mujoco.MjModel.from_xml_string(mjcf.config_xml(disturb.world(config, dist), scene,
+                                                       sensors=True))
+    d = mujoco.MjData(m)
+    ctl = simulate.controller(model, gait, config, config.simulation.clock)
+    x0 = simulate.start_state(model, gait, 0.0, dist)
+    d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
+    handed = []
+
+    def plan(k, t, x):
+        handed.append(x)
+        return ctl
+
+    _, ev = engine.run(m, d, ctl, config.simulation, steps, False, dist, scene.floor, plan)
+    return np.array(handed), np.array(ev.impact_state)[:len(handed)]
+
+
+def test_the_plan_reads_the_encoders_not_the_true_state(rabbit, setup):
+    """The step-to-step plan (the regulator, the recovery step's floor) is handed the pre-impact
+    state the controller sees: the true one without noise, bit for bit; with σ = 3 mrad encoder
+    noise on q, q off the true by σ·√((1 − a)² + a²) RMS (the crossing's interpolation between
+    two physics steps' draws: between σ/√2 and σ; measured 2.16 mrad over 12 strikes) and q̇
+    the true (the noise is on q alone)."""
+    model, gait, _, _ = setup
+    handed, true = _walk_with_plan(rabbit, model, gait, disturb.NONE)
+    assert np.array_equal(handed, true)
+    sigma = 0.003
+    handed, true = _walk_with_plan(rabbit, model, gait,
+                                   disturb.Disturbance(noise=sigma, noise_seed=1))
+    rms = np.sqrt(np.mean((handed[:, :5] - true[:, :5]) ** 2))
+    assert sigma / np.sqrt(2) * 0.8 < rms < sigma * 1.2, rms
+    assert np.array_equal(handed[:, 5:], true[:, 5:])

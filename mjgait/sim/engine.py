@@ -13,7 +13,8 @@ its end, impact_t, closes the step. Otherwise samples are logged every `log_ever
 The Poincaré section is the touchdown surface, the swing foot's height over the floor = 0:
 impact_state is the pre-impact state (q, q̇) there, in the labelling of the step it ends,
 interpolated linearly between the two physics steps around the crossing (the state in between is
-free flight). Every physics step adds to its step's friction peak, of single support or of the
+free flight); the step-to-step plan reads the same of the state the controller sees (delayed,
+with the encoders' noise). Every physics step adds to its step's friction peak, of single support or of the
 impact (whose first physics step is the one that finds the swing foot in contact), and
 stance-load count (metrics.py). A fall ends the run: the hip below `min_hip_height`, anything but a
 foot on the floor, a non-finite state, or no heel strike within MAX_STEP·T.
@@ -225,9 +226,11 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             h0, h1 = fst[PREV_H], height
             a = h0 / (h0 - h1) if h0 > h1 else 1.0
             n = ist[NTOUCH]
-            for i in range(5):
+            for i in range(5):  # the true state, then the one the controller sees
                 impact_state[n, i] = (1 - a) * prev[i] + a * q[i]
                 impact_state[n, 5 + i] = (1 - a) * prev[5 + i] + a * dq[i]
+                impact_state[n, 10 + i] = (1 - a) * prev[10 + i] + a * seen_q[i]
+                impact_state[n, 15 + i] = (1 - a) * prev[15 + i] + a * seen_dq[i]
             touchdown_t[n] = (1 - a) * fst[PREV_T] + a * t
             ist[NTOUCH] += 1
             ist[STRIKES] += 1
@@ -237,7 +240,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         elif t - fst[T_TOUCH] > MAX_STEP * fst[T_GAIT]:
             return STALLED
         fst[PREV_T], fst[PREV_H] = t, height
-        prev[:5], prev[5:] = q, dq
+        prev[:5], prev[5:10], prev[10:15], prev[15:] = q, dq, seen_q, seen_dq
         if strike:
             return STRIKE
 
@@ -292,7 +295,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     heel strike `steps` is over, or a fall: its samples (SAMPLES, by name) and Events; the
     encoder noise drawn from dist.noise_seed, so a walk repeats. `plan` (None: ctl throughout)
     maps (k, t, x) to the controller of step k ≥ 2, taken at heel strike k − 1: t its touchdown
-    time, x its pre-impact state (q, q̇) (a schedule, the step-to-step regulator)."""
+    time, x its pre-impact state (q, q̇) as the controller sees it (delayed, with the encoders'
+    noise) (a schedule, the step-to-step regulator)."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -308,11 +312,11 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     if dist.noise:
         _seed(dist.noise_seed)
     ring = np.repeat(np.concatenate([d.qpos, d.qvel])[None], max(lag, 1), axis=0)
-    corr, prev = control.NO_CORRECTION.array(), np.zeros(10)
+    corr, prev = control.NO_CORRECTION.array(), np.zeros(20)
     rows = (steps + 2) * (ctl.T / sim.log_every + sim.impact_duration / dt + 4) + 64
     log = np.empty((int(rows), _COLUMNS))  # grown when full
     touchdown_t, impact_t = np.zeros(steps + 2), np.zeros(steps + 2)
-    impact_state, physics = np.zeros((steps + 2, 10)), np.zeros((steps + 2, 5))
+    impact_state, physics = np.zeros((steps + 2, 20)), np.zeros((steps + 2, 5))  # true, seen
     ev = Events()
     report = 1 if steps <= 20 else 10
     xfrc = d.xfrc_applied[trunk]
@@ -328,7 +332,7 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         strikes, t = int(ist[STRIKES]), float(fst[T_TOUCH])
         if plan is not None:  # the controller of the step this heel strike begins
             n = ist[NTOUCH] - 1
-            ctl = plan(strikes + 1, float(touchdown_t[n]), impact_state[n].copy())
+            ctl = plan(strikes + 1, float(touchdown_t[n]), impact_state[n, 10:].copy())
             fst[T_GAIT] = ctl.T
         if progress and (strikes % report == 0 or strikes == steps):
             x = float(d.sensordata[_AT[0] + 3 * ist[STANCE]])
@@ -336,7 +340,7 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
                   f"foot at x = {x:.3f} m", file=sys.stderr)
     n_touch, n_imp = int(ist[NTOUCH]), int(ist[NIMPACT])
     ev.touchdown_t = touchdown_t[:n_touch].tolist()
-    ev.impact_state = list(impact_state[:n_touch])
+    ev.impact_state = list(impact_state[:n_touch, :10])
     ev.impact_t = impact_t[:n_imp].tolist()
     ev.physics = physics[:ist[ROW] + 1].tolist()
     t = float(fst[T_STEP])  # the time of the state the loop stepped last

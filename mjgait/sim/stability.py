@@ -51,13 +51,15 @@ class Stability:
         return self.max_abs < 1.0
 
     def as_dict(self) -> dict:
-        return {"eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
-                "max_abs": self.max_abs, "stable": self.stable, "fd_step": self.step,
-                "fixed_point": self.fixed_point.tolist(), "fixed_point_residual": self.residual,
-                "step_duration": self.duration, "lean": self.lean,
-                "gait_sensitivity_norm": self.sensitivity,
-                "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)" + (
-                    "" if self.lean is None else ", the regulator's lean δ and last error e")}
+        out = {"eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
+               "max_abs": self.max_abs, "stable": self.stable, "fd_step": self.step,
+               "fixed_point": self.fixed_point.tolist(), "fixed_point_residual": self.residual,
+               "step_duration": self.duration, "gait_sensitivity_norm": self.sensitivity,
+               "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)"}
+        if self.lean is not None:  # the regulator's
+            out |= {"lean": self.lean,
+                    "section": out["section"] + ", the regulator's lean δ and last error e"}
+        return out
 
 
 def on_ground(model: md.Model, z: np.ndarray, q1_guess: float) -> np.ndarray:
