@@ -1,17 +1,22 @@
 """Blind floor steps against the reference past the touchdown and the recovery step
-(docs/decisions.md): the committed gait under the default config, a floor step at step 3's
-touchdown, each variant walked 20 steps; prints, per height, the verdicts of `mjgait simulate
---step-height` (REG: regulated; SURV: survived, not regulated) or how it failed to survive.
+(docs/decisions.md): the committed gait under the default config (or RUN's gait under its
+config), a floor step at step 3's touchdown, each variant walked 20 steps; prints, per height, the
+verdicts of `mjgait simulate --step-height` (REG: regulated; SURV: survived, not regulated) or how
+it failed to survive.
 
-    python benchmarks/blind_steps.py
+    python benchmarks/blind_steps.py [RUN] [--forward F …]
+
+With --forward, the reach with the recovery at each reach_forward F instead of the variants.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 from pathlib import Path
 
 from mjgait import config as cfg
+from mjgait.design import gait as gt
 from mjgait.design.gait import Gait
 from mjgait.sim import disturb, simulate as sm
 
@@ -40,9 +45,16 @@ def outcome(summary: dict) -> str:
 
 
 def main() -> None:
-    base, gait = cfg.load("rabbit"), Gait.load(REFERENCE)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", nargs="?", help="a run folder (default: the committed gait)")
+    parser.add_argument("--forward", type=float, nargs="+", help="reach_forward values")
+    args = parser.parse_args()
+    base, gait = ((cfg.load("rabbit"), Gait.load(REFERENCE)) if args.run is None
+                  else gt.load_run(Path(args.run))[:2])
+    variants = (VARIANTS if args.forward is None else
+                {f"reach forward {f:g}+recovery": {"reach_forward": f} for f in args.forward})
     print(f"{'variant':>26} | " + " | ".join(f"{1000 * h:+5.0f} mm" for h in HEIGHTS))
-    for name, settings in VARIANTS.items():
+    for name, settings in variants.items():
         config = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation,
                                                                           **settings))
         cells = [outcome(sm.simulate(config, gait, progress=False,

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait.sim import control, engine, metrics, mjcf, validate
+from mjgait.sim import control, disturb, engine, metrics, mjcf, validate
 from mjgait.physics import impact
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
@@ -364,3 +364,15 @@ def test_a_fall_before_the_grid_logs_after_an_impact_still_gives_each_steps_figu
     steps = metrics.per_step(short, model, gait, rabbit, outcome)
     assert len(steps) == 3 and steps[2]["length"] == pytest.approx(walk.steps[2]["length"],
                                                                     abs=0.01)
+
+
+def test_a_fall_inside_a_heel_strikes_impact_ends_the_walk_at_the_step_before(rabbit, gait):
+    """A 38 N·s forward push: the walker falls within the impact of its fifth heel strike, whose
+    touchdown then ends no step (it was a traceback: 5 touchdowns against 4 impacts)."""
+    walk = sm.simulate(rabbit, gait, steps=12, progress=False,
+                       disturbance=disturb.Disturbance(push=38.0))
+    s = walk.summary
+    assert s["verdict"] == "fell" and not s["passed"]
+    assert len(walk.touchdown_t) == len(walk.impact_t) == len(walk.impact_state)
+    assert walk.touchdown_t[-1] < walk.impact_t[-1] < walk.t[-1]
+    assert len(walk.steps) == s["fall_step"] - 1

@@ -73,6 +73,10 @@ simulation:
   min_hip_height: 0.4                # m
   survival_error: 0.02               # a disturbed walk survives: settled duration and length
                                      # within 2 % of the design (issue 8; `mjgait stress`)
+  speed_gain: 0.3                    # the step-to-step speed regulator on, as on RABBIT (an
+                                     # event-based PI on the walking rate: Westervelt, Grizzle &
+                                     # Canudas de Wit 2003); off, this gait's settled duration sits
+                                     # near the 0.5 % limit (docs/validator.md, robots tried)
 transitions:                         # transition gaits between a library's speeds (`--schedule`)
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order
   steps_via: [2, 3]                  # ... for a hop to a library speed on the way

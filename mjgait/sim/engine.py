@@ -338,7 +338,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
             x = float(d.sensordata[_AT[0] + 3 * ist[STANCE]])
             print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
                   f"foot at x = {x:.3f} m", file=sys.stderr)
-    n_touch, n_imp = int(ist[NTOUCH]), int(ist[NIMPACT])
+    n_imp = int(ist[NIMPACT])
+    n_touch = min(int(ist[NTOUCH]), n_imp)  # a touchdown whose impact a fall cut short ends no step
     ev.touchdown_t = touchdown_t[:n_touch].tolist()
     ev.impact_state = list(impact_state[:n_touch, :10])
     ev.impact_t = impact_t[:n_imp].tolist()
