@@ -357,6 +357,7 @@ class Transitions:
     steps: tuple[int, ...] = (3, 2)  # chains tried, in order, for a hop straight to the target
     steps_via: tuple[int, ...] = (2, 3)  # chains tried, in order, for a hop to a speed on the way
     homotopy: int = 4  # homotopy steps from the origin gait's end state (and T) to the target's
+    halvings: int = 3  # a homotopy step not met: retried at half the step, this many times in all
     extra_degree: int = 2  # polynomial degree above the library's (the end rates take 2 knots)
     grid_refine: int = 2  # a one-step transition's grid: the library's intervals divided by this
     chain_grid_refine: int = 4  # a multi-step chain's grid: the library's intervals divided by this
@@ -382,7 +383,7 @@ class Transitions:
 
 
 _CHAIN = (2, 6)  # steps of a multi-step transition
-_TRANSITION_INTS = {"homotopy": (1, 100), "extra_degree": (0, 4), "grid_refine": (1, 8),
+_TRANSITION_INTS = {"homotopy": (1, 100), "halvings": (0, 20), "extra_degree": (0, 4), "grid_refine": (1, 8),
                     "chain_grid_refine": (1, 8), "maxiter": (1, 1000)}
 
 

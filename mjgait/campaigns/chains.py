@@ -67,7 +67,8 @@ def _rows(case: Candidate) -> dict:
 def _homotopy_line(case: Candidate, record: dict) -> str:
     """A homotopy step's progress line (transition.one_step's or multistep.homotopy's record)."""
     where = f"T = {record['T']:.3f} s" if "T" in record else f"from {record['from']}'s gait"
-    return (f"{case.label}: homotopy step {round(record['homotopy'] * case.homotopy)}/"
+    step = round(record["homotopy"] * case.homotopy, 3)  # a halved step's is a fraction: 2.5/4
+    return (f"{case.label}: homotopy step {step:g}/"
             f"{case.homotopy} ({where}): J = {record['J']:.1f}, worst violation "
             f"{record['violation']:.3g} tolerances, {record['wall_time']:.1f} s")
 

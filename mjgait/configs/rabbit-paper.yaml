@@ -78,6 +78,7 @@ transitions:                         # transition gaits between a library's spee
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order
   steps_via: [2, 3]                  # ... for a hop to a library speed on the way
   homotopy: 4                        # homotopy steps from the origin gait's end state to the target's
+  halvings: 3                        # a homotopy step not met: retried at half the step, ≤ 3 times
   extra_degree: 2                    # polynomial degree above the library's (the end rates take 2 knots)
   grid_refine: 2                     # a one-step transition's grid: the library's intervals halved
   chain_grid_refine: 4               # a multi-step chain's grid: the library's intervals quartered

@@ -179,25 +179,26 @@ def homotopy(config, gaits, knots: np.ndarray, Ts, model, origin: int, report=No
     one = np.zeros(lay.size)
     one[lay.knots], one[lay.index("dq1(0)")] = knots, x_o[5]
     one[lay.start], one[lay.end] = x_o[:5], ends[origin][:5]
-    last, fates = {"x": np.tile(one, K)}, []
+    first, fates = np.tile(one, K), []
 
-    def solve(lam, state):
+    def solve(lam, state, warm):
         before, end = (ends[0], state) if origin == 0 else (state, ends[1])
         start = im.next_state(model, *np.split(before, 2))[0]
         obj = Objective(config, start, end, [(1 - lam) * gaits[origin].T + lam * T for T in Ts])
         t0 = time.perf_counter()
         with contextlib.redirect_stderr(io.StringIO()):
-            x, nit, message = op.local_solve(obj, stage, last["x"], precondition=True)
+            x, nit, message = op.local_solve(obj, stage, first if warm is None else warm[1],
+                                             precondition=True, keep_best=True)
         J, g, h = obj.evaluate(x[None])
         violation = float(obj.violation(g, h)[0])
         fates.append({"from": "AB"[origin], "homotopy": float(lam), "J": float(J[0]),
                       "violation": violation, "iterations": nit, "message": str(message),
                       "wall_time": time.perf_counter() - t0})
-        last.update(obj=obj, x=x)
         if report is not None:
             report(fates[-1])
-        return violation
+        return violation, (obj, x)
 
-    transition.homotopy(model, config.problem.step_length, ends[origin], ends[1 - origin],
-                       config.transitions.homotopy, solve)
-    return last["obj"], last["x"], fates
+    _, (obj, x) = transition.homotopy(model, config.problem.step_length, ends[origin],
+                                      ends[1 - origin], config.transitions.homotopy, solve,
+                                      config.transitions.halvings)
+    return obj, x, fates

@@ -12,6 +12,7 @@ one tolerance. Same seed, same gait. `refine` is level 2 alone from a given x (a
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import sys
 import time
@@ -240,21 +241,45 @@ class _Cache:
         return self.j
 
 
-def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool = False):
+def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool = False,
+                keep_best: bool = False):
     """Level 2: constrained gradient-based solve with exact Jacobians; cost scaled by J(x0).
     `precondition`: solved in z with x = x0 + S z, S = L⁻ᵀ for the Cholesky factor L of
     H = H_GN(x0)/J0 + ε·mean(diag)·I (`_GN_REGULARISATION`), so that the quasi-Newton's first
     guess of the Hessian, the identity in z, is J's Gauss–Newton Hessian at x0 (near an optimum,
-    as a warm start is, most of the curvature: a few iterations instead of ~D)."""
+    as a warm start is, most of the curvature: a few iterations instead of ~D).
+    `keep_best` (SLSQP; the transitions'): the result is the iterate of lowest J among those
+    that meet every grid constraint (≤ 1 tolerance), if any and unless the last is better, and
+    the solve stops once an iterate is `_DIVERGED` tolerances over after one met them all.
+    Measured (rabbit-free's small library, 0.8 → 0.7 m/s in 2 steps, homotopy 0.75 → 0.78):
+    SLSQP met every row at its second iteration, J = 968.1, then stepped |z| = 4.9 away and
+    ended 'Inequality constraints incompatible' at J = 72845, 8.45e3 tolerances over."""
     cache = _Cache(obj)
     x0 = np.asarray(x0, dtype=float)
     J0 = max(float(cache.values(x0)[0]), 1.0)
     scaling = _gauss_newton_scaling(obj, x0, J0) if precondition else None
-    res = _solve(cache, stage, x0, J0, scaling)
-    x = res.x if scaling is None else x0 + scaling @ res.x
-    return x, int(res.nit), res.message
+    x_of = (lambda z: z) if scaling is None else (lambda z: x0 + scaling @ z)
+    kept = {"z": None, "J": np.inf}
+
+    def best(z):
+        J, g, h = cache.values(x_of(z))
+        violation = obj.violation(g[None], h[None])[0]
+        if violation <= 1.0 and J < kept["J"]:
+            kept.update(z=np.array(z), J=J)
+        elif kept["z"] is not None and violation > _DIVERGED:
+            raise StopIteration
+
+    res = _solve(cache, stage, x0, J0, scaling, best if keep_best else None)
+    z, message = res.x, res.message
+    if keep_best and kept["z"] is not None:
+        with contextlib.suppress(StopIteration):
+            best(z)
+        if not np.array_equal(kept["z"], z):
+            z, message = kept["z"], f"{message} (kept: the best iterate that met every row)"
+    return x_of(z), int(res.nit), message
 
 
+_DIVERGED = 1e3  # tolerances: an iterate this far over after one that met every row has diverged
 _GN_REGULARISATION = 1e-5  # ε: H_GN is singular in directions J does not see (e.g. a knot of q1)
 
 
@@ -265,8 +290,10 @@ def _gauss_newton_scaling(obj: Objective, x0: np.ndarray, J0: float) -> np.ndarr
     return np.linalg.inv(np.linalg.cholesky(H)).T
 
 
-def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float, S: np.ndarray | None):
-    """One SLSQP or trust-constr solve; in z with x = x0 + S z if a scaling S is given."""
+def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float, S: np.ndarray | None,
+           callback=None):
+    """One SLSQP or trust-constr solve; in z with x = x0 + S z if a scaling S is given;
+    callback(z) after each SLSQP iteration, if given (StopIteration stops it)."""
     if S is None:
         x_of, z0, back = (lambda z: z), x0, (lambda a: a)
     else:
@@ -277,7 +304,7 @@ def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float, S: np.ndarray
     h, hjac = (lambda z: cache.values(x_of(z))[2]), (lambda z: back(cache.jacobians(x_of(z))[2]))
     if stage.method == "slsqp":
         return optimize.minimize(
-            fun, z0, jac=jac, method="SLSQP",
+            fun, z0, jac=jac, method="SLSQP", callback=callback,
             constraints=[{"type": "ineq", "fun": g, "jac": gjac},
                          {"type": "eq", "fun": h, "jac": hjac}],
             options={"maxiter": stage.maxiter, "ftol": stage.tol * 1e-3})
@@ -290,13 +317,14 @@ def _solve(cache: _Cache, stage: Stage, x0: np.ndarray, J0: float, S: np.ndarray
                  "verbose": 0})
 
 
-def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: bool = False):
+def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: bool = False,
+                keep_best: bool = False):
     """Level 2 from each start; the best feasible result wins (else the least violating)."""
     best, fates = None, []
     for k, (x0, origin) in enumerate(zip(starts, origins)):
         t0 = time.perf_counter()
         J_start, g, h = obj.evaluate(np.asarray(x0, float)[None])
-        x, nit, message = local_solve(obj, stage, np.asarray(x0, float), precondition)
+        x, nit, message = local_solve(obj, stage, np.asarray(x0, float), precondition, keep_best)
         J, g2, h2 = obj.evaluate(x[None])
         viol = float(obj.violation(g2, h2)[0])
         fates.append({"start": origin, "J_start": float(J_start[0]),
@@ -315,11 +343,12 @@ def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: boo
 
 
 def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "given x0",
-             precondition: bool = False) -> OptimiseResult:
+             precondition: bool = False, keep_best: bool = False) -> OptimiseResult:
     """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
     `x0`, if given (a neighbour's solution in this layout; `origin` says which in the record),
     centres level 1's search and is its first member, or is level 2's start. `precondition`:
-    level 2 in the Gauss–Newton scaling of `local_solve`. Raises ConfigError for a fixed
+    level 2 in the Gauss–Newton scaling of `local_solve`; `keep_best`: its best iterate
+    (`local_solve`). Raises ConfigError for a fixed
     boundary that is not one periodic step."""
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
@@ -343,7 +372,8 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
             if starts is None:
                 starts, origins = [final.start], ["straight line"]
             x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
-                                                        origins[:stage.starts], precondition)
+                                                        origins[:stage.starts], precondition,
+                                                        keep_best)
             nfev = final.nfev
             starts, origins = [x], [f"stage {i + 1}"]
         J, g, h = final.evaluate(np.asarray(x, float)[None])
@@ -366,11 +396,12 @@ def local_stage(config: Config) -> Stage:
     return local[-1]
 
 
-def refine(config: Config, x0: np.ndarray, origin: str = "given x0") -> OptimiseResult:
+def refine(config: Config, x0: np.ndarray, origin: str = "given x0",
+           keep_best: bool = False) -> OptimiseResult:
     """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
     `origin` names it in the record): the config's last gradient-based stage, from that one
-    start, in the Gauss–Newton scaling at x0 (`local_solve`)."""
+    start, in the Gauss–Newton scaling at x0 (`local_solve`; `keep_best` as there)."""
     stage = dataclasses.replace(local_stage(config), starts=1)
     one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                     stages=(stage,)))
-    return optimise(one, x0, origin=origin, precondition=True)
+    return optimise(one, x0, origin=origin, precondition=True, keep_best=keep_best)

@@ -67,16 +67,28 @@ def raised_knots(config: cfg.Config, decision: dict) -> np.ndarray:
     return x[raised.knots]
 
 
-def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int, solve) -> None:
-    """The homotopy of the module docstring (and multistep.py's): for λ = 1/steps, …, 1 the state
-    (1 − λ) origin + λ target ((q, q̇) (10,)), its configuration put back on the floor
-    (boundary.place), is solved by solve(λ, state) → worst grid violation in tolerances; it stops
-    at the first step not met (> 1)."""
-    for lam in np.linspace(0.0, 1.0, steps + 1)[1:]:
+def homotopy(model, L: float, origin: np.ndarray, target: np.ndarray, steps: int, solve,
+             halvings: int = 0):
+    """The homotopy of the module docstring (and multistep.py's): from λ = 0 toward 1 in steps of
+    1/`steps`, the state (1 − λ) origin + λ target ((q, q̇) (10,)), its configuration put back on
+    the floor (boundary.place), is solved by solve(λ, state, warm) → (worst grid violation in
+    tolerances, solution), warm the solution of the last step met (≤ 1; None before the first).
+    A step not met is retried from that last solved point with the step halved, at most
+    `halvings` times in all (`transitions.halvings`); then it stops. → the λ reached (1.0: every
+    step met) and the solution of the last step tried."""
+    reached, step, left, warm, tried = 0.0, 1.0 / steps, halvings, None, None
+    while reached < 1.0:
+        lam = 1.0 if reached + step > 1.0 - 1e-9 else reached + step
         state = (1 - lam) * origin + lam * target
         state[:5] = bd.place(model, state[:5], L)
-        if solve(lam, state) > 1.0:
+        violation, tried = solve(lam, state, warm)
+        if violation <= 1.0:
+            reached, warm = lam, tried
+        elif left > 0:
+            left, step = left - 1, step / 2
+        else:
             break
+    return reached, tried
 
 
 def one_step(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: float, model,
@@ -84,18 +96,19 @@ def one_step(config_a, gait_a, gait_b, x_a: np.ndarray, knots: np.ndarray, T: fl
     """Level 2 through `transitions.homotopy` end states from A's to B's (module docstring) →
     (config, result) of the last step solved; report(record) after each step if given (record:
     {T, homotopy: λ, J, violation in tolerances, wall_time s})."""
-    last = {"x": knots}
-
-    def solve(lam, end):
+    def solve(lam, end, warm):
         config = problem(config_a, x_a, end, (1 - lam) * gait_a.T + lam * T)
         with contextlib.redirect_stderr(io.StringIO()):  # the caller reports, not the solver
-            result = op.refine(config, last["x"], origin=f"homotopy step {lam:.2f} from A's knots")
-        last.update(x=result.x, config=config, result=result)
+            result = op.refine(config, knots if warm is None else warm[1].x,
+                               origin=f"homotopy step {lam:.3g} from A's knots", keep_best=True)
         if report is not None:
             report({"T": T, "homotopy": float(lam), "J": float(result.J),
                     "violation": float(result.max_violation), "wall_time": result.wall_time})
-        return result.max_violation
+        return result.max_violation, (config, result)
 
-    homotopy(model, config_a.problem.step_length, np.concatenate([gait_a.q[-1], gait_a.dq[-1]]),
-             np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), config_a.transitions.homotopy, solve)
-    return last["config"], last["result"]
+    settings = config_a.transitions
+    _, last = homotopy(model, config_a.problem.step_length,
+                       np.concatenate([gait_a.q[-1], gait_a.dq[-1]]),
+                       np.concatenate([gait_b.q[-1], gait_b.dq[-1]]), settings.homotopy, solve,
+                       settings.halvings)
+    return last
