@@ -16,8 +16,16 @@ Solve: level 2 alone (optimise.refine, exact Jacobians) by homotopy in the end s
 solve the problem whose end is A's end and whose T is A's; the end (q, q̇) and T move linearly to
 B's and the chosen T in `transitions.homotopy` steps, each solved from the last (the
 interpolated end configuration put back on the floor by boundary.place: `homotopy`). From A's or
-B's knots directly, SLSQP stalls infeasible for most pairs (measured). The durations tried, the
-verdict on the dense gait and the cache are campaigns/transitions.py's.
+B's knots directly, SLSQP stalls infeasible for most pairs (measured). A step not met is retried
+from the last step met at half the step, at most `transitions.halvings` (3) times in all, and
+each SLSQP solve keeps its best iterate that met every grid row (optimise.local_solve's
+`keep_best`, stopped once it diverges). Measured on the tests' small `rabbit-free` library (no
+stance-load bound), 0.8 → 0.7 m/s in 2 steps, OpenBLAS's Haswell kernel: the fixed homotopy's last
+step (λ 0.75 → 1) ended 665 tolerances over (infeasible, 75 s); halving alone did not help (λ
+0.78 still 8.5e3 over: SLSQP met every row at its second iteration, then stepped away); with the
+best iterate kept, λ = 1 is met (J = 971.3, 0.85 tolerances) and the chain is feasible in 16.6 s
+(docs/decisions.md). The durations tried, the verdict on the dense gait and the cache are
+campaigns/transitions.py's.
 """
 
 from __future__ import annotations
