@@ -26,7 +26,8 @@ Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links'
 impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
 Solve: transition.py's homotopy from K copies of the faster gait's: from A's (A's end and T)
 the end state and the durations move to the chain's in `transitions.homotopy` steps, SLSQP
-(level 2, the config's last gradient-based stage) each (transition.homotopy);
+(level 2, the config's last gradient-based stage, its best iterate kept) each, a step not
+met retried at half the step (transition.homotopy, `transitions.halvings`);
 from B's, the start moves to A's fixed point; if that stops, from the other. Measured on
 `rabbit-library`: from the slower gait the homotopy stalls at its first step (1.0 → 1.2 m/s in
 two steps: SLSQP's line search fails with the durations shortened, and succeeds with the end
