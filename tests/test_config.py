@@ -167,8 +167,9 @@ def test_cli_missing_run_folder_and_missing_file(tmp_path):
         assert text in out.stderr
 
 
-def test_cli_config_prints_loadable_yaml(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "mjgait.cli", "config", "rabbit-hardware"],
+@pytest.mark.parametrize("module", ["mjgait.cli", "mjgait"])  # `python -m mjgait` too
+def test_cli_config_prints_loadable_yaml(tmp_path, module):
+    out = subprocess.run([sys.executable, "-m", module, "config", "rabbit-hardware"],
                          capture_output=True, text=True, check=True)
     path = tmp_path / "copy.yaml"
     path.write_text(out.stdout)
