@@ -25,8 +25,8 @@ step (λ 0.75 → 1) ended 665 tolerances over (infeasible, 75 s); halving alone
 0.78 still 8.5e3 over: SLSQP met every row at its second iteration, then stepped away); with the
 best iterate kept, λ = 1 is met (J = 971.3, 0.85 tolerances) and the chain is feasible in 16.6 s
 (docs/decisions.md). On `rabbit-library`, 1.4 → 0.8 m/s in 3 steps from A's gait: λ = 0.25 ended
-5.29e3 tolerances over (312 s), λ = 0.125 was met (6.9 s) and eighths on to λ = 1, feasible. The durations tried, the verdict on the dense gait and the cache are
-campaigns/transitions.py's.
+5.29e3 tolerances over (312 s), λ = 0.125 was met (6.9 s) and eighths on to λ = 1, feasible.
+The durations tried, the verdict on the dense gait and the cache are campaigns/transitions.py's.
 """
 
 from __future__ import annotations
