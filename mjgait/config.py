@@ -383,8 +383,8 @@ class Transitions:
 
 
 _CHAIN = (2, 6)  # steps of a multi-step transition
-_TRANSITION_INTS = {"homotopy": (1, 100), "halvings": (0, 20), "extra_degree": (0, 4), "grid_refine": (1, 8),
-                    "chain_grid_refine": (1, 8), "maxiter": (1, 1000)}
+_TRANSITION_INTS = {"homotopy": (1, 100), "halvings": (0, 20), "extra_degree": (0, 4),
+                    "grid_refine": (1, 8), "chain_grid_refine": (1, 8), "maxiter": (1, 1000)}
 
 
 STRESS_AXES = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up",

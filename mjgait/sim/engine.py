@@ -14,10 +14,11 @@ The Poincaré section is the touchdown surface, the swing foot's height over the
 impact_state is the pre-impact state (q, q̇) there, in the labelling of the step it ends,
 interpolated linearly between the two physics steps around the crossing (the state in between is
 free flight); the step-to-step plan reads the same of the state the controller sees (delayed,
-with the encoders' noise). Every physics step adds to its step's friction peak, of single support or of the
-impact (whose first physics step is the one that finds the swing foot in contact), and
-stance-load count (metrics.py). A fall ends the run: the hip below `min_hip_height`, anything but a
-foot on the floor, a non-finite state, or no heel strike within MAX_STEP·T.
+with the encoders' noise). Every physics step adds to its step's friction peak, of single
+support or of the impact (whose first physics step is the one that finds the swing foot in
+contact), and stance-load count (metrics.py). A fall ends the run: the hip below
+`min_hip_height`, anything but a foot on the floor, a non-finite state, or no heel strike within
+MAX_STEP·T.
 
 The loop (`_advance`, numba) calls MuJoCo's C `mj_step` on the raw mjModel/mjData pointers and
 returns to Python only at a heel strike (a schedule's change of gait, the progress line), when

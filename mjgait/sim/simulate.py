@@ -80,11 +80,12 @@ def controller(model: md.Model, gait: Gait, config: Config, clock: str) -> contr
     sim = config.simulation
     past = (reach.Reach(drop=sim.reach_drop, forward=sim.reach_forward, coast=sim.reach_coast)
             if sim.reach_drop else None)
-    key = (_gait_key(gait), repr(config.robot), repr(gains(config)), clock, repr(past))
+    gain = gains(config)
+    key = (_gait_key(gait), repr(config.robot), repr(gain), clock, repr(past))
     if key not in _CONTROLLERS:
         if len(_CONTROLLERS) >= _CACHED:
             del _CONTROLLERS[next(iter(_CONTROLLERS))]
-        _CONTROLLERS[key] = control.controller(model, gait, gains(config), clock, past)
+        _CONTROLLERS[key] = control.controller(model, gait, gain, clock, past)
     return _CONTROLLERS[key]
 
 
