@@ -9,9 +9,21 @@ lists it all the same.
 The package, by concern, imports flowing one way (docs/layout.md): physics (the analytic model)
 → design (optimisation) → sim (MuJoCo) → io (files, logs, figures) → campaigns (many walks) →
 api → cli; config, runio and errors sit under all of them.
+
+Importing mjgait before numpy (the CLI does; its campaigns' worker processes inherit it) runs the
+BLAS on one thread a process, unless OPENBLAS_NUM_THREADS or MKL_NUM_THREADS says otherwise: the
+solves' matrices are small, so threads only contend (trust-constr's test 3.1 s alone against 4.9 s
+on two threads, a 0.7 → 0.8 m/s transition 8 s against 27 s), a campaign already runs a process
+per core, and a solve's result no longer depends on the machine's core count
+(docs/decisions.md, "BLAS on one thread").
 """
 
-from mjgait.errors import MjgaitError
+import os
+
+for _threads in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_threads, "1")
+
+from mjgait.errors import MjgaitError  # noqa: E402
 
 _API = ("load_config", "optimise_gait", "simulate_gait", "stress_gait", "build_library",
         "walk_schedule", "make_report", "GaitResult", "SimulationResult", "StressResult",

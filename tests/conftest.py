@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import mjgait  # noqa: F401  first: numpy's BLAS on one thread, as the CLI runs (mjgait/__init__.py)
 import numpy as np
 import pytest
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +26,19 @@ def test_import_is_cheap():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
+
+@pytest.mark.parametrize("given, threads", [(None, "1"), ("2", "2")])
+def test_import_sets_one_blas_thread_unless_told(given, threads):
+    """The BLAS of a process that imports mjgait first runs on one thread (mjgait/__init__.py),
+    and the user's own setting stands."""
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS",
+                                                            "MKL_NUM_THREADS")}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    code = "import os, mjgait; print(os.environ['OPENBLAS_NUM_THREADS'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)
+    assert out.stdout.strip() == threads
 
 def test_results_carry_the_figures(rabbit, tmp_path):
     """A config built from a dict, optimised without a folder: the result holds its figures and
