@@ -250,23 +250,33 @@ def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool
     as a warm start is, most of the curvature: a few iterations instead of ~D).
     `keep_best` (SLSQP; the transitions'): the result is the iterate of lowest J among those
     that meet every grid constraint (≤ 1 tolerance), if any and unless the last is better, and
-    the solve stops once an iterate is `_DIVERGED` tolerances over after one met them all.
+    the solve stops as diverged once an iterate is `_DIVERGED` tolerances over after one met
+    them all, or as lost after `_LOST` iterations in a row each over `_FAR` times the least
+    violation of the iterates before (at least 1), none having met them all.
     Measured (rabbit-free's small library, 0.8 → 0.7 m/s in 2 steps, homotopy 0.75 → 0.78):
     SLSQP met every row at its second iteration, J = 968.1, then stepped |z| = 4.9 away and
-    ended 'Inequality constraints incompatible' at J = 72845, 8.45e3 tolerances over."""
+    ended 'Inequality constraints incompatible' at J = 72845, 8.45e3 tolerances over; and
+    (rabbit-free, 1.4 → 0.8 m/s in 3 steps, the last homotopy step) two solves that met no row
+    wandered 300–1e5 tolerances over (its first iterates 78.5 and 21.7) at 1–1.5 s an iteration
+    in SLSQP's own QP, and ended after 41 and 46 iterations, 60 s and 88 s; the step halved was
+    met in 14 iterations of 0.15 s. Lost after 8: the chain's 158 s → 53 s, the same J."""
     cache = _Cache(obj)
     x0 = np.asarray(x0, dtype=float)
     J0 = max(float(cache.values(x0)[0]), 1.0)
     scaling = _gauss_newton_scaling(obj, x0, J0) if precondition else None
     x_of = (lambda z: z) if scaling is None else (lambda z: x0 + scaling @ z)
-    kept = {"z": None, "J": np.inf}
+    kept = {"z": None, "J": np.inf, "least": np.inf, "far": 0}
 
     def best(z):
         J, g, h = cache.values(x_of(z))
         violation = obj.violation(g[None], h[None])[0]
+        kept["far"] = kept["far"] + 1 if violation > _FAR * max(1.0, kept["least"]) else 0
+        kept["least"] = min(kept["least"], violation)
         if violation <= 1.0 and J < kept["J"]:
             kept.update(z=np.array(z), J=J)
         elif kept["z"] is not None and violation > _DIVERGED:
+            raise StopIteration
+        elif kept["z"] is None and kept["far"] >= _LOST:
             raise StopIteration
 
     res = _solve(cache, stage, x0, J0, scaling, best if keep_best else None)
@@ -280,6 +290,8 @@ def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool
 
 
 _DIVERGED = 1e3  # tolerances: an iterate this far over after one that met every row has diverged
+_FAR, _LOST = 10.0, 8  # a solve that meets no row, _LOST iterations in a row _FAR times its
+#                        least violation so far over, is lost
 _GN_REGULARISATION = 1e-5  # ε: H_GN is singular in directions J does not see (e.g. a knot of q1)
 
 
