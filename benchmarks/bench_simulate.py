@@ -14,7 +14,8 @@ physics steps per second and its real-time factor. Against it, each as a ratio:
   - with --whole, `mjgait simulate` as a whole on a fresh run folder of the gait (the walk, its
     companion, the Poincaré analysis, the rerun log; api.simulate_gait): goal ≥ 0.35 of bare
     MuJoCo's real-time factor.
-Each figure is the median of `repeats` runs; the compile is done (and cached) before timing.
+Each figure is the median of `repeats` runs (the engine's ratio: of at least 3 runs, each over a bare
+figure timed right after it); the compile is done (and cached) before timing.
 """
 
 from __future__ import annotations
@@ -137,14 +138,19 @@ def main() -> None:
           f"bare MuJoCo; verdict {walk.summary['verdict']}, passed {walk.summary['passed']}")
     n = args.walkers
     walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
-    results = []
-    wall = median_time(lambda: results.append(batch.walk(config, gait, walks, steps=steps)),
-                       max(1, args.repeats // 2))
+    results, pairs = [], []
+    for _ in range(max(3, args.repeats // 2)):  # each beside its own bare figure: a shared
+        start = time.perf_counter()             # host's load moves both alike
+        results.append(batch.walk(config, gait, walks, steps=steps))
+        wall = time.perf_counter() - start
+        pairs.append((wall, dt / bare(config, walk, 1)))
     total = sum(float(r.t[-1]) for r in results[-1])
     walked = sum(r.summary["verdict"] == "walked" for r in results[-1])
+    wall = statistics.median(w for w, _ in pairs)
+    ratio = statistics.median(total / w / rt for w, rt in pairs)
     print(f"campaign engine, {n} walkers on one core: {total:.1f} s simulated in {wall:.2f} s = "
-          f"{total / wall:.1f}× real time (goal ≥ 45), {total / wall / rt_bare:.2f} of bare "
-          f"MuJoCo (goal ≥ 0.7); {walked}/{n} walked")
+          f"{total / wall:.1f}× real time (goal ≥ 45), {ratio:.2f} of bare MuJoCo timed beside "
+          f"each run (goal ≥ 0.7); {walked}/{n} walked")
     if args.whole:
         from mjgait import api
         with tempfile.TemporaryDirectory() as tmp:
