@@ -136,6 +136,8 @@ class Problem:
     dq_initial: tuple[float, ...] | None = None  # rad/s, q̇(0) of a `transition` boundary
     dq_final: tuple[float, ...] | None = None  # rad/s, q̇(T) of a `transition` boundary
     robust: Robust | None = None  # design against blind floor steps; None: the nominal floor
+    start_friction_margin: float | None = None  # the cone over the step's first START_WINDOW
+    #   (constraints.py), just after its heel strike, is mu·(1 − it); None: the step's own
 
     @property
     def T(self) -> float:
@@ -154,9 +156,10 @@ class Problem:
         for key in ("clearance", "zero_dynamics_tol", "stance_load_min"):
             if getattr(self, key) < 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
-        if not 0 <= self.friction_margin < 1:
-            raise ConfigError(
-                f"{where}.friction_margin = {self.friction_margin!r}: must be in [0, 1)")
+        for key in ("friction_margin", "start_friction_margin"):
+            value = getattr(self, key)
+            if value is not None and not 0 <= value < 1:
+                raise ConfigError(f"{where}.{key} = {value!r}: must be in [0, 1)")
         if self.boundary not in BOUNDARIES:
             raise ConfigError(
                 f"{where}.boundary = {self.boundary!r}: must be one of {list(BOUNDARIES)}")
@@ -364,6 +367,7 @@ class Transitions:
     maxiter: int = 60  # SLSQP iterations a homotopy step at most (the library stage's if fewer)
     stance_load: float = 30.0  # N: every chained step's stance load at least this
     friction_margin: float = 0.2  # every chained step but the last: cone μ(1 − this) at most
+    start_friction_margin: float = 0.8  # every transition step's first 5 %: cone μ(1 − this)
 
     def check(self, where: str) -> None:
         for key in ("steps", "steps_via"):
@@ -377,9 +381,9 @@ class Transitions:
                                   f"[{lo}, {hi}]")
         if self.stance_load < 0:
             raise ConfigError(f"{where}.stance_load = {self.stance_load!r}: must be ≥ 0 N")
-        if not 0 <= self.friction_margin < 1:
-            raise ConfigError(
-                f"{where}.friction_margin = {self.friction_margin!r}: must be in [0, 1)")
+        for key in ("friction_margin", "start_friction_margin"):
+            if not 0 <= getattr(self, key) < 1:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in [0, 1)")
 
 
 _CHAIN = (2, 6)  # steps of a multi-step transition

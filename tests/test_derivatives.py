@@ -101,7 +101,7 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
     rates = {"dq_initial": (0.5, -1.0, 0.3, 0.2, -0.4), "dq_final": (1.0, 0.5, -0.3, 2.0, 0.1)}
     problem = dataclasses.replace(rabbit.problem, boundary=boundary, touchdown_vx_max=0.5,
                                   touchdown_vy_min=-0.3, trunk_lean_max=0.5, stance_load_min=50.0,
-                                  robust=cfg.Robust(step_up=0.05),
+                                  robust=cfg.Robust(step_up=0.05), start_friction_margin=0.6,
                                   **(rates if boundary == "transition" else {}))
     config = dataclasses.replace(rabbit, problem=problem, optimiser=dataclasses.replace(
         rabbit.optimiser, formulation=formulation, grid=21))
@@ -114,5 +114,6 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
         assert np.abs(closed - numeric).max() <= 1e-6 * scale, f"∂{part}"
     names = set(obj._evaluation(x[None]).inequalities) | set(obj._evaluation(x[None]).equalities)
     rate = "boundary_rates" if boundary == "transition" else "impact_invariance"
-    assert {"touchdown_velocity", "trunk", "stance_load", "step_clearance", rate} <= names
+    assert {"touchdown_velocity", "trunk", "stance_load", "step_clearance", "start_friction",
+            rate} <= names
     assert ("touchdown" in names) == (boundary == "free")

@@ -14,6 +14,7 @@ import pytest
 
 from mjgait import cli, runio
 from mjgait.campaigns import chains, library, schedule, transitions
+from mjgait.design import constraints as cs
 from mjgait.design import transition
 from mjgait import config as cfg
 from mjgait.design import gait as gt
@@ -77,7 +78,10 @@ def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library)
     assert np.abs(residual).max() < 0.05  # N·m, against torques of ~50 N·m
     assert np.abs(g.tau).max() <= p.tau_max and np.abs(g.dq).max() <= p.dq_max + 0.01
     F = md.ground_reaction(model, g.q, g.dq, g.ddq)
-    assert F[:, 1].min() > 0 and (np.abs(F[:, 0]) / F[:, 1]).max() <= p.mu_opt + 0.005
+    ratio = np.abs(F[:, 0]) / F[:, 1]
+    assert F[:, 1].min() > 0 and ratio.max() <= p.mu_opt + 0.005
+    start = g.t <= cs.START_WINDOW * g.T  # just after the heel strike MuJoCo's foot slides
+    assert ratio[start].max() <= p.mu * (1 - p.start_friction_margin) + 0.005
     knees = g.q[:, [1, 4]]
     assert knees.min() >= -1e-3 and knees.max() <= p.knee_max + 1e-3
     foot = md.points(model, g.q)[:, md.POINTS.index("swing_foot")]
@@ -151,8 +155,10 @@ def test_the_problem_is_the_library_s_with_the_transition_boundary():
     assert t.problem.dq_initial == tuple(x[5:]) and t.problem.q_final == tuple(x[:5] + 1)
     assert (t.optimiser.degree, t.optimiser.grid) == (9, 151)
     assert [s.maxiter for s in t.optimiser.stages if s.method == "slsqp"] == [5]
+    assert t.problem.start_friction_margin == config.transitions.start_friction_margin == 0.8
     same = dataclasses.replace(t.problem, boundary="free", q_initial=None, q_final=None,
-                               dq_initial=None, dq_final=None, speed=config.problem.speed)
+                               dq_initial=None, dq_final=None, speed=config.problem.speed,
+                               start_friction_margin=None)
     assert same == config.problem  # every limit the library's
 
 

@@ -9,6 +9,8 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   4 torques         |τ| ≤ τmax (Eq. 11)                                                 N·m
   5 rates           |q̇| ≤ q̇max (Eq. 12)                                                 rad/s
   6 friction        |Fx| ≤ μ' Fy, hence Fy > 0 (Eq. 13), μ' = μ(1 − margin)             N
+    start friction  (optional, a transition step's) μ' = μ(1 − start_friction_margin) over
+                    the step's first START_WINDOW, just after its heel strike               N
   7 zero dynamics   row 1 of Eq. 3: |residual| ≤ tol (`paper`; ≡ 0 for `exact`)         N·m
   8 impact          q̇(0) = R Δ(q(T)) q̇(T) (Eq. 26, in extended coordinates)            rad/s
     boundary rates  `transition` instead of 8: q̇(0) = dq_initial (the polynomial joints;
@@ -46,9 +48,14 @@ TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
              "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3,
-             "step_clearance": 1e-3}
+             "step_clearance": 1e-3, "start_friction": 1.0}
 _SWING = md.POINTS.index("swing_foot")
 STEP_RAMP = 0.1  # of the step length: the step clearance window's ramps
+START_WINDOW = 0.05  # of the step: its start, where MuJoCo's soft impact leaves the foot sliding
+#                      (measured on rabbit-free's schedule: the first step of 1.0 → 1.4 m/s,
+#                      designed at 0.65 μ there, slid at μ for 8 ms after the impact, 0.22 mm;
+#                      at 0.4 μ still for 5 ms; at 0.14 μ, transitions.start_friction_margin 0.8,
+#                      it walked at 0.32 μ: docs/library.md#the-schedule-walked)
 EXACT_RESIDUAL = 0.05  # N·m: an `exact` gait's dense residual (integration and differencing error)
 #                        is 0.0005–0.0069 on good gaits (measured: the default's 0.0037, library,
 #                        transition and chained gaits, tall-biped, rabbit-hardware); the default
@@ -116,6 +123,14 @@ def two_sided(value, bound) -> np.ndarray:
 def friction(problem: Problem, F) -> np.ndarray:
     mu_Fy = problem.mu_opt * F[..., 1]
     return np.concatenate([mu_Fy - F[..., 0], mu_Fy + F[..., 0]], axis=-1)
+
+
+def start_friction(problem: Problem, F) -> np.ndarray:
+    """Constraint 6 at the nodes of the step's first START_WINDOW, the cone
+    μ(1 − start_friction_margin)."""
+    k = int(START_WINDOW * (F.shape[-2] - 1)) + 1
+    mu_Fy = problem.mu * (1.0 - problem.start_friction_margin) * F[..., :k, 1]
+    return np.concatenate([mu_Fy - F[..., :k, 0], mu_Fy + F[..., :k, 0]], axis=-1)
 
 
 def impulse_cone(problem: Problem, impulse) -> np.ndarray:
@@ -205,6 +220,8 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
         inequalities["stance_load"] = F[..., 1] - problem.stance_load_min
     if problem.robust is not None:
         inequalities["step_clearance"] = step_clearance(model, problem, q)
+    if problem.start_friction_margin is not None:
+        inequalities["start_friction"] = start_friction(problem, F)
     if problem.boundary == "transition":
         equalities = {"boundary_rates": boundary_rates(problem, formulation, dq)}
     elif problem.boundary == "chained":
@@ -262,6 +279,7 @@ def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation,
         "torques": lambda: _two_sided_jacobian(ev.tau, problem.tau_max, Df[:, 1:]),
         "rates": lambda: _two_sided_jacobian(dq, problem.dq_max, Ddq),
         "friction": lambda: _linear(lambda a: friction(problem, a), DF),
+        "start_friction": lambda: _linear(lambda a: start_friction(problem, a), DF),
         "impulse_cone": lambda: _linear(lambda a: impulse_cone(problem, a), Dz[7:]),
         "lift_off": lambda: Dz[6:7],
         "stance_load": lambda: DF[:, 1],
@@ -291,7 +309,7 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
             "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
             "touchdown_velocity": 1.0, "trunk": 0.1, "stance_load": 0.1 * weight,
             "impact_invariance": 0.1, "configuration": 0.01, "touchdown": 0.01,
-            "boundary_rates": 0.1, "step_clearance": 0.01}
+            "boundary_rates": 0.1, "step_clearance": 0.01, "start_friction": 0.1 * weight}
 
 
 # Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
@@ -305,7 +323,7 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
            "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3),
-           "step_clearance_margin": ("m", 1e-3)}
+           "step_clearance_margin": ("m", 1e-3), "start_friction_ratio_peak": ("", 0.005)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
                   "lift_off_velocity", "touchdown_vy", "step_clearance_margin"}
 
@@ -360,6 +378,11 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     }
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
+    if problem.start_friction_margin is not None:
+        k = int(START_WINDOW * (len(F) - 1)) + 1
+        entries["start_friction_ratio_peak"] = (
+            (np.abs(F[:k, 0]) / F[:k, 1]).max() if F[:k, 1].min() > 0 else np.inf,
+            problem.mu * (1.0 - problem.start_friction_margin))
     if problem.trunk_lean_max is not None:
         entries["trunk_lean_peak"] = (np.abs(md.theta(q)[:, 2]).max(), problem.trunk_lean_max)
     if problem.touchdown_vx_max is not None:

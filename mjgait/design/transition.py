@@ -49,8 +49,9 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
     """`config` (a library gait's) with the transition boundary from post-impact state `start` to
     pre-impact state `end` ((q, q̇) (10,) each) in T s, its polynomials `transitions.extra_degree`
     higher, its grid intervals `refine` (else `transitions.grid_refine`) times finer, its stages'
-    SLSQP iterations at most `transitions.maxiter`, its stance load at least `stance_load` N and
-    its friction margin at least `friction_margin`."""
+    SLSQP iterations at most `transitions.maxiter`, its stance load at least `stance_load` N,
+    its friction margin at least `friction_margin` and its start's `transitions.
+    start_friction_margin` (constraints.start_friction)."""
     settings = config.transitions
     refine = settings.grid_refine if refine is None else refine
     stages = tuple(dataclasses.replace(s, maxiter=min(s.maxiter, settings.maxiter))
@@ -62,6 +63,7 @@ def problem(config: cfg.Config, start: np.ndarray, end: np.ndarray, T: float,
         config.problem, boundary="transition", speed=config.problem.step_length / T,
         stance_load_min=max(config.problem.stance_load_min, stance_load),
         friction_margin=max(config.problem.friction_margin, friction_margin),
+        start_friction_margin=settings.start_friction_margin,
         q_initial=tuple(map(float, start[:5])), dq_initial=tuple(map(float, start[5:])),
         q_final=tuple(map(float, end[:5])), dq_final=tuple(map(float, end[5:])))
     return dataclasses.replace(config, problem=p, optimiser=opt)
