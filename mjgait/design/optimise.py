@@ -259,7 +259,9 @@ def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool
     (rabbit-free, 1.4 → 0.8 m/s in 3 steps, the last homotopy step) two solves that met no row
     wandered 300–1e5 tolerances over (its first iterates 78.5 and 21.7) at 1–1.5 s an iteration
     in SLSQP's own QP, and ended after 41 and 46 iterations, 60 s and 88 s; the step halved was
-    met in 14 iterations of 0.15 s. Lost after 8: the chain's 158 s → 53 s, the same J."""
+    met in 14 iterations of 0.15 s. Lost after 8 iterations: the chain's 158 s → 53 s, the same
+    J; after 5: rabbit-free's whole schedule 0.6, 1.0, 1.4, 0.8 m/s 2 min 2 s → 1 min 29 s, the
+    same chains (J within 1.2 %), PASSED both."""
     cache = _Cache(obj)
     x0 = np.asarray(x0, dtype=float)
     J0 = max(float(cache.values(x0)[0]), 1.0)
@@ -290,7 +292,7 @@ def local_solve(obj: Objective, stage: Stage, x0: np.ndarray, precondition: bool
 
 
 _DIVERGED = 1e3  # tolerances: an iterate this far over after one that met every row has diverged
-_FAR, _LOST = 10.0, 8  # a solve that meets no row, _LOST iterations in a row _FAR times its
+_FAR, _LOST = 10.0, 5  # a solve that meets no row, _LOST iterations in a row _FAR times its
 #                        least violation so far over, is lost
 _GN_REGULARISATION = 1e-5  # ε: H_GN is singular in directions J does not see (e.g. a knot of q1)
 
