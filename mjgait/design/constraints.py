@@ -54,7 +54,7 @@ STEP_RAMP = 0.1  # of the step length: the step clearance window's ramps
 START_WINDOW = 0.05  # of the step: its start, where MuJoCo's soft impact leaves the foot sliding
 #                      (measured on rabbit-free's schedule: the first step of 1.0 → 1.4 m/s,
 #                      designed at 0.65 μ there, slid at μ for 8 ms after the impact, 0.22 mm;
-#                      at 0.4 μ still for 5 ms; at 0.14 μ, transitions.start_friction_margin 0.8,
+#                      at 0.4 μ still for 5 ms; at 0.2 μ, transitions.start_friction_margin 0.8,
 #                      it walked at 0.32 μ: docs/library.md#the-schedule-walked)
 EXACT_RESIDUAL = 0.05  # N·m: an `exact` gait's dense residual (integration and differencing error)
 #                        is 0.0005–0.0069 on good gaits (measured: the default's 0.0037, library,

@@ -21,7 +21,9 @@ problem's if larger: on
 `rabbit-free` (cone 0.9 μ, the verdict's limit) MuJoCo's single support reached 1.0 μ just after
 the first heel strike of 1.0 → 1.4 m/s and 0.94 μ in the second step of 1.4 → 0.8 m/s, the
 walker being a little off the designed states. The last step keeps the library's cone: its heel
-strike is B's own (B's impulse ratio, 0.9 μ at 1.4 m/s on `rabbit-free`).
+strike is B's own (B's impulse ratio, 0.9 μ at 1.4 m/s on `rabbit-free`). Every step's first 5 %,
+where MuJoCo's foot still slides from the heel strike, is inside `transitions.
+start_friction_margin`'s cone (constraints.start_friction; docs/decisions.md).
 Cost Σ_k J_k, with exact Jacobians (each step's from constraints.py, the links' through
 impact.heel_strike_jacobians). Durations T_k = L/((v_{k−1} + v_k)/2), v_k = u + (w − u) k/K.
 Solve: transition.py's homotopy from K copies of the faster gait's: from A's (A's end and T)
