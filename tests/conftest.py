@@ -10,12 +10,12 @@ import sys
 import time
 from pathlib import Path
 
-import mjgait  # noqa: F401  first: numpy's BLAS on one thread, as the CLI runs (mjgait/__init__.py)
+# first, before numpy: importing mjgait runs the BLAS on one thread, as the CLI does
+from mjgait.config import Robot, load
 import numpy as np
 import pytest
 
 from mjgait.physics import model as md
-from mjgait.config import Robot, load
 
 
 @pytest.fixture(scope="session")
