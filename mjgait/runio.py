@@ -131,8 +131,14 @@ _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: the same t
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # and the same data
 
 
+def yaml_text(data, sort_keys: bool = False, escaped: bool = False) -> str:
+    """`data` (plain) as YAML text, by libyaml where it is installed (the same text as PyYAML's);
+    `escaped`: non-ASCII characters escaped, as yaml.safe_dump writes them."""
+    return yaml.dump(data, Dumper=_DUMPER, sort_keys=sort_keys, allow_unicode=not escaped)
+
+
 def write_yaml(path: str | Path, data: dict) -> None:
-    write_text(path, yaml.dump(plain(data), Dumper=_DUMPER, sort_keys=False, allow_unicode=True))
+    write_text(path, yaml_text(plain(data)))
 
 
 def read_yaml(path: str | Path) -> dict:

@@ -6,10 +6,12 @@ new campaign silently."""
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 from pathlib import Path
 
 import pytest
+import yaml
 
 from mjgait.campaigns import executor
 from mjgait import runio
@@ -74,6 +76,15 @@ def test_key_depends_on_the_case_and_the_function(tmp_path):
                                                             evaluate)
     assert executor.key(cases[0], evaluate) != executor.key(cases[1], evaluate)
     assert executor.key(cases[0], evaluate) != executor.key(cases[0], evaluate_batch)
+
+
+def test_the_key_is_that_of_pyyamls_own_text():
+    """libyaml writes a case's text as yaml.safe_dump does, so a folder of an earlier version (or
+    of a machine without libyaml) resumes."""
+    case = {"label": "1.4 → 0.8 m/s", "x": 0.1, "steps": [1, 2], "none": None, "on": True}
+    text = yaml.safe_dump({"fn": f"{evaluate.__module__}:{evaluate.__qualname__}", "case": case},
+                          sort_keys=True)
+    assert executor.key(case, evaluate) == hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def test_resume_redoes_only_the_missing_cases(tmp_path):

@@ -44,7 +44,6 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import yaml
 
 from mjgait import runio
 
@@ -65,7 +64,7 @@ def plain(record) -> Any:
 
 def key(case, fn: Callable) -> str:
     """The file key of `case` run by `fn`: a hash of both, independent of where it runs."""
-    text = yaml.safe_dump({"fn": _name(fn), "case": plain(case)}, sort_keys=True)
+    text = runio.yaml_text({"fn": _name(fn), "case": plain(case)}, sort_keys=True, escaped=True)
     return hashlib.sha256(text.encode()).hexdigest()[:_KEY_HEX]
 
 
