@@ -166,6 +166,20 @@ def test_free_boundary_reaches_the_free_trajectory_optimum():
     assert abs(J - result.J) < 1e-3 * J
 
 
+def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scaling():
+    """rabbit-free with a 0.15 friction margin: from level 1's starts plain SLSQP ends 1.92e3
+    tolerances over (measured), the same starts in the Gauss–Newton scaling meet every row, near
+    rabbit-free's own J (its cone is not active at 1.0 m/s)."""
+    free = load("rabbit-free")
+    config = dataclasses.replace(free, problem=dataclasses.replace(free.problem,
+                                                                   friction_margin=0.15))
+    result = op.optimise(config)
+    level2 = result.stages[-1].contribution
+    assert level2["unscaled"] == "no start met every row"
+    assert level2["scaling"] == "Gauss–Newton Hessian of J at each start"
+    assert result.max_violation <= 1.0 and result.J == pytest.approx(1030.4, rel=0.01)
+
+
 def test_free_boundary_of_another_geometry_is_one_step():
     tall = load("tall-biped")  # its geometry; the touchdown bound (for MuJoCo) needs level 1
     tall = dataclasses.replace(tall, problem=dataclasses.replace(tall.problem,

@@ -356,14 +356,22 @@ def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: boo
     return x, nit, message, {"starts": fates, "winner": k + 1, "scaling": scaling}
 
 
+def _worst(obj: Objective, x) -> float:
+    """The worst grid violation of x [tolerances]."""
+    _, g, h = obj.evaluate(np.asarray(x, float)[None])
+    return float(obj.violation(g, h)[0])
+
+
 def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "given x0",
              precondition: bool = False, keep_best: bool = False) -> OptimiseResult:
     """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
     `x0`, if given (a neighbour's solution in this layout; `origin` says which in the record),
     centres level 1's search and is its first member, or is level 2's start. `precondition`:
-    level 2 in the Gauss–Newton scaling of `local_solve`; `keep_best`: its best iterate
-    (`local_solve`). Raises ConfigError for a fixed
-    boundary that is not one periodic step."""
+    level 2 in the Gauss–Newton scaling of `local_solve` (without it, a level 2 whose every start
+    ends infeasible is solved again in that scaling: measured, `rabbit-free` with a 0.15 friction
+    margin, its 1.0 m/s cold solve 14816 at 1.92e3 tolerances over, scaled 1030.8, met);
+    `keep_best`: its best iterate (`local_solve`). Raises ConfigError for a fixed boundary that is
+    not one periodic step."""
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
     lay = tj.of_config(config)
@@ -388,6 +396,14 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
             x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
                                                         origins[:stage.starts], precondition,
                                                         keep_best)
+            if not precondition and _worst(final, x) > 1.0:  # none met: the scaled solve
+                print(f"  [{stage.method}] no start met every row: again in the Gauss–Newton "
+                      "scaling", file=sys.stderr, flush=True)
+                again = _best_local(final, stage, starts[:stage.starts], origins[:stage.starts],
+                                    True, keep_best)
+                if _worst(final, again[0]) <= 1.0:
+                    x, nit, message, contribution = again
+                    contribution = {**contribution, "unscaled": "no start met every row"}
             nfev = final.nfev
             starts, origins = [x], [f"stage {i + 1}"]
         J, g, h = final.evaluate(np.asarray(x, float)[None])
