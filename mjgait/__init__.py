@@ -12,10 +12,9 @@ api → cli; config, runio and errors sit under all of them.
 
 Importing mjgait before numpy (the CLI does; its campaigns' worker processes inherit it) runs the
 BLAS on one thread a process, unless OPENBLAS_NUM_THREADS or MKL_NUM_THREADS says otherwise: the
-solves' matrices are small, so threads only contend (trust-constr's test 3.1 s alone against 4.9 s
-on two threads, a 0.7 → 0.8 m/s transition 8 s against 27 s), a campaign already runs a process
-per core, and a solve's result no longer depends on the machine's core count
-(docs/decisions.md, "BLAS on one thread").
+solves' matrices are small, a campaign already runs a process per core, and a solve's result no
+longer depends on the machine's core count (why, measured: docs/decisions.md, "BLAS on its
+default threads").
 """
 
 import os

@@ -156,10 +156,7 @@ class Problem:
         for key in ("clearance", "zero_dynamics_tol", "stance_load_min"):
             if getattr(self, key) < 0:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
-        for key in ("friction_margin", "start_friction_margin"):
-            value = getattr(self, key)
-            if value is not None and not 0 <= value < 1:
-                raise ConfigError(f"{where}.{key} = {value!r}: must be in [0, 1)")
+        _check_fractions(self, where, ("friction_margin", "start_friction_margin"))
         if self.boundary not in BOUNDARIES:
             raise ConfigError(
                 f"{where}.boundary = {self.boundary!r}: must be one of {list(BOUNDARIES)}")
@@ -381,9 +378,15 @@ class Transitions:
                                   f"[{lo}, {hi}]")
         if self.stance_load < 0:
             raise ConfigError(f"{where}.stance_load = {self.stance_load!r}: must be ≥ 0 N")
-        for key in ("friction_margin", "start_friction_margin"):
-            if not 0 <= getattr(self, key) < 1:
-                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in [0, 1)")
+        _check_fractions(self, where, ("friction_margin", "start_friction_margin"))
+
+
+def _check_fractions(section, where: str, keys) -> None:
+    """Each of `keys` of `section` None or in [0, 1) (a margin), else a one-line ConfigError."""
+    for key in keys:
+        value = getattr(section, key)
+        if value is not None and not 0 <= value < 1:
+            raise ConfigError(f"{where}.{key} = {value!r}: must be in [0, 1)")
 
 
 _CHAIN = (2, 6)  # steps of a multi-step transition

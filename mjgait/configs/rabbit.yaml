@@ -94,7 +94,7 @@ transitions:                         # transition gaits between a library's spee
   maxiter: 60                        # SLSQP iterations a homotopy step at most
   stance_load: 30.0                  # N: a chained step's stance load at least this
   friction_margin: 0.2               # every chained step but the last: cone mu·(1 − margin) at most
-  start_friction_margin: 0.8        # every transition step's first 5 %, just after its heel strike: cone 0.2 mu
+  start_friction_margin: 0.8         # every transition step's first 5 %, just after its heel strike: cone 0.2 mu
 stress:                              # `mjgait stress`'s search (stress.py)
   axes: []                           # [] = the default axes (stress_axes.DEFAULT), each on its
   #                                    default ladder; else a list of {name, first, top,

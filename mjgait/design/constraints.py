@@ -125,10 +125,15 @@ def friction(problem: Problem, F) -> np.ndarray:
     return np.concatenate([mu_Fy - F[..., 0], mu_Fy + F[..., 0]], axis=-1)
 
 
+def start_nodes(n: int) -> int:
+    """How many of n uniform nodes over [0, T] lie in the step's first START_WINDOW."""
+    return int(START_WINDOW * (n - 1)) + 1
+
+
 def start_friction(problem: Problem, F) -> np.ndarray:
     """Constraint 6 at the nodes of the step's first START_WINDOW, the cone
     μ(1 − start_friction_margin)."""
-    k = int(START_WINDOW * (F.shape[-2] - 1)) + 1
+    k = start_nodes(F.shape[-2])
     mu_Fy = problem.mu * (1.0 - problem.start_friction_margin) * F[..., :k, 1]
     return np.concatenate([mu_Fy - F[..., :k, 0], mu_Fy + F[..., :k, 0]], axis=-1)
 
@@ -379,7 +384,7 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
     if problem.start_friction_margin is not None:
-        k = int(START_WINDOW * (len(F) - 1)) + 1
+        k = start_nodes(len(F))
         entries["start_friction_ratio_peak"] = (
             (np.abs(F[:k, 0]) / F[:k, 1]).max() if F[:k, 1].min() > 0 else np.inf,
             problem.mu * (1.0 - problem.start_friction_margin))

@@ -356,10 +356,9 @@ def _best_local(obj: Objective, stage: Stage, starts, origins, precondition: boo
     return x, nit, message, {"starts": fates, "winner": k + 1, "scaling": scaling}
 
 
-def _worst(obj: Objective, x) -> float:
-    """The worst grid violation of x [tolerances]."""
-    _, g, h = obj.evaluate(np.asarray(x, float)[None])
-    return float(obj.violation(g, h)[0])
+def _winner_violation(contribution: dict) -> float:
+    """The worst grid violation of `_best_local`'s result [tolerances], from its record."""
+    return contribution["starts"][contribution["winner"] - 1]["violation"]
 
 
 def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "given x0",
@@ -396,12 +395,12 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
             x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
                                                         origins[:stage.starts], precondition,
                                                         keep_best)
-            if not precondition and _worst(final, x) > 1.0:  # none met: the scaled solve
+            if not precondition and _winner_violation(contribution) > 1.0:  # the scaled solve
                 print(f"  [{stage.method}] no start met every row: again in the Gauss–Newton "
                       "scaling", file=sys.stderr, flush=True)
                 again = _best_local(final, stage, starts[:stage.starts], origins[:stage.starts],
                                     True, keep_best)
-                if _worst(final, again[0]) <= 1.0:
+                if _winner_violation(again[3]) <= 1.0:
                     x, nit, message, contribution = again
                     contribution = {**contribution, "unscaled": "no start met every row"}
             nfev = final.nfev
