@@ -3,11 +3,11 @@
 
 Walks a gait (default: the committed reference, tests/baseline, under the built-in `rabbit`
 config) with the numerics changed from the config's, one row at a time:
-  rigid path   timestep 1, 0.5, 0.25, 0.125, 0.0625 ms with the contact's time constant in the
-               config's ratio to the timestep (two timesteps: 1 ms at 0.5 ms): the contact
-               stiffens with the timestep toward the rigid plastic impact the model assumes, so
-               the figures must converge here (the largest change from the default row over the
-               finer rows is printed last);
+  rigid path   timestep 1, 0.5, 0.25, 0.125, 0.0625 ms with the contact's time constant τ in the
+               config's ratio to the timestep (two timesteps: 1 ms at 0.5 ms) and its damping
+               ratio ζ ∝ τ^(-1/2) (`rigid_solref`): the contact stiffens with the timestep toward
+               the rigid plastic impact the model assumes, so the figures must converge here (the
+               largest change from the default row over the finer rows is printed last);
   compliant    a quarter and a tenth of the config's timestep at its time constant: it resolves
                the config's compliant contact, a different floor, whose creep at heel strike
                (≈ |ẋ_foot⁻| · timeconst / 2) moves the touchdown skid and, for a fast-landing
@@ -45,6 +45,18 @@ _FIGURES = {  # summary key → (column title, scale, unit)
 _UNJUDGED = ("friction_strike_peak_of_mu",)  # printed, left out of the largest changes
 
 
+def rigid_solref(solref: tuple[float, float], tc: float) -> tuple[float, float]:
+    """The contact's (time constant, damping ratio) at time constant tc on the rigid path, from
+    the config's (τ0, ζ0): ζ = ζ0 √(τ0 / tc). MuJoCo's normal reference acceleration is
+    −b v − k r with b = 2/(dmax τ), k = d/(dmax² τ² ζ²): an impact at v0 sinks the foot r0 ≈ v0/b,
+    which the overdamped contact gives back at k r0 / b = d v0 / (4 ζ²), decelerating the leg at
+    (k/b)² r0 = d² v0 / (8 dmax τ ζ⁴) and unloading the foot by that times the robot's mass. At
+    a fixed ζ that grows as 1/τ; with ζ ∝ τ^(-1/2) the creep and its deceleration both vanish
+    with τ, as the rigid plastic impact's (docs/validator.md, contact)."""
+    tc0, zeta0 = solref
+    return tc, zeta0 * (tc0 / tc) ** 0.5
+
+
 def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str, ...]]:
     """The settings to walk, and the rigid path's rows finer than the config's."""
     tc, ratio = sim.solref
@@ -52,7 +64,7 @@ def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str,
     for dt in (0.001, 0.0005, 0.00025, 0.000125, 0.0000625):  # the rigid path: tc/dt kept
         if dt == sim.timestep:
             continue
-        solref = (max(tc * dt / sim.timestep, 2 * dt), ratio)
+        solref = rigid_solref(sim.solref, max(tc * dt / sim.timestep, 2 * dt))
         label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms"
         out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
         if dt < sim.timestep:

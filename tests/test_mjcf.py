@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+import xml.etree.ElementTree as ET
+
 import mujoco
 import numpy as np
 import pytest
 
+from mjgait import config as cfg
 from mjgait.sim import mjcf
 from mjgait.physics import model as md
 
@@ -175,3 +179,48 @@ def test_a_fall_is_a_link_contact(model, walker):
     d.qpos[1], d.qpos[2] = 0.01 - model.foot_radius, np.pi / 2  # 1 cm above the floor, horizontal
     mujoco.mj_forward(m, d)
     assert ("floor", "trunk") in _contacts(m, d), f"contacts: {list(_contacts(m, d))}"
+
+
+def _dropped_foot(config: cfg.Config, v0: float, mass: float = 32.0, t_end: float = 0.006):
+    """A body of the robot's mass on the walker's foot (its MJCF's option and foot geom, from
+    `mjcf.config_xml`), landing on the floor at v0: (t, z, ż, Fz) every physics step, and m g."""
+    root = ET.fromstring(mjcf.config_xml(config))
+    attrs = lambda a: " ".join(f'{k}="{v}"' for k, v in a.items())  # noqa: E731
+    geom = {**root.find("default/geom").attrib,
+            **root.find(".//default[@class='foot']/geom").attrib}
+    xml = f"""<mujoco><option {attrs(root.find("option").attrib)}/><worldbody>
+      <geom name="floor" type="plane" size="1 1 0.1"/>
+      <body pos="0 0 {geom['size']}"><joint type="slide" axis="0 0 1"/>
+        <inertial pos="0 0 0" mass="{mass}" diaginertia="1 1 1"/><geom {attrs(geom)}/></body>
+    </worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    d, f, rows = mujoco.MjData(m), np.zeros(6), []
+    d.qvel[0] = -v0
+    while d.time < t_end:
+        mujoco.mj_step(m, d)
+        fz = 0.0
+        for i in range(d.ncon):
+            mujoco.mj_contactForce(m, d, i, f)
+            fz += f[0]
+        rows.append((d.time, d.qpos[0], d.qvel[0], fz))
+    return np.array(rows), -mass * m.opt.gravity[2]
+
+
+@pytest.mark.parametrize("name", ["rabbit-library", "rabbit-free"])
+def test_a_heel_strike_keeps_the_foot_loaded(name):
+    """A foot landing at 0.8 m/s (the fast library gaits') on the configs' contact carries m g
+    within 5 % from 1 ms on: the overdamped contact gives back the impact's penetration at
+    d v0 / (4 ζ²) (benchmarks/contact_convergence.py's `rigid_solref`), within 10 %, too slowly
+    to unload it. At ζ = 3 the same contact creeps out at 4× that and carries 0.6 m g."""
+    config, v0 = cfg.load(name), 0.8
+    (tc, zeta), dmax = config.simulation.solref, config.simulation.solimp[1]
+    for z, loaded in ((zeta, True), (3.0, False)):
+        sim = dataclasses.replace(config.simulation, solref=(tc, z))
+        rows, mg = _dropped_foot(dataclasses.replace(config, simulation=sim), v0)
+        t, _, dz, fz = rows.T
+        after = t >= 0.001
+        load = fz[after].min() / mg
+        assert (load >= 0.95) == loaded, f"{name}, ζ = {z}: the foot carries {load:.3f} m g"
+        creep = dz.max()  # the give-back's speed, as the impact ends
+        assert np.isclose(creep, dmax * v0 / (4 * z ** 2), rtol=0.1), \
+            f"{name}, ζ = {z}: creep {creep * 1e3:.2f} mm/s, formula {dmax * v0 / (4 * z ** 2) * 1e3:.2f}"

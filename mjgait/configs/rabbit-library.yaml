@@ -59,7 +59,9 @@ simulation:
   correction_until: 0.5              # post-impact output correction gone by mid-step
   perturb: 0.1                       # +10 % on the initial joint rates for --perturb
   impratio: 1.0                      # friction as soft as the normal: the impact's force follows its impulse
-  solref: [0.00025, 3.0]             # s, damping ratio: an overdamped, plastic foot contact
+  solref: [0.00025, 6.0]             # s, damping ratio: overdamped and plastic, ζ = 3 √(1 ms / τ)
+                                     # (at ζ = 3 the foot gives back its impact penetration and
+                                     # slides at 1.4 m/s: docs/validator.md, contact)
   solimp: [0.5, 0.95, 0.00003]       # impedance 0.5 → 0.95 over 30 µm of penetration
   impact_duration: 0.003             # s: the soft contact has absorbed the impact
   log_every: 0.002                   # s
