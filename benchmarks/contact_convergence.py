@@ -65,7 +65,7 @@ def variants(sim: cfg.Simulation) -> tuple[dict[str, cfg.Simulation], tuple[str,
         if dt == sim.timestep:
             continue
         solref = rigid_solref(sim.solref, max(tc * dt / sim.timestep, 2 * dt))
-        label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms"
+        label = f"timestep {dt * 1e3:g} ms, tc {solref[0] * 1e3:g} ms, ζ {solref[1]:.3g}"
         out[label] = dataclasses.replace(sim, timestep=dt, solref=solref)
         if dt < sim.timestep:
             finer.append(label)
