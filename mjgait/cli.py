@@ -338,8 +338,8 @@ def parser() -> argparse.ArgumentParser:
                          "survived column), e.g. push_forward=13 mu=0.4; AXIS:regulated=VALUE "
                          "gates the regulated column")
     st.add_argument("--axes", metavar="A,B,C",
-                    help="search only these axes (default: the config's stress.axes, else "
-                         "the default set)")
+                    help="search only these axes; push, step and slope name both directions "
+                         "(default: the config's stress.axes, else the default set)")
     st.set_defaults(func=cmd_stress)
     lb = sub.add_parser("library", help="gaits over speeds, each walked in MuJoCo")
     lb.add_argument("config", nargs="?", default="rabbit-library",

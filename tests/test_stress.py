@@ -196,6 +196,18 @@ def test_the_axes_the_config_names_are_stress_s():
     assert cfg.STRESS_AXES == tuple(stress_axes.AXES)
 
 
+def test_a_group_names_both_directions_of_its_flag():
+    """--axes push, step and slope are both directions of their flag, in order; named twice
+    through a group, an axis is the same error as named twice."""
+    settings = cfg.load("rabbit").stress
+    assert list(stress_axes.searched(settings, "rough,slope,payload,noise")) == [
+        "rough", "slope_up", "slope_down", "payload", "noise"]
+    assert list(stress_axes.searched(settings, ["push", "step"])) == [
+        "push_forward", "push_backward", "step_down", "step_up"]
+    with pytest.raises(cfg.ConfigError, match="name each axis once"):
+        stress_axes.searched(settings, "slope,slope_up")
+
+
 def test_the_search_is_the_run_config_s_and_recorded(run):
     """The campaign searches exactly the config's axes with their ladders and basin directions,
     and stress.yaml records the search it ran."""

@@ -67,21 +67,25 @@ FLAGS = {"push_forward": "push", "push_backward": "push", "mu": "mu", "trunk_mas
           "step_down": "step_height", "step_up": "step_height", "delay": "delay",
           "slope_up": "slope", "slope_down": "slope", "payload": "payload"}  # one-case axes
 SEEDED = ("rough", "noise")  # axes walked on stress.samples seeds, passing by stress.share
+GROUPS = {"push": ("push_forward", "push_backward"), "step": ("step_down", "step_up"),
+          "slope": ("slope_up", "slope_down")}  # --axes names for both directions of a flag
 
 
 def searched(settings, names=None) -> dict[str, Axis]:
-    """The axes a campaign searches: `names` (--axes: a list or "a,b,c"), else the config's
-    stress.axes, else DEFAULT; each on the config's ladder where stress.axes gives one, else on
-    AXES's. A name that is no axis, or one given twice, is one ConfigError."""
+    """The axes a campaign searches: `names` (--axes: a list or "a,b,c", a GROUPS name for its
+    axes), else the config's stress.axes, else DEFAULT; each on the config's ladder where
+    stress.axes gives one, else on AXES's. A name that is no axis, or one given twice, is one
+    ConfigError."""
     ladders = {a.name: a for a in settings.axes}
     if names is None:
         names = list(ladders) or list(DEFAULT)
     elif isinstance(names, str):
         names = [n.strip() for n in names.split(",")]
-    names = list(names)
+    names = [a for n in names for a in GROUPS.get(n, (n,))]
     for n in names:
         if n not in AXES:
-            raise ConfigError(f"--axes {n!r}: no such axis (the axes are {', '.join(AXES)})")
+            raise ConfigError(f"--axes {n!r}: no such axis (the axes are {', '.join(AXES)}; "
+                              f"{', '.join(GROUPS)} name both directions)")
     if not names or len(set(names)) < len(names):
         raise ConfigError(f"--axes {','.join(names)!r}: name each axis once, at least one")
     out = {}

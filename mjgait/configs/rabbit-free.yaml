@@ -52,8 +52,7 @@ optimiser:
 simulation:
   timestep: 0.000125                 # s: a step along the rigid path (time constant 2 timesteps).
                                      # The soft impact's error is first order in it and largest for
-                                     # slow gaits: 0.5 m/s settles +0.96, +0.59, +0.33, +0.17 % slow
-                                     # at 0.5, 0.25, 0.125, 0.0625 ms (benchmarks/contact_convergence.py)
+                                     # slow gaits (docs/validator.md, convergence)
   steps: 20
   clock: phase                       # phase: hip over the stance foot; time: since heel strike
   kp: 625.0                          # 1/s² on the outputs y = q_a − h(θ): ω = 25 rad/s
