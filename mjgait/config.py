@@ -149,6 +149,12 @@ class Problem:
         """Friction coefficient the optimiser may use."""
         return self.mu * (1.0 - self.friction_margin)
 
+    @property
+    def mu_start(self) -> float | None:
+        """Friction coefficient the optimiser may use over a step's start (start_friction_margin)."""
+        m = self.start_friction_margin
+        return None if m is None else self.mu * (1.0 - m)
+
     def check(self, where: str) -> None:
         for key in ("step_length", "speed", "tau_max", "dq_max", "mu", "knee_max"):
             if getattr(self, key) <= 0:

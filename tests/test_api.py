@@ -40,6 +40,7 @@ def test_import_sets_one_blas_thread_unless_told(given, threads):
                          check=True)
     assert out.stdout.strip() == threads
 
+
 def test_results_carry_the_figures(rabbit, tmp_path):
     """A config built from a dict, optimised without a folder: the result holds its figures and
     nothing is written."""

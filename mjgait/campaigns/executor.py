@@ -44,7 +44,6 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-
 from mjgait import runio
 
 CASES = "cases"  # subfolder of the campaign folder holding one file per finished case

@@ -120,9 +120,19 @@ def two_sided(value, bound) -> np.ndarray:
     return _flat((bound**2 - value**2) / (2 * bound), 2)
 
 
-def friction(problem: Problem, F) -> np.ndarray:
-    mu_Fy = problem.mu_opt * F[..., 1]
+def _cone(mu: float, F) -> np.ndarray:
+    """|Fx| ≤ μ Fy at each node of F (..., N, 2), as the margins μ Fy ∓ Fx (..., 2N)."""
+    mu_Fy = mu * F[..., 1]
     return np.concatenate([mu_Fy - F[..., 0], mu_Fy + F[..., 0]], axis=-1)
+
+
+def _ratio_peak(F) -> float:
+    """max |Fx| / Fy over the nodes of F (N, 2); inf where the foot is not pressed."""
+    return (np.abs(F[:, 0]) / F[:, 1]).max() if F[:, 1].min() > 0 else np.inf
+
+
+def friction(problem: Problem, F) -> np.ndarray:
+    return _cone(problem.mu_opt, F)
 
 
 def start_nodes(n: int) -> int:
@@ -133,9 +143,7 @@ def start_nodes(n: int) -> int:
 def start_friction(problem: Problem, F) -> np.ndarray:
     """Constraint 6 at the nodes of the step's first START_WINDOW, the cone
     μ(1 − start_friction_margin)."""
-    k = start_nodes(F.shape[-2])
-    mu_Fy = problem.mu * (1.0 - problem.start_friction_margin) * F[..., :k, 1]
-    return np.concatenate([mu_Fy - F[..., :k, 0], mu_Fy + F[..., :k, 0]], axis=-1)
+    return _cone(problem.mu_start, F[..., :start_nodes(F.shape[-2]), :])
 
 
 def impulse_cone(problem: Problem, impulse) -> np.ndarray:
@@ -371,8 +379,7 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
         "clearance_margin": (ev.inequalities["clearance"].min(), 0.0),
         "torque_peak": (np.abs(ev.tau).max(), problem.tau_max),
         "rate_peak": (np.abs(dq).max(), problem.dq_max),
-        "friction_ratio_peak": ((np.abs(F[:, 0]) / F[:, 1]).max() if F[:, 1].min() > 0
-                                else np.inf, problem.mu_opt),
+        "friction_ratio_peak": (_ratio_peak(F), problem.mu_opt),
         "normal_force_min": (F[:, 1].min(), problem.stance_load_min),
         "zero_dynamics_residual": (np.abs(residual).max(), residual_bound(problem, formulation)),
         **_boundary_rate_entry(problem, ev, dq),
@@ -384,10 +391,8 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
     if problem.start_friction_margin is not None:
-        k = start_nodes(len(F))
-        entries["start_friction_ratio_peak"] = (
-            (np.abs(F[:k, 0]) / F[:k, 1]).max() if F[:k, 1].min() > 0 else np.inf,
-            problem.mu * (1.0 - problem.start_friction_margin))
+        entries["start_friction_ratio_peak"] = (_ratio_peak(F[:start_nodes(len(F))]),
+                                                problem.mu_start)
     if problem.trunk_lean_max is not None:
         entries["trunk_lean_peak"] = (np.abs(md.theta(q)[:, 2]).max(), problem.trunk_lean_max)
     if problem.touchdown_vx_max is not None:
