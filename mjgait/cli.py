@@ -110,6 +110,17 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
         for name, c in v["checks"].items():
             flag = {True: "ok", False: "!!", None: "--"}[c["ok"]]
             print(f"  {flag} {name:24s} {_figure(c['value'])}  (limit {c['limit']:g})")
+        c = v["cost"]
+        if c["friction_of_mu"] is not None:
+            first, last = v["disturbed_steps"]
+            print(f"  cost from step {first}: recovered "
+                  + ("n/a" if c["steps_to_recover"] is None else
+                     f"{c['steps_to_recover']} steps after step {last}")
+                  + f", friction {c['friction_of_mu']:.3f} μ, sliding {c['sliding'] * 1e3:.2f} mm "
+                  f"(worst step {c['slip_max'] * 1e3:.2f}), stance unloaded "
+                  f"{c['flight_time'] * 1e3:.1f} ms, {c['saturations']} saturated physics steps, "
+                  f"clearance {c['clearance_min'] * 1e3:.1f} mm, trunk pitch ±"
+                  f"{c['trunk_error_max']:.3f} rad")
     if s["steps"]:
         print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
               f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "
@@ -206,17 +217,28 @@ def cmd_stress(args) -> int:
     print(f"stress: {result.cases} cases in {result.wall_time:.0f} s; undisturbed walk "
           f"{'is regulated' if result.undisturbed_passes else 'FAILS the criterion'}")
     print(f"  {'axis':14s} {'flag':14s} {'survived':>10s} {'failed':>10s} {'regulated':>10s} "
-          f"{'not reg.':>10s} {'cases':>6s}")
+          f"{'not reg.':>10s} {'cases':>6s}  at the survived boundary: recovered in, worst "
+          "friction, sliding, stance unloaded, saturated physics steps")
     for name, a in result.axes.items():
         print(f"  {name:14s} {a['flag']:14s} {_value(a['survived'])} {_value(a['failed'])} "
               f"{_value(a['regulated'])} {_value(a['not_regulated'])} {a['cases']:6d}  "
-              f"{a['unit']}")
+              f"{a['unit']}{_cost(a['survived_cost'])}"
+              + ("" if all(a["monotonic"].values()) else "  (not monotonic)"))
     print(f"  written to {result.folder}/")
     if not result.undisturbed_passes:
         print("stress: FAILED: the undisturbed walk fails the survival criterion", file=sys.stderr)
     for name, why in result.shortfalls.items():
         print(f"stress: FAILED: {name} {why}", file=sys.stderr)
     return EXIT_FAILED if result.shortfalls or not result.undisturbed_passes else 0
+
+
+def _cost(c: dict | None) -> str:
+    """A survived case's cost (metrics.cost) on one line."""
+    if not c:
+        return ""
+    steps = "n/a" if c["steps_to_recover"] is None else f"{c['steps_to_recover']} steps"
+    return (f"; {steps}, {c['friction_of_mu']:.2f} μ, {c['sliding'] * 1e3:.1f} mm, "
+            f"{c['flight_time'] * 1e3:.0f} ms, {c['saturations']}")
 
 
 def _value(v) -> str:

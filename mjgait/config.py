@@ -438,7 +438,11 @@ class Stress:
     basin_samples: int = 16  # seeded directions a basin radius must survive
     samples: int = 10  # seeds (floors, noises) a rough floor's height or a noise level walks
     share: float = 0.9  # ... which passes when this share of them do (rounded up)
-    rough_steps: int = 100  # steps a rough floor is walked
+    rough_steps: int = 100  # steps a rough floor is rough (its height new at each), level after
+    recovery_steps: int = 40  # a disturbed walk goes on this many steps at most after the
+    #                           disturbance's last step, until it has recovered (metrics.survival)
+    settle_tolerance: float = 0.01  # recovered: the last 5 steps' durations and lengths within
+    #                                 this of each other ((max − min) / mean; docs/stress.md)
     quick_samples: int = 4  # basin directions and seeds with --quick
     quick_coarser: float = 4.0  # --quick: every resolution × this
     probes: int = 3  # interior points a bisection round: the bracket shrinks (probes + 1)× a round
@@ -451,10 +455,14 @@ class Stress:
             axis.check(f"{where}.axes[{i}]")
         for key, (lo, hi) in {"basin_samples": (1, 1024), "quick_samples": (1, 1024),
                               "samples": (1, 1024), "rough_steps": (8, 10000),
+                              "recovery_steps": (10, 10000),
                               "probes": (1, 15)}.items():
             if not lo <= getattr(self, key) <= hi:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in "
                                   f"[{lo}, {hi}]")
+        if not 0 < self.settle_tolerance < 1:
+            raise ConfigError(f"{where}.settle_tolerance = {self.settle_tolerance!r}: must be in "
+                              "(0, 1)")
         if not 0 < self.share <= 1:
             raise ConfigError(f"{where}.share = {self.share!r}: must be in (0, 1]")
         if not 1.0 <= self.quick_coarser <= 100.0:

@@ -161,13 +161,16 @@ def test_bad_disturbance_is_one_clear_error(rabbit, kw, message):
         D(**kw).check(rabbit)
 
 
-def test_survival_exempts_only_the_disturbed_step():
-    assert D(push=1.0).exempt_steps(20) == (disturb.DISTURBED_STEP,)
-    assert D(step_height=-0.01).exempt_steps(20) == (disturb.DISTURBED_STEP,)
-    assert D(basin_radius=0.1).exempt_steps(20) == (disturb.START_STEP,)
+def test_the_window_is_the_disturbed_steps_and_what_survival_exempts():
+    W = metrics.Window
+    step = disturb.DISTURBED_STEP
+    assert D(push=1.0).window(100) == W(first=step, last=step, exempt=(step,))
+    assert D(step_height=-0.01).window(100) == W(first=step, last=step, exempt=(step,))
+    assert D(basin_radius=0.1).window(100) == W(first=1, last=1, exempt=(disturb.START_STEP,))
     assert D(mu=0.5, mass_scale=1.2, delay=0.001, slope=1.0, payload=2.0,
-             noise=0.01).exempt_steps(20) == ()
-    assert D(rough=0.01).exempt_steps(7) == (3, 4, 5, 6, 7)  # each step lands on a new height
+             noise=0.01).window(100) == W(first=1, last=0, exempt=())
+    # each step of a rough floor lands on a new height, up to its last: level after it
+    assert D(rough=0.01).window(7) == W(first=step, last=7, exempt=(3, 4, 5, 6, 7))
     assert not D().active and not D(basin_seed=4).active and D(mu=0.7).active
 
 
@@ -182,10 +185,10 @@ def test_the_three_verdicts_judge_friction_and_slip_alike(rabbit, nominal):
     checks = summary["checks"]
     assert (checks["friction_of_mu"]["value"], checks["slip_per_step"]["value"]) == \
         (max(friction), max(slip))
-    kept = metrics.survival(summary, steps, rabbit, ())["checks"]
+    kept = metrics.survival(summary, steps, rabbit, metrics.Window())["checks"]
     assert (kept["friction_of_mu_outside"], kept["slip_per_step_outside"]) == \
         (checks["friction_of_mu"], checks["slip_per_step"])
-    exempt = metrics.survival(summary, steps, rabbit, (2,))["checks"]
+    exempt = metrics.survival(summary, steps, rabbit, metrics.Window(exempt=(2,)))["checks"]
     assert exempt["friction_of_mu_outside"]["value"] == max(friction[0], friction[2])
     assert exempt["slip_per_step_outside"]["value"] == max(slip[0], slip[2])
     segment = [{**s, "segment": 0, "segment_step": s["step"]} for s in steps]

@@ -18,7 +18,7 @@ import yaml
 from mjgait import api, cli, runio
 from mjgait.campaigns import executor, stress, stress_axes, stress_out
 from mjgait import config as cfg
-from mjgait.sim import disturb, validate
+from mjgait.sim import disturb, metrics, validate
 
 BASELINE = Path(__file__).parent / "baseline"
 
@@ -29,7 +29,8 @@ SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolutio
 MORE = {"axes": [*SMALL["axes"],
                  {"name": "trunk_mass", "first": 0.25, "top": 4.0, "resolution": 0.25},
                  {"name": "rough", "first": 0.01, "top": 0.04, "resolution": 0.01}],
-        "basin_samples": 2, "samples": 3, "share": 0.6, "rough_steps": 8}
+        "basin_samples": 2, "samples": 3, "share": 0.6, "rough_steps": 8, "recovery_steps": 20}
+MORE_RECOVERY = 20
 # the ladders of two more axes, each searched only when --axes names it: rough on 3 floors of 8
 # steps, a height passing when ⌈0.6 · 3⌉ = 2 of them do
 TINY = {"axes": [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.15}]}
@@ -258,16 +259,18 @@ def test_survived_and_regulated_are_two_boundaries_each_reproduced(more, capsys)
 
 
 def test_a_seeded_axis_passes_by_its_share_of_seeds(more):
-    """The rough floor: each height walked on `samples` seeded floors of `rough_steps` steps,
-    passing when ⌈share · n⌉ survive; its shares and mean steps to the first fall are those of
-    the same walks alone, `--rough H --rough-seed N --steps 8`."""
+    """The rough floor: each height walked on `samples` seeded floors rough for `rough_steps`
+    steps, then level until the walk has recovered, passing when ⌈share · n⌉ survive; its shares
+    and mean steps to the first fall are those of the same walks alone, `--rough H
+    --rough-seed N`."""
     r = api.stress_gait(more, workers=1, axes=["rough"]).record["axes"]["rough"]
-    assert (r["samples"], r["share"], r["walk_steps"]) == (3, 0.6, 8)
+    assert (r["samples"], r["share"]) == (3, 0.6)
+    assert 8 + 2 * metrics.LAST <= r["walked_steps"] <= 8 + MORE_RECOVERY
     seeds, passed = stress.sample_seeds(0, 3), {p[0]: p[1] for p in r["probes"]}
     assert r["failed"] is not None and r["failed_seed"] in seeds
     fell = False
     for value, share_survived, share_regulated, passage in r["fractions"]:
-        walks = [_walk(more, "--rough", value, "--rough-seed", s, "--steps", 8) for s in seeds]
+        walks = [_walk(more, "--rough", value, "--rough-seed", s) for s in seeds]
         survived = [w["survival"]["survived"] for w in walks]
         assert share_survived == pytest.approx(sum(survived) / 3)
         assert share_regulated == pytest.approx(sum(w["survival"]["regulated"]
@@ -277,7 +280,7 @@ def test_a_seeded_axis_passes_by_its_share_of_seeds(more):
         assert passage == (sum(steps) / len(steps) if steps else None)
         fell = fell or bool(steps)
     assert fell, "no height of the ladder fell: the first passage is untested"
-    failed = _walk(more, "--rough", r["failed"], "--rough-seed", r["failed_seed"], "--steps", 8)
+    failed = _walk(more, "--rough", r["failed"], "--rough-seed", r["failed_seed"])
     assert not failed["survival"]["survived"]
 
 

@@ -51,7 +51,8 @@ class Case:
     axis: str  # "" for the undisturbed walk
     magnitude: float
     disturbance: disturb.Disturbance = field(default_factory=disturb.Disturbance)
-    steps: int | None = field(default=None, metadata=runio.WHEN_SET)  # None: the config's
+    steps: int | None = field(default=None, metadata=runio.WHEN_SET)  # None: until recovered
+    #                                                                    (simulate.walk_length)
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,8 @@ class Outcome:
     length_error_settled: float | None
     friction_outside: float | None  # of μ
     slip_outside: float | None  # m
+    recovered: bool  # back on a cycle after the disturbance (metrics.recovery)
+    cost: dict  # what the disturbance cost (metrics.cost)
     failed: tuple = ()  # the checks that failed
 
 
@@ -95,18 +98,19 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
     """The survival outcome of each case (one gait, `walkers[case.digest]`: the campaign's shared
     payload), the walkers stepped together."""
     from mjgait.sim import batch, metrics
+    from mjgait.sim import simulate as sm
 
     if cases[0].digest not in walkers:
         raise _changed(cases[0].run)
     walker = walkers[cases[0].digest]
     config, model, gait = walker.config, walker.model, walker.gait
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance, steps=c.steps) for c in cases],
-                         model=model)
+    undisturbed = sm.walk_length(config, metrics.Window())[0]  # judged as a disturbed walk is
+    results = batch.walk(config, gait, [batch.Walk(c.disturbance, steps=undisturbed if (
+        c.steps is None and not c.disturbance.active) else c.steps) for c in cases], model=model)
     out = []
     for case, r in zip(cases, results):
-        steps = config.simulation.steps if case.steps is None else case.steps
         v = metrics.survival(r.summary, list(r.steps), config,
-                             case.disturbance.exempt_steps(steps))
+                             case.disturbance.window(config.stress.rough_steps))
         c = v["checks"]
         out.append(Outcome(
             survived=v["survived"], regulated=v["regulated"], verdict=r.summary["verdict"],
@@ -115,6 +119,8 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
             length_error_settled=c["length_error_settled"]["value"],
             friction_outside=c["friction_of_mu_outside"]["value"],
             slip_outside=c["slip_per_step_outside"]["value"],
+            recovered=c["cycle_spread"]["ok"] is True and c["step_error_growth"]["ok"] is True,
+            cost=v["cost"],
             failed=tuple(k if x["ok"] is False else f"{k} n/a" for k, x in c.items()
                          if x["ok"] is not True)
             + (("fell",) if r.summary["verdict"] != "walked" else ())))
@@ -128,6 +134,28 @@ def passes(name: str, outcomes: list[Outcome], verdict: str, share: float) -> bo
     if name in SEEDED:
         return sum(ok) >= math.ceil(share * len(ok) - 1e-9)
     return all(ok)
+
+
+_LEAST = ("clearance_min",)  # a cost whose worst is its smallest
+
+
+def worst_cost(outcomes: list[Outcome]) -> dict:
+    """The worst of each cost (metrics.cost) over a magnitude's cases that survived (over all of
+    them when none did): the largest, the least clearance; None where a case has none."""
+    kept = [o for o in outcomes if o.survived] or outcomes
+    out = {}
+    for key in kept[0].cost:
+        values = [o.cost[key] for o in kept]
+        out[key] = (None if any(v is None for v in values)
+                    else (min if key in _LEAST else max)(values))
+    return out
+
+
+def monotonic(results: dict[float, bool]) -> bool:
+    """Whether an axis's verdicts fall in one bracket: no magnitude passed above one that
+    failed."""
+    failed = min((a for a, ok in results.items() if not ok), default=math.inf)
+    return all(a < failed for a, ok in results.items() if ok)
 
 
 def first_passage(outcomes: list[Outcome]) -> float | None:
@@ -180,8 +208,7 @@ def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
         return [Case(run, dig, name, a, D(basin_radius=value, basin_seed=s))
                 for s in samples.basin]
     if name == "rough":
-        return [Case(run, dig, name, a, D(rough=value, rough_seed=s), steps=samples.rough_steps)
-                for s in samples.seeds]
+        return [Case(run, dig, name, a, D(rough=value, rough_seed=s)) for s in samples.seeds]
     if name == "noise":
         return [Case(run, dig, name, a, D(noise=value, noise_seed=s)) for s in samples.seeds]
     return [Case(run, dig, name, a, D(**{FLAGS[name]: value}))]
@@ -301,18 +328,24 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
         def cases(a):
             return _cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds)
 
+        def cost(a):
+            return worst_cost([outcomes[c] for c in cases(a)])
+
         entry = {"flag": axis.flag, "unit": axis.unit,
                  "survived": value(lo), "failed": value(hi),
                  "regulated": value(r_lo), "not_regulated": value(r_hi),
+                 "survived_cost": None if lo is None else cost(lo),
+                 "monotonic": {"survived": monotonic(tried), "regulated": monotonic(regulated)},
                  "cases": sum(len(cases(a)) for a in tried if a),
-                 "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())]}
+                 "walked_steps": max(outcomes[c].steps for a in tried for c in cases(a)),
+                 "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())],
+                 "costs": [{"value": value(a), **cost(a)} for a in sorted(tried)]}
         if name in ("basin", *SEEDED):
             entry["samples"] = len(cases(axis.first))
             if name in failures:
                 entry["failed_seed"] = getattr(failures[name].disturbance, f"{name}_seed")
         if name in SEEDED:
             entry["share"] = seeds.share
-            entry["walk_steps"] = seeds.rough_steps if name == "rough" else config.simulation.steps
             entry["fractions"] = [  # value, share survived, share regulated, first passage
                 [value(a), *(float(np.mean([getattr(outcomes[c], v) for c in cases(a)]))
                              for v in VERDICTS), first_passage([outcomes[c] for c in cases(a)])]
@@ -323,9 +356,11 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
     return {"run": nominal.run, "seed": seed, "quick": quick, "steps": sim.steps,
             "criterion": {"survival_error": sim.survival_error,
                           "max_friction_ratio": sim.max_friction_ratio, "max_slip": sim.max_slip,
+                          "settle_tolerance": config.stress.settle_tolerance,
+                          "recovery_steps": config.stress.recovery_steps,
                           "exempt": {"push, step": disturb.DISTURBED_STEP,
                                      "basin": disturb.START_STEP,
-                                     "rough": f"{disturb.DISTURBED_STEP} on"},
+                                     "rough": f"{disturb.DISTURBED_STEP}–{seeds.rough_steps}"},
                           "share": seeds.share},
             "search": runio.plain(dataclasses.asdict(config.stress)),
             "undisturbed_passes": nom.regulated,

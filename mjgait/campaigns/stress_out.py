@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from mjgait import runio
 
 FOLDER, YAML, FIGURE = "stress", "stress.yaml", "survival.png"  # RUN/stress/stress.yaml, …
@@ -40,35 +42,65 @@ def _logs(folder: Path, config, model, gait, failures: dict) -> list[Path]:
 
 
 def figure(path: Path, data: dict) -> Path:
-    """Both verdicts against magnitude, one panel per axis: each probe in the row of `survived`
-    (upper) and of `regulated` (lower), green where it passed, each bracket shaded in its row; a
-    seeded axis's panel the share of its seeds that pass each verdict, and the share required."""
+    """Per axis two panels. Above, both verdicts against magnitude: each probe in the row of
+    `survived` (upper) and of `regulated` (lower), green where it passed, each bracket shaded in
+    its row; a seeded axis's panel the share of its seeds that pass each verdict, and the share
+    required. Below, what each magnitude cost (metrics.cost, the worst over the cases that
+    survived): steps to recover, friction of μ ×10, sliding in mm, unloaded stance in ms, on a
+    symmetric log scale."""
     from mjgait.io import plots
 
     plt = plots.pyplot()
     axes = data["axes"]
     cols = min(4, len(axes))
     rows = -(-len(axes) // cols)
-    fig, panels = plt.subplots(rows, cols, figsize=(3.5 * cols, 3 * rows), squeeze=False,
-                               constrained_layout=True)
-    for ax in panels.ravel()[len(axes):]:
+    fig, panels = plt.subplots(2 * rows, cols, figsize=(3.5 * cols, 5.2 * rows), squeeze=False,
+                               constrained_layout=True, height_ratios=[1, 0.75] * rows)
+    for ax in [*panels[0::2].ravel()[len(axes):], *panels[1::2].ravel()[len(axes):]]:
         ax.set_visible(False)
-    for ax, (name, entry) in zip(panels.ravel(), axes.items()):
+    for ax, below, (name, entry) in zip(panels[0::2].ravel(), panels[1::2].ravel(),
+                                        axes.items()):
         if "fractions" in entry:
             _shares(ax, entry)
         else:
             _rows(ax, entry)
+        flat = "" if all(entry["monotonic"].values()) else "; not monotonic"
         ax.set_title(f"{name}: survived {_fmt(entry['survived'])} (failed "
                      f"{_fmt(entry['failed'])})\nregulated {_fmt(entry['regulated'])} (not "
-                     f"{_fmt(entry['not_regulated'])})", fontsize=8)
+                     f"{_fmt(entry['not_regulated'])}){flat}", fontsize=8)
         unit = f" [{entry['unit']}]" if entry["unit"] else ""
-        ax.set_xlabel(f"|{entry['flag']}|{unit}" if _logged(entry) else f"{entry['flag']}{unit}",
-                      fontsize=8)
-        ax.grid(alpha=0.3)
+        label = f"|{entry['flag']}|{unit}" if _logged(entry) else f"{entry['flag']}{unit}"
+        _costs(below, entry)
+        below.set_xlabel(label, fontsize=8)
+        for panel in (ax, below):
+            panel.grid(alpha=0.3)
     fig.suptitle(f"mjgait stress: {Path(data['run']).name}, seed {data['seed']}"
-                 f"{', quick' if data['quick'] else ''} (verdicts over {data['steps']} steps)")
+                 f"{', quick' if data['quick'] else ''} (walked until recovered, at least "
+                 f"{data['steps']} steps, at most {data['criterion']['recovery_steps']} past the "
+                 "disturbance)")
     plots.save(plt, fig, path)
     return path
+
+
+_COSTS = (("steps_to_recover", 1.0, "steps to recover", "-o"),
+          ("friction_of_mu", 10.0, "friction ×10 [of μ]", "-s"),
+          ("sliding", 1e3, "sliding [mm]", "-^"),
+          ("flight_time", 1e3, "stance unloaded [ms]", "-v"))
+
+
+def _costs(ax, entry: dict) -> None:
+    """Each cost of _COSTS against magnitude (the undisturbed probe left out)."""
+    logged = _logged(entry)
+    rows = [c for c in entry["costs"] if c["value"]]
+    x = [abs(c["value"]) if logged else c["value"] for c in rows]
+    for key, scale, label, style in _COSTS:
+        y = [np.nan if c[key] is None else c[key] * scale for c in rows]
+        ax.plot(x, y, style, ms=3, lw=0.8, label=label)
+    ax.set_yscale("symlog", linthresh=1.0)
+    if logged:
+        _log_x(ax)
+    ax.set_ylabel("cost", fontsize=8)
+    ax.legend(fontsize=6, loc="upper left")
 
 
 def _logged(entry: dict) -> bool:
@@ -109,7 +141,8 @@ def _shares(ax, entry: dict) -> None:
     if _logged(entry):
         _log_x(ax)
     ax.axhline(entry["share"], color="tab:red", lw=0.8, label=f"required {entry['share']:g}")
-    ax.set_ylabel(f"share of {entry['samples']} seeds, {entry['walk_steps']} steps", fontsize=8)
+    ax.set_ylabel(f"share of {entry['samples']} seeds, ≤ {entry['walked_steps']} steps",
+                  fontsize=8)
     ax.set_ylim(-0.05, 1.05)
     ax.legend(fontsize=7)
 

@@ -93,7 +93,11 @@ stress:                              # `mjgait stress`'s search (stress.py)
   basin_samples: 16                  # seeded directions a basin radius must survive
   samples: 10                        # seeds (floors, noises) a rough height or noise level walks
   share: 0.9                         # it passes when this share of them do, rounded up: 9 of 10
-  rough_steps: 100                   # steps a rough floor is walked (Byl & Tedrake's first passage)
+  rough_steps: 100                   # steps a rough floor is rough (a new height at each), level after
+  recovery_steps: 40                 # a disturbed walk: at most this many steps past the disturbance,
+  #                                    ending once it has recovered (metrics.survival)
+  settle_tolerance: 0.01             # recovered: the last 5 steps' durations and lengths within 1 %
+  #                                    of each other (3 × rabbit's nominal worst; docs/stress.md)
   quick_samples: 4                   # basin directions and seeds with --quick
   quick_coarser: 4.0                 # --quick: every resolution × this
   probes: 3                          # interior points a bisection round

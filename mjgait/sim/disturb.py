@@ -14,8 +14,9 @@
                         post-impact section (the swing foot's height stays 0), drawn from
                         basin_seed
     rough         m     a rough floor: from step 3's touchdown on, the floor's height changes by
-                        u_k ~ U[−rough, +rough] at every step's edge (k − ½) L, k ≥ 3 (the
-                        floor step's placement), a random walk of heights drawn from rough_seed
+                        u_k ~ U[−rough, +rough] at every step's edge (k − ½) L, 3 ≤ k ≤
+                        stress.rough_steps (the floor step's placement), a random walk of
+                        heights drawn from rough_seed, level after it
     slope         °     a uniform slope, + uphill: gravity turned by it in the sagittal plane,
                         g (−sin α, 0, −cos α), the floor staying z = 0 (exact for a plane)
     payload       kg    a point mass fixed to the trunk in MuJoCo only, at payload_at (x, z) from
@@ -45,7 +46,7 @@ import numpy as np
 from mjgait import runio
 from mjgait.physics import model as md
 from mjgait.config import Config, ConfigError
-from mjgait.sim import mjcf
+from mjgait.sim import metrics, mjcf
 
 DISTURBED_STEP = 3  # the push, and the step's touchdown: late enough that the walk has settled
 #                     from its start (steps 1–2), early enough to leave 5 settled steps of 20
@@ -82,19 +83,22 @@ class Disturbance:
         return self != Disturbance(basin_seed=self.basin_seed, rough_seed=self.rough_seed,
                                    payload_at=self.payload_at, noise_seed=self.noise_seed)
 
-    def exempt_steps(self, steps: int) -> tuple[int, ...]:
-        """Steps (of a walk of `steps`) where the survival criterion does not judge friction and
-        sliding: the step a push or a floor step disturbs, every step from it on over a rough
-        floor (each lands on a new height), the first step of an offset start. μ, trunk mass,
-        delay, slope, payload and noise act on every step, so none is exempt for them."""
-        exempt = set()
-        if self.push or self.step_height:
-            exempt.add(DISTURBED_STEP)
+    def window(self, rough_steps: int) -> metrics.Window:
+        """The steps it acts on (metrics.Window), on a rough floor rough for `rough_steps` steps
+        (config.stress.rough_steps). first … last: a push's or a floor step's step, a rough
+        floor's steps 3 … rough_steps (each lands on a new height; the floor is level after), an
+        offset start's step 1. Those steps are exempt from the survival criterion's friction and
+        sliding limits. μ, trunk mass, delay, slope, payload and noise act on every step alike
+        (last 0: nothing is exempt, and the walk must settle on the cycle they make)."""
         if self.rough:
-            exempt.update(range(DISTURBED_STEP, steps + 1))
+            steps = tuple(range(DISTURBED_STEP, max(rough_steps, DISTURBED_STEP) + 1))
+            return metrics.Window(first=DISTURBED_STEP, last=steps[-1], exempt=steps)
+        if self.push or self.step_height:
+            return metrics.Window(first=DISTURBED_STEP, last=DISTURBED_STEP,
+                                  exempt=(DISTURBED_STEP,))
         if self.basin_radius:
-            exempt.add(START_STEP)
-        return tuple(sorted(exempt))
+            return metrics.Window(first=START_STEP, last=START_STEP, exempt=(START_STEP,))
+        return metrics.Window()
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -177,15 +181,17 @@ def floor(config: Config, d: Disturbance, steps: int) -> tuple[tuple[float, floa
     """The floor of a walk of `steps`: its edges and the heights beyond them, ((x, z), …) [m],
     z = 0 before the first edge. The design's stance foot of step k is at (k − 1) L, its landing
     at k L; an edge halfway, at (k − ½) L. A floor step: one edge, k = 3, at step_height. A rough
-    floor: an edge for each k = 3 … steps + 1 (one past the last landing), the height beyond edge
-    k step_height + Σ_{j=3..k} u_j, u_j ~ U[−rough, rough] drawn in turn from rough_seed (so a
+    floor: an edge for each k = 3 … min(steps + 1, R), R = config.stress.rough_steps (step R
+    lands on the last new height; the floor is level from there), the height beyond edge k
+    step_height + Σ_{j=3..k} u_j, u_j ~ U[−rough, rough] drawn in turn from rough_seed (so a
     longer walk's floor begins as a shorter one's)."""
     if not (d.step_height or d.rough):
         return ()
     L = config.problem.step_length
     if not d.rough:
         return (((DISTURBED_STEP - _EDGE) * L, float(d.step_height)),)
-    k = np.arange(DISTURBED_STEP, max(steps, DISTURBED_STEP) + 2)
+    k = np.arange(DISTURBED_STEP, max(min(steps + 1, config.stress.rough_steps),
+                                      DISTURBED_STEP) + 1)
     u = np.random.default_rng(d.rough_seed).uniform(-d.rough, d.rough, len(k))
     return tuple(zip(((k - _EDGE) * L).tolist(), (d.step_height + np.cumsum(u)).tolist()))
 

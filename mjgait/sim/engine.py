@@ -258,6 +258,7 @@ class Events:
     reason: str = ""
     fall_step: int | None = None
     fall_t: float | None = None
+    steps: int = 0  # heel strikes asked for, an `until` stop included
 
     def fall(self, reason: str, step: int, t: float) -> None:
         self.fell, self.reason, self.fall_step, self.fall_t = True, reason, step, t
@@ -291,13 +292,16 @@ def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
 
 def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         dist: disturb.Disturbance = disturb.NONE, floor: tuple[tuple[float, float], ...] = (),
-        plan=None) -> tuple[dict[str, np.ndarray], Events]:
+        plan=None, until=None) -> tuple[dict[str, np.ndarray], Events]:
     """Walk the walker (m, d built with sensors, on `floor`: mjcf.Scene's) until the impact of
     heel strike `steps` is over, or a fall: its samples (SAMPLES, by name) and Events; the
     encoder noise drawn from dist.noise_seed, so a walk repeats. `plan` (None: ctl throughout)
     maps (k, t, x) to the controller of step k ≥ 2, taken at heel strike k − 1: t its touchdown
     time, x its pre-impact state (q, q̇) as the controller sees it (delayed, with the encoders'
-    noise) (a schedule, the step-to-step regulator)."""
+    noise) (a schedule, the step-to-step regulator). `until` (None: walk all `steps`) maps (k,
+    touchdown times, stance-foot x at each touchdown, pre-impact states (k, 10)) at heel strike k
+    to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
+    has recovered); Events.steps is the heel strikes the walk was asked for in the end."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -321,6 +325,7 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     ev = Events()
     report = 1 if steps <= 20 else 10
     xfrc = d.xfrc_applied[trunk]
+    foot_x = []  # the new stance foot's x at each heel strike
     while True:
         code = _advance(MJ_STEP, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata,
                         xfrc, ctl.law, corr, ist, fst, par, to_q, to_ctrl, floor_x, floor_z,
@@ -331,14 +336,19 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         if code != STRIKE:
             break
         strikes, t = int(ist[STRIKES]), float(fst[T_TOUCH])
+        foot_x.append(float(d.sensordata[_AT[0] + 3 * ist[STANCE]]))
+        if until is not None and strikes < par[5] and until(
+                strikes, touchdown_t[:strikes].copy(), np.array(foot_x),
+                impact_state[:strikes, :10].copy()):
+            par[5] = strikes  # the loop ends when this heel strike's impact is over
         if plan is not None:  # the controller of the step this heel strike begins
             n = ist[NTOUCH] - 1
             ctl = plan(strikes + 1, float(touchdown_t[n]), impact_state[n, 10:].copy())
             fst[T_GAIT] = ctl.T
-        if progress and (strikes % report == 0 or strikes == steps):
-            x = float(d.sensordata[_AT[0] + 3 * ist[STANCE]])
-            print(f"step {strikes}/{steps}: heel strike at t = {t:.4f} s, stance "
-                  f"foot at x = {x:.3f} m", file=sys.stderr)
+        if progress and (strikes % report == 0 or strikes == par[5]):
+            print(f"step {strikes}/{int(par[5])}: heel strike at t = {t:.4f} s, stance "
+                  f"foot at x = {foot_x[-1]:.3f} m", file=sys.stderr)
+    ev.steps = int(par[5])
     n_imp = int(ist[NIMPACT])
     n_touch = min(int(ist[NTOUCH]), n_imp)  # a touchdown whose impact a fall cut short ends no step
     ev.touchdown_t = touchdown_t[:n_touch].tolist()

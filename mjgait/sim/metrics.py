@@ -30,9 +30,13 @@ forces and sliding of that impact are step k's). Measured per step:
   unloaded_steps     single-support physics steps more than simulate.LOAD_SETTLE after
                      touchdown with the stance foot's Fz below min_stance_load (contact chatter)
   clearance          lowest swing-foot point over s ∈ [0.1, 0.9] of the single support
+  trunk_error        peak |θ3 − θ3_gait| of the trunk's pitch at the same phase [rad]
   swing_load         peak Fz on the swing foot once the impact is over (scuffing; should be 0)
   work, cot          mechanical work ∫ Σ|τ q̇| dt [J] and cost of transport work / (m g · length)
 Settled figures are means over the last five steps, None ("n/a") for a shorter walk.
+A disturbed walk's recovery (`recovered`, `survival`, issue 28): the last five steps after the
+disturbance on one cycle (durations and lengths within stress.settle_tolerance of each other, the
+step-to-step error no longer growing), and what the disturbance cost from its first step on.
 decay_rate: exp(slope) of a least-squares line through log ‖x_k − x_∞‖ vs k (x_∞ the mean of the
 last five sections), over the steps before that error first falls below its noise floor (three
 times the settled step_error); None when fewer than three steps decay.
@@ -168,6 +172,8 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
             "skid": skid, "sliding": sliding, "slip": skid + sliding,
             "unloaded_steps": int(physics[2]),
             "clearance": float(res.swing_height[single][mid].min(initial=np.inf)),
+            "trunk_error": float(np.abs(md.theta(res.q[a:c + 1])[:, 2]
+                                        - md.theta(res.q_ref[a:c + 1])[:, 2]).max()),
             "swing_load": float(res.foot_force[a:b, new, 1].max(initial=0.0)),
             "torque_peak": float(np.abs(res.tau[a:c + 1]).max()),
             "saturations": int(physics[3] + physics[4]),
@@ -280,24 +286,108 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
     }
 
 
-def survival(summary: dict, steps: list[dict], config: Config, exempt: tuple[int, ...]) -> dict:
-    """The campaign's two verdicts on a disturbed walk (issues 8, 18). `survived`: no fall over
-    the steps asked, and the verdict's friction and slip limits at every step but the `exempt`
-    ones (the disturbed steps). `regulated`: survived, and the settled (last LAST steps) duration
-    and length within simulation.survival_error of the design. A figure the walk cannot measure is
-    n/a, and fails: a verdict is claimed only for what was measured."""
-    sim = config.simulation
-    friction, slip = worst(steps, "friction_peak", exempt), worst(steps, "slip", exempt)
+@dataclass(frozen=True)
+class Window:
+    """The steps a disturbance acts on (disturb.Disturbance.window): `first` … `last` (1-based;
+    last 0 for a disturbance that acts on every step alike, from the start), and the steps whose
+    friction and sliding the survival criterion exempts."""
+
+    first: int = 1
+    last: int = 0
+    exempt: tuple[int, ...] = ()
+
+
+def spread(values) -> float:
+    """(max − min) / |mean| of `values`: how far a cycle's steps are from each other."""
+    values = np.asarray(values, dtype=float)
+    mean = abs(values.mean())
+    return float((values.max() - values.min()) / mean) if mean > 0 else float("inf")
+
+
+def recovery(durations, lengths, step_errors, last: int, floor: float) -> tuple[float | None, float | None]:
+    """(spread, growth) of a walk's last LAST steps, or (None, None) when fewer than LAST steps
+    follow step `last`. spread: the larger of their durations' and lengths' (`spread`);
+    growth: their mean step-to-step error over that of the LAST steps before them, or over
+    `floor` if larger (a walk whose error sits at the floor is not growing)."""
+    n = len(durations)
+    if n - last < LAST or n < 2 * LAST:
+        return None, None
+    settled = max(spread(durations[-LAST:]), spread(lengths[-LAST:]))
+    before = max(float(np.mean(step_errors[-2 * LAST:-LAST])), floor)
+    return settled, float(np.mean(step_errors[-LAST:])) / before
+
+
+def recovered(durations, lengths, step_errors, last: int, tolerance: float,
+              floor: float) -> bool:
+    """Whether the walk is back on a cycle after step `last`: `recovery`'s spread ≤ tolerance
+    and growth ≤ 1."""
+    settled, growth = recovery(durations, lengths, step_errors, last, floor)
+    return settled is not None and settled <= tolerance and growth <= 1.0
+
+
+def steps_to_recover(steps: list[dict], last: int, tolerance: float) -> int | None:
+    """Steps after step `last` until the walk is on its settled cycle: the first step from which
+    every duration and length is within `tolerance` of the last LAST steps' means, counted from
+    `last` (1: the step after the disturbance is already on it); None for a walk too short."""
+    after = [s for s in steps if s["step"] > last]
+    if len(after) < LAST:
+        return None
+    ok = [all(abs(s[key] / np.mean([t[key] for t in after[-LAST:]]) - 1.0) <= tolerance
+              for key in ("duration", "length")) for s in after]
+    off = [i for i, good in enumerate(ok) if not good]
+    return (off[-1] + 1 if off else 0) + 1
+
+
+def cost(steps: list[dict], window: Window, tolerance: float, timestep: float) -> dict:
+    """What a disturbance cost, over its first step and every step after it: the steps to
+    recover, the worst friction (of μ) and per-step slip, the sliding in all (Σ slip) [m], the
+    stance foot's time unloaded [s], the saturated physics steps, the least clearance [m] and the
+    largest trunk pitch error [rad]. None where no step was walked."""
+    after = [s for s in steps if s["step"] >= window.first]
+    if not after:
+        keys = ("friction_of_mu", "slip_max", "sliding", "flight_time", "saturations",
+                "clearance_min", "trunk_error_max")
+        return {"steps_to_recover": None, **dict.fromkeys(keys)}
+    return {
+        "steps_to_recover": steps_to_recover(steps, window.last, tolerance),
+        "friction_of_mu": max(s["friction_peak"] for s in after),
+        "slip_max": max(s["slip"] for s in after),
+        "sliding": float(sum(s["slip"] for s in after)),
+        "flight_time": float(sum(s["unloaded_steps"] for s in after) * timestep),
+        "saturations": int(sum(s["saturations"] for s in after)),
+        "clearance_min": min(s["clearance"] for s in after),
+        "trunk_error_max": max(s["trunk_error"] for s in after),
+    }
+
+
+def survival(summary: dict, steps: list[dict], config: Config, window: Window) -> dict:
+    """The campaign's verdicts on a disturbed walk (issues 8, 18, 28). `survived`: no fall over
+    the steps walked, recovered (`recovery`: back on a cycle after the disturbance, within
+    stress.settle_tolerance), and the verdict's friction and slip limits at every step but the
+    exempt ones (the disturbed steps). `regulated`: survived, and the settled (last LAST steps)
+    duration and length within simulation.survival_error of the design. A figure the walk cannot
+    measure is n/a, and fails: a verdict is claimed only for what was measured. `cost`: what the
+    disturbance cost (`cost`)."""
+    sim, tolerance = config.simulation, config.stress.settle_tolerance
+    friction = worst(steps, "friction_peak", window.exempt)
+    slip = worst(steps, "slip", window.exempt)
+    settled, growth = recovery([s["duration"] for s in steps], [s["length"] for s in steps],
+                               [s["step_error"] for s in steps], window.last,
+                               sim.max_step_error)
     limits = {
         "friction_of_mu_outside": check(friction, sim.max_friction_ratio),
         "slip_per_step_outside": check(slip, sim.max_slip),
+        "cycle_spread": check(settled, tolerance),
+        "step_error_growth": check(growth, 1.0),
     }
-    settled = {
+    pace = {
         "duration_error_settled": check(summary["duration_error_settled"], sim.survival_error,
                                          True),
         "length_error_settled": check(summary["length_error_settled"], sim.survival_error, True),
     }
     walked = summary["verdict"] == "walked"
     survived = passed(walked, limits, strict=True)
-    return {"survived": survived, "regulated": survived and passed(walked, settled, strict=True),
-            "checks": {**settled, **limits}, "exempt_steps": list(exempt)}
+    return {"survived": survived, "regulated": survived and passed(walked, pace, strict=True),
+            "checks": {**pace, **limits}, "exempt_steps": list(window.exempt),
+            "disturbed_steps": [window.first, window.last],
+            "cost": cost(steps, window, tolerance, sim.timestep)}

@@ -133,6 +133,12 @@ def recovery_of(ctl: control.Controller, config: Config) -> regulator.Recovery |
                               s_normal=control.phase_at(ctl.ref, ctl.T, sim.correction_until))
 
 
+def pre_impact_start(gait: Gait, perturb: float) -> np.ndarray:
+    """x_0 (10,): the section state whose heel strike starts the walk, (q(T), (1 + perturb)
+    q̇(T)) of the gait, before Δ (metrics.py)."""
+    return np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])
+
+
 def start_state(model: md.Model, gait: Gait, perturb: float,
                 dist: disturb.Disturbance) -> np.ndarray:
     """The post-impact start (q, q̇) (10,): the gait's fixed point, its rates × (1 + perturb),
@@ -142,19 +148,51 @@ def start_state(model: md.Model, gait: Gait, perturb: float,
     return disturb.start(model, x0, dist)
 
 
+def walk_length(config: Config, window: metrics.Window) -> tuple[int, int]:
+    """(fewest, most) heel strikes of a disturbed walk whose length is not given: it walks at
+    least simulation.steps and 2 LAST steps past the disturbance's last step (the recovery's
+    window and the one before it), and at most stress.recovery_steps past it, ending as soon as
+    it has recovered (`recovery_stop`)."""
+    fewest = max(config.simulation.steps, window.last + 2 * metrics.LAST)
+    return fewest, max(fewest, window.last + config.stress.recovery_steps)
+
+
+def recovery_stop(config: Config, start: np.ndarray, window: metrics.Window, fewest: int):
+    """engine.run's `until` for a disturbed walk: from heel strike `fewest` on, stop once
+    metrics.recovered holds on the figures the loop has at a touchdown (durations between
+    touchdowns, lengths between the stance foot's touchdown points, step-to-step errors from the
+    section states, x_0 = `start`); the verdict judges the figures of metrics.per_step."""
+    tolerance, floor = config.stress.settle_tolerance, config.simulation.max_step_error
+
+    def until(k: int, touchdown_t, foot_x, states) -> bool:
+        if k < fewest:
+            return False
+        errors = np.linalg.norm(np.diff(np.vstack([start, states]), axis=0), axis=1)
+        return metrics.recovered(np.diff(touchdown_t, prepend=0.0), np.diff(foot_x, prepend=0.0),
+                                 errors, window.last, tolerance, floor)
+
+    return until
+
+
 def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: float = 0.0,
              clock: str | None = None, progress: bool = True,
              disturbance: disturb.Disturbance | None = None,
              model: md.Model | None = None) -> SimResult:
-    """Walk `steps` heel strikes (default config.simulation.steps) from the gait's fixed point,
-    its joint rates scaled by (1 + perturb), with the `clock` (default the config's), under
-    `disturbance` (disturb.py; None: none). With one, summary.passed is the survival verdict
-    (metrics.survival: survived; its `regulated` beside it).
+    """Walk `steps` heel strikes (default config.simulation.steps; under a disturbance, until it
+    has recovered within `walk_length`) from the gait's fixed point, its joint rates scaled by
+    (1 + perturb), with the `clock` (default the config's), under `disturbance` (disturb.py;
+    None: none). With one, summary.passed is the survival verdict (metrics.survival: survived;
+    its `regulated` and the disturbance's cost beside it).
     `model`: the analytic model of config.robot, if the caller has built it."""
     sim = config.simulation
-    steps = sim.steps if steps is None else steps
     clock = sim.clock if clock is None else clock
     dist = disturbance or disturb.NONE
+    window = dist.window(config.stress.rough_steps)
+    until = None
+    if steps is None and dist.active:
+        fewest, steps = walk_length(config, window)
+        until = recovery_stop(config, pre_impact_start(gait, perturb), window, fewest)
+    steps = sim.steps if steps is None else steps
     world = disturb.world(config, dist)
     model = model or md.build(config.robot)
     scene = disturb.scene(config, dist, steps)
@@ -168,9 +206,9 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     recovery = recovery_of(ctl, config)
     plan = (None if reg is None and recovery is None else
             regulator.Planner(model, ctl, reg, recovery, x0))
-    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan)
+    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until)
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
-                  steps, dist)
+                  ev.steps, dist)
 
 
 def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
@@ -215,14 +253,15 @@ def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: engi
     """raw with its per-step figures and summary (metrics.py), friction against the floor's μ;
     under a disturbance, summary.passed is metrics.survival's `survived`."""
     world = disturb.world(config, dist)
-    start = np.concatenate([gait.q[-1], gait.dq[-1] * (1.0 + perturb)])  # x_0 before Δ
+    start = pre_impact_start(gait, perturb)
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
                               fall_t=ev.fall_t, start_t=config.simulation.impact_duration,
                               start_state=start, clock=clock, perturb=perturb, steps_asked=steps)
     per_step = metrics.per_step(raw, model, gait, world, outcome)
     summary = metrics.summary(per_step, raw, model, gait, world, outcome)
     if dist.active:
-        verdict = metrics.survival(summary, per_step, config, dist.exempt_steps(steps))
+        verdict = metrics.survival(summary, per_step, config,
+                                   dist.window(config.stress.rough_steps))
         summary = {**summary, "passed": verdict["survived"], "nominal_passed": summary["passed"],
                    "disturbance": dist.as_dict(), "survival": verdict}
     return dataclasses.replace(raw, steps=tuple(per_step), summary=summary)

@@ -77,5 +77,7 @@ figures:
       length_error_settled: true
       friction_of_mu_outside: true
       slip_per_step_outside: true
+      cycle_spread: true
+      step_error_growth: true
   analytic:
     max_abs_eigenvalue: 0.763060006188809
