@@ -322,7 +322,7 @@ def recovered(durations, lengths, step_errors, last: int, tolerance: float,
     """Whether the walk is back on a cycle after step `last`: `recovery`'s spread ≤ tolerance
     and growth ≤ 1."""
     settled, growth = recovery(durations, lengths, step_errors, last, floor)
-    return settled is not None and settled <= tolerance and growth <= 1.0
+    return bool(settled is not None and settled <= tolerance and growth <= 1.0)
 
 
 def steps_to_recover(steps: list[dict], last: int, tolerance: float) -> int | None:
