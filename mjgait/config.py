@@ -441,6 +441,8 @@ class Stress:
     rough_steps: int = 100  # steps a rough floor is rough (its height new at each), level after
     recovery_steps: int = 40  # a disturbed walk goes on this many steps at most after the
     #                           disturbance's last step, until it has recovered (metrics.survival)
+    confirm_factor: float = 3.0  # each boundary found is walked again this many times as long
+    #                              (at a fixed length), and must pass again to stand
     settle_tolerance: float = 0.01  # recovered: the last 5 steps' durations and lengths within
     #                                 this of each other ((max − min) / mean; docs/stress.md)
     quick_samples: int = 4  # basin directions and seeds with --quick
@@ -460,6 +462,9 @@ class Stress:
             if not lo <= getattr(self, key) <= hi:
                 raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be in "
                                   f"[{lo}, {hi}]")
+        if not 1.0 <= self.confirm_factor <= 100.0:
+            raise ConfigError(f"{where}.confirm_factor = {self.confirm_factor!r}: must be in "
+                              "[1, 100]")
         if not 0 < self.settle_tolerance < 1:
             raise ConfigError(f"{where}.settle_tolerance = {self.settle_tolerance!r}: must be in "
                               "(0, 1)")

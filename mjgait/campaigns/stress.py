@@ -214,6 +214,21 @@ def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
     return [Case(run, dig, name, a, D(**{FLAGS[name]: value}))]
 
 
+def _unconfirmed(searches, confirmed, outcomes, run, dig, mu0, dt, samples, factor):
+    """The longer walks that confirm each verdict's boundary not yet confirmed: (axis, verdict,
+    a) → the cases of magnitude a walked `factor` times as many steps as its longest walk in the
+    search (issue 28: a boundary holds walked three times as long)."""
+    out = {}
+    for (name, verdict), search in searches.items():
+        a = search.bounds()[0]
+        if not a or confirmed.get((name, verdict), (None,))[0] == a:
+            continue
+        cases = _cases(name, a, run, dig, mu0, dt, samples)
+        steps = int(math.ceil(factor * max(outcomes[c].steps for c in cases)))
+        out[name, verdict, a] = [dataclasses.replace(c, steps=steps) for c in cases]
+    return out
+
+
 def sample_seeds(seed: int, n: int) -> list[int]:
     """The first n sample seeds of a campaign seed (a longer list begins as a shorter one)."""
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(n)]
@@ -279,6 +294,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                                          settings.probes)
                 for name, axis in axes.items() for verdict in VERDICTS}
     outcomes: dict[Case, Outcome] = {}
+    confirmed: dict[tuple[str, str], tuple[float, int]] = {}  # (axis, verdict): (a, steps)
     start = time.monotonic()
     with executor.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
                            progress="stress", chunk=64, shared={dig: walker}) as camp:
@@ -287,7 +303,20 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
             probes = dict.fromkeys((n, a) for (n, _), s in searches.items() for a in s.probes())
             todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds) for n, a in probes}
             if not todo:
-                break
+                longer = _unconfirmed(searches, confirmed, outcomes, str(run), dig, mu0, dt,
+                                      seeds, settings.confirm_factor)
+                if not longer:
+                    break
+                for c, o in zip(cases := [c for cs in longer.values() for c in cs],
+                                camp.run(cases)):
+                    outcomes[c] = o
+                for (n, verdict, a), cs in longer.items():
+                    if passes(n, [outcomes[c] for c in cs], verdict, seeds.share):
+                        confirmed[n, verdict] = (a, cs[0].steps)
+                    else:  # not held walked longer: a failure, and the search goes on below it
+                        for v in VERDICTS[VERDICTS.index(verdict):]:
+                            searches[n, v].results[a] = False
+                continue
             cases = [nominal] + [c for cs in todo.values() for c in cs]
             for c, o in zip(cases, camp.run(cases)):
                 outcomes[c] = o
@@ -297,14 +326,16 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                         n, [outcomes[c] for c in cs], verdict, seeds.share)
     if digest(run) != dig:  # the gait walked is not the one the files now hold
         raise _changed(run)
-    failures = {}  # each axis's first case that did not survive at its failed magnitude
+    failures = {}  # each axis's first case that did not survive at its failed magnitude (of
+    #                its search's walks, else of the longer walks that did not confirm it)
     for name in axes:
         hi = searches[name, "survived"].bounds()[1]
         if hi is not None:
-            failures[name] = next(c for c in _cases(name, hi, str(run), dig, mu0, dt, seeds)
-                                  if not outcomes[c].survived)
+            failures[name] = min((c for c in outcomes if c.axis == name and c.magnitude == hi
+                                  and not outcomes[c].survived),
+                                 key=lambda c: (c.steps is not None, c.steps or 0))
     data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-                    failures)
+                    failures, confirmed)
     if required:
         data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
                             for k, a in required.items()}
@@ -315,7 +346,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
 
 
 def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-             failures) -> dict:
+             failures, confirmed) -> dict:
     out = {}
     for name, axis in axes.items():
         (lo, hi), (r_lo, r_hi) = (searches[name, v].bounds() for v in VERDICTS)
@@ -336,6 +367,8 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                  "regulated": value(r_lo), "not_regulated": value(r_hi),
                  "survived_cost": None if lo is None else cost(lo),
                  "monotonic": {"survived": monotonic(tried), "regulated": monotonic(regulated)},
+                 "confirmed_steps": {v: confirmed[name, v][1] if (name, v) in confirmed else None
+                                     for v in VERDICTS},
                  "cases": sum(len(cases(a)) for a in tried if a),
                  "walked_steps": max(outcomes[c].steps for a in tried for c in cases(a)),
                  "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())],
@@ -358,6 +391,7 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                           "max_friction_ratio": sim.max_friction_ratio, "max_slip": sim.max_slip,
                           "settle_tolerance": config.stress.settle_tolerance,
                           "recovery_steps": config.stress.recovery_steps,
+                          "confirm_factor": config.stress.confirm_factor,
                           "exempt": {"push, step": disturb.DISTURBED_STEP,
                                      "basin": disturb.START_STEP,
                                      "rough": f"{disturb.DISTURBED_STEP}–{seeds.rough_steps}"},

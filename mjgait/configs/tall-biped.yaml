@@ -95,6 +95,7 @@ stress:                              # `mjgait stress`'s search (stress.py)
   rough_steps: 100                   # steps a rough floor is rough (a new height at each), level after
   recovery_steps: 40                 # a disturbed walk: at most this many steps past the disturbance,
   #                                    ending once it has recovered (metrics.survival)
+  confirm_factor: 3.0                # each boundary found is walked again 3× as long, and must pass
   settle_tolerance: 0.01             # recovered: the last 5 steps' durations and lengths within 1 %
   #                                    of each other (3 × rabbit's nominal worst; docs/stress.md)
   quick_samples: 4                   # basin directions and seeds with --quick
