@@ -34,7 +34,8 @@ MORE_RECOVERY = 20
 # the ladders of two more axes, each searched only when --axes names it: rough on 3 floors of 8
 # steps, a height passing when ⌈0.6 · 3⌉ = 2 of them do
 TINY = {"axes": [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.15}]}
-# one round: the undisturbed walk and μ 0.1 and 0.2 below the floor's, the bracket then final
+# one round: the undisturbed walk and μ 0.1 and 0.2 below the floor's, the bracket then final,
+# and the survived boundary confirmed by a walk three times as long
 
 
 def tiny(run: Path) -> Path:
@@ -103,8 +104,8 @@ def test_a_cluster_worker_never_reads_the_run_folder(run, blind_cluster):
     with distributed.Client(address) as client:  # the worker is blind to the run folder
         with pytest.raises(PermissionError, match="blind worker"):
             client.submit(Path.read_bytes, run / runio.GAIT_NPZ, pure=False).result()
-    result = api.stress_gait(run, cluster=address)
-    assert result.cases == 3 and len(list((run / stress_out.FOLDER / "cases").iterdir())) == 3
+    result = api.stress_gait(run, cluster=address)  # and the survived boundary walked 3× as long
+    assert result.cases == 4 and len(list((run / stress_out.FOLDER / "cases").iterdir())) == 4
     assert (run / stress_out.FOLDER / stress_out.YAML).is_file()
 
 
@@ -243,7 +244,14 @@ def test_survived_and_regulated_are_two_boundaries_each_reproduced(more, capsys)
                                    (t["failed"], "survived", False),
                                    (t["regulated"], "regulated", True),
                                    (t["not_regulated"], "regulated", False)):
-        assert _walk(more, "--mass-scale", value)["survival"][verdict] is passes, (verdict, value)
+        if value == 1.0:  # the undisturbed walk: nothing to walk alone
+            assert passes
+            continue
+        alone = _walk(more, "--mass-scale", value)
+        longer = _walk(more, "--mass-scale", value, "--steps",
+                       math.ceil(3.0 * alone["steps"]))  # the campaign's confirming walk
+        held = alone["survival"][verdict] and longer["survival"][verdict]
+        assert held is passes, (verdict, value)
     probes = {p[0]: p[1:] for p in t["probes"]}
     assert probes[t["survived"]][0] is True and probes[t["failed"]][0] is False
     assert probes[t["regulated"]] == [True, True] and probes[t["not_regulated"]][1] is False
