@@ -4,10 +4,12 @@ For each axis a magnitude a ≥ 0 maps to a Disturbance (disturb.py; the axes: s
 The search per axis:
 bracket, probing the ladder a0·2^j up to the axis's maximum at once, then bisect the bracket with
 `stress.probes` interior points a round until it is narrower than the axis's resolution, once for
-each of the two verdicts (metrics.survival): `survived` (no fall, friction and slip limits outside
-the disturbed steps) and `regulated` (survived, and the settled duration and length within
-simulation.survival_error of the design). Each verdict's boundary is the largest magnitude that
-passed below the smallest that failed. The run's config section `stress:` (config.Stress) names
+each of the two verdicts (metrics.survival): `survived` (no fall, back on a cycle after the
+disturbance, friction and slip limits outside the disturbed steps) and `regulated` (survived, and
+the settled duration and length within simulation.survival_error of the design). Each verdict's
+boundary is the largest magnitude that passed below the smallest that failed, and stands once its
+cases pass again walked stress.confirm_factor times as long (else it counts as failed and the
+bisection goes on). Each case walks until it has recovered (simulate.walk_length). The run's config section `stress:` (config.Stress) names
 the axes searched (`--axes` overrides), their ladders (default: AXES's), the seeded samples and
 the --quick coarsening.
 
