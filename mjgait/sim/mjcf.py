@@ -43,7 +43,8 @@ _SHIN_GAP = 0.06  # m, the tibia capsule stops this far above the foot point: cl
 _AXIAL = 0.01  # inertia about a link's own (z) axis, as a fraction of I; x gets I. Motion is about
 #                y only, so neither enters the dynamics; they satisfy the triangle inequality.
 _HIP = md.POINTS.index("hip")
-_STEP_HALF = (50.0, 0.5)  # m, half length and half width of a floor step's box: past any walk
+_STEP_HALF = (500.0, 0.5)  # m, half length and half width of a floor step's box: past any walk
+#                           (1 km: 2000 steps of 0.5 m, a rough floor's confirming walk among them)
 _STEP_BASE = 0.1  # m, a step's box reaches this far below the lower floor level
 
 
@@ -181,7 +182,7 @@ def _floor(r_foot: float, floor: tuple[tuple[float, float], ...]) -> str:
     edge (x_edge, h): the plane at the lower level and a box `step` whose top is the higher one
     (beyond x_edge for h > 0, before it for h < 0). More: a box `floor_i` per segment i (0 before
     the first edge), its top the segment's height, over its x span (the first and last reaching
-    2·50 m past their edge), each down to _STEP_BASE below the lowest, over the plane there."""
+    2·500 m past their edge), each down to _STEP_BASE below the lowest, over the plane there."""
     z0 = -r_foot
     plane = '<geom name="floor" type="plane" pos="0 0 {}" size="0 0 0.1" contype="1"{}' \
             'rgba="0.6 0.6 0.6 1"/>'
