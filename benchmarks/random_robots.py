@@ -1,0 +1,96 @@
+"""Do the campaign's margins hold on robots that no setting was tuned on? N robots drawn from a
+seed around `rabbit` (each link's mass, inertia and centre of mass × U[0.7, 1.3], its length ×
+U[0.85, 1.15], the centre of mass kept inside the link; a free boundary, q(T) found), each
+optimised, walked (`mjgait run`) and stressed (`mjgait stress --quick` on the default axes, its
+cases on the campaign executor: `--workers` local processes or a Dask `--cluster`); prints each
+robot's survived boundaries and the share of the robots that meet each of issue 28's goals.
+
+    python benchmarks/random_robots.py OUT [--robots 10] [--seed 0] [--workers N]
+        [--cluster tcp://HOST:PORT]
+
+OUT/robot-00 … hold each robot's run folder (gait, walk, stress/). A robot whose gait the
+optimiser does not find, or whose undisturbed walk fails, counts as meeting no goal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mjgait import api
+from mjgait import config as cfg
+
+GOALS = {  # stress.yaml's boundary (verdict) ≥ goal, in the flag's unit (issue 28)
+    "step_down": ("survived", 0.08), "step_up": ("survived", 0.05),
+    "trunk_mass": ("regulated", 1.5), "push_forward": ("survived", 30.0),
+    "push_backward": ("survived", 40.0), "delay": ("survived", 0.005),
+    "basin": ("survived", 0.4), "mu": ("survived", 0.37),  # μ: at most, rabbit's 0.369 today
+}
+LINKS = ("tibia", "femur", "trunk")
+
+
+def robot(seed: int) -> dict:
+    """The config (a dict as the YAML) of the robot drawn from `seed`."""
+    rng = np.random.default_rng(seed)
+    data = cfg.to_dict(cfg.load("rabbit"))
+    data["name"] = f"random-{seed}"
+    for link in LINKS:
+        part = data["robot"][link]
+        for key in ("mass", "inertia"):
+            part[key] = float(part[key] * rng.uniform(0.7, 1.3))
+        part["length"] = float(part["length"] * rng.uniform(0.85, 1.15))
+        part["com"] = float(min(part["com"] * rng.uniform(0.7, 1.3), 0.9 * part["length"]))
+    data["problem"]["boundary"] = "free"
+    return data
+
+
+def _meets(axes: dict, name: str) -> bool:
+    verdict, goal = GOALS[name]
+    value = axes[name][verdict]
+    if value is None:
+        return False
+    return value <= goal if name == "mu" else abs(value) >= goal
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--robots", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--cluster", default=None)
+    args = parser.parse_args(argv)
+    start = time.monotonic()
+    met = {name: 0 for name in GOALS}
+    print(f"{'robot':10s} {'J':>8s} {'walk':6s} " + " ".join(f"{n:>13s}" for n in GOALS))
+    for i in range(args.robots):
+        folder = args.out / f"robot-{i:02d}"
+        gait = api.optimise_gait(robot(args.seed * 1000 + i), out=folder, force=True)
+        if not gait.success:
+            print(f"robot-{i:02d}  no feasible gait (worst violation {gait.max_violation:.3g})")
+            continue
+        walk = api.simulate_gait(folder, force=True)
+        if not walk.passed:
+            print(f"robot-{i:02d} {gait.J:8.1f} FAILED ({walk.summary['reason'] or 'verdict'})")
+            continue
+        axes = api.stress_gait(folder, quick=True, workers=args.workers, cluster=args.cluster,
+                               force=True).axes
+        cells = []
+        for name in GOALS:
+            ok = _meets(axes, name)
+            met[name] += ok
+            value = axes[name][GOALS[name][0]]
+            cells.append(f"{'n/a' if value is None else format(value, '.4g'):>12s}"
+                         f"{'*' if ok else ' '}")
+        print(f"robot-{i:02d} {gait.J:8.1f} PASSED " + " ".join(cells), flush=True)
+    print(f"share meeting each goal (* above; {args.robots} robots, seed {args.seed}, "
+          f"{time.monotonic() - start:.0f} s):")
+    for name, (verdict, goal) in GOALS.items():
+        print(f"  {name:14s} {verdict:9s} goal {goal:g}: {met[name]} of {args.robots}")
+
+
+if __name__ == "__main__":
+    main()
