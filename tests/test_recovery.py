@@ -57,10 +57,11 @@ def test_the_cycle_spread_is_judged_inclusively_on_durations_and_lengths(key):
         assert metrics.recovered(*columns, 0, tolerance, 0.01) is ok, tolerance
 
 
-@pytest.mark.parametrize("after, ok", [(0.99, True), (1.0, True), (1.01, False)])
+@pytest.mark.parametrize("after, ok", [(1.99, True), (2.0, True), (2.01, False)])
 def test_a_growing_step_error_is_not_recovered(after, ok):
     """The last five steps' mean step error over the five before (above the floor): a ratio
-    above 1 grows, at 1 it does not."""
+    above metrics.GROWTH (2) grows, at it it does not."""
+    assert metrics.GROWTH == 2.0
     errors = [0.05] * 5 + [0.05 * after] * 5
     steps = _steps(10, error=errors)
     assert _recovery(steps)[1] == pytest.approx(after)

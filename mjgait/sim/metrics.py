@@ -36,7 +36,8 @@ forces and sliding of that impact are step k's). Measured per step:
 Settled figures are means over the last five steps, None ("n/a") for a shorter walk.
 A disturbed walk's recovery (`recovered`, `survival`, issue 28): the last five steps after the
 disturbance on one cycle (durations and lengths within stress.settle_tolerance of each other, the
-step-to-step error no longer growing), and what the disturbance cost from its first step on.
+step-to-step error not growing: at most GROWTH times the five steps' before), and what the
+disturbance cost from its first step on.
 decay_rate: exp(slope) of a least-squares line through log ‖x_k − x_∞‖ vs k (x_∞ the mean of the
 last five sections), over the steps before that error first falls below its noise floor (three
 times the settled step_error); None when fewer than three steps decay.
@@ -56,6 +57,11 @@ LOADED = 1.0  # N: a foot with less normal force has no friction ratio (tallies,
 LAST = 5  # steps averaged for the settled figures and the limit cycle x_∞
 _MID_STEP = (0.1, 0.9)  # fraction of the single support where the swing foot must be clear
 _FLOOR = 3.0  # noise floor of the decay fit, in settled step-to-step errors
+GROWTH = 2.0  # recovered: the last five steps' mean step-to-step error at most this many times
+#               the five before's (or the floor). Under encoder noise the error is a stationary
+#               process whose two five-step means differ by chance: at 0.5–2 mrad their ratio
+#               passed 1 in 8 of 60 walks, 1.52 at most (decisions.md); a walk whose error grows
+#               by λ a step shows λ⁵
 
 
 @dataclass(frozen=True)
@@ -320,9 +326,9 @@ def recovery(durations, lengths, step_errors, last: int, floor: float) -> tuple[
 def recovered(durations, lengths, step_errors, last: int, tolerance: float,
               floor: float) -> bool:
     """Whether the walk is back on a cycle after step `last`: `recovery`'s spread ≤ tolerance
-    and growth ≤ 1."""
+    and growth ≤ GROWTH."""
     settled, growth = recovery(durations, lengths, step_errors, last, floor)
-    return bool(settled is not None and settled <= tolerance and growth <= 1.0)
+    return bool(settled is not None and settled <= tolerance and growth <= GROWTH)
 
 
 def steps_to_recover(steps: list[dict], last: int, tolerance: float) -> int | None:
@@ -378,7 +384,7 @@ def survival(summary: dict, steps: list[dict], config: Config, window: Window) -
         "friction_of_mu_outside": check(friction, sim.max_friction_ratio),
         "slip_per_step_outside": check(slip, sim.max_slip),
         "cycle_spread": check(settled, tolerance),
-        "step_error_growth": check(growth, 1.0),
+        "step_error_growth": check(growth, GROWTH),
     }
     pace = {
         "duration_error_settled": check(summary["duration_error_settled"], sim.survival_error,
