@@ -16,7 +16,9 @@ problem:
   tau_max: 200.0                     # N·m
   dq_max: 5.0                        # rad/s
   mu: 0.7                            # floor friction (Table 3)
-  friction_margin: 0.1               # optimiser cone mu·(1 − margin) = 0.63
+  friction_margin: 0.2               # optimiser cone mu·(1 − margin) = 0.56: 0.8 μ, 0.1 μ inside the
+                                     # verdict's 0.9 (at 0.1 its single support sat at 0.899 μ and it
+                                     # survived no push; J +0.3 %, docs/stress.md)
   knee_max: 1.5                      # rad; the paper gives none
   clearance: 0.02                    # m; swing foot height ≥ clearance·4s(1 − s)
   zero_dynamics_tol: 2.0             # N·m; |row-1 residual| bound, `paper` only (degree 4: 1.5 infeasible)
