@@ -1,8 +1,10 @@
 """Does each survived boundary of a campaign hold when walked longer? Every axis's `survived`
 (and `regulated`) value of RUN/stress/stress.yaml walked again, FACTOR (default 3) times as many
-steps as the campaign walked that axis at most (a seeded axis on each of its seeds), judged by the
-same criterion (metrics.survival); prints, per axis and verdict, whether it still passes, its
-last five steps' spread and the steps it took to recover.
+steps as the campaign walked that boundary's case (stress.yaml's confirmed_steps over the
+campaign's confirm_factor; a seeded axis on each of its seeds), judged by the same criterion
+(metrics.survival); prints, per axis and verdict, whether it still passes, its last five steps'
+spread and the steps it took to recover. At FACTOR 3 it walks again what the campaign's
+confirmation walked; a larger FACTOR asks more.
 
     python benchmarks/boundaries_longer.py RUN [--factor 3]
 
@@ -13,6 +15,7 @@ long as the campaign walked it.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -53,12 +56,13 @@ def main(argv=None) -> int:
     print(f"{'axis':14s} {'verdict':10s} {'value':>10s} {'steps':>6s} {'passes':>7s} "
           f"{'spread':>8s} {'recovered in':>13s}")
     held = True
+    confirm = data["criterion"]["confirm_factor"]
     for name, entry in data["axes"].items():
-        steps = int(round(args.factor * entry["walked_steps"]))
         for verdict in stress_axes.VERDICTS:
-            value = entry[verdict]
-            if value is None:
+            value, confirmed = entry[verdict], entry["confirmed_steps"][verdict]
+            if value is None or confirmed is None:
                 continue
+            steps = int(math.ceil(args.factor * round(confirmed / confirm)))
             seeds = basin if name == "basin" else seeded
             walks = [sm.simulate(config, walker.gait, steps=steps, progress=False,
                                  disturbance=d, model=walker.model)

@@ -3,13 +3,13 @@
 `mjgait stress RUN --quick --require GATE…` on tests/baseline/gait.npz with the default config
 (the run folder made here as `mjgait optimise` would leave it) exits 0 only if every axis reaches
 at least its GATE value, and 1 naming each that does not (tests/test_stress.py checks that exit on
-a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 (`mjgait stress RUN
---quick`, 155 cases in 31 s, with the reach past the touchdown and the recovery step; `mjgait
-stress RUN --quick --axes rough,slope_up,slope_down,payload,noise`, 158 cases in 56 s; a quiet
-host, 2026-12-21), survived / regulated where they differ: push +14.38 / −30 N·s, μ 0.375, trunk
-×4.969 / ×1.25, step −90 / +20 mm, delay 15.5 / 2.5 ms (19 ms until the step-to-step plan read
-the encoders, 2026-12-22), basin 0.4625; rough ±10 mm, slope
-+1.212° / +0.0625° and −2.25° / −0.05°, payload 6.688 / 0.3125 kg, noise 3.125 mrad. Each GATE
+a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 with issue 28's verdict
+(survived: recovered, each boundary confirmed walked three times as long; `mjgait stress RUN
+--quick`, 168 cases in 24 s; `mjgait stress RUN --quick --axes
+rough,slope_up,slope_down,payload,noise`, 181 cases in 61 s; 2026-12-23), survived / regulated
+where they differ: push +14.38 / −30 N·s, μ 0.375, trunk ×4.969 / ×1.25, step −90 / +20 mm,
+delay 15.5 / 2.5 ms, basin 0.4625; rough ±10 mm, slope +1.1625° / +0.0625° and −2.2° / −0.05°,
+payload 6.4375 / 0.3125 kg, noise 3.375 mrad. Each GATE
 is that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
 delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
 boundary by a bracket, a loss of robustness moves it further. `AXIS:regulated` gates the
@@ -31,9 +31,9 @@ BASELINE = Path(__file__).parent / "baseline"
 GATE = {"push_forward": 12.38, "push_backward": -28.0, "mu": 0.415, "trunk_mass": 4.88,
         "trunk_mass:regulated": 1.17, "step_down": -0.082, "step_up": 0.016, "delay": 0.0145,
         "delay:regulated": 0.0015, "basin": 0.44}  # the default axes
-NAMED = {"rough": 0.006, "slope_up": 1.17, "slope_up:regulated": 0.0225, "slope_down": -2.21,
-         "slope_down:regulated": -0.01, "payload": 6.48, "payload:regulated": 0.11,
-         "noise": 0.0027}  # the axes run when named
+NAMED = {"rough": 0.006, "slope_up": 1.1225, "slope_up:regulated": 0.0225, "slope_down": -2.16,
+         "slope_down:regulated": -0.01, "payload": 6.2375, "payload:regulated": 0.1125,
+         "noise": 0.002975}  # the axes run when named
 
 
 def test_every_axis_is_gated():
