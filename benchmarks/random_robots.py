@@ -1,15 +1,16 @@
 """Do the campaign's margins hold on robots that no setting was tuned on? N robots drawn from a
 seed around `rabbit` (each link's mass, inertia and centre of mass × U[0.7, 1.3], its length ×
 U[0.85, 1.15], the centre of mass kept inside the link; a free boundary, q(T) found), each
-optimised, walked (`mjgait run`) and stressed (`mjgait stress --quick` on the default axes, its
-cases on the campaign executor: `--workers` local processes or a Dask `--cluster`); prints each
-robot's survived boundaries and the share of the robots that meet each of issue 28's goals.
+optimised (`mjgait optimise`) and stressed (`mjgait stress --quick` on the default axes, its
+undisturbed walk among its cases, on the campaign executor: `--workers` local processes or a Dask
+`--cluster`); prints each robot's boundaries and the share of the robots that meet each of issue
+28's goals.
 
     python benchmarks/random_robots.py OUT [--robots 10] [--seed 0] [--workers N]
         [--cluster tcp://HOST:PORT]
 
-OUT/robot-00 … hold each robot's run folder (gait, walk, stress/). A robot whose gait the
-optimiser does not find, or whose undisturbed walk fails, counts as meeting no goal.
+OUT/robot-00 … hold each robot's run folder (gait, stress/). A robot whose gait the optimiser
+does not find, or whose undisturbed walk is not regulated, counts as meeting no goal.
 """
 
 from __future__ import annotations
@@ -65,19 +66,19 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     start = time.monotonic()
     met = {name: 0 for name in GOALS}
-    print(f"{'robot':10s} {'J':>8s} {'walk':6s} " + " ".join(f"{n:>13s}" for n in GOALS))
+    print(f"{'robot':10s} {'J':>8s} {'walk':6s} " + " ".join(f"{n:>13s}" for n in GOALS), flush=True)
     for i in range(args.robots):
         folder = args.out / f"robot-{i:02d}"
         gait = api.optimise_gait(robot(args.seed * 1000 + i), out=folder, force=True)
         if not gait.success:
             print(f"robot-{i:02d}  no feasible gait (worst violation {gait.max_violation:.3g})")
             continue
-        walk = api.simulate_gait(folder, force=True)
-        if not walk.passed:
-            print(f"robot-{i:02d} {gait.J:8.1f} FAILED ({walk.summary['reason'] or 'verdict'})")
+        campaign = api.stress_gait(folder, quick=True, workers=args.workers,
+                                   cluster=args.cluster, force=True)
+        if not campaign.undisturbed_passes:
+            print(f"robot-{i:02d} {gait.J:8.1f} FAILED (its undisturbed walk)")
             continue
-        axes = api.stress_gait(folder, quick=True, workers=args.workers, cluster=args.cluster,
-                               force=True).axes
+        axes = campaign.axes
         cells = []
         for name in GOALS:
             ok = _meets(axes, name)

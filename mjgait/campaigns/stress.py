@@ -297,6 +297,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                 for name, axis in axes.items() for verdict in VERDICTS}
     outcomes: dict[Case, Outcome] = {}
     confirmed: dict[tuple[str, str], tuple[float, int]] = {}  # (axis, verdict): (a, steps)
+    unconfirmed: dict[tuple[str, str], set] = {}  # (axis, verdict): the a not held walked longer
     start = time.monotonic()
     with executor.Campaign(folder, walk_cases, workers=workers, cluster=cluster, resume=True,
                            progress="stress", chunk=64, shared={dig: walker}) as camp:
@@ -318,6 +319,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                     else:  # not held walked longer: a failure, and the search goes on below it
                         for v in VERDICTS[VERDICTS.index(verdict):]:
                             searches[n, v].results[a] = False
+                            unconfirmed.setdefault((n, v), set()).add(a)
                 continue
             cases = [nominal] + [c for cs in todo.values() for c in cs]
             for c, o in zip(cases, camp.run(cases)):
@@ -337,7 +339,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                                   and not outcomes[c].survived),
                                  key=lambda c: (c.steps is not None, c.steps or 0))
     data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-                    failures, confirmed)
+                    failures, confirmed, unconfirmed)
     if required:
         data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
                             for k, a in required.items()}
@@ -348,7 +350,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
 
 
 def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-             failures, confirmed) -> dict:
+             failures, confirmed, unconfirmed) -> dict:
     out = {}
     for name, axis in axes.items():
         (lo, hi), (r_lo, r_hi) = (searches[name, v].bounds() for v in VERDICTS)
@@ -368,7 +370,11 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                  "survived": value(lo), "failed": value(hi),
                  "regulated": value(r_lo), "not_regulated": value(r_hi),
                  "survived_cost": None if lo is None else cost(lo),
-                 "monotonic": {"survived": monotonic(tried), "regulated": monotonic(regulated)},
+                 "monotonic": {v: monotonic(searches[name, v].results) and monotonic(
+                     {a: passes(name, [outcomes[c] for c in cases(a)], v, seeds.share)
+                      for a in tried}) for v in VERDICTS},  # after the longer walks, and before
+                 "not_held_longer": {v: [value(a) for a in sorted(unconfirmed.get((name, v), ()))]
+                                     for v in VERDICTS},
                  "confirmed_steps": {v: confirmed[name, v][1] if (name, v) in confirmed else None
                                      for v in VERDICTS},
                  "cases": sum(len(cases(a)) for a in tried if a),
