@@ -381,6 +381,14 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                  "walked_steps": max(outcomes[c].steps for a in tried for c in cases(a)),
                  "probes": [[value(a), ok, regulated[a]] for a, ok in sorted(tried.items())],
                  "costs": [{"value": value(a), **cost(a)} for a in sorted(tried)]}
+        if name.startswith("push"):  # the impulse in the walker's own unit, m √(g L)
+            robot = config.robot
+            legs = robot.tibia.length + robot.femur.length
+            mass = robot.trunk.mass + 2 * (robot.tibia.mass + robot.femur.mass)
+            unit = mass * math.sqrt(robot.gravity * legs)
+            entry["normalised"] = {"unit": f"m √(g L) = {unit:.4g} N·s (L the leg)",
+                                   **{v: None if entry[v] is None else entry[v] / unit
+                                      for v in ("survived", "failed")}}
         if name in ("basin", *SEEDED):
             entry["samples"] = len(cases(axis.first))
             if name in failures:
