@@ -281,7 +281,10 @@ def parser() -> argparse.ArgumentParser:
         q.add_argument("--seed", type=int, help="override optimiser.seed")
 
     def sim_args(q):
-        q.add_argument("--steps", type=_positive, help="heel strikes to simulate (default: config)")
+        q.add_argument("--steps", type=_positive,
+                       help="heel strikes to simulate (default: the config's; a disturbed walk: "
+                            "until it has recovered, stress.recovery_steps past the "
+                            "disturbance at most)")
         q.add_argument("--perturb", type=float, nargs="?", const=None, default=0.0,
                        help="start with the joint rates scaled by 1 + P "
                             "(no value: the config's simulation.perturb)")

@@ -2,7 +2,8 @@
 survival), on made-up per-step figures: each limit at, just inside and just outside its bound,
 n/a where the walk is too short, each tier; then on MuJoCo walks, that a disturbed walk ends once
 it has recovered, that walking it three times as long keeps it settled, and that a walk that only
-has not fallen yet (a slope whose steps slow) does not survive."""
+has not fallen yet (a slope whose steps slow) does not survive; a campaign's cost per magnitude
+and its monotonic flag."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mjgait.campaigns import stress
 from mjgait.sim import disturb, metrics
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -178,3 +180,33 @@ def test_a_slope_walk_that_has_not_fallen_yet_does_not_survive(rabbit, gait):
     r = sm.simulate(rabbit, gait, progress=False, disturbance=dist)
     assert not r.summary["survival"]["regulated"]
     assert r.summary["verdict"] == "fell" or r.summary["duration_error_settled"] > 1.0
+
+
+def _outcome(survived=True, **cost) -> stress.Outcome:
+    base = {"steps_to_recover": 3, "friction_of_mu": 0.5, "slip_max": 1e-4, "sliding": 1e-3,
+            "flight_time": 0.0, "saturations": 0, "clearance_min": 0.02, "trunk_error_max": 0.01}
+    return stress.Outcome(survived=survived, regulated=survived, verdict="walked", reason="",
+                          steps=20, duration_error_settled=0.0, length_error_settled=0.0,
+                          friction_outside=0.5, slip_outside=1e-4, recovered=survived,
+                          cost={**base, **cost})
+
+
+def test_a_magnitude_costs_the_worst_of_its_surviving_cases():
+    """Per magnitude: the largest of each cost, the least clearance, over the cases that
+    survived; over all when none did; None where a case could not measure it."""
+    cases = [_outcome(friction_of_mu=0.7, clearance_min=0.01),
+             _outcome(friction_of_mu=0.6, saturations=9, clearance_min=0.015),
+             _outcome(False, friction_of_mu=1.0, clearance_min=0.0)]
+    worst = stress.worst_cost(cases)
+    assert (worst["friction_of_mu"], worst["saturations"], worst["clearance_min"]) == \
+        (0.7, 9, 0.01)
+    assert stress.worst_cost(cases[2:])["friction_of_mu"] == 1.0
+    assert stress.worst_cost([_outcome(steps_to_recover=None), _outcome()])[
+        "steps_to_recover"] is None
+
+
+def test_an_axis_is_monotonic_when_nothing_passes_above_a_failure():
+    assert stress.monotonic({0.0: True, 1.0: True, 2.0: False, 4.0: False})
+    assert stress.monotonic({0.0: True, 1.0: True})
+    assert not stress.monotonic({0.0: True, 1.0: False, 2.0: True})
+    assert stress.monotonic({0.0: False, 1.0: False})
