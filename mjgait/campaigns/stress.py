@@ -9,7 +9,8 @@ disturbance, friction and slip limits outside the disturbed steps) and `regulate
 the settled duration and length within simulation.survival_error of the design). Each verdict's
 boundary is the largest magnitude that passed below the smallest that failed, and stands once its
 cases pass again walked stress.confirm_factor times as long (else it counts as failed and the
-bisection goes on). Each case walks until it has recovered (simulate.walk_length). The run's config section `stress:` (config.Stress) names
+bisection goes on). Each case walks until it has recovered (simulate.walk_length). The run's
+config section `stress:` (config.Stress) names
 the axes searched (`--axes` overrides), their ladders (default: AXES's), the seeded samples and
 the --quick coarsening.
 
@@ -339,7 +340,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                                   and not outcomes[c].survived),
                                  key=lambda c: (c.steps is not None, c.steps or 0))
     data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-                    failures, confirmed, unconfirmed)
+                    failures, confirmed, unconfirmed, walker.model.total_mass)
     if required:
         data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
                             for k, a in required.items()}
@@ -350,7 +351,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
 
 
 def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
-             failures, confirmed, unconfirmed) -> dict:
+             failures, confirmed, unconfirmed, mass) -> dict:
     out = {}
     for name, axis in axes.items():
         (lo, hi), (r_lo, r_hi) = (searches[name, v].bounds() for v in VERDICTS)
@@ -383,9 +384,7 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
                  "costs": [{"value": value(a), **cost(a)} for a in sorted(tried)]}
         if name.startswith("push"):  # the impulse in the walker's own unit, m √(g L)
             robot = config.robot
-            legs = robot.tibia.length + robot.femur.length
-            mass = robot.trunk.mass + 2 * (robot.tibia.mass + robot.femur.mass)
-            unit = mass * math.sqrt(robot.gravity * legs)
+            unit = mass * math.sqrt(robot.gravity * (robot.tibia.length + robot.femur.length))
             entry["normalised"] = {"unit": f"m √(g L) = {unit:.4g} N·s (L the leg)",
                                    **{v: None if entry[v] is None else entry[v] / unit
                                       for v in ("survived", "failed")}}
