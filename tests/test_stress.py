@@ -233,8 +233,9 @@ def _walk(run: Path, *flags) -> dict:
 def test_survived_and_regulated_are_two_boundaries_each_reproduced(more, capsys):
     """A heavier trunk walks on well past where it settles at the designed pace: on `--axes
     trunk_mass` (the config's ladder) both verdicts' boundaries are found, the regulated one
-    lower, and each value passes or fails its verdict when walked alone; `--require` gates
-    `survived` by default and `regulated` when asked."""
+    lower, and each value passes or fails its verdict when walked alone and three times as long
+    (the campaign's confirmation; a magnitude it did not confirm passes alone and fails longer);
+    `--require` gates `survived` by default and `regulated` when asked."""
     record = api.stress_gait(more, workers=1, axes="trunk_mass").record
     assert list(record["axes"]) == ["trunk_mass"]
     t = record["axes"]["trunk_mass"]
@@ -255,6 +256,12 @@ def test_survived_and_regulated_are_two_boundaries_each_reproduced(more, capsys)
     probes = {p[0]: p[1:] for p in t["probes"]}
     assert probes[t["survived"]][0] is True and probes[t["failed"]][0] is False
     assert probes[t["regulated"]] == [True, True] and probes[t["not_regulated"]][1] is False
+    assert t["confirmed_steps"]["survived"] >= 3 * 2 * metrics.LAST
+    assert t["not_held_longer"]["regulated"], "no confirmation failed: the check below is idle"
+    for value in t["not_held_longer"]["regulated"][:1]:  # passed its search, not 3× as long
+        alone = _walk(more, "--mass-scale", value)
+        longer = _walk(more, "--mass-scale", value, "--steps", math.ceil(3.0 * alone["steps"]))
+        assert alone["survival"]["regulated"] and not longer["survival"]["regulated"], value
     gate = ["stress", str(more), "--resume", "--workers", "1", "--axes", "trunk_mass",
             "--require"]
     assert cli.main([*gate, f"trunk_mass={t['survived']}"]) == 0
