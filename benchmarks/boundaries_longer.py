@@ -21,20 +21,8 @@ from pathlib import Path
 
 from mjgait import runio
 from mjgait.campaigns import stress, stress_axes
-from mjgait.sim import disturb, validate
+from mjgait.sim import validate
 from mjgait.sim import simulate as sm
-
-
-def _disturbances(name: str, value: float, entry: dict, seeds: list[int]):
-    """The disturbances of one magnitude (stress._cases: one, or one a seed)."""
-    D = disturb.Disturbance
-    if name == "basin":
-        return [D(basin_radius=value, basin_seed=s) for s in seeds]
-    if name == "rough":
-        return [D(rough=value, rough_seed=s) for s in seeds]
-    if name == "noise":
-        return [D(noise=value, noise_seed=s) for s in seeds]
-    return [D(**{stress_axes.FLAGS[name]: value})]
 
 
 def main(argv=None) -> int:
@@ -45,31 +33,26 @@ def main(argv=None) -> int:
     data = runio.read_yaml(args.run / "stress" / "stress.yaml")
     walker = validate.walkable(args.run)
     config = walker.config
-    settings = config.stress
-    quick = data["quick"]
-    n_basin = settings.quick_samples if quick else settings.basin_samples
-    n_seeded = settings.quick_samples if quick else settings.samples
-    basin, seeded = stress.sample_seeds(data["seed"], n_basin), stress.sample_seeds(data["seed"],
-                                                                                    n_seeded)
-    print(f"{args.run}: each boundary walked {args.factor:g}× the campaign's longest walk of its "
-          "axis")
+    mu0, dt = config.problem.mu, config.simulation.timestep
+    seeds = stress.samples(config.stress, data["seed"], data["quick"])
+    print(f"{args.run}: each boundary walked {args.factor:g}× the campaign's walk of its case")
     print(f"{'axis':14s} {'verdict':10s} {'value':>10s} {'steps':>6s} {'passes':>7s} "
           f"{'spread':>8s} {'recovered in':>13s}")
     held = True
     confirm = data["criterion"]["confirm_factor"]
     for name, entry in data["axes"].items():
+        axis = stress_axes.AXES[name]
         for verdict in stress_axes.VERDICTS:
             value, confirmed = entry[verdict], entry["confirmed_steps"][verdict]
             if value is None or confirmed is None:
                 continue
             steps = int(math.ceil(args.factor * round(confirmed / confirm)))
-            seeds = basin if name == "basin" else seeded
+            cases = stress.magnitude_cases(name, axis.magnitude(name, value, mu0, dt), "", "",
+                                           mu0, dt, seeds)
             walks = [sm.simulate(config, walker.gait, steps=steps, progress=False,
-                                 disturbance=d, model=walker.model)
-                     for d in _disturbances(name, value, entry, seeds)]
+                                 disturbance=c.disturbance, model=walker.model) for c in cases]
             ok = [w.summary["survival"][verdict] for w in walks]
-            passes = (sum(ok) >= -(-settings.share * len(ok) // 1) if name in stress_axes.SEEDED
-                      else all(ok))
+            passes = stress.share_passes(name, ok, seeds.share)
             spread = max((w.summary["survival"]["checks"]["cycle_spread"]["value"] or float("inf"))
                          for w, good in zip(walks, ok) if good or not any(ok))
             recover = [w.summary["survival"]["cost"]["steps_to_recover"] for w in walks]

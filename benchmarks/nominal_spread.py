@@ -3,9 +3,11 @@
 run folder, its gait walked STEPS (60) steps undisturbed, and over every window of five steps
 from step 10 on the largest and median spread of durations and lengths ((max − min) / mean, the
 larger of the two) and the largest step-to-step growth (metrics.recovery), with the margin
-settle_tolerance / worst spread.
+settle_tolerance / worst spread. With --noise RAD …: the growth's margin under encoder noise
+instead, each level walked on the campaign's 10 noise seeds (seed 0) until recovered and STEPS
+long: the largest growth and how many walks pass 1 and metrics.GROWTH.
 
-    python benchmarks/nominal_spread.py RUN [RUN …] [--steps 60]
+    python benchmarks/nominal_spread.py RUN [RUN …] [--steps 60] [--noise RAD …]
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mjgait.sim import metrics, validate
+from mjgait.campaigns import stress
+from mjgait.sim import disturb, metrics, validate
 from mjgait.sim import simulate as sm
 
 
@@ -23,7 +26,10 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+")
     parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--noise", type=float, nargs="*", default=[])
     args = parser.parse_args(argv)
+    if args.noise:
+        return noisy(args)
     print(f"{'run':18s} {'verdict':8s} {'worst spread':>12s} {'median':>8s} {'growth':>7s} "
           f"{'margin':>7s}")
     for run in args.runs:
@@ -38,6 +44,21 @@ def main(argv=None) -> None:
         print(f"{run.name:18s} {r.summary['verdict']:8s} {max(spread):12.5f} "
               f"{np.median(spread):8.5f} {max(growth):7.3f} "
               f"{w.config.stress.settle_tolerance / max(spread):7.2f}")
+
+
+def noisy(args) -> None:
+    """The step-to-step growth (metrics.recovery) of noisy walks: --noise's levels on 10 seeds."""
+    seeds = stress.sample_seeds(0, 10)
+    print(f"{'run':18s} {'walks':>5s} {'growth max':>10s} {'> 1':>4s} {'> GROWTH':>8s}")
+    for run in args.runs:
+        w = validate.walkable(run)
+        growth = [sm.simulate(w.config, w.gait, steps=steps, progress=False, model=w.model,
+                              disturbance=disturb.Disturbance(noise=noise, noise_seed=seed)
+                              ).summary["survival"]["checks"]["step_error_growth"]["value"]
+                  for noise in args.noise for seed in seeds for steps in (None, args.steps)]
+        growth = [g for g in growth if g is not None]
+        print(f"{run.name:18s} {len(growth):5d} {max(growth):10.2f} "
+              f"{sum(g > 1 for g in growth):4d} {sum(g > metrics.GROWTH for g in growth):8d}")
 
 
 if __name__ == "__main__":

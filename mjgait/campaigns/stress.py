@@ -122,7 +122,7 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
             length_error_settled=c["length_error_settled"]["value"],
             friction_outside=c["friction_of_mu_outside"]["value"],
             slip_outside=c["slip_per_step_outside"]["value"],
-            recovered=c["cycle_spread"]["ok"] is True and c["step_error_growth"]["ok"] is True,
+            recovered=v["recovered"],
             cost=v["cost"],
             failed=tuple(k if x["ok"] is False else f"{k} n/a" for k, x in c.items()
                          if x["ok"] is not True)
@@ -131,9 +131,13 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
 
 
 def passes(name: str, outcomes: list[Outcome], verdict: str, share: float) -> bool:
-    """Whether a magnitude passes `verdict` (VERDICTS) from its cases' outcomes: a SEEDED axis's
-    when at least ⌈share · n⌉ of its n seeds do, any other when every case does."""
-    ok = [getattr(o, verdict) for o in outcomes]
+    """Whether a magnitude passes `verdict` (VERDICTS) from its cases' outcomes (`share_passes`)."""
+    return share_passes(name, [getattr(o, verdict) for o in outcomes], share)
+
+
+def share_passes(name: str, ok: list[bool], share: float) -> bool:
+    """Whether a magnitude passes from its cases' verdicts `ok`: a SEEDED axis's when at least
+    ⌈share · n⌉ of its n seeds do, any other when every case does."""
     if name in SEEDED:
         return sum(ok) >= math.ceil(share * len(ok) - 1e-9)
     return all(ok)
@@ -200,7 +204,7 @@ class _Search:
         return sorted(p for p in points if lo < p < hi and p not in self.results)
 
 
-def _cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
+def magnitude_cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,
            samples: Samples) -> list[Case]:
     axis = AXES[name]
     value = axis.value(name, a, mu0, dt)
@@ -226,7 +230,7 @@ def _unconfirmed(searches, confirmed, outcomes, run, dig, mu0, dt, samples, fact
         a = search.bounds()[0]
         if not a or confirmed.get((name, verdict), (None,))[0] == a:
             continue
-        cases = _cases(name, a, run, dig, mu0, dt, samples)
+        cases = magnitude_cases(name, a, run, dig, mu0, dt, samples)
         steps = int(math.ceil(factor * max(outcomes[c].steps for c in cases)))
         out[name, verdict, a] = [dataclasses.replace(c, steps=steps) for c in cases]
     return out
@@ -305,7 +309,8 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
         nominal = Case(str(run), dig, "", 0.0)
         while True:
             probes = dict.fromkeys((n, a) for (n, _), s in searches.items() for a in s.probes())
-            todo = {(n, a): _cases(n, a, str(run), dig, mu0, dt, seeds) for n, a in probes}
+            todo = {(n, a): magnitude_cases(n, a, str(run), dig, mu0, dt, seeds)
+                    for n, a in probes}
             if not todo:
                 longer = _unconfirmed(searches, confirmed, outcomes, str(run), dig, mu0, dt,
                                       seeds, settings.confirm_factor)
@@ -362,7 +367,7 @@ def _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0,
             return None if a is None else axis.value(name, a, mu0, dt)
 
         def cases(a):
-            return _cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds)
+            return magnitude_cases(name, a, nominal.run, nominal.digest, mu0, dt, seeds)
 
         def cost(a):
             return worst_cost([outcomes[c] for c in cases(a)])

@@ -91,7 +91,7 @@ class Disturbance:
         sliding limits. μ, trunk mass, delay, slope, payload and noise act on every step alike
         (last 0: nothing is exempt, and the walk must settle on the cycle they make)."""
         if self.rough:
-            steps = tuple(range(DISTURBED_STEP, max(rough_steps, DISTURBED_STEP) + 1))
+            steps = tuple(range(DISTURBED_STEP, rough_steps + 1))  # config: rough_steps ≥ 8
             return metrics.Window(first=DISTURBED_STEP, last=steps[-1], exempt=steps)
         if self.push or self.step_height:
             return metrics.Window(first=DISTURBED_STEP, last=DISTURBED_STEP,

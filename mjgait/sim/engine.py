@@ -299,8 +299,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     maps (k, t, x) to the controller of step k ≥ 2, taken at heel strike k − 1: t its touchdown
     time, x its pre-impact state (q, q̇) as the controller sees it (delayed, with the encoders'
     noise) (a schedule, the step-to-step regulator). `until` (None: walk all `steps`) maps (k,
-    touchdown times, stance-foot x at each touchdown, pre-impact states (k, 10)) at heel strike k
-    to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
+    touchdown times, stance-foot x at each touchdown, pre-impact states (k, 10): views of the
+    loop's buffers, to read only) at heel strike k to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
     has recovered); Events.steps is the heel strikes the walk was asked for in the end."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
@@ -338,8 +338,7 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         strikes, t = int(ist[STRIKES]), float(fst[T_TOUCH])
         foot_x.append(float(d.sensordata[_AT[0] + 3 * ist[STANCE]]))
         if until is not None and strikes < par[5] and until(
-                strikes, touchdown_t[:strikes].copy(), np.array(foot_x),
-                impact_state[:strikes, :10].copy()):
+                strikes, touchdown_t[:strikes], np.array(foot_x), impact_state[:strikes, :10]):
             par[5] = strikes  # the loop ends when this heel strike's impact is over
         if plan is not None:  # the controller of the step this heel strike begins
             n = ist[NTOUCH] - 1

@@ -59,9 +59,9 @@ _MID_STEP = (0.1, 0.9)  # fraction of the single support where the swing foot mu
 _FLOOR = 3.0  # noise floor of the decay fit, in settled step-to-step errors
 GROWTH = 2.0  # recovered: the last five steps' mean step-to-step error at most this many times
 #               the five before's (or the floor). Under encoder noise the error is a stationary
-#               process whose two five-step means differ by chance: at 0.5–2 mrad their ratio
-#               passed 1 in 8 of 60 walks, 1.52 at most (decisions.md); a walk whose error grows
-#               by λ a step shows λ⁵
+#               process whose two five-step means differ by chance, so the ratio passes 1 in a
+#               quarter to 40 % of noisy walks and reaches 1.6–2.06 on four robots (decisions.md);
+#               a walk whose error grows by λ a step shows λ⁵
 
 
 @dataclass(frozen=True)
@@ -338,8 +338,9 @@ def steps_to_recover(steps: list[dict], last: int, tolerance: float) -> int | No
     after = [s for s in steps if s["step"] > last]
     if len(after) < LAST:
         return None
-    ok = [all(abs(s[key] / np.mean([t[key] for t in after[-LAST:]]) - 1.0) <= tolerance
-              for key in ("duration", "length")) for s in after]
+    cycle = {key: np.mean([s[key] for s in after[-LAST:]]) for key in ("duration", "length")}
+    ok = [all(abs(s[key] / mean - 1.0) <= tolerance for key, mean in cycle.items())
+          for s in after]
     off = [i for i, good in enumerate(ok) if not good]
     return (off[-1] + 1 if off else 0) + 1
 
@@ -351,9 +352,8 @@ def cost(steps: list[dict], window: Window, tolerance: float, timestep: float) -
     largest trunk pitch error [rad]. None where no step was walked."""
     after = [s for s in steps if s["step"] >= window.first]
     if not after:
-        keys = ("friction_of_mu", "slip_max", "sliding", "flight_time", "saturations",
-                "clearance_min", "trunk_error_max")
-        return {"steps_to_recover": None, **dict.fromkeys(keys)}
+        return dict.fromkeys(("steps_to_recover", "friction_of_mu", "slip_max", "sliding",
+                              "flight_time", "saturations", "clearance_min", "trunk_error_max"))
     return {
         "steps_to_recover": steps_to_recover(steps, window.last, tolerance),
         "friction_of_mu": max(s["friction_peak"] for s in after),
@@ -394,6 +394,8 @@ def survival(summary: dict, steps: list[dict], config: Config, window: Window) -
     walked = summary["verdict"] == "walked"
     survived = passed(walked, limits, strict=True)
     return {"survived": survived, "regulated": survived and passed(walked, pace, strict=True),
+            "recovered": all(limits[k]["ok"] is True for k in ("cycle_spread",
+                                                                 "step_error_growth")),
             "checks": {**pace, **limits}, "exempt_steps": list(window.exempt),
             "disturbed_steps": [window.first, window.last],
             "cost": cost(steps, window, tolerance, sim.timestep)}
