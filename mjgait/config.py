@@ -66,19 +66,72 @@ class Link:
 
 
 @dataclass(frozen=True)
+class Actuator:
+    """A joint's drive: a motor through a gear of ratio `gear` (model.py: its rotor reflected as
+    the armature gear² · rotor_inertia), the joint's friction τ_f = viscous q̇ + coulomb sgn q̇
+    (model.joint_friction), and the motor's torque–speed line: the torque the amplifier can give
+    while the motor drives falls linearly from problem.tau_max at rest to 0 at `no_load_speed`
+    (joint side; None: no line, the constant tau_max alone)."""
+
+    gear: float  # N: motor revolutions per joint revolution (≥ 1)
+    rotor_inertia: float  # kg·m², the motor's rotor about its axis (motor side)
+    viscous: float = 0.0  # N·m·s/rad at the joint
+    coulomb: float = 0.0  # N·m at the joint
+    no_load_speed: float | None = None  # rad/s at the joint
+
+    @property
+    def armature(self) -> float:
+        """The rotor's inertia seen at the joint, N² J_rotor [kg·m²]."""
+        return self.gear**2 * self.rotor_inertia
+
+    def check(self, where: str) -> None:
+        if not 1 <= self.gear <= 1000:
+            raise ConfigError(f"{where}.gear = {self.gear!r}: must be in [1, 1000]")
+        if not 0 <= self.rotor_inertia <= 0.01:
+            raise ConfigError(f"{where}.rotor_inertia = {self.rotor_inertia!r}: must be in "
+                              "[0, 0.01] kg·m² (a motor's rotor)")
+        if not 0 <= self.armature <= 100:
+            raise ConfigError(f"{where}: gear² · rotor_inertia = {self.armature:g} kg·m²: must be "
+                              "≤ 100 kg·m² at the joint")
+        for key in ("viscous", "coulomb"):
+            if getattr(self, key) < 0:
+                raise ConfigError(f"{where}.{key} = {getattr(self, key)!r}: must be ≥ 0")
+        if self.no_load_speed is not None and not self.no_load_speed > 0:
+            raise ConfigError(f"{where}.no_load_speed = {self.no_load_speed!r}: must be positive "
+                              "rad/s, or null (no torque–speed line)")
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """The drives of the hips and of the knees, the same on both legs (the gait is one step of
+    a symmetric walker)."""
+
+    hip: Actuator
+    knee: Actuator
+
+    def check(self, where: str) -> None:
+        self.hip.check(f"{where}.hip")
+        self.knee.check(f"{where}.knee")
+
+
+@dataclass(frozen=True)
 class Robot:
     """The planar 5-link biped: two identical legs (tibia, femur) and a trunk, on rolling feet
-    (model.py: a sphere of `foot_radius` centred on each ankle, in the MJCF as in the dynamics)."""
+    (model.py: a sphere of `foot_radius` centred on each ankle, in the MJCF as in the dynamics),
+    and, given, the joints' drives (None: ideal torque sources, the paper's)."""
 
     tibia: Link
     femur: Link
     trunk: Link
     gravity: float  # m/s²
     foot_radius: float  # m
+    actuators: Actuators | None = dataclasses.field(default=None, metadata=runio.WHEN_SET)
 
     def check(self, where: str) -> None:
         for name in ("tibia", "femur", "trunk"):
             getattr(self, name).check(f"{where}.{name}")
+        if self.actuators is not None:
+            self.actuators.check(f"{where}.actuators")
         if not 0 < self.foot_radius <= _FOOT_RADIUS:
             raise ConfigError(f"{where}.foot_radius = {self.foot_radius!r}: must be in (0, "
                               f"{_FOOT_RADIUS:g}] m (MuJoCo's foot sphere; the dynamics rolls on it)")
@@ -302,8 +355,24 @@ class Simulation:
     recovery_height: float = 0.005  # m: a heel strike this far off the floor's design height
     #                                 (from the joint angles) starts a recovery step
     recovery_until: float = 0.9  # a recovery step's correction_until
+    control_period: float = dataclasses.field(default=0.0, metadata=runio.WHEN_SET)  # s: the
+    #                       law computed once a period, its torques held between (0: every
+    #                       physics step); a whole number of timesteps
+    encoder_counts: int = dataclasses.field(default=0, metadata=runio.WHEN_SET)  # counts per
+    #                       revolution of each angle the controller reads, its rates their
+    #                       differences over a period (0: exact angles and rates)
 
     def check(self, where: str) -> None:
+        if not 0 <= self.control_period <= 0.02:
+            raise ConfigError(f"{where}.control_period = {self.control_period!r}: must be in "
+                              "[0, 0.02] s")
+        steps = self.control_period / self.timestep
+        if self.control_period and abs(steps - round(steps)) > 1e-6:
+            raise ConfigError(f"{where}.control_period = {self.control_period!r}: must be a whole "
+                              f"number of physics steps (timestep {self.timestep:g} s)")
+        if not (self.encoder_counts == 0 or 16 <= self.encoder_counts <= 2**32):
+            raise ConfigError(f"{where}.encoder_counts = {self.encoder_counts!r}: must be 0 "
+                              "(exact) or in [16, 2³²] counts per revolution")
         for key in ("timestep", "kp", "kd", "impratio", "log_every",
                     "impact_duration", "max_step_error", "max_duration_error",
                     "max_length_error", "max_orbit_error_q", "max_orbit_error_dq",
@@ -495,6 +564,12 @@ class Config:
         self.simulation.check("simulation")
         self.transitions.check("transitions")
         self.stress.check("stress")
+        for joint in ("hip", "knee"):
+            drive = getattr(self.robot.actuators, joint, None)
+            if drive is not None and drive.coulomb >= self.problem.tau_max:
+                raise ConfigError(f"robot.actuators.{joint}.coulomb = {drive.coulomb!r}: must be "
+                                  f"below problem.tau_max = {self.problem.tau_max:g} N·m (the "
+                                  "motor could not move its joint)")
         reach = self.robot.tibia.length + self.robot.femur.length
         if self.simulation.min_hip_height >= reach:
             raise ConfigError(f"simulation.min_hip_height = {self.simulation.min_hip_height!r}: "
@@ -617,4 +692,4 @@ def builtin_names() -> list[str]:
 
 def to_dict(config: Config) -> dict:
     """The config as plain YAML-ready data (tuples as lists)."""
-    return runio.plain(dataclasses.asdict(config))
+    return runio.plain(config)

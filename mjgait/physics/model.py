@@ -25,7 +25,15 @@ q_e = P q, P = [I; r e1ᵀ; 0], so M = Pᵀ M_e P and C q̇ + G = Pᵀ(C_e q̇_e
   M = M_c + r (e1 c_wᵀ + c_w e1ᵀ) + m r² e1 e1ᵀ,   c_w = ∂x_w/∂q = Aᵀ (w ∘ cos θ),
   C = C_c − r e1 (w ∘ sin θ ∘ θ̇)ᵀ A,   G = G_c,
   f = M q̈ + C q̇ + G = f_c + r (q̈1 c_w + e1 F_x),   F_x = m ẍ_com, the ground reaction's x,
-with x_w = Σ_j w_j sin θ_j (m times the centre of mass ahead of the ankle). Points are given
+with x_w = Σ_j w_j sin θ_j (m times the centre of mass ahead of the ankle).
+
+The joints' drives (robot.actuators; none: ideal torque sources) add, on q2…q5 (knee, hip, hip,
+knee), each rotor reflected through its gear as a constant armature N² J_rotor on M's diagonal
+(in M_e too, so the rotors take part in the heel strike), and the joint friction
+τ_f = b q̇ + τ_c tanh(q̇ / COULOMB_SPEED) to the torques (`inverse_dynamics`): what MuJoCo's
+`armature`, `damping` and `frictionloss` model. The rotor's spin from its stator link's own
+rotation (the cross term J N θ̇_stator q̇ and J θ̇_stator²) is left out, as by MuJoCo's armature;
+docs/physics.md#the-motors gives what that costs. Row 1 (the passive ankle) has neither. Points are given
 relative to the stance ankle. All functions take a batch of states (..., 5) and are plain numpy;
 nothing of any particular robot is hard-coded.
 """
@@ -47,6 +55,8 @@ A = np.array([[1, 0, 0, 0, 0],
               [1, -1, -1, -1, 0],
               [1, -1, -1, -1, 1]], dtype=float)
 
+COULOMB_SPEED = 0.01  # rad/s: the joint speed over which Coulomb friction's tanh turns over
+DRIVES = (None, "knee", "hip", "hip", "knee")  # robot.actuators of q1…q5 (q1: the passive ankle)
 POINTS = ("stance_foot", "stance_knee", "hip", "head", "swing_knee", "swing_foot")
 
 
@@ -65,6 +75,10 @@ class Model:
     K_M: np.ndarray  # (25, 25): vec(Aᵀ X A) = K_M vec(X) for X = B ∘ (anything)
     M_const: np.ndarray  # (25,): vec(Aᵀ diag(I) A)
     foot_radius: float  # r [m]: the stance foot rolls, x_ankle = r θ1 (header)
+    armature: np.ndarray  # (5,) N² J_rotor on q1…q5 [kg·m²] (0 on the passive ankle)
+    viscous: np.ndarray  # (5,) b [N·m·s/rad]
+    coulomb: np.ndarray  # (5,) τ_c [N·m]
+    no_load_speed: np.ndarray  # (5,) [rad/s], inf: no torque–speed line (`torque_limits`)
 
     @property
     def total_mass(self) -> float:
@@ -98,10 +112,21 @@ def build(robot: Robot) -> Model:
     B = np.einsum("k,ki,kj->ij", m, com_coef, com_coef)
     w = m @ com_coef
     K = np.kron(A.T, A.T)  # vec(Aᵀ X A) = (Aᵀ ⊗ Aᵀ) vec(X), row-major vec
+    drives = [None if j is None or robot.actuators is None else getattr(robot.actuators, j)
+              for j in DRIVES]
+
+    def per_joint(read, none: float) -> np.ndarray:
+        return np.array([none if a is None else read(a) for a in drives], dtype=float)
+
+    armature = per_joint(lambda a: a.armature, 0.0)
+    no_load = per_joint(lambda a: np.inf if a.no_load_speed is None else a.no_load_speed, np.inf)
     return Model(m=m, inertia=inertia, length=length, gravity=robot.gravity,
                  com_coef=com_coef, point_coef=point_coef, B=B, w=w,
-                 K_M=K * B.reshape(1, 25), M_const=K @ np.diag(inertia).reshape(25),
-                 foot_radius=robot.foot_radius)
+                 K_M=K * B.reshape(1, 25),
+                 M_const=K @ np.diag(inertia).reshape(25) + np.diag(armature).reshape(25),
+                 foot_radius=robot.foot_radius, armature=armature,
+                 viscous=per_joint(lambda a: a.viscous, 0.0),
+                 coulomb=per_joint(lambda a: a.coulomb, 0.0), no_load_speed=no_load)
 
 
 def theta(q: np.ndarray) -> np.ndarray:
@@ -115,8 +140,8 @@ def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _chain_mass_matrix(model: Model, s: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """M_c at (sin θ, cos θ), the chain's with its ankle fixed, (..., 5, 5);
-    cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
+    """M_c at (sin θ, cos θ), the chain's with its ankle fixed, the armature on its diagonal
+    (in M_const), (..., 5, 5); cos(θi − θj) = cᵢcⱼ + sᵢsⱼ."""
     vec = (_outer(c, c) + _outer(s, s)) @ model.K_M.T + model.M_const
     return vec.reshape(*s.shape[:-1], 5, 5)
 
@@ -159,15 +184,34 @@ def bias(model: Model, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return b
 
 
+def joint_friction(model: Model, dq) -> np.ndarray:
+    """τ_f = b q̇ + τ_c tanh(q̇ / COULOMB_SPEED), (..., 5): what the drives lose (0 on the ankle)."""
+    return model.viscous * dq + model.coulomb * np.tanh(dq / COULOMB_SPEED)
+
+
+def joint_friction_rate_jacobian(model: Model, dq) -> np.ndarray:
+    """∂τ_f/∂q̇, the diagonal (..., 5)."""
+    return model.viscous + model.coulomb * (1 - np.tanh(dq / COULOMB_SPEED) ** 2) / COULOMB_SPEED
+
+
 def inverse_dynamics(model: Model, q, dq, ddq) -> np.ndarray:
-    """M q̈ + C q̇ + G, (..., 5): entry 0 is the zero-dynamics residual [N·m], 1…4 are τ1…τ4."""
-    return np.einsum("...ij,...j->...i", mass_matrix(model, q), ddq) + bias(model, q, dq)
+    """M q̈ + C q̇ + G + τ_f, (..., 5): entry 0 is the zero-dynamics residual [N·m], 1…4 are the
+    drives' torques τ1…τ4."""
+    return (np.einsum("...ij,...j->...i", mass_matrix(model, q), ddq) + bias(model, q, dq)
+            + joint_friction(model, dq))
 
 
 def forward_dynamics(model: Model, q, dq, tau) -> np.ndarray:
-    """q̈ = M⁻¹((0, τ) − C q̇ − G) for torques τ (..., 4) on q2…q5."""
-    u = np.concatenate([np.zeros_like(tau[..., :1]), tau], axis=-1)
+    """q̈ = M⁻¹((0, τ) − C q̇ − G − τ_f) for torques τ (..., 4) on q2…q5."""
+    u = np.concatenate([np.zeros_like(tau[..., :1]), tau], axis=-1) - joint_friction(model, dq)
     return np.linalg.solve(mass_matrix(model, q), (u - bias(model, q, dq))[..., None])[..., 0]
+
+
+def torque_limits(model: Model, tau_max: float, dq) -> tuple[np.ndarray, np.ndarray]:
+    """(lowest, highest) torque (..., 5) the amplifier gives at joint speed q̇: ±tau_max, and
+    where the motor drives (τ q̇ > 0) the line tau_max (1 − |q̇| / no_load_speed), never below 0."""
+    line = tau_max * np.clip(1 - np.abs(dq) / model.no_load_speed, 0.0, 1.0)
+    return np.where(dq < 0, -line, -tau_max), np.where(dq > 0, line, tau_max)
 
 
 def energy(model: Model, q, dq) -> np.ndarray:
@@ -263,8 +307,8 @@ def _to_q(X_theta: np.ndarray) -> np.ndarray:
 
 
 def inverse_dynamics_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ...]:
-    """∂f/∂q, ∂f/∂q̇, ∂f/∂q̈ of f = M q̈ + C q̇ + G (`inverse_dynamics`), (..., 5, 5) each: the
-    chain's above plus the rolling foot's r (q̈1 ∂c_w/∂q + e1 ∂F_x), ∂c_w/∂q = Aᵀ diag(−w ∘ sin θ) A."""
+    """∂f/∂q, ∂f/∂q̇, ∂f/∂q̈ of f = M q̈ + C q̇ + G + τ_f (`inverse_dynamics`), (..., 5, 5) each: the
+    chain's above, the friction's ∂τ_f/∂q̇, plus the rolling foot's r (q̈1 ∂c_w/∂q + e1 ∂F_x), ∂c_w/∂q = Aᵀ diag(−w ∘ sin θ) A."""
     th, dth, ddth = theta(q), theta(dq), theta(ddq)
     Cm, Sm = _cos_sin_products(model, th)
     v2 = dth**2
@@ -276,6 +320,7 @@ def inverse_dynamics_jacobians(model: Model, q, dq, ddq) -> tuple[np.ndarray, ..
     d_q += r * ddq[..., 0, None, None] * _to_q(_diag(-model.w * np.sin(th)))
     d_q[..., 0, :] += r * dF_q[..., 0, :]
     d_rate[..., 0, :] += r * dF_rate[..., 0, :]
+    d_rate += _diag(joint_friction_rate_jacobian(model, dq))
     return d_q, d_rate, mass_matrix(model, q)
 
 

@@ -10,7 +10,9 @@ The torques enforce ÿ = −kp y − kd ẏ on the pinned model M q̈ + C q̇ + 
     q̈_a = v + (h'' + h_c'') ṡ² + (h' + h_c') (J_s q̈ + J̇_s q̇),   v = −kp y − kd ẏ,
     q̈1 = −(M[0, 1:] q̈_a + (C q̇ + G)_1) / M[0, 0]                (row 1: the passive ankle),
 a linear system in q̈_a that is a rank-one update of the identity (Sherman–Morrison); then
-τ = M[1:, 0] q̈1 + M[1:, 1:] q̈_a + (C q̇ + G)[1:], clipped to ±τmax. On y = 0 the closed loop is the
+τ = M[1:, 0] q̈1 + M[1:, 1:] q̈_a + (C q̇ + G)[1:] + τ_f, clipped to ±τmax: M with the rotors'
+armature and τ_f the joints' friction (model.py), compensated. The amplifier then gives what the
+motor's torque–speed line allows at the joint's speed (`law_amplifier`). On y = 0 the closed loop is the
 gait's hybrid zero dynamics: any speed along the designed path, the designed step length exactly.
 
 Post-impact correction (Morris & Grizzle 2009, hybrid invariance): a heel strike leaves y ≠ 0. At the
@@ -43,6 +45,7 @@ from mjgait.design.gait import Gait
 from mjgait.sim import reach as rc
 
 _HIP = md.POINTS.index("hip")
+_COULOMB_SPEED = md.COULOMB_SPEED  # a compile-time constant of the law
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
@@ -85,6 +88,7 @@ class Law(NamedTuple):
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
     par: np.ndarray  # (9,)
+    drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.py)
 
 
 KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN = range(9)  # Law.par
@@ -186,8 +190,14 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
-              rw=model.foot_radius * model.w, par=par)
+              rw=model.foot_radius * model.w, par=par, drive=drives(model))
     return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, law=law)
+
+
+def drives(model: md.Model) -> np.ndarray:
+    """The model's drives as the compiled law reads them (Law.drive)."""
+    return np.ascontiguousarray(np.stack([model.armature, model.viscous, model.coulomb,
+                                          model.no_load_speed]), dtype=float)
 
 
 def leaned(ctl: Controller, lean: float, s_until: float | None = None) -> Controller:
@@ -350,6 +360,30 @@ def law_dynamics(law, q, dq, M, h):
         M[j, 0] += roll
     M[0, 0] += law.par[MR2]
     h[0] -= h0
+    for i in range(5):  # the rotors, reflected through their gears
+        M[i, i] += law.drive[0, i]
+
+
+@jit
+def law_friction(drive, i, v):
+    """τ_f of joint i at speed v: model.joint_friction."""
+    return drive[1, i] * v + drive[2, i] * np.tanh(v / _COULOMB_SPEED)
+
+
+@jit
+def law_amplifier(drive, tau_max, dq, tau):
+    """τ (4,) on q2…q5 clipped, in place, to what the amplifier gives at the joints' speeds q̇
+    (model.torque_limits); returns whether it clipped."""
+    clipped = False
+    for i in range(4):
+        v = dq[1 + i]
+        line = tau_max * min(max(1.0 - abs(v) / drive[3, 1 + i], 0.0), 1.0)
+        low = -line if v < 0 else -tau_max
+        high = line if v > 0 else tau_max
+        if tau[i] > high or tau[i] < low:
+            clipped = True
+            tau[i] = high if tau[i] > high else low
+    return clipped
 
 
 @jit
@@ -387,7 +421,7 @@ def law_command(law, q, dq, elapsed, corr, tau, ref, M, b):
     limit = law.par[TAU_MAX]
     saturated = False
     for i in range(4):
-        x = M[1 + i, 0] * ddq1 + b[1 + i]
+        x = M[1 + i, 0] * ddq1 + b[1 + i] + law_friction(law.drive, 1 + i, dq[1 + i])
         for j in range(4):
             x += M[1 + i, 1 + j] * ddqa[j]
         if abs(x) > limit:
@@ -403,16 +437,18 @@ def law_command(law, q, dq, elapsed, corr, tau, ref, M, b):
 
 @jit
 def law_closed_loop(law, corr, t, y, out):
-    """out (10,) = ẏ of y = (q, q̇) under the law: (q̇, M⁻¹((0, τ) − C q̇ − G)), M⁻¹ by
-    Cholesky (M is symmetric positive definite)."""
+    """out (10,) = ẏ of y = (q, q̇) under the law on the model it was built on:
+    (q̇, M⁻¹((0, τ) − C q̇ − G − τ_f)), τ through the amplifier, M⁻¹ by Cholesky (M is
+    symmetric positive definite)."""
     q, dq = y[:5], y[5:]
     work = np.empty(19)
     tau, ref, r = work[:4], work[4:14], work[14:]
     L = np.empty((5, 5))
     law_command(law, q, dq, t, corr, tau, ref, L, r)  # L holds M, r holds C q̇ + G
+    law_amplifier(law.drive, law.par[TAU_MAX], dq, tau)
     r[0] = -r[0]
     for i in range(4):
-        r[1 + i] = tau[i] - r[1 + i]
+        r[1 + i] = tau[i] - r[1 + i] - law_friction(law.drive, 1 + i, dq[1 + i])
     for j in range(5):  # M = L Lᵀ, in place (the lower triangle)
         d = L[j, j]
         for k in range(j):

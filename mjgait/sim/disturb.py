@@ -25,14 +25,22 @@
                         trunk's moment p·z and inertia p·z² about the hip most; issue 18 recalls
                         RABBIT walking with +10 kg on its torso)
     noise         rad   zero-mean Gaussian encoder noise of RMS `noise` on each of the five
-                        angles q the controller sees, drawn afresh every physics step from
+                        angles q the controller sees, drawn afresh at every sample from
                         noise_seed; q̇ stays clean (differentiated white noise would have RMS
                         √2·noise/dt, 2800× noise at dt = 0.5 ms, which no robot feeds back: its
                         rates come from a filter or a tachometer, whose noise is another axis)
+    period        s     the controller's sample period (None: simulation.control_period)
+    encoder       —     the encoders' counts per revolution (None: simulation.encoder_counts)
+    model         —     the walker's model off the design's by up to ±model (a fraction): each
+                        link's mass, inertia and centre of mass (tibia, femur, trunk; both legs
+                        alike), each drive's rotor inertia and friction (hip, knee) × a factor
+                        drawn from U[1 − model, 1 + model] with model_seed, the centres of mass
+                        kept on their links; the controller keeps the design's model
 
-Where: `world` (the config MuJoCo simulates: μ, trunk), `scene` (the MJCF's floor, gravity and
+Where: `world` (the config MuJoCo simulates: μ, the model, trunk), `scene` (the MJCF's floor, gravity and
 payload, and the walk loop's floor), `start` (the basin offset), and in the walk loop
-(engine.py) `push_force`, the delay line and the encoder noise.
+(engine.py, simulate.hardware) `push_force`, the delay line, the sample period and the
+encoders.
 """
 
 from __future__ import annotations
@@ -76,12 +84,17 @@ class Disturbance:
     payload_at: tuple[float, float] | None = dataclasses.field(default=None, metadata=_LATER)
     noise: float = dataclasses.field(default=0.0, metadata=_LATER)  # rad RMS
     noise_seed: int = dataclasses.field(default=0, metadata=_LATER)
+    period: float | None = dataclasses.field(default=None, metadata=_LATER)  # s
+    encoder: int | None = dataclasses.field(default=None, metadata=_LATER)  # counts a revolution
+    model: float = dataclasses.field(default=0.0, metadata=_LATER)  # fraction
+    model_seed: int = dataclasses.field(default=0, metadata=_LATER)
 
     @property
     def active(self) -> bool:
         """Anything other than the nominal walk."""
         return self != Disturbance(basin_seed=self.basin_seed, rough_seed=self.rough_seed,
-                                   payload_at=self.payload_at, noise_seed=self.noise_seed)
+                                   payload_at=self.payload_at, noise_seed=self.noise_seed,
+                                   model_seed=self.model_seed)
 
     def window(self, rough_steps: int) -> metrics.Window:
         """The steps it acts on (metrics.Window), on a rough floor rough for `rough_steps` steps
@@ -127,7 +140,22 @@ class Disturbance:
         if not 0 <= self.basin_radius <= 1:
             raise ConfigError(f"basin_radius = {self.basin_radius!r}: must be in [0, 1] "
                               "(rad and rad/s)")
-        for name in ("basin_seed", "rough_seed"):
+        if self.period is not None:
+            _finite("period", self.period)
+            steps = self.period / dt
+            if not 0 < self.period <= config.problem.T or abs(steps - round(steps)) > 1e-6:
+                raise ConfigError(f"period = {self.period!r} s: must be a whole number of physics "
+                                  f"steps (timestep {dt:g} s) up to the step duration "
+                                  f"{config.problem.T:g} s")
+        if self.encoder is not None and (type(self.encoder) is not int
+                                         or not 4 <= self.encoder <= 2**32):
+            raise ConfigError(f"encoder = {self.encoder!r}: must be a whole number of counts a "
+                              "revolution in [4, 2³²]")
+        _finite("model", self.model)
+        if not 0 <= self.model < 1:
+            raise ConfigError(f"model = {self.model!r}: must be in [0, 1) (a fraction of each "
+                              "figure)")
+        for name in ("basin_seed", "rough_seed", "model_seed"):
             if type(getattr(self, name)) is not int or getattr(self, name) < 0:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: must be a whole number ≥ 0")
         if type(self.noise_seed) is not int or not 0 <= self.noise_seed < _SEEDS:
@@ -166,10 +194,35 @@ def _finite(name: str, value) -> None:
         raise ConfigError(f"{name} = {value!r}: must be a finite number")
 
 
+def mismatched(robot, spread: float, seed: int):
+    """The robot with each figure of `Disturbance.model` × U[1 − spread, 1 + spread], drawn
+    from `seed` in a fixed order (links tibia, femur, trunk: mass, inertia, com; drives hip, knee:
+    rotor inertia, viscous, coulomb)."""
+    if not spread:
+        return robot
+    rng = np.random.default_rng(seed)
+    links = {}
+    for name in ("tibia", "femur", "trunk"):
+        link = getattr(robot, name)
+        m, i, c = rng.uniform(1 - spread, 1 + spread, 3)
+        links[name] = dataclasses.replace(link, mass=link.mass * m, inertia=link.inertia * i,
+                                          com=min(link.com * c, link.length))
+    drives = robot.actuators
+    if drives is not None:
+        scaled = {}
+        for name in ("hip", "knee"):
+            a = getattr(drives, name)
+            j, b, f = rng.uniform(1 - spread, 1 + spread, 3)
+            scaled[name] = dataclasses.replace(a, rotor_inertia=a.rotor_inertia * j,
+                                               viscous=a.viscous * b, coulomb=a.coulomb * f)
+        drives = dataclasses.replace(drives, **scaled)
+    return dataclasses.replace(robot, **links, actuators=drives)
+
+
 def world(config: Config, d: Disturbance) -> Config:
-    """The config MuJoCo simulates: floor friction d.mu, the trunk's mass and inertia × scale.
-    The controller and the gait keep `config`."""
-    robot = config.robot
+    """The config MuJoCo simulates: floor friction d.mu, the robot off its design by d.model,
+    the trunk's mass and inertia × scale. The controller and the gait keep `config`."""
+    robot = mismatched(config.robot, d.model, d.model_seed)
     trunk = dataclasses.replace(robot.trunk, mass=robot.trunk.mass * d.mass_scale,
                                 inertia=robot.trunk.inertia * d.mass_scale)
     problem = config.problem if d.mu is None else dataclasses.replace(config.problem, mu=d.mu)

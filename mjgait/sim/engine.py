@@ -1,9 +1,13 @@
 """The walk loop, compiled: physics step after physics step, the controller, MuJoCo, the contacts.
 
 The run starts on the state in d, stance foot a, in the impact of a heel strike. Every physics
-step: the walker's state labelled by the stance leg (mjcf.TO_Q), the state the controller sees (a
-delay line of `delay_steps` physics steps, then the encoder noise on its q: disturb.py), the
-torques (control.law_command), a push if one is due, `mj_step`, then the contacts, forces and
+step: the walker's state labelled by the stance leg (mjcf.TO_Q); once a control period (a
+Hardware's `period` physics steps, counted from the start) the state the controller sees (a delay
+line of `delay_steps` physics steps, the encoders' quantisation of the walker's five angles
+qpos[2:] and their rates as differences of the quantised angles over the period, then the
+encoder noise on its q: disturb.py) and the torques (control.law_command), held until the next
+sample; the amplifier's torque–speed limit at the joints' true speeds (control.law_amplifier);
+a push if one is due, `mj_step`, then the contacts, forces and
 foot positions from the walker's sensors (mjcf's `sensors`). A heel strike is a contact of the swing foot with the floor ahead of the stance foot;
 MuJoCo's impulse starts in the physics step of the first state in contact, t_touch. From then the
 legs swap roles. The soft contact absorbs the impact over `impact_duration` s: meanwhile the
@@ -56,6 +60,9 @@ SAMPLES = {"t": 1, "qpos": 7, "qvel": 7, "ctrl": 4, "stance": 1, "q": 5, "dq": 5
            "q_seen": 5}
 _SHAPES = {"foot_force": (2, 2)}
 _COLUMNS = int(sum(SAMPLES.values()))
+# what the controller holds between samples (`hold`): the state it saw, the reference, its
+# command (mjcf.MOTORS order) and whether that saturated
+SEEN_Q, SEEN_DQ, REF, COMMAND, SATURATED, _HOLD = 0, 5, 10, 20, 24, 25
 # the loop's state between calls: integers and floats, by name
 (STANCE, IMPACT, STRIKES, LAST, K, ROW, NLOG, PENDING, NTOUCH, NIMPACT) = range(10)
 (T_GAIT, T_NOW, T_TOUCH, NEXT_LOG, PREV_T, PREV_H, PUSH, T_STEP) = range(8)
@@ -117,19 +124,33 @@ def _labelled(X, state, q, dq):
 
 
 @control.jit
+def _quantised(raw, enc, resolution, period):
+    """The walker's angles raw[2:7] rounded to the encoders' `resolution` [rad], their rates
+    raw[9:14] the quantised angles' change since the last sample (enc, updated) over `period` s."""
+    for i in range(5):
+        z = np.round(raw[2 + i] / resolution) * resolution
+        raw[9 + i] = (z - enc[i]) / period
+        enc[i] = z
+        raw[2 + i] = z
+
+
+@control.jit
 def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist, fst, par,
              to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
-             impact_t, physics):
-    """Step the walk (module docstring) from the state (ist, fst, corr, prev, ring) until a heel
-    strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt, log_every,
-    impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed step,
-    PUSH_AT, encoder noise RMS)."""
+             impact_t, physics, hold, enc, drive):
+    """Step the walk (module docstring) from the state (ist, fst, corr, prev, ring, hold, enc)
+    until a heel strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt,
+    log_every, impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed
+    step, PUSH_AT, encoder noise RMS, control period in physics steps, encoder resolution [rad]
+    (0: exact), the amplifier's tau_max); drive: the walker's (control.drives)."""
     dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
     steps, lag, disturbed, push_at, noise = int(par[5]), int(par[6]), int(par[7]), par[8], par[9]
+    period, resolution, tau_max = int(par[10]), par[11], par[12]
     eps = 0.25 * dt  # tolerance on sums of dt
     q, dq = np.empty(5), np.empty(5)
-    seen_q, seen_dq = np.empty(5), np.empty(5)
-    tau, ref, now = np.empty(4), np.empty(10), np.empty(14)
+    seen_q, seen_dq = hold[SEEN_Q:SEEN_Q + 5], hold[SEEN_DQ:SEEN_DQ + 5]
+    ref, command = hold[REF:REF + 10], hold[COMMAND:COMMAND + 4]
+    tau, now, raw = np.empty(4), np.empty(14), np.empty(14)
     force, M, h = np.empty((2, 2)), np.empty((5, 5)), np.empty(5)
     while True:
         if ist[NLOG] >= log.shape[0]:
@@ -139,15 +160,20 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         swing = 1 - stance
         now[:7], now[7:] = qpos, qvel
         _labelled(to_q[stance], now, q, dq)
-        if lag:  # the state `lag` physics steps ago, labelled by today's stance leg
+        sample = ist[K] % period == 0
+        if lag:  # the state `lag` physics steps ago
             slot = ist[K] % lag
-            _labelled(to_q[stance], ring[slot], seen_q, seen_dq)
+            raw[:] = ring[slot]
             ring[slot] = now
         else:
-            seen_q[:], seen_dq[:] = q, dq
-        if noise > 0:  # the encoders' noise, fresh every physics step
-            for i in range(5):
-                seen_q[i] += noise * np.random.standard_normal()
+            raw[:] = now
+        if sample:  # what the controller reads, labelled by today's stance leg
+            if resolution > 0:
+                _quantised(raw, enc, resolution, period * dt)
+            _labelled(to_q[stance], raw, seen_q, seen_dq)
+            if noise > 0:  # the encoders' noise, fresh every sample
+                for i in range(5):
+                    seen_q[i] += noise * np.random.standard_normal()
         impact = ist[IMPACT] == 1
         if impact and t >= fst[T_TOUCH] + lasting - eps:  # the impact is over: single support
             impact = False
@@ -159,10 +185,24 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             ist[LAST] = ist[STRIKES] == steps
         last = ist[LAST] == 1
         elapsed = t - fst[T_TOUCH]
-        if impact:  # no feedback on what the impulse changes: the outputs start here
-            control.law_correction(law, seen_q, seen_dq, elapsed, corr)
-        saturated = control.law_command(law, seen_q, seen_dq, elapsed, corr, tau, ref, M, h)
         C = to_ctrl[stance]
+        if sample:
+            if impact:  # no feedback on what the impulse changes: the outputs start here
+                control.law_correction(law, seen_q, seen_dq, elapsed, corr)
+            hold[SATURATED] = control.law_command(law, seen_q, seen_dq, elapsed, corr, tau, ref,
+                                                  M, h)
+            for i in range(4):  # held in the motors' order: a heel strike between samples
+                c = 0.0         # relabels the legs, not the amplifiers' inputs
+                for j in range(4):
+                    c += C[i, j] * tau[j]
+                command[i] = c
+        for j in range(4):  # today's labelling of the held command (C is a signed permutation)
+            c = 0.0
+            for i in range(4):
+                c += C[i, j] * command[i]
+            tau[j] = c
+        clipped = control.law_amplifier(drive, tau_max, dq, tau)
+        saturated = hold[SATURATED] > 0 or clipped
         for i in range(4):
             c = 0.0
             for j in range(4):
@@ -246,6 +286,20 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             return STRIKE
 
 
+@dataclass(frozen=True)
+class Hardware:
+    """The walker's controller and drives as the loop runs them (simulate.hardware)."""
+
+    period: int = 1  # physics steps a control period (the torques held between samples)
+    resolution: float = 0.0  # rad an encoder count (0: exact angles and rates)
+    drive: np.ndarray = dataclasses.field(  # (4, 5) control.drives of the walker's drives
+        default_factory=lambda: np.stack([np.zeros(5)] * 3 + [np.full(5, np.inf)]))
+    tau_max: float = np.inf  # N·m, the amplifier's limit
+
+
+IDEAL = Hardware()
+
+
 @dataclass
 class Events:
     """What the loop records besides samples."""
@@ -292,7 +346,7 @@ def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
 
 def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         dist: disturb.Disturbance = disturb.NONE, floor: tuple[tuple[float, float], ...] = (),
-        plan=None, until=None) -> tuple[dict[str, np.ndarray], Events]:
+        plan=None, until=None, hardware: Hardware = IDEAL) -> tuple[dict[str, np.ndarray], Events]:
     """Walk the walker (m, d built with sensors, on `floor`: mjcf.Scene's) until the impact of
     heel strike `steps` is over, or a fall: its samples (SAMPLES, by name) and Events; the
     encoder noise drawn from dist.noise_seed, so a walk repeats. `plan` (None: ctl throughout)
@@ -301,7 +355,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     noise) (a schedule, the step-to-step regulator). `until` (None: walk all `steps`) maps (k,
     touchdown times, stance-foot x at each touchdown, pre-impact states (k, 10): views of the
     loop's buffers, to read only) at heel strike k to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
-    has recovered); Events.steps is the heel strikes the walk was asked for in the end."""
+    has recovered); Events.steps is the heel strikes the walk was asked for in the end.
+    `hardware`: the control period, the encoders and the amplifier (IDEAL: none of them)."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -310,7 +365,14 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     fst = np.array([ctl.T, d.time, 0.0, 0.0, 0.0, 0.0, disturb.push_force(dist, dt), d.time])
     par = np.array([dt, sim.log_every, sim.impact_duration, sim.min_hip_height,
                     sim.min_stance_load, steps, lag, disturb.DISTURBED_STEP, PUSH_AT,
-                    dist.noise], dtype=float)
+                    dist.noise, hardware.period, hardware.resolution, hardware.tau_max],
+                   dtype=float)
+    hold = np.zeros(_HOLD)
+    state = np.concatenate([d.qpos, d.qvel])
+    enc = state[2:7] - state[9:14] * hardware.period * dt  # as if it had moved at its rate
+    if hardware.resolution:
+        enc = np.round(enc / hardware.resolution) * hardware.resolution
+    drive = np.ascontiguousarray(hardware.drive, dtype=float)
     to_q = np.stack([mjcf.TO_Q[s] for s in mjcf.STANCES])
     to_ctrl = np.stack([mjcf.CTRL[s] for s in mjcf.STANCES])
     floor_x, floor_z = floor_of(floor)
@@ -329,7 +391,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     while True:
         code = _advance(MJ_STEP, m._address, d._address, d.qpos, d.qvel, d.ctrl, d.sensordata,
                         xfrc, ctl.law, corr, ist, fst, par, to_q, to_ctrl, floor_x, floor_z,
-                        ring, prev, log, touchdown_t, impact_state, impact_t, physics)
+                        ring, prev, log, touchdown_t, impact_state, impact_t, physics, hold,
+                        enc, drive)
         if code == FULL:
             log = np.concatenate([log, np.empty_like(log)])
             continue

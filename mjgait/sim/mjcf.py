@@ -160,16 +160,27 @@ def _trunk_inertial(trunk: Link, payload: PointMass | None) -> str:
             f'diaginertia="{_vec(*body.moments)}"/>')
 
 
+def _drive(robot: Robot, joint: str) -> str:
+    """A joint's drive (robot.actuators.hip or .knee) as MuJoCo's joint attributes: the rotor's
+    armature N² J_rotor, the viscous friction as damping, the Coulomb friction as frictionloss
+    (model.py's); nothing without actuators."""
+    if robot.actuators is None:
+        return ""
+    a = getattr(robot.actuators, joint)
+    return (f' armature="{_f(a.armature)}" damping="{_f(a.viscous)}"'
+            f' frictionloss="{_f(a.coulomb)}"')
+
+
 def _leg(side: str, robot: Robot) -> str:
     femur, tibia = robot.femur, robot.tibia
     shin_end = _f(round(_SHIN_GAP - tibia.length, 9))
     return f"""
       <body name="femur_{side}">
-        <joint name="hip_{side}"/>
+        <joint name="hip_{side}"{_drive(robot, "hip")}/>
         {_inertial(femur, -femur.com)}
         <geom name="femur_{side}" class="link_{side}" fromto="0 0 0 0 0 {_f(-femur.length)}"/>
         <body name="tibia_{side}" pos="0 0 {_f(-femur.length)}">
-          <joint name="knee_{side}"/>
+          <joint name="knee_{side}"{_drive(robot, "knee")}/>
           {_inertial(tibia, -tibia.com)}
           <geom name="tibia_{side}" class="link_{side}" fromto="0 0 0 0 0 {shin_end}"/>
           <geom name="foot_{side}" class="foot" pos="0 0 {_f(-tibia.length)}"/>
@@ -306,16 +317,16 @@ def pinned_xml(robot: Robot) -> str:
       <joint name="ankle"/>
       {_inertial(tibia, tibia.length - tibia.com)}
       <body name="stance_femur" pos="0 0 {_f(tibia.length)}">
-        <joint name="stance_knee"/>
+        <joint name="stance_knee"{_drive(robot, "knee")}/>
         {_inertial(femur, femur.length - femur.com)}
         <body name="trunk" pos="0 0 {_f(femur.length)}">
-          <joint name="stance_hip"/>
+          <joint name="stance_hip"{_drive(robot, "hip")}/>
           {_inertial(trunk, trunk.com)}
           <body name="swing_femur">
-            <joint name="swing_hip"/>
+            <joint name="swing_hip"{_drive(robot, "hip")}/>
             {_inertial(femur, -femur.com)}
             <body name="swing_tibia" pos="0 0 {_f(-femur.length)}">
-              <joint name="swing_knee"/>
+              <joint name="swing_knee"{_drive(robot, "knee")}/>
               {_inertial(tibia, -tibia.com)}
             </body>
           </body>

@@ -174,16 +174,30 @@ def recovery_stop(config: Config, start: np.ndarray, window: metrics.Window, few
     return until
 
 
+def hardware(world: Config, dist: disturb.Disturbance) -> engine.Hardware:
+    """The walker's control period, encoders and amplifier (world.simulation's, the
+    disturbance's where it sets them; world.robot's drives)."""
+    sim = world.simulation
+    period = sim.control_period if dist.period is None else dist.period
+    counts = sim.encoder_counts if dist.encoder is None else dist.encoder
+    return engine.Hardware(period=max(1, round(period / sim.timestep)),
+                           resolution=2 * np.pi / counts if counts else 0.0,
+                           drive=control.drives(md.build(world.robot)),
+                           tau_max=world.problem.tau_max)
+
+
 def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: float = 0.0,
              clock: str | None = None, progress: bool = True,
              disturbance: disturb.Disturbance | None = None,
-             model: md.Model | None = None) -> SimResult:
+             model: md.Model | None = None, walker: Config | None = None) -> SimResult:
     """Walk `steps` heel strikes (default config.simulation.steps; under a disturbance, until it
     has recovered within `walk_length`) from the gait's fixed point, its joint rates scaled by
     (1 + perturb), with the `clock` (default the config's), under `disturbance` (disturb.py;
     None: none). With one, summary.passed is the survival verdict (metrics.survival: survived;
     its `regulated` and the disturbance's cost beside it).
-    `model`: the analytic model of config.robot, if the caller has built it."""
+    `model`: the analytic model of config.robot, if the caller has built it. `walker`: the robot
+    walked, its drives, control period and encoders (None: config's); the controller keeps
+    config's model, gains and clock."""
     sim = config.simulation
     clock = sim.clock if clock is None else clock
     dist = disturbance or disturb.NONE
@@ -193,7 +207,8 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
         fewest, steps = walk_length(config, window)
         until = recovery_stop(config, pre_impact_start(gait, perturb), window, fewest)
     steps = sim.steps if steps is None else steps
-    world = disturb.world(config, dist)
+    walker = walker or config
+    world = disturb.world(walker, dist)
     model = model or md.build(config.robot)
     scene = disturb.scene(config, dist, steps)
     xml = mjcf.config_xml(world, scene)
@@ -206,9 +221,10 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     recovery = recovery_of(ctl, config)
     plan = (None if reg is None and recovery is None else
             regulator.Planner(model, ctl, reg, recovery, x0))
-    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until)
+    samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until,
+                             hardware(world, dist))
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
-                  ev.steps, dist)
+                  ev.steps, dist, walker)
 
 
 def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
@@ -234,7 +250,8 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
     first = gait_of_step(1, 0.0)
     x0 = start_state(model, first, 0.0, disturb.NONE)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
-    samples, ev = engine.run(m, d, plan(1), sim, steps, progress, plan=plan)
+    samples, ev = engine.run(m, d, plan(1), sim, steps, progress, plan=plan,
+                             hardware=hardware(config, disturb.NONE))
     return judged(raw_result(samples, ev, xml), config, model, first, ev, sim.clock, 0.0,
                   steps, disturb.NONE)
 
@@ -249,10 +266,12 @@ def raw_result(samples: dict[str, np.ndarray], ev: engine.Events, xml: str) -> S
 
 
 def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: engine.Events,
-           clock: str, perturb: float, steps: int, dist: disturb.Disturbance) -> SimResult:
-    """raw with its per-step figures and summary (metrics.py), friction against the floor's μ;
-    under a disturbance, summary.passed is metrics.survival's `survived`."""
-    world = disturb.world(config, dist)
+           clock: str, perturb: float, steps: int, dist: disturb.Disturbance,
+           walker: Config | None = None) -> SimResult:
+    """raw with its per-step figures and summary (metrics.py), friction against the floor's μ
+    (the walker's: `simulate`); under a disturbance, summary.passed is metrics.survival's
+    `survived`."""
+    world = disturb.world(walker or config, dist)
     start = pre_impact_start(gait, perturb)
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
                               fall_t=ev.fall_t, start_t=config.simulation.impact_duration,
