@@ -130,13 +130,15 @@ def _check_walk(steps, perturb, clock) -> None:
 
 def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float | None = 0.0,
                   clock: str | None = None, force: bool = False,
-                  disturbance=None) -> SimulationResult:
+                  disturbance=None, walker=None) -> SimulationResult:
     """Walk the gait of run folder `run` in MuJoCo for `steps` heel strikes (default: its config's),
     joint rates scaled by 1 + perturb (None: the config's simulation.perturb); an unperturbed walk
     gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
     `survived` verdict of `mjgait stress` (summary.survival: `regulated` too). Writes
     walker.xml, sim.npz, sim.yaml, sim.rrd and gait.yaml's stability; an earlier simulation is
-    replaced only with `force`."""
+    replaced only with `force`. `walker` (a config, its name or path; None: the run's): the
+    robot walked, with its drives, control period and encoders, under the run's controller (the
+    gait designed without motors walked on a robot with them)."""
     from mjgait.io import simrun
     from mjgait.sim import disturb
 
@@ -146,7 +148,7 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
                               f"{type(disturbance).__name__}")
     folder = runio.existing_run(run)
     out = simrun.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force,
-                                disturbance=disturbance)
+                                disturbance=disturbance, walker=walker)
     names = (runio.WALKER_XML, runio.SIM_NPZ, runio.SIM_YAML, runio.GAIT_YAML, runio.SIM_RRD)
     summary = out["summary"]
     return SimulationResult(verdict=summary["verdict"], passed=summary["passed"],

@@ -67,7 +67,8 @@ def _disturbance(args):
 
 
 _DISTURBANCE = ("push", "mu", "mass_scale", "step_height", "delay", "basin_radius", "basin_seed",
-                "rough", "rough_seed", "slope", "payload", "payload_at", "noise", "noise_seed")
+                "rough", "rough_seed", "slope", "payload", "payload_at", "noise", "noise_seed",
+                "period", "encoder", "model", "model_seed")
 
 
 def _point(text: str) -> tuple[float, float]:
@@ -82,7 +83,8 @@ def _point(text: str) -> tuple[float, float]:
 
 def _simulate(folder, args, force: bool) -> int:
     result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
-                               force=force, disturbance=_disturbance(args))
+                               force=force, disturbance=_disturbance(args),
+                               walker=getattr(args, "on", None))
     _print_sim_summary(result.summary, result.stability, result.folder)
     return 0 if result.passed else EXIT_FAILED
 
@@ -155,7 +157,7 @@ def _g(value) -> str:
 
 
 def _schedule(args) -> int:
-    ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", *_DISTURBANCE)
+    ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", "on", *_DISTURBANCE)
                if getattr(args, k, None) is not None]
     ignored += ["--perturb"] if args.perturb != 0.0 else []
     if ignored:
@@ -322,6 +324,15 @@ def parser() -> argparse.ArgumentParser:
                        help="Gaussian encoder noise on the q the controller sees, RMS [rad]")
         g.add_argument("--noise-seed", type=int, metavar="N",
                        help="seed of the --noise (default 0)")
+        g.add_argument("--period", type=float, metavar="S",
+                       help="the controller's sample period [s] (default: the config's)")
+        g.add_argument("--encoder", type=int, metavar="COUNTS",
+                       help="encoder counts per revolution (default: the config's)")
+        g.add_argument("--model", type=float, metavar="X",
+                       help="the walker's masses, inertias, centres of mass, rotors and friction "
+                            "each off the design's by a factor in [1 − X, 1 + X]")
+        g.add_argument("--model-seed", type=int, metavar="N",
+                       help="seed of the --model draw (default 0)")
 
     o = sub.add_parser("optimise", help="optimise a gait into runs/NAME")
     gait_args(o)
@@ -330,6 +341,9 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="walk a run's gait in MuJoCo")
     s.add_argument("run", help="run folder holding gait.yaml and gait.npz")
     s.add_argument("--force", action="store_true", help="replace an earlier simulation's files")
+    s.add_argument("--on", metavar="CONFIG",
+                   help="walk the run's gait and controller on this config's robot, drives, "
+                        "control period and encoders (a built-in name or a YAML path)")
     sim_args(s)
     disturbance_args(s)
     s.add_argument("--schedule", help="a gait library's speeds to walk in turn, e.g. 0.6,1.0,1.4")

@@ -9,6 +9,14 @@ robot:
   femur: {mass: 6.8, inertia: 0.47, length: 0.4, com: 0.11}
   trunk: {mass: 12.0, inertia: 1.33, length: 0.625, com: 0.24}
   foot_radius: 0.002                # m: the feet are spheres that roll (model.py)
+  actuators:                         # each joint's drive (model.py: reflected rotor, friction)
+    hip: &drive
+      gear: 50                       # RABBIT's gear ratio (Chevallereau et al. 2003; FROST's URDF)
+      rotor_inertia: 0.000332        # kg·m², its rotor (same sources): 0.83 kg·m² at the joint
+      viscous: 0.2                   # N·m·s/rad at the joint: ASSUMED (not published)
+      coulomb: 1.0                   # N·m at the joint: ASSUMED (not published)
+      no_load_speed: 10.0            # rad/s at the joint (≈ 4800 rpm at the motor): ASSUMED
+    knee: *drive                     # the same motors and gears at the knees
 problem:
   step_length: 0.5                   # m (Table 3)
   speed: 1.0                         # m/s → step time 0.5 s
@@ -50,6 +58,8 @@ optimiser:
       starts: 2                      # from level 1's 2 starts
 simulation:
   timestep: 0.0005                   # s (benchmarks/contact_convergence.py: figures converged)
+  control_period: 0.001              # s: the law computed at 1 kHz, torques held: ASSUMED
+  encoder_counts: 200000             # per joint revolution: 4000 a motor revolution × 50: ASSUMED
   steps: 20
   clock: phase                       # phase: hip over the stance foot; time: since heel strike
   kp: 625.0                          # 1/s² on the outputs y = q_a − h(θ): ω = 25 rad/s

@@ -7,6 +7,8 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   2 knees           0 ≤ q2, q5 ≤ knee_max (Eq. 9; the paper's q4 is a typo for q5)    rad
   3 clearance       y_swing ≥ c·4s(1 − s), s = t/T (Eq. 10 with a margin)              m
   4 torques         |τ| ≤ τmax (Eq. 11)                                                 N·m
+    torque–speed    (robot.actuators with no_load_speed) τ within the motor's line at its
+                    joint's speed, model.torque_limits: τ ≤ τmax (1 − q̇/ω0), τ ≥ −τmax (1 + q̇/ω0) N·m
   5 rates           |q̇| ≤ q̇max (Eq. 12)                                                 rad/s
   6 friction        |Fx| ≤ μ' Fy, hence Fy > 0 (Eq. 13), μ' = μ(1 − margin)             N
     start friction  (optional, a transition step's) μ' = μ(1 − start_friction_margin) over
@@ -24,7 +26,8 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
   + step clearance (optional, problem.robust) y_swing ≥ h·w(x_swing): over a blind step up of
                     h whose edge is anywhere in [0, edge·L] ahead of the stance foot, w the
                     window 1 there, 0 beyond ramps of STEP_RAMP·L (smoothstep)             m
-Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3, Simpson's rule.
+Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3 (with the drives' armature and friction,
+model.py), Simpson's rule.
 With the motion's derivatives (`trajectory.Motion.d`) every value comes with its exact Jacobian
 with respect to the decision vector, by the chain rule through model.py's closed forms.
 Feasibility is judged per constraint in its own unit (`TOLERANCE`, `report`). On the dense gait
@@ -48,7 +51,7 @@ TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
              "touchdown_velocity": 1e-3, "trunk": 1e-3, "stance_load": 1.0, "boundary_rates": 1e-3,
-             "step_clearance": 1e-3, "start_friction": 1.0}
+             "step_clearance": 1e-3, "start_friction": 1.0, "torque_speed": 0.1}
 _SWING = md.POINTS.index("swing_foot")
 STEP_RAMP = 0.1  # of the step length: the step clearance window's ramps
 START_WINDOW = 0.05  # of the step: its start, where MuJoCo's soft impact leaves the foot sliding
@@ -118,6 +121,19 @@ def two_sided(value, bound) -> np.ndarray:
     """|value| ≤ bound as one smooth margin (bound² − value²)/(2 bound) (≈ bound − |value| near
     the bound), flattened."""
     return _flat((bound**2 - value**2) / (2 * bound), 2)
+
+
+def has_torque_speed(model: md.Model) -> bool:
+    """Whether the drives have a torque–speed line."""
+    return bool(np.isfinite(model.no_load_speed).any())
+
+
+def torque_speed(model: md.Model, problem: Problem, tau, dq) -> np.ndarray:
+    """τmax (1 − q̇/ω0) − τ and τ + τmax (1 + q̇/ω0) at each node and joint, flattened: with
+    |τ| ≤ τmax, model.torque_limits (linear in τ and q̇)."""
+    speed = dq[..., 1:] / model.no_load_speed[1:]
+    tau_max = problem.tau_max
+    return _flat(np.concatenate([tau_max * (1 - speed) - tau, tau + tau_max * (1 + speed)], -1), 2)
 
 
 def _cone(mu: float, F) -> np.ndarray:
@@ -227,6 +243,8 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
     }
     if has_touchdown_bound(problem):
         inequalities["touchdown_velocity"] = touchdown_velocity(problem, swing[1])
+    if has_torque_speed(model):
+        inequalities["torque_speed"] = torque_speed(model, problem, tau, dq)
     if problem.trunk_lean_max is not None:
         inequalities["trunk"] = two_sided(md.theta(q)[..., 2:3], problem.trunk_lean_max)
     if problem.stance_load_min > 0:
@@ -291,6 +309,9 @@ def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation,
         "step_clearance": step_clearance_jacobian,
         "torques": lambda: _two_sided_jacobian(ev.tau, problem.tau_max, Df[:, 1:]),
         "rates": lambda: _two_sided_jacobian(dq, problem.dq_max, Ddq),
+        "torque_speed": lambda: _linear(lambda a, v: torque_speed(
+            model, problem, a, np.concatenate([np.zeros_like(v[..., :1]), v], -1)),
+            Df[:, 1:], Ddq[:, 1:]),
         "friction": lambda: _linear(lambda a: friction(problem, a), DF),
         "start_friction": lambda: _linear(lambda a: start_friction(problem, a), DF),
         "impulse_cone": lambda: _linear(lambda a: impulse_cone(problem, a), Dz[7:]),
@@ -322,7 +343,8 @@ def scales(model: md.Model, problem: Problem) -> dict[str, float]:
             "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
             "touchdown_velocity": 1.0, "trunk": 0.1, "stance_load": 0.1 * weight,
             "impact_invariance": 0.1, "configuration": 0.01, "touchdown": 0.01,
-            "boundary_rates": 0.1, "step_clearance": 0.01, "start_friction": 0.1 * weight}
+            "boundary_rates": 0.1, "step_clearance": 0.01, "start_friction": 0.1 * weight,
+            "torque_speed": problem.tau_max}
 
 
 # Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
@@ -336,9 +358,11 @@ _REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
            "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3),
-           "step_clearance_margin": ("m", 1e-3), "start_friction_ratio_peak": ("", 0.005)}
+           "step_clearance_margin": ("m", 1e-3), "start_friction_ratio_peak": ("", 0.005),
+           "torque_speed_margin": ("N·m", 0.1)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
-                  "lift_off_velocity", "touchdown_vy", "step_clearance_margin"}
+                  "lift_off_velocity", "touchdown_vy", "step_clearance_margin",
+                  "torque_speed_margin"}
 
 
 def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tuple]:
@@ -390,6 +414,8 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     }
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
+    if has_torque_speed(model):
+        entries["torque_speed_margin"] = (torque_speed(model, problem, ev.tau, dq).min(), 0.0)
     if problem.start_friction_margin is not None:
         entries["start_friction_ratio_peak"] = (_ratio_peak(F[:start_nodes(len(F))]),
                                                 problem.mu_start)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 from pathlib import Path
 
+from mjgait import config as cfg
 from mjgait import runio
 from mjgait.io import rrlog
 from mjgait.sim import disturb, validate
@@ -18,17 +19,19 @@ from mjgait.sim import simulate as sm
 
 def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
                  clock: str | None = None, force: bool = False,
-                 disturbance: disturb.Disturbance | None = None) -> dict:
-    """Simulate the run in `folder` (perturb None: the config's); what sim.yaml holds."""
+                 disturbance: disturb.Disturbance | None = None, walker=None) -> dict:
+    """Simulate the run in `folder` (perturb None: the config's) on `walker` (a config, its name
+    or path; None: the run's own robot); what sim.yaml holds."""
     run = validate.walkable(folder)
     config, gait = run.config, run.gait
+    walker = None if walker is None else cfg.resolve(walker)
     dist = disturbance or disturb.NONE
-    dist.check(config)
+    dist.check(walker or config)
     if (folder / runio.SIM_YAML).exists() and not force:
         raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
     clock = clock or config.simulation.clock
     perturb = config.simulation.perturb if perturb is None else perturb
-    v = validate.validate(config, run.model, gait, steps, perturb, clock, dist)
+    v = validate.validate(config, run.model, gait, steps, perturb, clock, dist, walker)
     write(folder, run, v, clock)
     return v.record
 

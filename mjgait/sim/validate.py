@@ -74,11 +74,21 @@ def comparison(analysis: stability.Stability, decay: float | None) -> dict:
             "agree": None if ratio is None else bool(1 / AGREEMENT <= ratio <= AGREEMENT)}
 
 
-def _walk(config, model, gait, steps, perturb, clock, dist: disturb.Disturbance) -> sm.SimResult:
+def _walk(config, model, gait, steps, perturb, clock, dist: disturb.Disturbance,
+          walker) -> sm.SimResult:
     if dist.active:
         print(f"disturbed walk: {dist.as_dict()}", file=sys.stderr)
     return sm.simulate(config, gait, steps=steps, perturb=perturb, clock=clock, model=model,
-                       disturbance=dist)
+                       disturbance=dist, walker=walker)
+
+
+def walker_record(walker: cfg.Config) -> dict:
+    """What sim.yaml says of a walker other than the run's own: its config's name, robot and
+    controller hardware."""
+    sim = walker.simulation
+    return {"config": walker.name, "robot": runio.plain(walker.robot), "mu": walker.problem.mu,
+            "tau_max": walker.problem.tau_max, "control_period": sim.control_period,
+            "encoder_counts": sim.encoder_counts}
 
 
 @dataclass(frozen=True)
@@ -93,13 +103,16 @@ class Validation:
 
 def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None = None,
              perturb: float = 0.0, clock: str | None = None,
-             dist: disturb.Disturbance = disturb.NONE) -> Validation:
+             dist: disturb.Disturbance = disturb.NONE,
+             walker: cfg.Config | None = None) -> Validation:
     """Walk the gait (module docstring), an unperturbed walk with its perturbed companion, and
-    analyse its cycle; `model` is config.robot's. The three run on threads at once (the
-    compiled loop and integration hold no GIL); the walk alone reports its steps."""
+    analyse its cycle; `model` is config.robot's. `walker`: the robot walked, its drives and
+    controller hardware (None: config's; simulate.simulate), the analysis staying the design's.
+    The three run on threads at once (the compiled loop and integration hold no GIL); the walk
+    alone reports its steps."""
     clock = clock or config.simulation.clock
     with cf.ThreadPoolExecutor(max_workers=3) as pool:
-        walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist)
+        walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist, walker)
         beside = None
         if perturb == 0 and not dist.active:
             print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates) and "
@@ -107,7 +120,7 @@ def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None 
                   file=sys.stderr, flush=True)
             beside = pool.submit(sm.simulate, config, gait, steps=steps,
                                  perturb=config.simulation.perturb, clock=clock, model=model,
-                                 progress=False)
+                                 progress=False, walker=walker)
         analysing = pool.submit(analyse, config, gait, clock, model)
         result, analysis = walking.result(), analysing.result()
         companion = beside.result() if beside else None
@@ -116,6 +129,8 @@ def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None 
               if companion else "this run")
     out = {"summary": result.summary, "steps": list(result.steps),
            "stability": {**comparison(analysis, decay), "decay_measured_in": source}}
+    if walker is not None:
+        out["walker"] = walker_record(walker)
     if companion is not None:
         out["perturbed"] = {"summary": companion.summary,
                             "step_error": [s["step_error"] for s in companion.steps]}
