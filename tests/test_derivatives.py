@@ -103,8 +103,10 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
                                   touchdown_vy_min=-0.3, trunk_lean_max=0.5, stance_load_min=50.0,
                                   robust=cfg.Robust(step_up=0.05), start_friction_margin=0.6,
                                   **(rates if boundary == "transition" else {}))
+    drives = cfg.load("rabbit-hardware").robot.actuators  # armature, friction, torque–speed rows
     config = dataclasses.replace(rabbit, problem=problem, optimiser=dataclasses.replace(
-        rabbit.optimiser, formulation=formulation, grid=21))
+        rabbit.optimiser, formulation=formulation, grid=21),
+        robot=dataclasses.replace(rabbit.robot, actuators=drives))
     obj = op.Objective(config)
     x = obj.start + np.random.default_rng(1).uniform(-0.1, 0.1, obj.layout.size)
     exact = obj.jacobians(x)
@@ -115,5 +117,5 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
     names = set(obj._evaluation(x[None]).inequalities) | set(obj._evaluation(x[None]).equalities)
     rate = "boundary_rates" if boundary == "transition" else "impact_invariance"
     assert {"touchdown_velocity", "trunk", "stance_load", "step_clearance", "start_friction",
-            rate} <= names
+            "torque_speed", rate} <= names
     assert ("touchdown" in names) == (boundary == "free")

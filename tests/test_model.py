@@ -3,6 +3,8 @@ MuJoCo (pinned chain and floating walker), energy, momentum, and the paper's Tab
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -73,19 +75,26 @@ def test_coriolis_skew_and_bias(model, states):
 
 
 def test_energy_conserved_without_torque(model, states):
+    """Without torques the energy (the rotors' included) changes only by the work the joints'
+    friction takes, W = ∫ q̇ · τ_f dt (none on a robot without drives)."""
     q0, dq0 = states[0][0], states[1][0]
 
     def rhs(_, x):
-        return np.concatenate([x[5:], md.forward_dynamics(model, x[:5], x[5:], np.zeros(4))])
+        q, dq = x[:5], x[5:10]
+        return np.concatenate([dq, md.forward_dynamics(model, q, dq, np.zeros(4)),
+                               [dq @ md.joint_friction(model, dq)]])
 
-    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q0, dq0]), method="DOP853",
+    sol = solve_ivp(rhs, (0.0, 1.0), np.concatenate([q0, dq0, [0.0]]), method="DOP853",
                     rtol=1e-10, atol=1e-10, dense_output=False)
     assert sol.success, sol.message
-    E = md.energy(model, sol.y[:5].T, sol.y[5:].T)
+    E = md.energy(model, sol.y[:5].T, sol.y[5:10].T) + sol.y[10]
     kinetic0 = 0.5 * dq0 @ md.mass_matrix(model, q0) @ dq0
     drift = np.abs(E - E[0]).max() / kinetic0
     assert drift < 1e-7, \
-        f"energy drifted by {drift:.2e} of the initial kinetic energy {kinetic0:.1f} J"
+        f"energy plus friction's work drifted by {drift:.2e} of the initial kinetic energy " \
+        f"{kinetic0:.1f} J"
+    if model.coulomb.any() or model.viscous.any():
+        assert sol.y[10, -1] > 0.01 * kinetic0, "the friction took no work"
 
 
 # --- the floating walker's inverse dynamics -----------------------------------------------------
@@ -120,8 +129,13 @@ def test_extended_mass_matrix_matches_mujoco_walker(robot, model, rabbit, states
 @pytest.mark.parametrize("stance", mjcf.STANCES)
 def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
     """Stance foot rolling, zero ankle torque: mj_inverse's root slide forces are the ground reaction
-    and its hinge forces, less the ground force's Jᵀ F, are the motors' torques_to_ctrl(τ)."""
+    and its hinge forces, less the ground force's Jᵀ F, are the motors' torques_to_ctrl(τ): the
+    rotors' armature and the viscous friction (damping) included. MuJoCo's Coulomb friction is a
+    constraint whose inverse depends on q̈ (test_coulomb_friction_is_mujocos_frictionloss), so
+    it is left out of both here."""
     m = _walker(robot, rabbit)
+    m.dof_frictionloss[:] = 0.0
+    model = dataclasses.replace(model, coulomb=np.zeros(5))
     d = mujoco.MjData(m)
     foot_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{stance}")
     rng = np.random.default_rng(1)
@@ -151,6 +165,25 @@ def test_matches_mujoco_inverse_dynamics(robot, model, rabbit, stance):
         expected = np.concatenate([[0.0], mjcf.torques_to_ctrl(tau, stance)])
         assert np.allclose(motors, expected, rtol=1e-7, atol=1e-6), \
             f"(rooty, motors) {motors} ≠ (0, torques_to_ctrl(τ)) {expected} at q = {q}"
+
+
+def test_coulomb_friction_is_mujocos_frictionloss(robot, model, rabbit):
+    """A joint turning at 1 rad/s, no torques, contacts off: MuJoCo's frictionloss constraint
+    pushes back with the model's Coulomb friction, −τ_c sgn q̇ (model.joint_friction at |q̇| ≫
+    COULOMB_SPEED), on each driven joint."""
+    m = _walker(robot, rabbit)
+    d = mujoco.MjData(m)
+    dq = np.array([0.0, 1.0, -1.0, 1.0, -1.0])
+    d.qpos, d.qvel = mjcf.from_paper(model, rabbit.problem.q_final, dq, "a", np.zeros(2))
+    mujoco.mj_forward(m, d)
+    friction = d.qfrc_constraint[3:]  # the hinges hip_a, knee_a, hip_b, knee_b
+    expected = -np.sign(d.qvel[3:]) * m.dof_frictionloss[3:]
+    assert np.allclose(friction, expected, atol=1e-9), \
+        f"MuJoCo's joint friction {friction} ≠ −τ_c sgn q̇ {expected}"
+    coulomb = model.coulomb * np.tanh(dq / md.COULOMB_SPEED)
+    ours = mjcf.torques_to_ctrl(coulomb[1:], "a")  # the same virtual work in MuJoCo's joints
+    assert np.allclose(-friction[[0, 1, 2, 3]], ours, atol=1e-9), \
+        f"model.py's Coulomb friction {ours} ≠ MuJoCo's {-friction}"
 
 
 # --- heel strike --------------------------------------------------------------------------------
@@ -226,6 +259,32 @@ def test_heel_strike_conserves_momentum_and_stops_the_foot(robot, model, rabbit)
             f"angular momentum about the impact point {h_minus} → {h_plus} at q = {q}"
         assert np.allclose(p_plus - p_minus, impulse, rtol=1e-7, atol=1e-6), \
             f"momentum change {p_plus - p_minus} ≠ impulse {impulse} at q = {q}"
+
+
+def test_heel_strike_is_mujocos_plastic_impact(robot, model, rabbit):
+    """The KKT solve on MuJoCo's floating walker (its mass matrix mj_fullM, the rotors' armature
+    included; foot b's contact point stopped by the impulse) gives the heel strike's relabelled
+    rates and impulse."""
+    m = _walker(robot, rabbit)
+    d = mujoco.MjData(m)
+    M, jacp = np.zeros((m.nv, m.nv)), np.zeros((3, m.nv))
+    foot = m.geom("foot_b")
+    qs, dqs = _impact_states(rabbit)
+    hit = heel_strike(model, qs, dqs)
+    for q, dq, dq_next, impulse in zip(qs, dqs, hit.dq_relabelled, hit.impulse):
+        d.qpos, d.qvel = mjcf.from_paper(model, q, dq, "a", np.zeros(2))
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M)
+        contact = d.geom_xpos[foot.id] - [0.0, 0.0, robot.foot_radius]
+        mujoco.mj_jac(m, d, jacp, None, contact, foot.bodyid[0])
+        E = jacp[[0, 2]]
+        kkt = np.block([[M, -E.T], [E, np.zeros((2, 2))]])
+        sol = np.linalg.solve(kkt, np.concatenate([M @ d.qvel, np.zeros(2)]))
+        _, dq_plus = mjcf.to_paper(d.qpos.copy(), sol[:m.nv], "b")
+        assert np.allclose(dq_plus, dq_next, rtol=1e-9, atol=1e-9), \
+            f"post-impact rates {dq_next} ≠ MuJoCo's {dq_plus} at q = {q}"
+        assert np.allclose(sol[m.nv:], impulse, rtol=1e-9, atol=1e-9), \
+            f"impulse {impulse} ≠ MuJoCo's {sol[m.nv:]} at q = {q}"
 
 
 def test_relabelling_swaps_the_legs(rabbit):

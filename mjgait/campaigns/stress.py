@@ -218,6 +218,10 @@ def magnitude_cases(name: str, a: float, run: str, dig: str, mu0: float, dt: flo
         return [Case(run, dig, name, a, D(rough=value, rough_seed=s)) for s in samples.seeds]
     if name == "noise":
         return [Case(run, dig, name, a, D(noise=value, noise_seed=s)) for s in samples.seeds]
+    if name == "model":
+        return [Case(run, dig, name, a, D(model=value, model_seed=s)) for s in samples.seeds]
+    if name == "encoder":
+        return [Case(run, dig, name, a, D(encoder=int(value)))]
     return [Case(run, dig, name, a, D(**{FLAGS[name]: value}))]
 
 

@@ -33,17 +33,23 @@ class Axis:
     whole: bool = False  # magnitudes are whole numbers (physics steps of delay)
 
     def value(self, name: str, a: float, mu0: float, dt: float) -> float:
-        """The flag's value at magnitude a."""
+        """The flag's value at magnitude a (encoder: 0, exact, at a = 0)."""
+        if name == "encoder":
+            return float(round(2 * np.pi / a)) if a else 0.0
         return {"push_forward": a, "push_backward": -a, "mu": mu0 - a, "trunk_mass": 1.0 + a,
                 "step_down": -a, "step_up": a, "delay": a * dt, "basin": a, "rough": a,
-                "slope_up": a, "slope_down": -a, "payload": a, "noise": a}[name]
+                "slope_up": a, "slope_down": -a, "payload": a, "noise": a, "model": a,
+                "period": a * dt}[name]
 
     def magnitude(self, name: str, v: float, mu0: float, dt: float) -> float:
         """The magnitude a of the flag's value v, the inverse of `value`; a backward push, a
         step down or a downhill slope may be given by its size (30 for −30)."""
+        if name == "encoder":
+            return 2 * np.pi / v if v else np.inf
         return {"push_forward": v, "push_backward": abs(v), "mu": mu0 - v, "trunk_mass": v - 1.0,
                 "step_down": abs(v), "step_up": v, "delay": v / dt, "basin": v, "rough": v,
-                "slope_up": v, "slope_down": abs(v), "payload": v, "noise": v}[name]
+                "slope_up": v, "slope_down": abs(v), "payload": v, "noise": v, "model": v,
+                "period": v / dt}[name]
 
 
 AXES = {
@@ -60,13 +66,19 @@ AXES = {
     "slope_down": Axis("--slope", "°", 0.05, 16.0, 0.01),
     "payload": Axis("--payload", "kg", 0.125, 32.0, 0.05),  # at the trunk's top
     "noise": Axis("--noise", "rad", 0.0005, 0.064, 0.0001),
+    "model": Axis("--model", "± of each figure", 0.0125, 0.8, 0.005),  # each seed a new draw
+    "period": Axis("--period", "s", 1, 128, 1, whole=True),  # physics steps a sample
+    "encoder": Axis("--encoder", "counts a revolution", 2 * np.pi / 2**20, 2 * np.pi / 2**4,
+                    1e-5),  # magnitude: the count's angle [rad], 2π / counts
 }
 DEFAULT = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up", "delay",
            "basin")  # searched unless the config's stress.axes or --axes names others
 FLAGS = {"push_forward": "push", "push_backward": "push", "mu": "mu", "trunk_mass": "mass_scale",
           "step_down": "step_height", "step_up": "step_height", "delay": "delay",
-          "slope_up": "slope", "slope_down": "slope", "payload": "payload"}  # one-case axes
-SEEDED = ("rough", "noise")  # axes walked on stress.samples seeds, passing by stress.share
+          "slope_up": "slope", "slope_down": "slope", "payload": "payload",
+          "period": "period"}  # one-case axes (encoder's counts are whole: stress.py)
+SEEDED = ("rough", "noise", "model")  # axes walked on stress.samples seeds, passing by
+#                                        stress.share
 GROUPS = {"push": ("push_forward", "push_backward"), "step": ("step_down", "step_up"),
           "slope": ("slope_up", "slope_down")}  # --axes names for both directions of a flag
 
