@@ -471,7 +471,8 @@ _TRANSITION_INTS = {"homotopy": (1, 100), "halvings": (0, 20), "extra_degree": (
 
 STRESS_AXES = ("push_forward", "push_backward", "mu", "trunk_mass", "step_down", "step_up",
                "delay", "basin", "rough", "slope_up", "slope_down", "payload",
-               "noise")  # stress_axes.AXES's names (a test checks they agree)
+               "noise", "model", "period", "encoder")  # stress_axes.AXES's names (a test checks
+#                                                        they agree)
 
 
 @dataclass(frozen=True)
@@ -479,7 +480,8 @@ class AxisSearch:
     """One axis's search (stress.py), in place of its default ladder: the magnitudes
     first·2^j ≤ top, then bisected until failed − survived ≤ resolution (the magnitude's unit:
     N·s, μ below the floor's, × trunk mass above 1, m, physics steps of delay, the basin's radius,
-    m of a rough floor, degrees of slope, kg of payload, rad RMS of noise)."""
+    m of a rough floor, degrees of slope, kg of payload, rad RMS of noise, the model's ± fraction,
+    physics steps of a control period, rad of an encoder's count)."""
 
     name: str
     first: float

@@ -316,3 +316,31 @@ def test_the_earlier_axes_cases_keep_their_keys():
     record = executor.plain(rough)
     assert record["steps"] == 100 and record["disturbance"]["rough_seed"] == 3
     assert "noise" not in record["disturbance"]
+
+
+HARDWARE = {"axes": [{"name": "period", "first": 2.0, "top": 32.0, "resolution": 8.0},
+                     {"name": "encoder", "first": 6.283185307179586 / 2**18,
+                      "top": 6.283185307179586 / 2**8, "resolution": 0.005}]}
+# the controller's sample period (physics steps) and the encoders' count (rad), each coarse
+
+
+def test_the_hardware_axes_run_and_gate(tmp_path, rabbit, capsys):
+    """`mjgait stress D --axes period,encoder` (issue 29) and `--require` on them: the survived
+    period is met, the failed one is not; each boundary reproduces with its simulate flag."""
+    run = _run(tmp_path / "hardware", rabbit, HARDWARE)
+    axes = api.stress_gait(run, workers=1, axes="period,encoder").axes
+    period, encoder = axes["period"], axes["encoder"]
+    assert period["flag"] == "--period" and encoder["flag"] == "--encoder"
+    assert period["survived"] is not None and period["failed"] is not None
+    assert encoder["survived"] > encoder["failed"] > 0  # coarser encoders fail: fewer counts
+    gate = ["stress", str(run), "--resume", "--workers", "1", "--axes", "period,encoder",
+            "--require"]
+    assert cli.main([*gate, f"period={period['survived']}",
+                     f"encoder={encoder['survived']:.0f}"]) == 0
+    assert cli.main([*gate, f"period={period['failed']}"]) == cli.EXIT_FAILED
+    assert "period survived" in capsys.readouterr().err
+    for flag, value, passes in (("--period", period["survived"], True),
+                                ("--period", period["failed"], False),
+                                ("--encoder", f"{encoder['survived']:.0f}", True)):
+        code = cli.main(["simulate", str(run), "--force", flag, str(value)])
+        assert code == (0 if passes else cli.EXIT_FAILED), (flag, value)
