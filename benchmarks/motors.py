@@ -69,7 +69,8 @@ def _design_row(name: str, config: cfg.Config, gait, result) -> None:
     tau = md.inverse_dynamics(model, gait.q, gait.dq, gait.ddq)[:, 1:]
     low, high = md.torque_limits(model, config.problem.tau_max, gait.dq)
     margin = min((tau - low[:, 1:]).min(), (high[:, 1:] - tau).min())
-    print(f"{name:34s} J {result.J:9.2f}  peak |τ| {np.abs(tau).max():6.1f} N·m  peak |q̇| "
+    J = np.sum(tau**2, 1) @ simpson_weights(gait.t)  # the dense gait's, as `mjgait optimise`'s
+    print(f"{name:34s} J {J:9.2f}  peak |τ| {np.abs(tau).max():6.1f} N·m  peak |q̇| "
           f"{np.abs(gait.dq).max():5.2f} rad/s  torque–speed margin {margin:6.1f} N·m")
 
 

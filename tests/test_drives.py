@@ -94,6 +94,7 @@ def test_the_compiled_drive_is_the_model_s(hardware):
     line's corners."""
     model = md.build(hardware.robot)
     drive = control.drives(model)
+    assert np.array_equal(drive, md.drives(hardware.robot))  # the walker's amplifier reads this
     rng = np.random.default_rng(0)
     tau_max = hardware.problem.tau_max
     for _ in range(200):

@@ -9,7 +9,9 @@ a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 with issu
 rough,slope_up,slope_down,payload,noise`, 181 cases in 61 s; 2026-12-23), survived / regulated
 where they differ: push +14.38 / −30 N·s, μ 0.375, trunk ×4.969 / ×1.25, step −90 / +20 mm,
 delay 15.5 / 2.5 ms, basin 0.4625; rough ±10 mm, slope +1.1625° / +0.0625° and −2.2° / −0.05°,
-payload 6.4375 / 0.3125 kg, noise 3.375 mrad. Each GATE
+payload 6.4375 / 0.3125 kg, noise 3.375 mrad; and (`--axes model,period,encoder`, 122 cases in
+26 s, issue 29) the model off by ±0.6 / ±0.03125, a control period of 2 ms, encoders of 74 898
+counts a revolution (8.39e-5 rad a count). Each GATE
 is that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
 delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
 boundary by a bracket, a loss of robustness moves it further. `AXIS:regulated` gates the
@@ -34,15 +36,23 @@ GATE = {"push_forward": 12.38, "push_backward": -28.0, "mu": 0.415, "trunk_mass"
 NAMED = {"rough": 0.006, "slope_up": 1.1225, "slope_up:regulated": 0.0225, "slope_down": -2.16,
          "slope_down:regulated": -0.01, "payload": 6.2375, "payload:regulated": 0.1125,
          "noise": 0.002975}  # the axes run when named
+HARDWARE = {"model": 0.58, "model:regulated": 0.01125, "period": 0.001,
+            "encoder": 143000}  # the controller's hardware and the model's mismatch (issue 29):
+#                                  an encoder gate is the finest count it must survive on
 
 
 def test_every_axis_is_gated():
     assert {k.partition(":")[0] for k in GATE} == set(stress_axes.DEFAULT)
-    assert {k.partition(":")[0] for k in (*GATE, *NAMED)} == set(stress_axes.AXES)
+    assert {k.partition(":")[0] for k in (*GATE, *NAMED, *HARDWARE)} == set(stress_axes.AXES)
 
 
-@pytest.mark.parametrize("gate, axes", [(GATE, ()), (NAMED, ("--axes", ",".join(
-    dict.fromkeys(k.partition(":")[0] for k in NAMED))))], ids=["default", "named"])
+def _axes(gate: dict) -> tuple[str, str]:
+    return "--axes", ",".join(dict.fromkeys(k.partition(":")[0] for k in gate))
+
+
+@pytest.mark.parametrize("gate, axes", [(GATE, ()), (NAMED, _axes(NAMED)),
+                                        (HARDWARE, _axes(HARDWARE))],
+                         ids=["default", "named", "hardware"])
 def test_the_committed_gait_passes_its_stress_gate(tmp_path, capsys, gate, axes):
     run = tmp_path / "run"
     run.mkdir()

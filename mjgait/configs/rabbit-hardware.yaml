@@ -1,5 +1,6 @@
-# The RABBIT testbed's own parameters (Chevallereau et al. 2003, as in FROST's five-link URDF);
-# the paper's Table 1 is Westervelt et al.'s benchmark set. Copy with `mjgait config rabbit-hardware`.
+# The RABBIT testbed's own parameters (Chevallereau et al. 2003, as in FROST's five-link URDF),
+# its motors and gears among them, and a sampled controller on encoders; the paper's Table 1 is
+# Westervelt et al.'s benchmark set, without motors. Copy with `mjgait config rabbit-hardware`.
 name: rabbit-hardware
 robot:
   gravity: 9.81                      # m/s²

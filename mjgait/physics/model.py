@@ -112,21 +112,26 @@ def build(robot: Robot) -> Model:
     B = np.einsum("k,ki,kj->ij", m, com_coef, com_coef)
     w = m @ com_coef
     K = np.kron(A.T, A.T)  # vec(Aᵀ X A) = (Aᵀ ⊗ Aᵀ) vec(X), row-major vec
-    drives = [None if j is None or robot.actuators is None else getattr(robot.actuators, j)
-              for j in DRIVES]
-
-    def per_joint(read, none: float) -> np.ndarray:
-        return np.array([none if a is None else read(a) for a in drives], dtype=float)
-
-    armature = per_joint(lambda a: a.armature, 0.0)
-    no_load = per_joint(lambda a: np.inf if a.no_load_speed is None else a.no_load_speed, np.inf)
+    armature, viscous, coulomb, no_load = drives(robot)
     return Model(m=m, inertia=inertia, length=length, gravity=robot.gravity,
                  com_coef=com_coef, point_coef=point_coef, B=B, w=w,
                  K_M=K * B.reshape(1, 25),
                  M_const=K @ np.diag(inertia).reshape(25) + np.diag(armature).reshape(25),
-                 foot_radius=robot.foot_radius, armature=armature,
-                 viscous=per_joint(lambda a: a.viscous, 0.0),
-                 coulomb=per_joint(lambda a: a.coulomb, 0.0), no_load_speed=no_load)
+                 foot_radius=robot.foot_radius, armature=armature, viscous=viscous,
+                 coulomb=coulomb, no_load_speed=no_load)
+
+
+def drives(robot: Robot) -> np.ndarray:
+    """The drives of q1…q5 (DRIVES) as rows (armature N² J_rotor, viscous b, coulomb τ_c,
+    no_load_speed), (4, 5): 0 and inf where there is none (the ankle; no robot.actuators)."""
+    out = np.zeros((4, 5))
+    out[3] = np.inf
+    for i, joint in enumerate(DRIVES):
+        a = None if joint is None or robot.actuators is None else getattr(robot.actuators, joint)
+        if a is not None:
+            out[:, i] = (a.armature, a.viscous, a.coulomb,
+                         np.inf if a.no_load_speed is None else a.no_load_speed)
+    return out
 
 
 def theta(q: np.ndarray) -> np.ndarray:

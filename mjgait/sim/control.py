@@ -88,7 +88,7 @@ class Law(NamedTuple):
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
     par: np.ndarray  # (9,)
-    drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.py)
+    drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.drives)
 
 
 KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN = range(9)  # Law.par
@@ -195,7 +195,7 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
 
 
 def drives(model: md.Model) -> np.ndarray:
-    """The model's drives as the compiled law reads them (Law.drive)."""
+    """The model's drives as the compiled law reads them (Law.drive; model.drives' rows)."""
     return np.ascontiguousarray(np.stack([model.armature, model.viscous, model.coulomb,
                                           model.no_load_speed]), dtype=float)
 

@@ -142,7 +142,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
     until a heel strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt,
     log_every, impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed
     step, PUSH_AT, encoder noise RMS, control period in physics steps, encoder resolution [rad]
-    (0: exact), the amplifier's tau_max); drive: the walker's (control.drives)."""
+    (0: exact), the amplifier's tau_max); drive: the walker's (model.drives)."""
     dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
     steps, lag, disturbed, push_at, noise = int(par[5]), int(par[6]), int(par[7]), par[8], par[9]
     period, resolution, tau_max = int(par[10]), par[11], par[12]
@@ -292,7 +292,7 @@ class Hardware:
 
     period: int = 1  # physics steps a control period (the torques held between samples)
     resolution: float = 0.0  # rad an encoder count (0: exact angles and rates)
-    drive: np.ndarray = dataclasses.field(  # (4, 5) control.drives of the walker's drives
+    drive: np.ndarray = dataclasses.field(  # (4, 5) model.drives of the walker's robot
         default_factory=lambda: np.stack([np.zeros(5)] * 3 + [np.full(5, np.inf)]))
     tau_max: float = np.inf  # N·m, the amplifier's limit
 

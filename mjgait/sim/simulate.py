@@ -182,7 +182,7 @@ def hardware(world: Config, dist: disturb.Disturbance) -> engine.Hardware:
     counts = sim.encoder_counts if dist.encoder is None else dist.encoder
     return engine.Hardware(period=max(1, round(period / sim.timestep)),
                            resolution=2 * np.pi / counts if counts else 0.0,
-                           drive=control.drives(md.build(world.robot)),
+                           drive=md.drives(world.robot),
                            tau_max=world.problem.tau_max)
 
 
