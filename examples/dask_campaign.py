@@ -12,10 +12,10 @@ the run folder (docs/stress.md, Campaign executor). Writes RUN/stress (stress.ya
 
 import argparse
 import contextlib
-import dataclasses
-import json
 import sys
 from pathlib import Path
+
+import yaml
 
 import mjgait
 
@@ -27,7 +27,7 @@ SMALL = {"simulation": {"steps": 6},
 
 def optimise(run: Path, small: bool, force: bool) -> Path:
     """The built-in `rabbit` gait (with SMALL's settings) optimised into run folder `run`."""
-    data = json.loads(json.dumps(dataclasses.asdict(mjgait.load_config("rabbit"))))
+    data = yaml.safe_load(mjgait.dump_config("rabbit"))
     for section, values in (SMALL if small else {}).items():
         data[section].update(values)
     gait = mjgait.optimise_gait(data, out=run, force=force)

@@ -10,8 +10,6 @@ stress/survival.png).
 """
 
 import argparse
-import dataclasses
-import json
 import sys
 from pathlib import Path
 
@@ -28,14 +26,14 @@ SMALL = {"simulation": {"steps": 6},
 
 
 def write_config(path: Path, small: bool) -> Path:
-    """`rabbit` as YAML data, with ROBOT's links (and SMALL's settings) in place of its own."""
-    config = mjgait.load_config("rabbit")
-    data = json.loads(json.dumps(dataclasses.asdict(config)))  # JSON: its tuples as YAML's lists
+    """`rabbit` as YAML data, with ROBOT's links (and SMALL's settings) in place of its own,
+    written to `path` as the YAML mjgait reads back."""
+    data = yaml.safe_load(mjgait.dump_config("rabbit"))
     data["name"] = "rabbit-payload"
     data["robot"].update(ROBOT)
     for section, values in (SMALL if small else {}).items():
         data[section].update(values)
-    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    mjgait.dump_config(data, path, force=True)  # checked on the way: a bad edit is one error
     return path
 
 

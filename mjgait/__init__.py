@@ -1,6 +1,6 @@
 """mjgait: walking gaits for the planar 5-link biped RABBIT, optimised, then proved in MuJoCo.
 
-The Python API (mjgait/api.py): load_config, optimise_gait, simulate_gait, stress_gait,
+The Python API (mjgait/api.py): load_config, dump_config, optimise_gait, simulate_gait, stress_gait,
 build_library, walk_schedule, make_report, their result types, Disturbance (mjgait/sim/disturb.py),
 and MjgaitError with its subclasses, the base of every bad-input error. Importing mjgait is cheap:
 the API, and with it numpy, scipy, MuJoCo, rerun or matplotlib, loads on first use; `dir(mjgait)`
@@ -24,7 +24,7 @@ for _threads in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from mjgait.errors import MjgaitError  # noqa: E402
 
-_API = ("load_config", "optimise_gait", "simulate_gait", "stress_gait", "build_library",
+_API = ("load_config", "dump_config", "optimise_gait", "simulate_gait", "stress_gait", "build_library",
         "walk_schedule", "make_report", "GaitResult", "SimulationResult", "StressResult",
         "LibraryResult", "ScheduleResult", "ReportResult")
 _ELSEWHERE = {"ConfigError": "mjgait.config", "RunError": "mjgait.runio",

@@ -1,6 +1,7 @@
 """The Python API, for notebooks and scripts; the CLI is a thin shell around it.
 
     load_config(source)            a checked Config from a built-in name, a YAML path or a mapping
+    dump_config(config, path)      its YAML, which load_config reads back to an equal config
     optimise_gait(config, out)     optimise; with `out`, write the run folder
     simulate_gait(run)             walk a run folder's gait in MuJoCo, write its sim files
     stress_gait(run)               disturbance campaign: the largest of each kind survived
@@ -25,8 +26,33 @@ from mjgait import runio
 if TYPE_CHECKING:
     from mjgait.design.gait import Gait
 
-@dataclass(frozen=True)
-class GaitResult:
+def _figure(value, fmt: str = ".4g") -> str:
+    return "n/a" if value is None else format(value, fmt) if isinstance(value, float) else str(value)
+
+
+class _Table:
+    """A result printed as a short table in a terminal and in a notebook, as scipy's
+    OptimizeResult: its title and the few figures a user reads first (`_rows`)."""
+
+    def _rows(self) -> list[tuple[str, str]]:
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        rows = self._rows()
+        width = max(len(k) for k, _ in rows)
+        return "\n".join([type(self).__name__, *(f"  {k:>{width}}: {v}" for k, v in rows)])
+
+    def _repr_html_(self) -> str:
+        import html
+
+        cells = "".join(f"<tr><th style='text-align:right'>{html.escape(k)}</th>"
+                        f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+                        for k, v in self._rows())
+        return f"<table><caption>{type(self).__name__}</caption>{cells}</table>"
+
+
+@dataclass(frozen=True, repr=False)
+class GaitResult(_Table):
     """An optimised gait: J [N²·m²·s], the dense re-check of every constraint, gait.yaml's record."""
 
     J: float
@@ -39,22 +65,48 @@ class GaitResult:
     folder: Path | None  # the run folder written, if any
     paths: tuple[Path, ...]  # files written
 
+    def _rows(self):
+        worst = max(self.constraints, key=lambda k: self.constraints[k]["violation"])
+        return [("config", self.config.name), ("J", f"{self.J:.2f} N²·m²·s"),
+                ("every constraint met", str(self.success)),
+                ("worst violation", f"{self.max_violation:.3g} tolerances ({worst})"),
+                ("step", f"{self.gait.T:.4g} s"), ("folder", str(self.folder))]
 
-@dataclass(frozen=True)
-class SimulationResult:
+
+@dataclass(frozen=True, repr=False)
+class SimulationResult(_Table):
     """A MuJoCo walk of a run folder's gait: the verdict and everything sim.yaml holds."""
 
     verdict: str  # "walked" or "fell"
     passed: bool  # walked, and every check of the verdict within its limit
     summary: dict
     steps: tuple[dict, ...]
-    stability: dict  # Poincaré max |λ| beside MuJoCo's decay rate
+    stability: dict | None  # Poincaré max |λ| beside MuJoCo's decay rate (None: not analysed)
     folder: Path
     paths: tuple[Path, ...]
 
+    def _rows(self):
+        s = self.summary
+        failed = [k for k, c in s["checks"].items() if c["ok"] is False]
+        rows = [("verdict", f"{'PASSED' if self.passed else 'FAILED'} ({s['verdict']} "
+                            f"{s['steps']} steps)"
+                 + (f": {', '.join(failed)}" if failed else "")),
+                ("settled duration, length error",
+                 f"{_figure(s['duration_error_settled'], '+.3%')}, "
+                 f"{_figure(s['length_error_settled'], '+.3%')}"),
+                ("step-to-step error", _figure(s["step_error_last5"])),
+                ("friction", f"{_figure(s['friction_peak_of_mu'], '.3f')} μ"),
+                ("max |λ|", "not analysed" if self.stability is None
+                 else _figure(self.stability["max_abs_eigenvalue"]))]
+        if "survival" in s:
+            v = s["survival"]
+            rows.insert(1, ("survival", f"{'survived' if v['survived'] else 'did not survive'}"
+                                        f", {'regulated' if v['regulated'] else 'not regulated'}"))
+        return rows + [("folder", str(self.folder))]
 
-@dataclass(frozen=True)
-class StressResult:
+
+@dataclass(frozen=True, repr=False)
+class StressResult(_Table):
     """A stress campaign: per axis {flag, unit, survived, failed, regulated, not_regulated, cases,
     probes}, as stress.yaml."""
 
@@ -67,14 +119,41 @@ class StressResult:
     paths: tuple[Path, ...]
     shortfalls: dict  # axis (or axis:regulated) → why, for each requirement not met ({} if none)
 
+    def _rows(self):
+        rows = [("undisturbed walk", "regulated" if self.undisturbed_passes else "NOT regulated"),
+                ("cases", f"{self.cases} in {self.wall_time:.0f} s")]
+        for name, a in self.axes.items():
+            rows.append((name, f"survived {_figure(a['survived'])}, failed {_figure(a['failed'])}"
+                               f", regulated {_figure(a['regulated'])} {a['unit']}".rstrip()))
+        if self.shortfalls:
+            rows.append(("short of --require", "; ".join(f"{k}: {v}"
+                                                          for k, v in self.shortfalls.items())))
+        return rows + [("folder", str(self.folder))]
 
-@dataclass(frozen=True)
-class ReportResult:
+
+@dataclass(frozen=True, repr=False)
+class ReportResult(_Table):
     folder: Path
     paths: tuple[Path, ...]  # the figures, then report.md
 
+    def _rows(self):
+        return [("folder", str(self.folder)), ("files", ", ".join(p.name for p in self.paths))]
+
 
 load_config = cfg.resolve
+
+
+def dump_config(config, path: str | Path | None = None, *, force: bool = False) -> str:
+    """The YAML text of `config` (anything load_config takes) that load_config reads back to an
+    equal config (config.dump: a built-in as it ships, commented); with `path`, also written
+    there atomically, an existing file replaced only with `force`."""
+    text = cfg.dump(load_config(config))
+    if path is not None:
+        path = Path(path)
+        if path.exists() and not force:
+            raise runio.RunError(f"{str(path)!r} exists; pass force=True to overwrite it")
+        runio.write_text(path, text)
+    return text
 
 
 def _with_seed(config: cfg.Config, seed) -> cfg.Config:
@@ -130,7 +209,7 @@ def _check_walk(steps, perturb, clock) -> None:
 
 def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float | None = 0.0,
                   clock: str | None = None, force: bool = False,
-                  disturbance=None, walker=None) -> SimulationResult:
+                  disturbance=None, walker=None, analyse: bool = True) -> SimulationResult:
     """Walk the gait of run folder `run` in MuJoCo for `steps` heel strikes (default: its config's),
     joint rates scaled by 1 + perturb (None: the config's simulation.perturb); an unperturbed walk
     gets a perturbed companion. Under `disturbance` (a disturb.Disturbance) `passed` is the
@@ -138,7 +217,9 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
     walker.xml, sim.npz, sim.yaml, sim.rrd and gait.yaml's stability; an earlier simulation is
     replaced only with `force`. `walker` (a config, its name or path; None: the run's): the
     robot walked, with its drives, control period and encoders, under the run's controller (the
-    gait designed without motors walked on a robot with them)."""
+    gait designed without motors walked on a robot with them). Not `analyse`: the walk alone,
+    without its perturbed companion and the Poincaré analysis (`stability` None), for a sweep
+    that does not read them."""
     from mjgait.io import simrun
     from mjgait.sim import disturb
 
@@ -148,7 +229,7 @@ def simulate_gait(run: str | Path, *, steps: int | None = None, perturb: float |
                               f"{type(disturbance).__name__}")
     folder = runio.existing_run(run)
     out = simrun.simulate_run(folder, steps=steps, perturb=perturb, clock=clock, force=force,
-                                disturbance=disturbance, walker=walker)
+                                disturbance=disturbance, walker=walker, analyse=analyse)
     names = (runio.WALKER_XML, runio.SIM_NPZ, runio.SIM_YAML, runio.GAIT_YAML, runio.SIM_RRD)
     summary = out["summary"]
     return SimulationResult(verdict=summary["verdict"], passed=summary["passed"],
@@ -192,33 +273,52 @@ def make_report(run: str | Path) -> ReportResult:
     return ReportResult(folder=folder, paths=tuple(report.write_report(folder)))
 
 
-@dataclass(frozen=True)
-class LibraryResult:
+@dataclass(frozen=True, repr=False)
+class LibraryResult(_Table):
     """A gait library: library.yaml's record (a row per speed) and the folder."""
 
     record: dict
     folder: Path
     paths: tuple[Path, ...]
 
+    def _rows(self):
+        rec = self.record
+        rows = [("config", str(rec["config"])), ("speeds", f"{len(rec['gaits'])}, failed: "
+                                                          f"{rec['failed'] or 'none'}")]
+        for r in rec["gaits"]:
+            walked = "" if "passed" not in r else (", PASSED" if r["passed"] else ", FAILED")
+            rows.append((f"{r['speed']:.2f} m/s", r["error"] or f"J {r['J']:.1f}{walked}"))
+        return rows + [("folder", str(self.folder))]
 
-@dataclass(frozen=True)
-class ScheduleResult:
+
+@dataclass(frozen=True, repr=False)
+class ScheduleResult(_Table):
     """A speed schedule walked through a library: the verdict and schedule.yaml's record."""
 
     passed: bool
     record: dict
     folder: Path  # the library's transition/ folder
 
+    def _rows(self):
+        segments = self.record["verdict"]["segments"]
+        return [("verdict", "PASSED" if self.passed else "FAILED"),
+                *((f"{s['scheduled']:.2f} m/s", f"walked {_figure(s['speed'], '.4f')} m/s "
+                   f"({_figure(s['error'], '+.2%')})") for s in segments),
+                ("folder", str(self.folder))]
+
 
 def build_library(config, out: str | Path, *, speeds="0.5:1.4:10", simulate: bool = True,
+                  steps: int | None = None, analyse: bool = True,
                   workers: int | None = None, cluster: str | None = None,
                   force: bool = False) -> LibraryResult:
     """Gaits of `config` at `speeds` (LO:HI:N or a tuple, m/s), one run folder each under `out`,
-    each walked in MuJoCo on campaigns/executor.py unless not `simulate` (library.py)."""
+    each walked in MuJoCo on campaigns/executor.py unless not `simulate` (library.py): `steps`
+    heel strikes (None: simulation.steps), each walk's cycle analysed unless not `analyse`."""
     from mjgait.campaigns import library
 
-    record = library.build(config, out, speeds, simulate=simulate, workers=workers,
-                           cluster=cluster, force=force)
+    _check_walk(steps, None, None)
+    record = library.build(config, out, speeds, simulate=simulate, steps=steps, analyse=analyse,
+                           workers=workers, cluster=cluster, force=force)
     folder = Path(out)
     return LibraryResult(record=record, folder=folder,
                          paths=(folder / library.LIBRARY_YAML, folder / library.FIGURE))

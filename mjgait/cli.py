@@ -25,7 +25,7 @@ def cmd_config(args) -> int:
     if args.name not in cfg.builtin_names():
         raise cfg.ConfigError(
             f"no built-in config {args.name!r} (built-in: {', '.join(cfg.builtin_names())})")
-    print((cfg.CONFIG_DIR / f"{args.name}.yaml").read_text(), end="")
+    print(api.dump_config(args.name), end="")
     return 0
 
 
@@ -84,7 +84,7 @@ def _point(text: str) -> tuple[float, float]:
 def _simulate(folder, args, force: bool) -> int:
     result = api.simulate_gait(folder, steps=args.steps, perturb=args.perturb, clock=args.clock,
                                force=force, disturbance=_disturbance(args),
-                               walker=getattr(args, "on", None))
+                               walker=getattr(args, "on", None), analyse=not args.no_analysis)
     _print_sim_summary(result.summary, result.stability, result.folder)
     return 0 if result.passed else EXIT_FAILED
 
@@ -129,6 +129,10 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
               f"skid max {s['skid_max'] * 1e3:.3f} mm, sliding max {s['sliding_max'] * 1e3:.3f} mm")
         print(f"  peak torque {s['torque_peak']:.1f} N·m, saturations {s['saturations']}, "
               f"cost of transport {_figure(s['cot'], '.4g')}")
+    if stab is None:
+        print(f"  verdict: {'PASSED' if s['passed'] else 'FAILED'} (not analysed); written to "
+              f"{folder}/")
+        return
     decay = stab["mujoco_decay_rate"]
     print("  Poincaré |λ| = " + ", ".join(f"{e:.3g}" for e in stab["eigenvalue_abs"][:4]) + " …")
     print(f"  max |λ| = {stab['max_abs_eigenvalue']:.4f}; MuJoCo decay per step = "
@@ -159,6 +163,7 @@ def _g(value) -> str:
 def _schedule(args) -> int:
     ignored = [f"--{k.replace('_', '-')}" for k in ("steps", "clock", "on", *_DISTURBANCE)
                if getattr(args, k, None) is not None]
+    ignored += ["--no-analysis"] if args.no_analysis else []
     ignored += ["--perturb"] if args.perturb != 0.0 else []
     if ignored:
         raise cfg.ConfigError(f"--schedule walks the library's own plan: {', '.join(ignored)} "
@@ -185,8 +190,11 @@ def _schedule(args) -> int:
 
 
 def cmd_library(args) -> int:
+    if args.no_simulate and (args.steps is not None or args.no_analysis):
+        raise cfg.ConfigError("--steps and --no-analysis are the walks': not with --no-simulate")
     result = api.build_library(args.config, args.out, speeds=args.speeds,
-                               simulate=not args.no_simulate, workers=args.workers,
+                               simulate=not args.no_simulate, steps=args.steps,
+                               analyse=not args.no_analysis, workers=args.workers,
                                cluster=args.cluster, force=args.force)
     rec = result.record
     print(f"library of {rec['config']}: {len(rec['gaits'])} speeds optimised in "
@@ -291,6 +299,8 @@ def parser() -> argparse.ArgumentParser:
                        help="start with the joint rates scaled by 1 + P "
                             "(no value: the config's simulation.perturb)")
         q.add_argument("--clock", choices=cfg.CLOCKS, help="reference clock (default: config)")
+        q.add_argument("--no-analysis", action="store_true",
+                       help="the walk alone: no perturbed companion, no Poincaré analysis")
 
     def disturbance_args(q):
         g = q.add_argument_group("disturbances (the controller does not know them; with any, the "
@@ -386,6 +396,10 @@ def parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", required=True, help="library folder, e.g. runs/NAME")
     lb.add_argument("--speeds", default="0.5:1.4:10", help="LO:HI:N m/s (default 0.5:1.4:10)")
     lb.add_argument("--no-simulate", action="store_true", help="optimise only")
+    lb.add_argument("--steps", type=_positive, help="heel strikes each gait is walked "
+                    "(default: the config's)")
+    lb.add_argument("--no-analysis", action="store_true",
+                    help="the walks alone: no perturbed companion, no Poincaré analysis")
     lb.add_argument("--workers", type=_positive, help="local processes (default: all cores)")
     lb.add_argument("--cluster", help="Dask scheduler tcp://HOST:PORT")
     lb.add_argument("--force", action="store_true", help="overwrite an earlier library")

@@ -692,6 +692,17 @@ def builtin_names() -> list[str]:
     return sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
 
 
+def dump(config: Config) -> str:
+    """YAML text that `load` reads back to an equal config: a built-in config as it ships (its
+    commented file, what `mjgait config NAME` prints), any other its keys in the YAML's order."""
+    config = resolve(config)
+    if config.name in builtin_names() and load(config.name) == config:
+        return (CONFIG_DIR / f"{config.name}.yaml").read_text(encoding="utf-8")
+    header = (f"# mjgait config {config.name!r}, written by mjgait.dump_config; every key is the "
+              "built-ins' (`mjgait config rabbit` comments each)\n")
+    return header + runio.yaml_text(to_dict(config))
+
+
 def to_dict(config: Config) -> dict:
     """The config as plain YAML-ready data (tuples as lists)."""
     return runio.plain(config)

@@ -11,6 +11,7 @@ module builds the cases and reads the outcomes; it runs nothing itself.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import re
@@ -88,6 +89,7 @@ class WalkCase:
 
     folder: str  # the gait's run folder on the client, its key in the campaign's payload
     steps: int
+    analyse: bool = dataclasses.field(default=True, metadata=runio.WHEN_SET)  # its cycle too
 
 
 def _walkable(folder: Path):
@@ -113,7 +115,7 @@ def walk(walkers: dict, case: WalkCase) -> tuple[dict, object]:
     if isinstance(w, str):
         return _failed(w), None
     try:
-        v = validate.validate(w.config, w.model, w.gait, case.steps)
+        v = validate.validate(w.config, w.model, w.gait, case.steps, analyse=case.analyse)
     except (ArithmeticError, RuntimeError, ValueError) as err:
         return _failed(err), None
     s = v.record["summary"]
@@ -137,13 +139,15 @@ def _keep(walkers: dict, case: WalkCase, answer: tuple) -> dict:
 
 
 def walk_gaits(folders: list[Path], steps: int, out: Path, *, workers: int | None = None,
-               cluster: str | None = None, progress: str | None = None) -> list[dict]:
-    """Each run folder's gait walked `steps` steps, its sim files written as by `mjgait simulate
-    --force`: the outcomes in order, cases of executor.py stored in out/cases, the gaits sent to
-    the workers with the campaign and the files written here."""
+               cluster: str | None = None, progress: str | None = None,
+               analyse: bool = True) -> list[dict]:
+    """Each run folder's gait walked `steps` steps (its cycle analysed unless not `analyse`), its
+    sim files written as by `mjgait simulate --force`: the outcomes in order, cases of
+    executor.py stored in out/cases, the gaits sent to the workers with the campaign and the
+    files written here."""
     from mjgait.campaigns import executor
 
-    cases = [WalkCase(str(f), steps) for f in folders]
+    cases = [WalkCase(str(f), steps, analyse) for f in folders]
     walkers = {c.folder: _walkable(Path(c.folder)) for c in cases}
     return executor.run(cases, walk, out, workers=workers, cluster=cluster, progress=progress,
                         shared=walkers, keep=functools.partial(_keep, walkers))
@@ -179,17 +183,20 @@ def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
 
 
 def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPEEDS, *,
-          simulate: bool = True, workers: int | None = None, cluster: str | None = None,
+          simulate: bool = True, steps: int | None = None, analyse: bool = True,
+          workers: int | None = None, cluster: str | None = None,
           force: bool = False, progress: bool = True) -> dict:
     """The library of `config` (anything config.resolve takes) at `speeds` (a tuple or LO:HI:N)
-    into folder `out`; every argument is checked before anything is written. Returns what
-    library.yaml holds."""
+    into folder `out`, each gait walked `steps` steps (None: simulation.steps) and its cycle
+    analysed unless not `analyse`; every argument is checked before anything is written.
+    Returns what library.yaml holds."""
     from mjgait.campaigns import executor
     from mjgait.design import continuation
     from mjgait.io import plots
     from mjgait.physics import model as md
 
     config = cfg.resolve(config)
+    steps = config.simulation.steps if steps is None else steps
     values = check_speeds(parse_speeds(speeds) if isinstance(speeds, str) else speeds)
     executor.check_workers(workers)
     if cluster is not None:
@@ -210,9 +217,9 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
     if simulate:
         walked = [i for i, f in enumerate(folders) if f is not None and rows[i]["feasible"]]
         t0 = time.perf_counter()
-        outcomes = walk_gaits([folders[i] for i in walked], config.simulation.steps, out,
+        outcomes = walk_gaits([folders[i] for i in walked], steps, out,
                               workers=workers, cluster=cluster,
-                              progress="library walks" if progress else None)
+                              progress="library walks" if progress else None, analyse=analyse)
         walk_time = time.perf_counter() - t0
         for i, outcome in zip(walked, outcomes):
             rows[i].update(walk=outcome, cot=outcome.get("cot"),
@@ -220,6 +227,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
                            passed=outcome["passed"])
     record = {"config": config.name, "step_length": config.problem.step_length,
               "speeds": list(values), "simulated": simulate,
+              **({"steps": steps, "analysed": analyse} if simulate else {}),
               "optimiser_wall_time": optimiser_time, "walk_wall_time": walk_time,
               "gaits": rows, "failed": [r["speed"] for r in rows if r["error"]
                                         or r.get("passed") is False]}

@@ -19,9 +19,11 @@ from mjgait.sim import simulate as sm
 
 def simulate_run(folder: Path, steps: int | None = None, perturb: float | None = 0.0,
                  clock: str | None = None, force: bool = False,
-                 disturbance: disturb.Disturbance | None = None, walker=None) -> dict:
+                 disturbance: disturb.Disturbance | None = None, walker=None,
+                 analyse: bool = True) -> dict:
     """Simulate the run in `folder` (perturb None: the config's) on `walker` (a config, its name
-    or path; None: the run's own robot); what sim.yaml holds."""
+    or path; None: the run's own robot), with its cycle's analysis unless not `analyse`; what
+    sim.yaml holds."""
     run = validate.walkable(folder)
     config, gait = run.config, run.gait
     walker = None if walker is None else cfg.resolve(walker)
@@ -31,7 +33,7 @@ def simulate_run(folder: Path, steps: int | None = None, perturb: float | None =
         raise runio.RunError(f"{folder} was simulated already; pass --force to simulate again")
     clock = clock or config.simulation.clock
     perturb = config.simulation.perturb if perturb is None else perturb
-    v = validate.validate(config, run.model, gait, steps, perturb, clock, dist, walker)
+    v = validate.validate(config, run.model, gait, steps, perturb, clock, dist, walker, analyse)
     write(folder, run, v, clock)
     return v.record
 
@@ -44,7 +46,9 @@ def write(folder: Path, run: validate.Walkable, v: validate.Validation, clock: s
         npz = pool.submit(runio.write_npz, folder / runio.SIM_NPZ,
                           **{k: getattr(v.result, k) for k in sm.NPZ_FIELDS})
         runio.write_yaml(folder / runio.SIM_YAML, v.record)
-        runio.write_yaml(folder / runio.GAIT_YAML,
-                         {**run.record, "stability": {"clock": clock, **v.analysis.as_dict()}})
+        record = {k: x for k, x in run.record.items() if k != "stability"}  # none stale
+        if v.analysis is not None:
+            record["stability"] = {"clock": clock, **v.analysis.as_dict()}
+        runio.write_yaml(folder / runio.GAIT_YAML, record)
         rrlog.write_rrd(folder / runio.SIM_RRD, run.model, run.gait, v.result)
         npz.result()

@@ -98,21 +98,29 @@ class Validation:
 
     record: dict
     result: sm.SimResult
-    analysis: stability.Stability
+    analysis: stability.Stability | None  # None: not analysed
 
 
 def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None = None,
              perturb: float = 0.0, clock: str | None = None,
              dist: disturb.Disturbance = disturb.NONE,
-             walker: cfg.Config | None = None) -> Validation:
+             walker: cfg.Config | None = None, analyse: bool = True) -> Validation:
     """Walk the gait (module docstring), an unperturbed walk with its perturbed companion, and
     analyse its cycle; `model` is config.robot's. `walker`: the robot walked, its drives and
     controller hardware (None: config's; simulate.simulate), the analysis staying the design's.
     The three run on threads at once (the compiled loop and integration hold no GIL); the walk
-    alone reports its steps."""
+    alone reports its steps. Not `analyse`: the walk alone (no companion, no Poincaré map;
+    record["stability"] None)."""
     clock = clock or config.simulation.clock
     with cf.ThreadPoolExecutor(max_workers=3) as pool:
         walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist, walker)
+        if not analyse:
+            result = walking.result()
+            out = {"summary": result.summary, "steps": list(result.steps), "stability": None,
+                   "analysed": False}
+            if walker is not None:
+                out["walker"] = walker_record(walker)
+            return Validation(record=out, result=result, analysis=None)
         beside = None
         if perturb == 0 and not dist.active:
             print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates) and "
