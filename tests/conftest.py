@@ -3,6 +3,7 @@ a real Dask cluster whose worker cannot read the client's files."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import subprocess
@@ -47,20 +48,17 @@ def states() -> tuple[np.ndarray, np.ndarray]:
     return rng.uniform(-1, 1, (50, 5)), rng.uniform(-3, 3, (50, 5))
 
 
-@pytest.fixture(scope="session")
-def blind_cluster(tmp_path_factory):
+@contextlib.contextmanager
+def _dask_cluster(own: Path, preload: Path, env: dict):
     """A real `dask scheduler` and one `dask worker` process (no nanny, one thread) started from
-    the venv's `dask` CLI in a folder of their own, the worker blind to `disk`, the client's folder
-    (tests/blind_worker.py): (scheduler address, disk)."""
+    the venv's `dask` CLI in folder `own`, the worker with `preload` and `env` beside the
+    environment: the scheduler's address."""
     distributed = pytest.importorskip("distributed")
-    import blind_worker
-
     dask = Path(sys.executable).with_name("dask")
     if not dask.is_file():
         pytest.skip(f"no dask CLI beside {sys.executable}")
-    disk, own = tmp_path_factory.mktemp("client"), tmp_path_factory.mktemp("worker")
-    code = str(Path(blind_worker.__file__).parents[1])  # the worker runs the mjgait under test
-    env = {**os.environ, blind_worker.ENV: str(disk),
+    code = str(Path(__file__).parents[1])  # the worker runs the mjgait under test
+    env = {**os.environ, **env,
            "PYTHONPATH": os.pathsep.join([code, *filter(None, [os.environ.get("PYTHONPATH")])])}
     file = own / "scheduler.json"
     log = open(own / "cluster.log", "w")
@@ -77,11 +75,11 @@ def blind_cluster(tmp_path_factory):
         while not file.is_file() and time.monotonic() < deadline:
             time.sleep(0.1)
         start("worker", "--scheduler-file", file, "--no-nanny", "--nthreads", "1",
-              "--no-dashboard", "--local-directory", own, "--preload", blind_worker.__file__)
+              "--no-dashboard", "--local-directory", own, "--preload", preload)
         with distributed.Client(scheduler_file=str(file), timeout="60s") as client:
             client.wait_for_workers(1, timeout=60)
             address = client.scheduler.address
-        yield address, disk
+        yield address
     finally:
         for proc in reversed(procs):
             proc.terminate()
@@ -90,3 +88,27 @@ def blind_cluster(tmp_path_factory):
             except subprocess.TimeoutExpired:
                 proc.kill()
         log.close()
+
+
+@pytest.fixture(scope="session")
+def blind_cluster(tmp_path_factory):
+    """A real Dask cluster (`_dask_cluster`) whose worker is blind to `disk`, the client's folder
+    (tests/blind_worker.py): (scheduler address, disk)."""
+    import blind_worker
+
+    disk, own = tmp_path_factory.mktemp("client"), tmp_path_factory.mktemp("worker")
+    with _dask_cluster(own, Path(blind_worker.__file__), {blind_worker.ENV: str(disk)}) as address:
+        yield address, disk
+
+
+PATCHED_NUMPY = "0.0.0+patched"  # the numpy version patched_cluster's worker reports
+
+
+@pytest.fixture(scope="session")
+def patched_cluster(tmp_path_factory):
+    """A real Dask cluster whose worker reports numpy PATCHED_NUMPY (tests/patched_worker.py,
+    a preload the client never imports): the scheduler's address."""
+    own = tmp_path_factory.mktemp("patched")
+    preload = Path(__file__).with_name("patched_worker.py")
+    with _dask_cluster(own, preload, {"MJGAIT_PATCHED_NUMPY": PATCHED_NUMPY}) as address:
+        yield address

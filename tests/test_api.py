@@ -112,3 +112,55 @@ def test_bad_input_raises_one_error_type(case, rabbit, fresh_run):
     assert isinstance(err.value, kind) and message in str(err.value)
     assert sorted(p.name for p in fresh_run.iterdir()) == before
 
+
+
+@pytest.mark.parametrize("name", cfg.builtin_names())
+def test_dump_config_reads_back_equal(name, tmp_path, capsys):
+    """dump_config's YAML loads back to an equal config: a built-in's is its commented file, as
+    `mjgait config NAME` prints it; an edited one's its keys, written where asked, never over
+    a file unless forced."""
+    from mjgait import cli
+
+    config = mjgait.load_config(name)
+    text = mjgait.dump_config(config)
+    assert text == (cfg.CONFIG_DIR / f"{name}.yaml").read_text(encoding="utf-8")
+    assert cli.main(["config", name]) == 0 and capsys.readouterr().out == text
+    edited = dataclasses.replace(config, name="edited", problem=dataclasses.replace(
+        config.problem, speed=config.problem.speed * 0.9))
+    path = tmp_path / "edited.yaml"
+    text = mjgait.dump_config(edited, path)
+    assert path.read_text(encoding="utf-8") == text and mjgait.load_config(path) == edited
+    with pytest.raises(runio.RunError, match="exists"):
+        mjgait.dump_config(config, path)
+    mjgait.dump_config(config, path, force=True)
+    assert mjgait.load_config(path) == config
+
+
+def test_a_walk_without_its_analysis(fresh_run, capsys):
+    """analyse=False (`--no-analysis`): the walk alone, sim.yaml saying so, gait.yaml without a
+    stability of its own (nor an earlier walk's), the result printing as a short table."""
+    from mjgait import cli
+
+    analysed = mjgait.simulate_gait(fresh_run, steps=3)
+    assert analysed.stability is not None and "stability" in runio.read_yaml(
+        fresh_run / runio.GAIT_YAML)
+    walk = mjgait.simulate_gait(fresh_run, steps=3, force=True, analyse=False)
+    sim = runio.read_yaml(fresh_run / runio.SIM_YAML)
+    assert walk.stability is None and sim["stability"] is None and sim["analysed"] is False
+    assert "stability" not in runio.read_yaml(fresh_run / runio.GAIT_YAML)
+    assert walk.summary == {**analysed.summary, "decay_rate": walk.summary["decay_rate"]}
+    text = repr(walk)
+    assert text.startswith("SimulationResult") and "PASSED" in text and "not analysed" in text
+    assert "<table>" in walk._repr_html_() and "max |λ|" in walk._repr_html_()
+    assert cli.main(["simulate", str(fresh_run), "--force", "--steps", "3",
+                     "--no-analysis"]) == 0
+    assert "(not analysed)" in capsys.readouterr().out
+
+
+def test_results_print_as_short_tables(fresh_run):
+    gait = mjgait.optimise_gait("rabbit")
+    lines = repr(gait).splitlines()
+    assert lines[0] == "GaitResult" and len(lines) <= 8
+    assert f"{gait.J:.2f} N²·m²·s" in repr(gait) and "every constraint met: True" in repr(gait)
+    report_like = mjgait.ReportResult(folder=fresh_run, paths=(fresh_run / "a.png",))
+    assert "a.png" in repr(report_like) and "a.png" in report_like._repr_html_()

@@ -159,3 +159,20 @@ def test_a_schedule_refuses_flags_it_would_ignore(capsys):
     code = cli.main(["simulate", "runs/none", "--schedule", "0.6,1.0", "--push", "5"])
     err = capsys.readouterr().err.strip()
     assert code == cli.EXIT_BAD_INPUT and "--push" in err and len(err.splitlines()) == 1
+
+
+def test_a_library_walks_its_steps_without_the_analysis(tmp_path):
+    """build_library(steps=N, analyse=False) (`mjgait library --steps N --no-analysis`): each
+    gait walked N steps alone, library.yaml recording both and where the walks ran."""
+    import mjgait
+
+    result = mjgait.build_library("rabbit-free", tmp_path / "lib", speeds="1.0:1.0:1", steps=3,
+                                  analyse=False, workers=1)
+    record = result.record
+    assert (record["steps"], record["analysed"]) == (3, False)
+    assert record["executor"]["kind"] == "this process"
+    (row,) = record["gaits"]
+    assert row["walk"]["steps"] == 3 and row["passed"] is True
+    sim = runio.read_yaml(tmp_path / "lib" / row["folder"] / runio.SIM_YAML)
+    assert sim["analysed"] is False and sim["stability"] is None
+    assert "1.00 m/s" in repr(result) and "PASSED" in repr(result)

@@ -68,10 +68,20 @@ def more(tmp_path, rabbit) -> Path:
     return _run(tmp_path / "more", rabbit, MORE)
 
 
+def _record(run: Path) -> tuple[dict, dict]:
+    """stress.yaml without its `executor`, and that."""
+    data = runio.read_yaml(run / stress_out.FOLDER / stress_out.YAML)
+    return data, data.pop("executor")
+
+
 def test_local_cluster_and_resumed_campaigns_agree(run):
+    """The same stress.yaml here, on a LocalCluster and resumed on two local processes, but for
+    where it says it ran, each worker at the client's versions."""
     distributed = pytest.importorskip("distributed")
     here = api.stress_gait(run, workers=1)
-    text = (run / stress_out.FOLDER / stress_out.YAML).read_text()
+    text, where = _record(run)
+    assert where["kind"] == "this process" and where["worker_versions"] == {
+        "this process": executor.versions()}
     axes = here.axes
     assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 1.0
     assert axes["basin"]["samples"] == 2 and set(axes["basin"]) >= {"flag", "unit", "cases"}
@@ -82,7 +92,11 @@ def test_local_cluster_and_resumed_campaigns_agree(run):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
                                   processes=True) as cluster:
         api.stress_gait(run, cluster=cluster.scheduler_address, force=True)
-    assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
+        data, where = _record(run)
+        assert data == text and where["kind"] == "dask"
+        assert where["scheduler"] == cluster.scheduler_address
+        assert sorted(where["worker_versions"]) == sorted(cluster.scheduler_info["workers"])
+        assert all(v == executor.versions() for v in where["worker_versions"].values())
     cases = sorted((run / stress_out.FOLDER / "cases").glob("*.yaml"))
     for path in cases[::2]:  # killed before these finished
         path.unlink()
@@ -90,7 +104,9 @@ def test_local_cluster_and_resumed_campaigns_agree(run):
     with pytest.raises(runio.RunError, match="--resume"):
         api.stress_gait(run, workers=1)
     api.stress_gait(run, workers=2, resume=True)
-    assert (run / stress_out.FOLDER / stress_out.YAML).read_text() == text
+    data, where = _record(run)
+    assert data == text and (where["kind"], where["workers"]) == ("local processes", 2)
+    assert where["worker_versions"] == {"local processes": executor.versions()}
 
 
 def test_a_cluster_worker_never_reads_the_run_folder(run, blind_cluster):
@@ -107,6 +123,21 @@ def test_a_cluster_worker_never_reads_the_run_folder(run, blind_cluster):
     result = api.stress_gait(run, cluster=address)  # and the survived boundary walked 3× as long
     assert result.cases == 4 and len(list((run / stress_out.FOLDER / "cases").iterdir())) == 4
     assert (run / stress_out.FOLDER / stress_out.YAML).is_file()
+    assert result.record["executor"]["scheduler"] == address
+
+
+def test_a_worker_with_other_versions_is_refused(run, patched_cluster, capsys):
+    """A `dask worker` that reports another numpy (tests/patched_worker.py) is refused before
+    any case runs: one error line naming the worker and both versions, no case written."""
+    import numpy
+    from conftest import PATCHED_NUMPY
+
+    code = cli.main(["stress", str(run), "--cluster", patched_cluster])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1, err
+    assert f"numpy {PATCHED_NUMPY} (this client: {numpy.__version__})" in err
+    assert "worker tcp://127.0.0.1:" in err
+    assert not list((run / stress_out.FOLDER).rglob("*.yaml"))
 
 
 def test_survived_and_failed_reproduce_with_the_simulate_flag(run, capsys):

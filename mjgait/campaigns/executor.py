@@ -26,6 +26,12 @@ a resumed, a local and a remote campaign return equal values. A campaign that is
 files it finished; `resume=True` reuses them. Without it, a folder that already holds outcomes is an
 error, never silently mixed in. Where cases run is the only thing this module decides (modelled on
 concurrent.futures, Dask's `Client.submit`/`as_completed`, and pytest's cache).
+
+Every worker must run the client's versions of the packages an outcome depends on (VERSIONED:
+another mujoco or numpy gives other figures); each worker's are read when the pool starts, and a
+worker whose differ is refused before any case runs, one RunError naming it and them.
+`Campaign.where()` is what a campaign's record says of where it ran: the executor, its workers
+and their versions.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ from typing import Any, Callable, Sequence
 from mjgait import runio
 
 CASES = "cases"  # subfolder of the campaign folder holding one file per finished case
+VERSIONED = ("mjgait", "mujoco", "numpy", "scipy", "numba")  # what an outcome depends on
 _KEY_HEX = 16  # hex digits of the case key: 64 bits, no collision among millions of cases
 CONNECT_TIMEOUT = 10.0  # s to reach a Dask scheduler before giving up
 _ADDRESS = re.compile(r"(tcp|tls)://[A-Za-z0-9_.\-\[\]:]+:[0-9]{1,5}")
@@ -132,6 +139,34 @@ class _Progress:
               f"{time.monotonic() - self.start:.0f} s", end=end, file=sys.stderr, flush=True)
 
 
+def versions() -> dict[str, str]:
+    """This process's versions of VERSIONED: each module's own __version__ (mjgait's from its
+    installed metadata)."""
+    from importlib import metadata
+
+    out = {}
+    for name in VERSIONED:
+        if name == "mjgait":
+            try:
+                out[name] = metadata.version("mjgait")
+            except metadata.PackageNotFoundError:
+                out[name] = "not installed"
+        else:
+            out[name] = str(getattr(importlib.import_module(name), "__version__", "unknown"))
+    return out
+
+
+def check_versions(workers: dict[str, dict], own: dict[str, str]) -> None:
+    """A RunError naming the first worker whose versions differ from `own` (the client's)."""
+    for worker, theirs in sorted(workers.items()):
+        differ = [f"{k} {theirs.get(k)} (this client: {v})" for k, v in own.items()
+                  if theirs.get(k) != v]
+        if differ:
+            raise runio.RunError(f"worker {worker} runs {', '.join(differ)}: a campaign's "
+                                 f"workers must run the client's versions of "
+                                 f"{', '.join(VERSIONED)}; refused before any case ran")
+
+
 def check_workers(workers) -> None:
     """None (all cores) or a whole number ≥ 1 of local processes; else a one-line RunError."""
     if workers is not None and (type(workers) is not int or workers < 1):
@@ -179,6 +214,7 @@ class Campaign:
         self.fn, self.cluster, self.progress, self.chunk = fn, cluster, progress, chunk
         self.shared, self.keep = shared, keep
         self.workers = workers or cores()
+        self.worker_versions: dict | None = None  # read when the pool starts
         finished = sorted(self.folder.glob("*.yaml")) if self.folder.is_dir() else []
         if finished and not resume:
             raise runio.RunError(f"{self.folder} holds {len(finished)} finished cases; pass "
@@ -195,6 +231,18 @@ class Campaign:
         if self._pool is not None:
             self._pool.close()
             self._pool = None
+
+    def where(self) -> dict:
+        """Where the campaign's cases ran: the executor (this process, local processes and
+        their count, or the Dask scheduler's address), the client's versions and each worker's
+        (None where no case ran in this session)."""
+        if self.cluster is not None:
+            executor = {"kind": "dask", "scheduler": self.cluster}
+        elif self.workers > 1:
+            executor = {"kind": "local processes", "workers": self.workers}
+        else:
+            executor = {"kind": "this process", "workers": 1}
+        return {**executor, "versions": versions(), "worker_versions": self.worker_versions}
 
     def path(self, case) -> Path:
         return self.folder / f"{key(case, self.fn)}.yaml"
@@ -222,10 +270,11 @@ class Campaign:
         keys = [key(c, self.fn) for c in cases]
         unique = {k: c for k, c in zip(keys, cases)}
         todo = [c for k, c in unique.items() if not (self.folder / f"{k}.yaml").is_file()]
+        if todo and self._pool is None:  # its workers' versions checked before any output
+            self._pool = _Pool(self.workers, self.cluster, self.shared)
+            self.worker_versions = self._pool.worker_versions
         bar = _Progress(self.progress, len(unique), len(unique) - len(todo))
         if todo:
-            if self._pool is None:
-                self._pool = _Pool(self.workers, self.cluster, self.shared)
             for chunk, answers in self._pool.map(self.fn, self.chunk is not None,
                                                  _chunks(todo, self.chunk, self.workers)):
                 if len(answers) != len(chunk):
@@ -277,8 +326,15 @@ class _Pool:
     def __init__(self, workers: int, cluster: str | None, shared):
         self.client = self.executor = None
         self.shared = shared
+        own = versions()
         if cluster is not None:
             self.client = _connect(cluster)
+            try:
+                self.worker_versions = self.client.run(versions)
+                check_versions(self.worker_versions, own)
+            except runio.RunError:
+                self.client.close()
+                raise
             if shared is not None:  # in a list: scatter spreads a dict's values
                 [self.shared] = self.client.scatter([shared], broadcast=True, hash=False)
         elif workers > 1:
@@ -286,6 +342,11 @@ class _Pool:
                 max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                 initializer=None if shared is None else _install, initargs=(shared,))
             self.shared = None if shared is None else _Installed
+            theirs = self.executor.submit(versions).result()  # spawned from this interpreter
+            self.worker_versions = {"local processes": theirs}
+            check_versions(self.worker_versions, own)
+        else:
+            self.worker_versions = {"this process": own}
 
     def map(self, fn: Callable, batched: bool, chunks: list[list]):
         """Yield (chunk, answers) as each chunk finishes, in any order; a finished task's

@@ -115,7 +115,7 @@ def walk(walkers: dict, case: WalkCase) -> tuple[dict, object]:
     if isinstance(w, str):
         return _failed(w), None
     try:
-        v = validate.validate(w.config, w.model, w.gait, case.steps, analyse=case.analyse)
+        v = validate.validate(w.config, w.model, w.gait, case.steps, analysed=case.analyse)
     except (ArithmeticError, RuntimeError, ValueError) as err:
         return _failed(err), None
     s = v.record["summary"]
@@ -140,17 +140,18 @@ def _keep(walkers: dict, case: WalkCase, answer: tuple) -> dict:
 
 def walk_gaits(folders: list[Path], steps: int, out: Path, *, workers: int | None = None,
                cluster: str | None = None, progress: str | None = None,
-               analyse: bool = True) -> list[dict]:
+               analyse: bool = True) -> tuple[list[dict], dict]:
     """Each run folder's gait walked `steps` steps (its cycle analysed unless not `analyse`), its
     sim files written as by `mjgait simulate --force`: the outcomes in order, cases of
     executor.py stored in out/cases, the gaits sent to the workers with the campaign and the
-    files written here."""
+    files written here; and where they ran (executor.Campaign.where)."""
     from mjgait.campaigns import executor
 
     cases = [WalkCase(str(f), steps, analyse) for f in folders]
     walkers = {c.folder: _walkable(Path(c.folder)) for c in cases}
-    return executor.run(cases, walk, out, workers=workers, cluster=cluster, progress=progress,
-                        shared=walkers, keep=functools.partial(_keep, walkers))
+    with executor.Campaign(out, walk, workers=workers, cluster=cluster, progress=progress,
+                           shared=walkers, keep=functools.partial(_keep, walkers)) as camp:
+        return camp.run(cases), camp.where()
 
 
 def _gait_folder(out: Path, solved, model) -> tuple[dict, Path | None]:
@@ -213,11 +214,11 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
     model = md.build(config.robot)
     rows, folders = zip(*(_gait_folder(out, s, model) for s in sweep))
     rows = list(rows)
-    walk_time = None
+    walk_time = where = None
     if simulate:
         walked = [i for i, f in enumerate(folders) if f is not None and rows[i]["feasible"]]
         t0 = time.perf_counter()
-        outcomes = walk_gaits([folders[i] for i in walked], steps, out,
+        outcomes, where = walk_gaits([folders[i] for i in walked], steps, out,
                               workers=workers, cluster=cluster,
                               progress="library walks" if progress else None, analyse=analyse)
         walk_time = time.perf_counter() - t0
@@ -227,7 +228,7 @@ def build(config, out: str | Path, speeds: tuple[float, ...] | str = DEFAULT_SPE
                            passed=outcome["passed"])
     record = {"config": config.name, "step_length": config.problem.step_length,
               "speeds": list(values), "simulated": simulate,
-              **({"steps": steps, "analysed": analyse} if simulate else {}),
+              **({"steps": steps, "analysed": analyse, "executor": where} if simulate else {}),
               "optimiser_wall_time": optimiser_time, "walk_wall_time": walk_time,
               "gaits": rows, "failed": [r["speed"] for r in rows if r["error"]
                                         or r.get("passed") is False]}

@@ -338,6 +338,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                 for verdict in VERDICTS:  # both searches learn from every case
                     searches[n, verdict].results[a] = passes(
                         n, [outcomes[c] for c in cs], verdict, seeds.share)
+        where = camp.where()
     if digest(run) != dig:  # the gait walked is not the one the files now hold
         raise _changed(run)
     failures = {}  # each axis's first case that did not survive at its failed magnitude (of
@@ -350,6 +351,7 @@ def run_campaign(run: Path, *, quick: bool = False, seed: int = 0, workers: int 
                                  key=lambda c: (c.steps is not None, c.steps or 0))
     data = _summary(config, axes, searches, outcomes, nominal, seeds, seed, quick, mu0, dt,
                     failures, confirmed, unconfirmed, walker.model.total_mass)
+    data["executor"] = where
     if required:
         data["required"] = {k: AXES[k.partition(":")[0]].value(k.partition(":")[0], a, mu0, dt)
                             for k, a in required.items()}

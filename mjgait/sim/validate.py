@@ -104,17 +104,17 @@ class Validation:
 def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None = None,
              perturb: float = 0.0, clock: str | None = None,
              dist: disturb.Disturbance = disturb.NONE,
-             walker: cfg.Config | None = None, analyse: bool = True) -> Validation:
+             walker: cfg.Config | None = None, analysed: bool = True) -> Validation:
     """Walk the gait (module docstring), an unperturbed walk with its perturbed companion, and
     analyse its cycle; `model` is config.robot's. `walker`: the robot walked, its drives and
     controller hardware (None: config's; simulate.simulate), the analysis staying the design's.
     The three run on threads at once (the compiled loop and integration hold no GIL); the walk
-    alone reports its steps. Not `analyse`: the walk alone (no companion, no Poincaré map;
+    alone reports its steps. Not `analysed`: the walk alone (no companion, no Poincaré map;
     record["stability"] None)."""
     clock = clock or config.simulation.clock
     with cf.ThreadPoolExecutor(max_workers=3) as pool:
         walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist, walker)
-        if not analyse:
+        if not analysed:
             result = walking.result()
             out = {"summary": result.summary, "steps": list(result.steps), "stability": None,
                    "analysed": False}
