@@ -442,6 +442,9 @@ def test_readme_example_runs_as_written(tmp_path):
     assert yaml.safe_load((folder / "sim.yaml").read_text())["summary"]["steps"] == 10
     figures = [p.name for p in sorted(folder.glob("fig*.png"))]
     assert ast.literal_eval(lines[2]) == figures + ["report.md"]
+    written = cfg.load(folder / "config.yaml")
+    assert written == cfg.load("rabbit")
+    assert lines[3] == "SimulationResult" and "PASSED" in lines[4]
 
 
 # --- each check catches its break -------------------------------------------------------------
