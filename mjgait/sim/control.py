@@ -23,9 +23,10 @@ model does not hold: h_c is re-set at every physics step, so the controller feed
 the impulse creates (the impact-invariant idea of Yang & Posa) and sends the zero dynamics'
 torque of the new stance.
 
-The law is compiled (numba, nopython, cached on disk): `law_*` functions on one state and a `Law`,
-the controller's constants as a tuple of arrays, so that the compiled walk (engine.py) and the
-compiled Poincaré map (stability.py) call it at C speed. The Python functions below (outputs,
+The law is compiled (numba, nopython, cached on disk, the cache kept fresh by compiled.py):
+`law_*` functions on one state and a `Law`, the controller's constants as a tuple of arrays, so
+that the compiled walk (engine.py) and the compiled Poincaré map (stability.py) call it at C
+speed. The Python functions below (outputs,
 correction, dynamics, command, …) are those same functions on one state, for the tests and callers;
 model.py is the batched oracle they are tested against.
 """
@@ -36,17 +37,16 @@ import dataclasses
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from mjgait.physics import model as md
 from mjgait.config import CLOCKS
 from mjgait.design.gait import Gait
 from mjgait.sim import reach as rc
+from mjgait.sim.compiled import jit
 
 _HIP = md.POINTS.index("hip")
 _COULOMB_SPEED = md.COULOMB_SPEED  # a compile-time constant of the law
-jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from mjgait.sim import control, disturb, metrics, mjcf
+from mjgait.sim.compiled import jit
 
 MAX_STEP = 3.0  # a step longer than this many gait durations has stalled: a fall
 LOAD_SETTLE = 0.01  # s after touchdown before the stance foot's load is judged (issue 7's target)
@@ -99,20 +100,20 @@ def mj_step(typingctx, fn, m, d):
     return types.void(types.uint64, types.uint64, types.uint64), codegen
 
 
-@control.jit
+@jit
 def _ground(floor_x, floor_z, x):
     """The floor's height [m] at world x: floor_z[i] from floor_x[i − 1] (floor_z[0] before
     floor_x[0])."""
     return floor_z[np.searchsorted(floor_x, x, side="right")]
 
 
-@control.jit
+@jit
 def _seed(seed):
     """Seed this thread's generator of the compiled code (numba's own, not numpy's)."""
     np.random.seed(seed)
 
 
-@control.jit
+@jit
 def _labelled(X, state, q, dq):
     """(q, q̇) = X (qpos[2:], qvel[2:]) of a walker state (qpos, qvel) (14,): mjcf.to_paper."""
     for i in range(5):
@@ -123,7 +124,7 @@ def _labelled(X, state, q, dq):
         q[i], dq[i] = a, b
 
 
-@control.jit
+@jit
 def _quantised(raw, enc, resolution, period):
     """The walker's angles raw[2:7] rounded to the encoders' `resolution` [rad], their rates
     raw[9:14] the quantised angles' change since the last sample (enc, updated) over `period` s."""
@@ -134,7 +135,7 @@ def _quantised(raw, enc, resolution, period):
         raw[2 + i] = z
 
 
-@control.jit
+@jit
 def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist, fst, par,
              to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
              impact_t, physics, hold, enc, drive):

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from mjgait.design.gait import Gait
 from mjgait.sim import control, regulator
+from mjgait.sim.compiled import jit
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
 
@@ -78,7 +79,7 @@ def reduce(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x[1:5], x[5:]])
 
 
-@control.jit
+@jit
 def _rk4_to_touchdown(law, corr, x, T, h, hip_coef, foot_coef, hip_fallen, floor):
     """Classical RK4 of the closed loop (control.law_closed_loop) from x with step h, until the
     swing foot comes down through the floor (`floor` m over the stance foot's) after a quarter
