@@ -1,0 +1,180 @@
+"""The nominal verdict on its own (metrics.check, passed, worst, per_step's judged friction,
+summary's limits) and the campaign's boundary search (stress._Search, share_passes), on made-up
+figures and on one real walk whose recorded figures are changed: each limit at, just inside and
+just outside its bound, n/a, inclusive against exclusive. The survival tiers: test_recovery.py."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjgait.campaigns import stress, stress_axes
+from mjgait.design.gait import Gait
+from mjgait.physics import model as md
+from mjgait.sim import metrics
+from mjgait.sim import simulate as sm
+
+BASELINE = Path(__file__).parent / "baseline"
+
+
+def test_check_is_inclusive_absolute_when_asked_and_n_a_for_none():
+    assert metrics.check(0.9, 0.9)["ok"] is True
+    assert metrics.check(np.nextafter(0.9, 1.0), 0.9)["ok"] is False
+    assert metrics.check(-5.0, 0.9)["ok"] is True  # signed: only the upper bound
+    assert metrics.check(-0.9, 0.9, absolute=True)["ok"] is True
+    assert metrics.check(-0.9000001, 0.9, absolute=True)["ok"] is False
+    assert metrics.check(None, 0.9) == {"value": None, "limit": 0.9, "ok": None}
+
+
+def test_passed_needs_the_walk_and_every_check():
+    ok, bad, na = ({"ok": True}, {"ok": False}, {"ok": None})
+    assert metrics.passed(True, {"a": ok, "b": na}) is True
+    assert metrics.passed(True, {"a": ok, "b": na}, strict=True) is False
+    assert metrics.passed(True, {"a": ok, "b": bad}) is False
+    assert metrics.passed(False, {"a": ok}) is False
+    assert metrics.passed(True, {}) is True
+
+
+def test_worst_leaves_out_the_exempt_steps():
+    steps = [{"step": k, "x": x} for k, x in enumerate([0.1, 0.9, 0.3], start=1)]
+    assert metrics.worst(steps, "x") == 0.9
+    assert metrics.worst(steps, "x", exempt=(2,)) == 0.3
+    assert metrics.worst(steps, "x", exempt=(1, 2, 3)) is None
+
+
+@pytest.fixture(scope="module")
+def walk(rabbit):
+    """A real 6-step walk of the reference gait, its raw samples and what judges them."""
+    gait = Gait.load(BASELINE)
+    model = md.build(rabbit.robot)
+    r = sm.simulate(rabbit, gait, steps=6, progress=False, model=model)
+    assert r.summary["passed"]
+    outcome = metrics.Outcome(fell=False, reason="", fall_step=None, fall_t=None,
+                              start_t=rabbit.simulation.impact_duration,
+                              start_state=sm.pre_impact_start(gait, 0.0), clock="phase",
+                              perturb=0.0, steps_asked=6)
+    return r, model, gait, outcome
+
+
+def _judged(rabbit, walk, physics=None):
+    r, model, gait, outcome = walk
+    raw = r if physics is None else dataclasses.replace(r, physics=physics)
+    steps = metrics.per_step(raw, model, gait, rabbit, outcome)
+    return steps, metrics.summary(steps, raw, model, gait, rabbit, outcome)
+
+
+@pytest.mark.parametrize("column, judged", [(0, True), (1, False)])
+def test_single_support_friction_is_judged_and_the_strike_peak_is_not(rabbit, walk, column,
+                                                                     judged):
+    """The loop's per-step peaks (physics columns: single support, the impact's physics steps):
+    a single-support peak at 0.95 μ in step 3 fails the verdict's friction (0.9 μ); the impact's
+    transient peak is reported, not judged (metrics.py). At the limit itself it passes."""
+    mu, limit = rabbit.problem.mu, rabbit.simulation.max_friction_ratio
+    physics = walk[0].physics.copy()
+    physics[2, column] = 0.95 * mu
+    steps, s = _judged(rabbit, walk, physics)
+    key = "friction_single_support" if column == 0 else "friction_strike_peak"
+    assert steps[2][key] == pytest.approx(0.95)
+    assert (steps[2]["friction_peak"] == pytest.approx(0.95)) is judged
+    assert s["checks"]["friction_of_mu"]["ok"] is (not judged) and s["passed"] is (not judged)
+    physics[2, column] = limit * mu
+    assert _judged(rabbit, walk, physics)[1]["passed"]
+
+
+def test_an_unloaded_stance_foot_fails_the_walk(rabbit, walk):
+    physics = walk[0].physics.copy()
+    physics[4, 2] = 1  # one physics step of single support below min_stance_load
+    steps, s = _judged(rabbit, walk, physics)
+    assert steps[4]["unloaded_steps"] == 1 and s["checks"]["unloaded_steps"]["ok"] is False
+    assert not s["passed"]
+
+
+def test_saturations_are_counted_not_judged(rabbit, walk):
+    physics = walk[0].physics.copy()
+    physics[1, 3], physics[1, 4] = 7, 2
+    steps, s = _judged(rabbit, walk, physics)
+    assert steps[1]["saturations"] == 9 and steps[1]["saturations_impact"] == 2
+    assert s["saturations"] == 9 + int(walk[0].physics[:, 3:].sum()) and s["passed"]
+
+
+def _shifted(rabbit, walk, key, value):
+    """summary of the walk's per-step figures with `key` of every step set to `value`."""
+    r, model, gait, outcome = walk
+    steps = [{**s, key: value} for s in metrics.per_step(r, model, gait, rabbit, outcome)]
+    return metrics.summary(steps, r, model, gait, rabbit, outcome)
+
+
+@pytest.mark.parametrize("key, check, limit, absolute", [
+    ("duration_error", "duration_error_settled", "max_duration_error", True),
+    ("length_error", "length_error_settled", "max_length_error", True),
+    ("step_error", "step_error_last5", "max_step_error", False),
+    ("orbit_error_q_rms", "orbit_error_q_settled", "max_orbit_error_q", False),
+    ("orbit_error_dq_rms", "orbit_error_dq_settled", "max_orbit_error_dq", False),
+    ("slip", "slip_per_step", "max_slip", False),
+    ("swing_load", "swing_load", "max_swing_load", False)])
+def test_each_limit_at_and_just_outside_its_bound(rabbit, walk, key, check, limit, absolute):
+    bound = getattr(rabbit.simulation, limit)
+    for value, ok in ((bound, True), (bound * (1 + 1e-6) + 1e-12, False)):
+        s = _shifted(rabbit, walk, key, value)
+        assert s["checks"][check]["ok"] is ok and s["passed"] is ok, (key, value)
+    if absolute:
+        assert _shifted(rabbit, walk, key, -bound)["checks"][check]["ok"] is True
+        assert _shifted(rabbit, walk, key, -bound * 1.001)["checks"][check]["ok"] is False
+
+
+def test_a_walk_too_short_to_settle_is_n_a_not_failed(rabbit, walk):
+    r, model, gait, outcome = walk
+    steps = metrics.per_step(r, model, gait, rabbit, outcome)[:4]
+    s = metrics.summary(steps, r, model, gait, rabbit, dataclasses.replace(outcome,
+                                                                             steps_asked=4))
+    assert s["checks"]["duration_error_settled"]["ok"] is None and s["passed"]
+    s = metrics.summary(steps, r, model, gait, rabbit, outcome)  # 6 asked, 4 walked
+    assert not s["passed"] and s["verdict"] == "fell"
+
+
+AXIS = stress_axes.Axis("--push", "N·s", 1.0, 16.0, 0.5)
+
+
+def _search(truth, axis=AXIS, top=16.0, probes=3):
+    """Run a _Search to its end against the pass/fail rule `truth` (magnitude → bool)."""
+    s = stress._Search(axis, axis.resolution, top, probes)
+    rounds = 0
+    while probes_ := s.probes():
+        for a in probes_:
+            s.results[a] = truth(a)
+        rounds += 1
+    return s, rounds
+
+
+@pytest.mark.parametrize("boundary", [0.3, 1.0, 5.3, 15.9, 40.0])
+def test_the_search_brackets_then_bisects_to_its_resolution(boundary):
+    """The ladder first·2^j up to top, then bisection: the survived boundary is a probed
+    magnitude that passed, below the smallest that failed, within one resolution of it."""
+    s, rounds = _search(lambda a: a <= boundary)
+    lo, hi = s.bounds()
+    assert {0.0, 1.0, 2.0, 4.0, 8.0, 16.0} <= set(s.results)  # the whole ladder, first
+    if boundary >= 16.0:
+        assert (lo, hi, rounds) == (16.0, None, 1)
+        return
+    assert s.results[lo] and not s.results[hi] and lo <= boundary < hi
+    assert hi - lo <= AXIS.resolution
+
+
+def test_a_whole_number_axis_bisects_in_whole_steps():
+    axis = stress_axes.AXES["delay"]
+    s, _ = _search(lambda a: a <= 13, axis=axis, top=128.0)
+    assert s.bounds() == (13.0, 14.0) and all(float(a).is_integer() for a in s.results)
+
+
+@pytest.mark.parametrize("passed, n, share, ok", [(9, 10, 0.9, True), (8, 10, 0.9, False),
+                                                  (10, 10, 1.0, True), (3, 4, 0.9, False),
+                                                  (4, 4, 0.9, True), (2, 3, 0.6, True)])
+def test_a_seeded_magnitude_passes_by_its_share_rounded_up(passed, n, share, ok):
+    verdicts = [True] * passed + [False] * (n - passed)
+    assert stress.share_passes("noise", verdicts, share) is ok
+    assert stress.share_passes("push_forward", verdicts, share) is (passed == n)
+    assert math.ceil(share * n - 1e-9) <= n
