@@ -51,12 +51,18 @@ def test_an_edit_to_the_law_is_walked(tmp_path):
 
 
 def test_the_stamp_covers_the_compiled_sources(tmp_path):
-    """Every module whose functions are compiled, and every module whose constants they read,
-    is in the digest; a changed source empties the cache folder of the compiled entries."""
+    """Every module whose functions are compiled, and the other modules' constants they read,
+    are in the digest; a changed source or constant empties the cache folder of the compiled
+    entries."""
+    from mjgait.physics import model
+    from mjgait.sim import metrics
+
     for name in compiled.COMPILED:
         assert f"sim/{name}.py" in compiled.SOURCES
     for name in compiled.SOURCES:
         assert (compiled.ROOT / name).is_file()
+    assert compiled.constants() == {"metrics.LOADED": metrics.LOADED,
+                                    "model.COULOMB_SPEED": model.COULOMB_SPEED}
     root = tmp_path / "pkg"
     for name in compiled.SOURCES:
         (root / name).parent.mkdir(parents=True, exist_ok=True)
@@ -70,5 +76,8 @@ def test_the_stamp_covers_the_compiled_sources(tmp_path):
     assert compiled.fresh(cache, root) and not entry.exists() and other.exists()
     entry.write_text("x")
     assert not compiled.fresh(cache, root) and entry.exists()  # stamped: kept
-    (root / "sim" / "metrics.py").write_text("# another LOADED\n")
+    (root / "sim" / "engine.py").write_text("# another loop\n")
     assert compiled.fresh(cache, root) and not entry.exists()
+    entry.write_text("x")
+    values = {**compiled.constants(), "metrics.LOADED": 2.0}
+    assert compiled.fresh(cache, root, values) and not entry.exists()
