@@ -119,3 +119,22 @@ def test_every_jacobian_matches_central_differences(rabbit, formulation, boundar
     assert {"touchdown_velocity", "trunk", "stance_load", "step_clearance", "start_friction",
             "torque_speed", rate} <= names
     assert ("touchdown" in names) == (boundary == "free")
+
+
+def test_the_heel_strike_s_map_and_derivatives_are_batched(model, states):
+    """heel_strike_jacobians and next_state on a batch of states: each row its own state's
+    (the single-state results), next_state = (R q, R q̇⁺); the Impact is frozen."""
+    q, dq = states[0][:4], states[1][:4]
+    hit, dz_q, dz_v = im.heel_strike_jacobians(model, q, dq)
+    x, alone = im.next_state(model, q, dq)
+    assert x.shape == (4, 10)
+    for i in range(4):
+        one, one_q, one_v = im.heel_strike_jacobians(model, q[i], dq[i])
+        assert np.allclose(dz_q[i], one_q, rtol=1e-12, atol=1e-12)
+        assert np.allclose(dz_v[i], one_v, rtol=1e-12, atol=1e-12)
+        assert np.allclose(hit.dq_plus[i], one.dq_plus, rtol=1e-12, atol=1e-12)
+        single = im.next_state(model, q[i], dq[i])[0]
+        assert np.allclose(x[i], single, rtol=1e-12, atol=1e-12)
+        assert np.allclose(single, np.concatenate([im.relabel(q[i]), one.dq_relabelled]))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        alone.impulse = None

@@ -160,3 +160,48 @@ def test_the_plan_reads_the_encoders_not_the_true_state(rabbit, setup):
     rms = np.sqrt(np.mean((handed[:, :5] - true[:, :5]) ** 2))
     assert sigma / np.sqrt(2) * 0.8 < rms < sigma * 1.2, rms
     assert np.array_equal(handed[:, 5:], true[:, 5:])
+
+
+def test_the_regulator_starts_level_and_counts_its_steps(setup):
+    """The walk starts with no lean, no error, at t = 0; each touchdown measures one step; the
+    first measured step sets no lean (it has no step before it); the records are frozen."""
+    model, gait, ctl, reg = setup
+    x_post = gait.fixed_point(model)
+    st = regulator.start(ctl, x_post)
+    assert (st.lean, st.error, st.t, st.measured) == (0.0, 0.0, 0.0, 0)
+    x_pre = np.concatenate([gait.q[-1], 1.1 * gait.dq[-1]])
+    one = regulator.update(ctl, reg, st, x_pre, 0.9 * gait.T)  # fast: e > 0
+    assert one.measured == 1 and one.lean == 0.0 and one.error > 0 and one.t == 0.9 * gait.T
+    two = regulator.update(ctl, reg, one, x_pre, one.t + 0.9 * gait.T)
+    assert two.measured == 2 and two.lean > 0  # fast: lean back
+    for record in (st, reg):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            record.lean = 1.0 if record is st else None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        regulator.Recovery(height=0.005, s_until=0.1, s_normal=0.0).height = 0.0
+
+
+def test_a_recovery_step_follows_a_floor_off_its_height_either_way(setup):
+    """The planner's recovery step starts where the floor found at a heel strike is more than
+    `height` off the design's, above or below (|floor| > height, exclusive); the first step's
+    lean and floor are recorded as 0."""
+    model, gait, ctl, _ = setup
+    q = gait.q[-1].copy()
+    x0 = gait.fixed_point(model)
+    normal, until = ctl.ref.s[0], ctl.ref.s[-1]
+
+    def floor_at(dq5):
+        qq = q + np.array([0, 0, 0, 0, dq5])
+        return qq, float(md.swing_height(model, qq))
+
+    up, h_up = floor_at(-0.05)
+    down, h_down = floor_at(0.05)
+    assert h_up * h_down < 0
+    for qq, h in ((up, h_up), (down, h_down)):
+        for height, recovering in ((abs(h) / 2, True), (abs(h), False)):
+            rec = regulator.Recovery(height=height, s_until=until, s_normal=normal)
+            plan = regulator.Planner(model, ctl, None, rec, x0)
+            assert plan.leans == [0.0] and plan.floors == [0.0]
+            c = plan(2, 0.5, np.concatenate([qq, gait.dq[-1]]))
+            assert plan.floors[-1] == pytest.approx(h)
+            assert c.law.par[control.S_UNTIL] == (until if recovering else normal), (h, height)

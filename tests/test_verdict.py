@@ -147,6 +147,7 @@ def _search(truth, axis=AXIS, top=16.0, probes=3):
         for a in probes_:
             s.results[a] = truth(a)
         rounds += 1
+        assert rounds < 100, "the search does not end"
     return s, rounds
 
 
@@ -178,3 +179,59 @@ def test_a_seeded_magnitude_passes_by_its_share_rounded_up(passed, n, share, ok)
     assert stress.share_passes("noise", verdicts, share) is ok
     assert stress.share_passes("push_forward", verdicts, share) is (passed == n)
     assert math.ceil(share * n - 1e-9) <= n
+
+
+def test_the_first_probes_are_the_ladder_once():
+    s = stress._Search(AXIS, AXIS.resolution, 16.0, 3)
+    assert s.probes() == [1.0, 2.0, 4.0, 8.0, 16.0]  # first·2^j below top, then top, once
+    s = stress._Search(AXIS, AXIS.resolution, 12.0, 3)
+    assert s.probes() == [1.0, 2.0, 4.0, 8.0, 12.0]
+
+
+def test_the_interior_probes_split_the_bracket_evenly():
+    """After the ladder, `probes` interior points split (lo, hi) into probes + 1 equal parts."""
+    s = stress._Search(AXIS, AXIS.resolution, 16.0, 3)
+    for a in s.probes():
+        s.results[a] = a <= 5.3
+    assert s.bounds() == (4.0, 8.0)
+    assert s.probes() == [5.0, 6.0, 7.0]
+
+
+def test_the_search_stops_when_the_bracket_is_its_resolution():
+    """A bracket as wide as the resolution is final (inclusive): not bisected again."""
+    axis = stress_axes.Axis("--push", "N·s", 1.0, 16.0, 1.0)
+    s, _ = _search(lambda a: a <= 1.5, axis=axis)
+    assert s.bounds() == (1.0, 2.0)
+    s, _ = _search(lambda a: a <= 5.3)  # resolution 0.5: stops at the first bracket ≤ 0.5
+    lo, hi = s.bounds()
+    assert AXIS.resolution / 4 < hi - lo <= AXIS.resolution
+
+
+def test_a_whole_number_axis_probes_no_magnitude_twice():
+    s = stress._Search(stress_axes.AXES["delay"], 1.0, 128.0, 3)
+    s.started = True
+    s.results.update({12.0: True, 14.0: False})
+    assert s.probes() == [13.0]  # 12.5 and 13.5 round onto 12 and 14, already walked
+
+
+def test_bounds_ignore_a_pass_above_the_first_failure():
+    s = stress._Search(AXIS, AXIS.resolution, 16.0, 3)
+    s.results.update({1.0: True, 2.0: False, 3.0: True, 4.0: False})
+    assert s.bounds() == (1.0, 2.0)
+    assert not stress.monotonic(s.results)
+    assert stress.monotonic({0.0: True, 1.0: True, 2.0: False, 4.0: False})
+    assert not stress.monotonic({0.0: True, 2.0: False, 3.0: True, 4.0: False})
+    assert stress.monotonic({0.0: True, 1.0: True})
+
+
+def _outcome(verdict="walked", steps=20, survived=True):
+    return stress.Outcome(survived=survived, regulated=survived, verdict=verdict, reason="",
+                          steps=steps, duration_error_settled=0.0, length_error_settled=0.0,
+                          friction_outside=0.5, slip_outside=0.0, recovered=survived,
+                          cost={"clearance_min": 0.01, "sliding": 0.001})
+
+
+def test_first_passage_is_the_mean_steps_of_the_falls():
+    assert stress.first_passage([_outcome(), _outcome()]) is None
+    falls = [_outcome("fell", 4, False), _outcome("fell", 8, False), _outcome(steps=40)]
+    assert stress.first_passage(falls) == 6.0
