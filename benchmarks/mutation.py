@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).parents[1]
 TESTS = {  # module → the tests that judge it (fast ones: each mutant runs them)
     "mjgait/physics/impact.py": ["tests/test_model.py", "tests/test_derivatives.py"],
-    "mjgait/design/constraints.py": ["tests/test_derivatives.py", "tests/test_formulations.py"],
+    "mjgait/design/constraints.py": ["tests/test_constraints.py", "tests/test_derivatives.py"],
     "mjgait/sim/metrics.py": ["tests/test_verdict.py", "tests/test_recovery.py"],
     "mjgait/sim/regulator.py": ["tests/test_regulator.py"],
     "mjgait/campaigns/stress.py": ["tests/test_verdict.py", "tests/test_recovery.py"],

@@ -1,0 +1,150 @@
+"""Each row of design/constraints.py on its own, on made-up inputs: its margin at, just inside and
+just outside its bound (g ≥ 0 is met), in its own unit; the report's worst values and the
+judge's tolerances. The rows' Jacobians against central differences, all together on one motion:
+test_derivatives.py."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjgait import config as cfg
+from mjgait.design import constraints as cs
+from mjgait.physics import model as md
+
+
+@pytest.fixture(scope="module")
+def problem(rabbit):
+    return rabbit.problem
+
+
+def test_two_sided_is_the_distance_to_the_nearer_bound_near_it():
+    g = cs.two_sided(np.array([[[-2.0, 0.0, 2.0, 2.1]]]), 2.0)
+    assert g.shape == (1, 4)
+    assert g[0, 0] == g[0, 2] == 0.0 and g[0, 1] == 1.0 and g[0, 3] < 0
+    assert cs.two_sided(np.array([[[1.99]]]), 2.0)[0, 0] == pytest.approx(0.01, rel=0.01)
+
+
+def test_knees_are_bounded_both_ways(problem):
+    q = np.zeros((3, 5))
+    q[:, 1] = [0.0, 0.5 * problem.knee_max, problem.knee_max]
+    q[:, 4] = [-0.01, problem.knee_max + 0.01, 0.3]
+    g = cs.knees(problem, q).reshape(3, 2)
+    assert g[0, 0] == 0.0 and g[2, 0] == 0.0 and g[1, 0] > 0  # at either bound: 0
+    assert g[0, 1] < 0 and g[1, 1] < 0 and g[2, 1] > 0  # hyperextended, overbent: violated
+
+
+def test_clearance_is_a_parabola_over_the_inner_nodes(rabbit, problem):
+    model = md.build(rabbit.robot)
+    t = np.linspace(0.0, problem.T, 5)
+    q = np.tile(np.array(problem.q_final), (5, 1))  # swing foot on the ground at every node
+    g = cs.clearance(model, problem, t, q)
+    s = t[1:-1] / problem.T
+    assert g.shape == (3,)
+    assert np.allclose(g, -problem.clearance * 4 * s * (1 - s), atol=1e-6)
+
+
+def test_the_friction_cone_is_two_rows_a_node(problem):
+    mu = problem.mu_opt
+    F = np.array([[mu * 100.0, 100.0], [-mu * 100.0, 100.0], [0.0, 100.0], [1.0, -1.0]])
+    g = cs.friction(problem, F)
+    assert g.shape == (8,)
+    assert g[0] == 0.0 == g[5] and g[1] > 0 and g[4] > 0  # on the cone, each side
+    assert g[2] == g[6] == pytest.approx(mu * 100.0)
+    assert min(g[3], g[7]) < 0  # a foot pulled off the floor: never inside (the sum is 2μFy)
+
+
+def test_the_start_friction_covers_the_first_window_only(problem):
+    p = dataclasses.replace(problem, start_friction_margin=0.5)
+    n = 41
+    assert cs.start_nodes(n) == int(cs.START_WINDOW * (n - 1)) + 1 == 3
+    F = np.tile([0.0, 100.0], (n, 1))
+    F[3] = [100.0, 100.0]  # outside the start cone, but after the window
+    g = cs.start_friction(p, F)
+    assert g.shape == (6,) and np.all(g > 0)
+    F[2] = [p.mu_start * 100.0, 100.0]
+    assert cs.start_friction(p, F)[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_impulse_cone(problem):
+    mu = problem.mu_opt
+    assert np.allclose(cs.impulse_cone(problem, np.array([mu, 1.0])), [0.0, 2 * mu])
+    assert np.all(cs.impulse_cone(problem, np.array([0.0, 1.0])) > 0)
+    assert cs.impulse_cone(problem, np.array([-mu * 1.01, 1.0]))[1] < 0
+
+
+def test_the_touchdown_velocity_bounds(problem):
+    p = dataclasses.replace(problem, touchdown_vx_max=0.5, touchdown_vy_min=-0.3)
+    g = cs.touchdown_velocity(p, np.array([0.5, -0.3]))
+    assert np.allclose(g, [0.0, 1.0, 0.0])
+    assert np.all(cs.touchdown_velocity(p, np.array([-0.6, -0.4]))[[1, 2]] < 0)
+    none = dataclasses.replace(problem, touchdown_vx_max=None, touchdown_vy_min=-0.3)
+    assert cs.touchdown_velocity(none, np.array([9.0, 0.0])).tolist() == [0.3]
+    assert cs.has_touchdown_bound(p) and not cs.has_touchdown_bound(
+        dataclasses.replace(problem, touchdown_vx_max=None, touchdown_vy_min=None))
+
+
+def test_the_torque_speed_line(rabbit):
+    """τ within the motor's line: at rest ±τmax; driving at half the no-load speed half of it;
+    braking the whole of it (model.torque_limits)."""
+    drives = cfg.load("rabbit-hardware").robot.actuators
+    model = md.build(dataclasses.replace(rabbit.robot, actuators=drives))
+    problem, w0 = rabbit.problem, drives.hip.no_load_speed
+    tau_max = problem.tau_max
+    assert cs.has_torque_speed(model) and not cs.has_torque_speed(md.build(rabbit.robot))
+    dq = np.zeros((1, 1, 5))
+    dq[..., 1:] = [0.0, w0 / 2, -w0 / 2, w0 / 2]
+    tau = np.array([[[tau_max, tau_max / 2, -tau_max / 2, -tau_max]]])
+    g = cs.torque_speed(model, problem, tau, dq).reshape(2, 4)  # (upper, lower) × joints
+    assert np.allclose(g[0], [0.0, 0.0, 2 * tau_max, 1.5 * tau_max])  # driving: on the line
+    assert np.allclose(g[1], [2 * tau_max, 2 * tau_max, 0.0, 0.5 * tau_max])
+    assert cs.torque_speed(model, problem, tau * 1.01, dq).reshape(2, 4)[0, 1] < 0
+    low, high = md.torque_limits(model, tau_max, dq[0, 0])
+    assert high[1:].tolist() == [tau_max, tau_max / 2, tau_max, tau_max / 2]
+    assert low[1:].tolist() == [-tau_max, -tau_max, -tau_max / 2, -tau_max]
+
+
+def test_the_boundary_rates_of_a_transition(problem):
+    p = dataclasses.replace(problem, boundary="transition", dq_initial=(1, 2, 3, 4, 5),
+                            dq_final=(5, 4, 3, 2, 1))
+    dq = np.zeros((3, 5))
+    dq[0], dq[-1] = p.dq_initial, p.dq_final
+    assert np.allclose(cs.boundary_rates(p, "paper", dq), 0.0)
+    assert cs.boundary_rates(p, "paper", dq).shape == (10,)
+    assert cs.boundary_rates(p, "exact", dq).shape == (9,)  # q̇1(0) is set by the zero dynamics
+    dq[0, 0] += 1.0
+    assert np.abs(cs.boundary_rates(p, "paper", dq)).max() == 1.0
+    assert np.abs(cs.boundary_rates(p, "exact", dq)).max() == 0.0
+
+
+def test_the_step_clearance_window(problem):
+    p = dataclasses.replace(problem, robust=cfg.Robust(step_up=0.05, edge=0.5))
+    L = p.step_length
+    x = np.array([-0.2 * L, -cs.STEP_RAMP * L, -0.5 * cs.STEP_RAMP * L, 0.0, 0.25 * L, 0.5 * L,
+                  (0.5 + cs.STEP_RAMP) * L, 0.9 * L])
+    w, dw = cs._window(p, x)
+    assert np.allclose(w, [0, 0, 0.5, 1, 1, 1, 0, 0])
+    assert dw[2] > 0 and dw[3] == 0 and dw[4] == 0 and dw[0] == dw[7] == 0
+
+
+def test_simpson_weights_integrate_cubics_exactly():
+    """Odd node counts: cubics exactly; even (Cartwright's last interval): quadratics."""
+    for n in (5, 51):
+        t = np.linspace(0.0, 2.0, n)
+        w = cs.simpson_weights(t)
+        assert w @ (t**3 - t) == pytest.approx(2.0**4 / 4 - 2.0, rel=1e-12)
+        assert np.all(w > 0)
+    t = np.linspace(0.0, 2.0, 6)
+    w = cs.simpson_weights(t)
+    assert w @ (t**2 + 1) == pytest.approx(8 / 3 + 2, rel=1e-12) and np.all(w > 0)
+    tau = np.ones((5, 4))
+    assert cs.cost(np.linspace(0, 1, 5), tau) == pytest.approx(4.0)
+
+
+def test_the_judge_holds_each_entry_to_its_tolerance():
+    worst = {"torque_peak": {"violation": 0.1}, "rate_peak": {"violation": 0.0101}}
+    judged = cs.judge(worst)
+    assert judged["torque_peak"]["met"] and not judged["rate_peak"]["met"]
+    assert not cs.feasible(worst) and cs.feasible({"torque_peak": {"violation": 0.05}})
