@@ -235,3 +235,90 @@ def test_first_passage_is_the_mean_steps_of_the_falls():
     assert stress.first_passage([_outcome(), _outcome()]) is None
     falls = [_outcome("fell", 4, False), _outcome("fell", 8, False), _outcome(steps=40)]
     assert stress.first_passage(falls) == 6.0
+
+
+def test_each_step_s_figures_from_the_samples(rabbit, walk):
+    """per_step's figures recomputed here from the walk's own samples and sections: durations
+    and errors between sections, the step lengths adding up to the stance foot's travel, the
+    work and the cost of transport, the torque peak, the mid-step clearance, the orbit and trunk
+    errors over each step's samples."""
+    r, model, gait, outcome = walk
+    steps = metrics.per_step(r, model, gait, rabbit, outcome)
+    assert [s["step"] for s in steps] == list(range(1, 7))
+    sections = np.vstack([outcome.start_state, r.impact_state])
+    x_star = np.concatenate([gait.q[-1], gait.dq[-1]])
+    touchdowns = np.concatenate([[0.0], r.touchdown_t])
+    L = metrics.gait_step_length(model, gait)
+    assert L == pytest.approx(float(md.points(model, gait.q[-1])[-1, 0]) + model.foot_radius
+                              * (gait.q[-1, 0] - gait.q[0, 0]), abs=1e-12)
+    weight = model.total_mass * model.gravity
+    ends = []
+    for k, s in enumerate(steps, start=1):
+        d = sections[k] - sections[k - 1]
+        assert s["duration"] == pytest.approx(touchdowns[k] - touchdowns[k - 1], abs=1e-12)
+        assert s["t_start"] == touchdowns[k - 1] and s["t_touchdown"] == touchdowns[k]
+        assert s["t_end"] == r.impact_t[k - 1]
+        assert s["duration_error"] == pytest.approx(s["duration"] / gait.T - 1, abs=1e-12)
+        assert s["length_error"] == pytest.approx(s["length"] / L - 1, abs=1e-12)
+        assert s["step_error"] == pytest.approx(np.linalg.norm(d), abs=1e-12)
+        assert s["step_error_q"] == pytest.approx(np.linalg.norm(d[:5]), abs=1e-12)
+        assert s["step_error_dq"] == pytest.approx(np.linalg.norm(d[5:]), abs=1e-12)
+        e = sections[k] - x_star
+        assert s["impact_error"] == pytest.approx(np.linalg.norm(e), abs=1e-12)
+        assert s["impact_error_q"] == pytest.approx(np.linalg.norm(e[:5]), abs=1e-12)
+        assert s["impact_error_dq"] == pytest.approx(np.linalg.norm(e[5:]), abs=1e-12)
+        assert 0.49 < s["length"] < 0.51 and s["slip"] == s["skid"] + s["sliding"]
+        assert s["cot"] == pytest.approx(s["work"] / (weight * s["length"]), rel=1e-12)
+        # the step's samples: from the end of the impact before it to the end of its own
+        start = outcome.start_t if k == 1 else r.impact_t[k - 2]
+        a = int(np.searchsorted(r.t, start))
+        c = min(int(np.searchsorted(r.t, r.impact_t[k - 1])), len(r.t) - 1)
+        b = a + int(np.flatnonzero(r.stance[a:] != r.stance[a])[0]) - 1  # its touchdown
+        ends.append((a, c))
+        assert s["length"] == r.stance_foot[c, 0] - r.stance_foot[a, 0]
+        power = np.abs(r.tau[a:c + 1] * r.dq[a:c + 1, 1:]).sum(axis=1)
+        assert s["work"] == pytest.approx(np.trapezoid(power, r.t[a:c + 1]), rel=1e-12)
+        assert s["torque_peak"] == np.abs(r.tau[a:c + 1]).max()
+        frac = (r.t[a:b + 1] - r.t[a]) / (r.t[b] - r.t[a])
+        middle = r.swing_height[a:b + 1][(frac >= 0.1) & (frac <= 0.9)]
+        assert s["clearance"] == middle.min() and 0.005 < s["clearance"] < 0.05
+        dq_err = np.linalg.norm(r.dq[a:b + 1] - r.dq_ref[a:b + 1], axis=1)
+        assert s["orbit_error_dq_rms"] == pytest.approx(np.sqrt(np.mean(dq_err**2)), rel=1e-12)
+        assert s["orbit_error_dq_max"] == dq_err.max()
+        q_err = np.linalg.norm(r.q[a:b + 1] - r.q_ref[a:b + 1], axis=1)
+        assert s["orbit_error_q_rms"] == pytest.approx(np.sqrt(np.mean(q_err**2)), rel=1e-12)
+        trunk = md.theta(r.q[a:c + 1])[:, 2] - md.theta(r.q_ref[a:c + 1])[:, 2]
+        assert s["trunk_error"] == np.abs(trunk).max()
+        new = 1 - int(r.stance[a])
+        assert s["swing_load"] == r.foot_force[a:b, new, 1].max(initial=0.0)
+    travel = r.stance_foot[ends[-1][1], 0] - r.stance_foot[ends[0][0], 0]
+    assert sum(s["length"] for s in steps) == pytest.approx(travel, abs=1e-9)
+    assert all(c == a_next for (_, c), (a_next, _) in zip(ends, ends[1:]))  # they tile the walk
+    summary = metrics.summary(steps, r, model, gait, rabbit, outcome)
+    last = steps[-5:]
+    assert summary["duration_error_settled"] == pytest.approx(
+        np.mean([s["duration_error"] for s in last]), abs=1e-15)
+    assert summary["step_error_last5"] == pytest.approx(
+        np.mean([s["step_error"] for s in last]), abs=1e-15)
+    assert summary["speed"] == pytest.approx(travel / r.touchdown_t[5], rel=1e-9)
+    assert summary["length_mean"] == pytest.approx(travel / 6, rel=1e-9)
+    assert summary["cot"] == pytest.approx(sum(s["work"] for s in steps) / (weight * travel))
+    assert summary["clearance_min"] == min(s["clearance"] for s in steps)
+    assert summary["torque_peak"] == max(s["torque_peak"] for s in steps)
+
+
+def test_the_decay_rate_is_the_error_s_geometric_rate():
+    """‖x_k − x_∞‖ = c λ^k down to its floor: rate λ from the steps above three settled step
+    errors; too few steps, or too few above the floor, give None."""
+    k = np.arange(16)
+    dist = 0.5 * 0.6**k
+    states = np.zeros((16, 10))
+    states[:, 0] = dist
+    states[-5:, 0] = 0.0  # the settled x_∞
+    errors = np.abs(np.diff(states[:, 0]))
+    errors[-5:] = 1e-6
+    rate, n = metrics.decay_rate(states, errors)
+    assert rate == pytest.approx(0.6, rel=1e-9) and n == 11
+    assert metrics.decay_rate(states[:10], errors[:9]) == (None, 0)  # fewer than 10 steps
+    flat = np.zeros((16, 10))
+    assert metrics.decay_rate(flat, np.full(15, 1e-3))[0] is None  # nothing above the floor
