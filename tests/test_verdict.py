@@ -322,3 +322,73 @@ def test_the_decay_rate_is_the_error_s_geometric_rate():
     assert metrics.decay_rate(states[:10], errors[:9]) == (None, 0)  # fewer than 10 steps
     flat = np.zeros((16, 10))
     assert metrics.decay_rate(flat, np.full(15, 1e-3))[0] is None  # nothing above the floor
+
+
+def test_a_walk_with_no_step_has_its_figures_n_a(rabbit, walk):
+    """A walk that fell in its first step: no settled figure, no speed, no cost of transport,
+    nothing counted; the verdict fails."""
+    r, model, gait, outcome = walk
+    fell = dataclasses.replace(outcome, fell=True, reason="a link touched the floor",
+                               fall_step=1)
+    s = metrics.summary([], r, model, gait, rabbit, fell)
+    assert (s["verdict"], s["reason"], s["passed"], s["steps"]) == (
+        "fell", "a link touched the floor", False, 0)
+    assert s["speed"] == 0.0 and s["cot"] is None and s["decay_rate"] is None
+    assert s["unloaded_steps"] == 0 and s["impact_error_last"] is None
+    assert s["checks"]["friction_of_mu"]["ok"] is None
+    steps = metrics.per_step(r, model, gait, rabbit, outcome)
+    assert metrics.summary(steps, r, model, gait, rabbit, outcome)["impact_error_last"] == \
+        steps[-1]["impact_error"] and metrics.summary(steps, r, model, gait, rabbit,
+                                                      outcome)["reason"] == ""
+
+
+def test_the_growth_compares_the_last_five_with_the_five_before_them():
+    """Of a 25-step walk: the mean error of steps 21–25 over that of 16–20, the steps before
+    those left out."""
+    errors = [0.01] * 10 + [1.0] * 5 + [0.05] * 5 + [0.075] * 5
+    _, growth = metrics.recovery([0.5] * 25, [0.5] * 25, errors, 0, 1e-3)
+    assert growth == pytest.approx(1.5)
+
+
+def test_a_spread_is_relative_to_the_mean_s_size():
+    assert metrics.spread([-1.0, -1.01]) == pytest.approx(0.01 / 1.005)
+    assert metrics.spread([0.0, 0.0]) == math.inf
+    assert metrics.spread([0.5, 0.5]) == 0.0
+
+
+def test_steps_to_recover_at_its_bounds():
+    """Five steps after the disturbance are enough to tell; a step exactly at the tolerance is
+    on the cycle, one as far below the mean beyond it is not."""
+    def steps(durations):
+        return [{"step": k + 1, "duration": d, "length": 0.5} for k, d in enumerate(durations)]
+
+    assert metrics.steps_to_recover(steps([0.5] * 8), 3, 0.01) == 1  # five after step 3
+    mean = 0.5
+    on = steps([0.5] * 3 + [mean * 1.01] + [mean] * 4)  # the mean moves by 1/5 of its 1 %
+    assert metrics.steps_to_recover(on, 3, 0.0125) == 1
+    below = steps([0.5] * 3 + [mean * 0.98] + [mean] * 10)
+    assert metrics.steps_to_recover(below, 3, 0.01) == 2
+
+
+def test_the_pace_is_judged_both_ways_and_recovered_needs_both_limits(rabbit):
+    """regulated: the settled duration and length within ±survival_error (a slow walk fails as
+    a fast one does); `recovered`: the cycle's spread and its error's growth, both."""
+    err = rabbit.simulation.survival_error
+    good = [{"step": k + 1, "duration": 0.5, "length": 0.5, "step_error": 1e-3,
+             "friction_peak": 0.5, "slip": 1e-5, "unloaded_steps": 0, "saturations": 0,
+             "clearance": 0.02, "trunk_error": 1e-3} for k in range(20)]
+
+    def verdict(steps, duration=0.0, length=0.0):
+        summary = {"verdict": "walked", "duration_error_settled": duration,
+                   "length_error_settled": length}
+        return metrics.survival(summary, steps, rabbit, metrics.Window())
+
+    for d, l in ((-1.01 * err, 0.0), (0.0, -1.01 * err), (1.01 * err, 0.0)):
+        v = verdict(good, d, l)
+        assert v["survived"] and not v["regulated"], (d, l)
+    assert verdict(good, -err, err)["regulated"]
+    assert verdict(good)["recovered"]
+    spread = [dict(s, duration=0.5 + 0.01 * (s["step"] % 2)) for s in good]
+    assert not verdict(spread)["recovered"]
+    growing = [dict(s, step_error=1e-3 if s["step"] <= 15 else 0.1) for s in good]
+    assert not verdict(growing)["recovered"]
