@@ -148,3 +148,57 @@ def test_the_judge_holds_each_entry_to_its_tolerance():
     judged = cs.judge(worst)
     assert judged["torque_peak"]["met"] and not judged["rate_peak"]["met"]
     assert not cs.feasible(worst) and cs.feasible({"torque_peak": {"violation": 0.05}})
+
+
+@pytest.fixture(scope="module")
+def designed(rabbit):
+    """The default config's gait and gait.yaml's record of it (every constraint on the dense
+    gait)."""
+    import mjgait
+
+    result = mjgait.optimise_gait(rabbit)
+    return result.gait, result.record
+
+
+def test_the_report_is_each_constraint_s_worst_on_the_dense_gait(rabbit, designed):
+    """gait.yaml's constraints recomputed here from the dense gait: each worst value, its bound,
+    and its violation, upper-bounded (value − bound) or lower-bounded (bound − value), ≥ 0."""
+    from mjgait.physics import impact as im
+
+    gait, record = designed
+    p, model = rabbit.problem, md.build(rabbit.robot)
+    got = record["constraints"]
+    F = md.ground_reaction(model, gait.q, gait.dq, gait.ddq)
+    hit = im.heel_strike(model, gait.q[-1], gait.dq[-1])
+    velocity = md.swing_foot(model, gait.q[-1], gait.dq[-1])[1]
+    knees = gait.q[:, [1, 4]]
+    expected = {
+        "knee_min": (knees.min(), 0.0), "knee_max": (knees.max(), p.knee_max),
+        "torque_peak": (np.abs(gait.tau).max(), p.tau_max),
+        "rate_peak": (np.abs(gait.dq).max(), p.dq_max),
+        "friction_ratio_peak": ((np.abs(F[:, 0]) / F[:, 1]).max(), p.mu_opt),
+        "normal_force_min": (F[:, 1].min(), p.stance_load_min),
+        "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1], p.mu_opt),
+        "impulse_normal": (hit.impulse[1], 0.0),
+        "lift_off_velocity": (hit.lift_velocity[1], 0.0),
+        "touchdown_vx": (abs(velocity[0]), p.touchdown_vx_max),
+    }
+    for name, (value, bound) in expected.items():
+        entry = got[name]
+        assert entry["value"] == pytest.approx(value, rel=1e-6, abs=1e-9), name
+        assert entry["bound"] == bound, name
+        lower = name in ("knee_min", "normal_force_min", "impulse_normal", "lift_off_velocity")
+        assert entry["violation"] == pytest.approx(max(0.0, bound - value if lower
+                                                       else value - bound), abs=1e-9), name
+    assert got["torque_peak"]["unit"] == "N·m" and got["rate_peak"]["unit"] == "rad/s"
+    assert record["feasible"] and all(t["met"] for t in record["tolerances"].values())
+    assert record["tolerances"]["torque_peak"]["tolerance"] == 0.1
+
+
+def test_a_violated_entry_is_judged_against_its_own_tolerance():
+    """A lower-bounded entry below its bound by more than its tolerance fails; at it, passes."""
+    worst = {"clearance_margin": {"violation": 1e-3}, "normal_force_min": {"violation": 1.01},
+             "knee_min": {"violation": 0.0}}
+    judged = cs.judge(worst)
+    assert judged["clearance_margin"]["met"] and not judged["normal_force_min"]["met"]
+    assert judged["knee_min"]["met"] and not cs.feasible(worst)
