@@ -224,7 +224,7 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until,
                              hardware(world, dist))
     return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
-                  ev.steps, dist, walker)
+                  ev.steps, dist, world)
 
 
 def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
@@ -267,11 +267,11 @@ def raw_result(samples: dict[str, np.ndarray], ev: engine.Events, xml: str) -> S
 
 def judged(raw: SimResult, config: Config, model: md.Model, gait: Gait, ev: engine.Events,
            clock: str, perturb: float, steps: int, dist: disturb.Disturbance,
-           walker: Config | None = None) -> SimResult:
+           world: Config | None = None) -> SimResult:
     """raw with its per-step figures and summary (metrics.py), friction against the floor's μ
-    (the walker's: `simulate`); under a disturbance, summary.passed is metrics.survival's
-    `survived`."""
-    world = disturb.world(walker or config, dist)
+    of `world`, the config MuJoCo walked (None: disturb.world of config); under a disturbance,
+    summary.passed is metrics.survival's `survived`."""
+    world = world or disturb.world(config, dist)
     start = pre_impact_start(gait, perturb)
     outcome = metrics.Outcome(fell=ev.fell, reason=ev.reason, fall_step=ev.fall_step,
                               fall_t=ev.fall_t, start_t=config.simulation.impact_duration,

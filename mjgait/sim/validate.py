@@ -112,31 +112,29 @@ def validate(config: cfg.Config, model: md.Model, gait: Gait, steps: int | None 
     alone reports its steps. Not `analysed`: the walk alone (no companion, no Poincaré map;
     record["stability"] None)."""
     clock = clock or config.simulation.clock
+    beside = analysing = None
     with cf.ThreadPoolExecutor(max_workers=3) as pool:
         walking = pool.submit(_walk, config, model, gait, steps, perturb, clock, dist, walker)
-        if not analysed:
-            result = walking.result()
-            out = {"summary": result.summary, "steps": list(result.steps), "stability": None,
-                   "analysed": False}
-            if walker is not None:
-                out["walker"] = walker_record(walker)
-            return Validation(record=out, result=result, analysis=None)
-        beside = None
-        if perturb == 0 and not dist.active:
+        if analysed and perturb == 0 and not dist.active:
             print(f"perturbed companion run (+{config.simulation.perturb:.0%} joint rates) and "
                   f"the Poincaré map of the analytic closed loop, beside the walk",
                   file=sys.stderr, flush=True)
             beside = pool.submit(sm.simulate, config, gait, steps=steps,
                                  perturb=config.simulation.perturb, clock=clock, model=model,
                                  progress=False, walker=walker)
-        analysing = pool.submit(analyse, config, gait, clock, model)
-        result, analysis = walking.result(), analysing.result()
+        if analysed:
+            analysing = pool.submit(analyse, config, gait, clock, model)
+        result = walking.result()
+        analysis = analysing.result() if analysing else None
         companion = beside.result() if beside else None
-    decay = (companion or result).summary["decay_rate"]
-    source = (f"the perturbed companion run (+{config.simulation.perturb:.0%} joint rates)"
-              if companion else "this run")
-    out = {"summary": result.summary, "steps": list(result.steps),
-           "stability": {**comparison(analysis, decay), "decay_measured_in": source}}
+    out = {"summary": result.summary, "steps": list(result.steps)}
+    if analysis is None:
+        out.update(stability=None, analysed=False)
+    else:
+        decay = (companion or result).summary["decay_rate"]
+        source = (f"the perturbed companion run (+{config.simulation.perturb:.0%} joint rates)"
+                  if companion else "this run")
+        out["stability"] = {**comparison(analysis, decay), "decay_measured_in": source}
     if walker is not None:
         out["walker"] = walker_record(walker)
     if companion is not None:
