@@ -9,7 +9,7 @@ physics steps per second and its real-time factor. Against it, each as a ratio:
     the goal is ≤ 1 × mj_step; and the same law called from Python, one call a state;
   - one walker, simulate.simulate (the compiled loop, the verdict's figures): goal ≥ 30 × real time
     at 0.5 ms;
-  - the campaign engine, batch.walk of N walkers (rates perturbed 0…+5 %) on this one core:
+  - the campaign engine, N walkers (rates perturbed 0…+5 %) walked one after another on this core:
     goal ≥ 45 × real time and ≥ 0.7 of bare MuJoCo;
   - with --whole, `mjgait simulate` as a whole on a fresh run folder of the gait (the walk, its
     companion, the Poincaré analysis, the rerun log; api.simulate_gait): goal ≥ 0.35 of bare
@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from mjgait import config as cfg
-from mjgait.sim import batch, control, engine, mjcf
+from mjgait.sim import control, engine, mjcf
 from mjgait.physics import model as md
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
@@ -111,7 +111,7 @@ def main() -> None:
     parser.add_argument("--config", default="rabbit")
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--walkers", type=int, default=32, help="the campaign engine's batch")
+    parser.add_argument("--walkers", type=int, default=32, help="the campaign engine's walkers")
     parser.add_argument("--whole", action="store_true", help="time `mjgait simulate` as a whole")
     args = parser.parse_args()
     config = cfg.load(args.config)
@@ -137,11 +137,13 @@ def main() -> None:
           f"{simulated / wall:.1f}× real time (goal ≥ 30), {simulated / wall / rt_bare:.2f} of "
           f"bare MuJoCo; verdict {walk.summary['verdict']}, passed {walk.summary['passed']}")
     n = args.walkers
-    walks = [batch.Walk(perturb=0.05 * i / max(n - 1, 1)) for i in range(n)]
+    rates = [0.05 * i / max(n - 1, 1) for i in range(n)]
+    model = md.build(config.robot)
     results, pairs = [], []
     for _ in range(max(3, args.repeats // 2)):  # each beside its own bare figure: a shared
         start = time.perf_counter()             # host's load moves both alike
-        results.append(batch.walk(config, gait, walks, steps=steps))
+        results.append([sm.simulate(config, gait, steps=steps, perturb=p, progress=False,
+                                    model=model) for p in rates])
         wall = time.perf_counter() - start
         pairs.append((wall, dt / bare(config, walk, 1)))
     total = sum(float(r.t[-1]) for r in results[-1])

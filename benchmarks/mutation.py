@@ -1,6 +1,6 @@
 """A mutation score for the core: how many small breaks of each module its tests catch.
 
-    python benchmarks/mutation.py [MODULE …] [--jobs N] [--timeout S] [--list]
+    python benchmarks/mutation.py [MODULE …] [--jobs N] [--timeout S] [--lines A-B,…] [--list]
 
 A small AST mutator of our own (mutmut and cosmic-ray rewrite whole files and cannot see into
 numba's compiled code; the modules here are plain Python): each mutant changes one node of a
@@ -13,7 +13,9 @@ test to write. Mutations:
   booleans     and ↔ or, `not x` → x, True ↔ False
   numbers      an int n → n + 1, a float x → 2x (0.0 → 1.0)
   calls        max ↔ min, abs(x) → x, any ↔ all
-Docstrings, and lines outside RANGES where a module has them, are left alone.
+Docstrings, lines outside RANGES where a module has them, and lines marked `# pragma: no
+mutate` (mutmut's mark: settings whose value only conditions a solve, each with its reason beside
+it) are left alone; the excluded lines are counted in the printout.
 """
 
 from __future__ import annotations
@@ -120,13 +122,26 @@ def _lines(module: str, source: str) -> tuple[int, int]:
     return a, b - 1
 
 
+PRAGMA = "# pragma: no mutate"
+
+
+def _marked(source: str) -> set[int]:
+    """The lines marked PRAGMA."""
+    return {i for i, line in enumerate(source.splitlines(), 1) if PRAGMA in line}
+
+
+def _mutable(node, skip: set[int], marked: set[int], lo: int, hi: int) -> bool:
+    return (id(node) not in skip and hasattr(node, "lineno") and lo <= node.lineno <= hi
+            and node.lineno not in marked)
+
+
 def mutants(module: str) -> list[Mutant]:
     source = (ROOT / module).read_text()
     tree = ast.parse(source)
-    skip, (lo, hi) = _docstrings(tree), _lines(module, source)
+    skip, (lo, hi), marked = _docstrings(tree), _lines(module, source), _marked(source)
     out, index = [], 0
     for node in ast.walk(tree):
-        if id(node) in skip or not hasattr(node, "lineno") or not lo <= node.lineno <= hi:
+        if not _mutable(node, skip, marked, lo, hi):
             continue
         for what, _ in _changes(node):
             out.append(Mutant(module, index, node.lineno, what))
@@ -140,13 +155,13 @@ class _Apply(ast.NodeTransformer):
     def __init__(self, module: str, index: int, source: str, tree: ast.AST):
         self.target, self.count = index, 0
         self.skip, (self.lo, self.hi) = _docstrings(tree), _lines(module, source)
+        self.marked = _marked(source)
         self.order = [n for n in ast.walk(tree)]  # counted in ast.walk's order, as `mutants`
         self.done = False
 
     def run(self, tree):
         for node in self.order:
-            if id(node) in self.skip or not hasattr(node, "lineno") \
-                    or not self.lo <= node.lineno <= self.hi:
+            if not _mutable(node, self.skip, self.marked, self.lo, self.hi):
                 continue
             for _, f in _changes(node):
                 if self.count == self.target:
@@ -204,11 +219,29 @@ def _run(m: Mutant, copies: "cf.Queue", timeout: float) -> tuple[Mutant, bool, f
         copies.put(where)
 
 
+def _selected(ms: list[Mutant], lines: str | None) -> list[Mutant]:
+    """The mutants on `lines` ("A-B,C,…"), or all of them."""
+    if not lines:
+        return ms
+    wanted = set()
+    for part in lines.split(","):
+        a, _, b = part.partition("-")
+        wanted.update(range(int(a), int(b or a) + 1))
+    return [m for m in ms if m.line in wanted]
+
+
+def _progress(module: str, done: int, n: int, killed: int, start: float) -> None:
+    elapsed = time.monotonic() - start
+    print(f"  {module}: {done}/{n} run, {killed} killed, {elapsed:.0f} s, about "
+          f"{elapsed / done * (n - done):.0f} s left", file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("modules", nargs="*", default=list(TESTS))
     parser.add_argument("--jobs", type=int, default=2, help="mutants run at once (a copy each)")
     parser.add_argument("--timeout", type=float, default=300.0, help="s a mutant's tests may run")
+    parser.add_argument("--lines", help="only the mutants on these lines, e.g. 40-60,72")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     args = parser.parse_args(argv)
     for module in args.modules:
@@ -223,18 +256,23 @@ def main(argv=None) -> None:
                 (Path(tmp) / str(j)).mkdir()
                 copies.put(_copy(Path(tmp) / str(j)))
         for module in args.modules:
-            ms = mutants(module)
+            ms = _selected(mutants(module), args.lines)
             if args.list:
                 for m in ms:
                     print(f"{module}:{m.line}: {m.what}")
                 continue
-            start = time.monotonic()
+            start, results = time.monotonic(), []
             with cf.ThreadPoolExecutor(args.jobs) as pool:
-                results = list(pool.map(lambda m: _run(m, copies, args.timeout), ms))
+                for result in pool.map(lambda m: _run(m, copies, args.timeout), ms):
+                    results.append(result)
+                    if len(results) % 10 == 0:
+                        _progress(module, len(results), len(ms),
+                                  sum(k for _, k, _ in results), start)
             killed = sum(k for _, k, _ in results)
-            print(f"{module}: {killed}/{len(ms)} mutants killed ({killed / len(ms):.1%}), "
-                  f"{time.monotonic() - start:.0f} s, tests {' '.join(TESTS[module])}",
-                  flush=True)
+            excluded = len(_marked((ROOT / module).read_text()))
+            print(f"{module}: {killed}/{len(ms)} mutants killed ({killed / max(len(ms), 1):.1%}), "
+                  f"{time.monotonic() - start:.0f} s, {excluded} lines marked no mutate, "
+                  f"tests {' '.join(TESTS[module])}", flush=True)
             for m, k, _ in results:
                 if not k:
                     print(f"  survived {module}:{m.line}: {m.what}", flush=True)

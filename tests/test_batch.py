@@ -1,6 +1,6 @@
-"""The compiled loop (engine.py): its walk is reproducible bit for bit, a campaign's walker is the
-plain walk whatever walks beside it, and what it reads from the walker's sensors is what MuJoCo's
-own contact functions say."""
+"""The compiled loop (engine.py): its walk is reproducible bit for bit, a walk does not depend on
+what walked before it in the process (a campaign's worker walks case after case), and what it reads
+from the walker's sensors is what MuJoCo's own contact functions say."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numba
 import numpy as np
 import pytest
 
-from mjgait.sim import batch, disturb, mjcf
+from mjgait.sim import disturb, mjcf
 from mjgait.sim import simulate as sm
 from mjgait.design.gait import Gait
 
@@ -59,29 +59,28 @@ def test_the_loop_is_bit_identical_to_before(rabbit, gait, perturb):
     assert digest(walk) == DIGESTS[key][perturb]
 
 
-WALKS = [batch.Walk(), batch.Walk(perturb=0.1), batch.Walk(D(push=10.0)),
-         batch.Walk(D(push=-20.0)), batch.Walk(D(mu=0.45)), batch.Walk(D(mass_scale=1.4)),
-         batch.Walk(D(step_height=-0.03)), batch.Walk(D(step_height=0.01)),
-         batch.Walk(D(delay=0.002)), batch.Walk(D(basin_radius=0.1, basin_seed=3))]
+REPEATED = D(push=10.0, noise=0.001, noise_seed=1)
+OTHERS = [D(push=-20.0), D(mu=0.45), D(mass_scale=1.4), D(step_height=-0.03),
+          D(step_height=0.01), D(delay=0.002), D(noise=0.001, noise_seed=2),
+          D(basin_radius=0.1, basin_seed=3)]
 
 
-@pytest.fixture(scope="module")
-def campaign(rabbit, gait):
-    return batch.walk(rabbit, gait, WALKS, steps=4)
+def test_a_walk_is_the_same_after_other_walks(rabbit, gait):
+    """A pushed walk with encoder noise, after walks of other disturbances (a recovery step, the
+    reach, a delay, other noise; each through the same cached controller), is the walk before
+    them, bit for bit."""
+    def walk(disturbance):
+        return sm.simulate(rabbit, gait, steps=4, disturbance=disturbance, progress=False)
 
-
-@pytest.mark.parametrize("i", [1, 2, 6, 8])
-def test_a_campaign_walker_is_the_plain_walk(rabbit, gait, campaign, i):
-    """batch.walk's walker against simulate.simulate alone: the same samples, events and verdict,
-    bit for bit (nothing a batchmate does reaches it)."""
-    w = WALKS[i]
-    alone = sm.simulate(rabbit, gait, steps=4, perturb=w.perturb, disturbance=w.disturbance,
-                        progress=False)
-    r = campaign[i]
+    before = walk(REPEATED)
+    others = [walk(d) for d in OTHERS]
+    after = walk(REPEATED)
     for key in sm.NPZ_FIELDS:
-        assert np.array_equal(getattr(alone, key), getattr(r, key)), key
-    assert alone.summary == r.summary and alone.xml == r.xml
-    assert np.abs(campaign[0].qpos[:len(r.qpos)] - r.qpos[:len(campaign[0].qpos)]).max() > 1e-3
+        assert np.array_equal(getattr(before, key), getattr(after, key)), key
+    assert before.summary == after.summary and before.xml == after.xml
+    for d, other in zip(OTHERS, others):
+        n = min(len(other.qpos), len(before.qpos))
+        assert np.abs(other.qpos[:n] - before.qpos[:n]).max() > 1e-3, d
 
 
 def _contact_forces(m, d) -> np.ndarray:

@@ -6,6 +6,8 @@ test_derivatives.py."""
 from __future__ import annotations
 
 import dataclasses
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -141,6 +143,36 @@ def test_simpson_weights_integrate_cubics_exactly():
     assert w @ (t**2 + 1) == pytest.approx(8 / 3 + 2, rel=1e-12) and np.all(w > 0)
     tau = np.ones((5, 4))
     assert cs.cost(np.linspace(0, 1, 5), tau) == pytest.approx(4.0)
+
+
+def _documented() -> tuple[dict, dict]:
+    """({grid row: (tolerance, unit)}, {dense entry: (tolerance, unit)}) of docs/optimiser.md's
+    feasibility table."""
+    text = (Path(__file__).parents[1] / "docs" / "optimiser.md").read_text()
+    table = text.split("## Feasibility", 1)[1].split("\n\n")[2]
+    grid, dense = {}, {}
+    for line in table.splitlines()[2:]:
+        row, row_tol, entries, entry_tol, _ = (c.strip() for c in line.strip("|").split("|"))
+        for names, tol, out in ((row, row_tol, grid), (entries, entry_tol, dense)):
+            value, _, unit = tol.partition(" ")
+            for name in re.findall(r"`(\w+)`", names):
+                out[name] = (float(value), unit)
+    return grid, dense
+
+
+def test_the_tolerances_are_the_documented_ones():
+    """Every tolerance in docs/optimiser.md's table, the grid rows' and the dense entries' with
+    its unit, and no other: a loosened tolerance is a looser verdict, said where users read it."""
+    grid, dense = _documented()
+    assert {k: v for k, (v, _) in grid.items()} == cs.TOLERANCE
+    assert dense == {k: (tol, unit) for k, (unit, tol) in cs.REPORT.items()}
+
+
+@pytest.mark.parametrize("name", sorted(cs.REPORT))
+def test_each_dense_entry_is_met_up_to_its_tolerance_and_no_further(name):
+    tol = cs.REPORT[name][1]
+    assert cs.judge({name: {"violation": tol}})[name] == {"tolerance": tol, "met": True}
+    assert not cs.judge({name: {"violation": tol * (1 + 1e-9) + 1e-15}})[name]["met"]
 
 
 def test_the_judge_holds_each_entry_to_its_tolerance():

@@ -11,6 +11,7 @@ import pytest
 
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
+from mjgait.design import constraints as cs
 from mjgait.design import optimise as op
 from mjgait.design import trajectory as tj
 from mjgait import config as cfg
@@ -138,3 +139,20 @@ def test_the_heel_strike_s_map_and_derivatives_are_batched(model, states):
         assert np.allclose(single, np.concatenate([im.relabel(q[i]), one.dq_relabelled]))
     with pytest.raises(dataclasses.FrozenInstanceError):
         alone.impulse = None
+
+
+def test_the_gauss_newton_hessian_is_twice_the_weighted_torque_jacobians(rabbit):
+    """Evaluation.gauss_newton = 2 Σ_n w_n ∂τ_nᵀ ∂τ_n (Simpson's weights w), with ∂τ here by
+    central differences: J's Hessian without the τ ∂²τ terms, symmetric and positive
+    semi-definite."""
+    config = dataclasses.replace(rabbit, optimiser=dataclasses.replace(rabbit.optimiser, grid=21))
+    obj = op.Objective(config)
+    x = obj.start + np.random.default_rng(3).uniform(-0.1, 0.1, obj.layout.size)
+    H = obj.gauss_newton(x)
+    ev = obj._evaluation(x[None])
+    w = cs.simpson_weights(tj.grid(config.problem, 21))
+    assert ev.tau.shape[1] == len(w)
+    Dtau = _central(lambda z: obj._evaluation(z[None]).tau[0], x)  # (N, 4, D)
+    expected = 2 * np.einsum("n,nkd,nke->de", w, Dtau, Dtau)
+    assert np.abs(H - expected).max() <= 1e-6 * np.abs(expected).max()
+    assert np.allclose(H, H.T) and np.linalg.eigvalsh(H).min() > -1e-9 * np.abs(H).max()

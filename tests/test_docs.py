@@ -345,13 +345,22 @@ def _readme_example() -> str:
     return code
 
 
+def _python_blocks(text: str) -> list[tuple[int, str]]:
+    """(line, code) of every ```python block."""
+    return [(start, code) for lang, start, code in _split(text)[1] if lang in PYTHON]
+
+
+def _run_here(text: str, source: Path) -> list[tuple[int, str]]:
+    """The python blocks python_problems runs: all but the README's `## Python` block, which
+    test_readme_example_runs_as_written runs and checks what it prints."""
+    return [(start, code) for start, code in _python_blocks(text)
+            if not (source == README and code in _python_section(text))]
+
+
 def python_problems(text: str, source: Path) -> list[str]:
-    """Every ```python block exits 0, run alone in an empty folder (but the README's `## Python`
-    block: test_readme_example_runs_as_written runs it and checks what it prints)."""
+    """Every ```python block of `_run_here` exits 0, run alone in an empty folder."""
     problems = []
-    for lang, start, code in _split(text)[1]:
-        if lang not in PYTHON or (source == README and code in _python_section(text)):
-            continue
+    for start, code in _run_here(text, source):
         with tempfile.TemporaryDirectory() as tmp:
             try:
                 out = subprocess.run([sys.executable, "-c", code], cwd=tmp, capture_output=True,
@@ -406,6 +415,18 @@ def test_paths_modules_links_and_anchors_exist():
 
 
 def test_python_blocks_run():
+    """Every python block of the documents runs: all here but the README's `## Python` block,
+    which test_readme_example_runs_as_written runs. Finding no block fails, and so does leaving
+    out another."""
+    left_out = {}
+    for doc in documents():
+        text = doc.read_text(encoding="utf-8")
+        run = _run_here(text, doc)
+        left_out |= {_where(doc, start): code for start, code in _python_blocks(text)
+                     if (start, code) not in run}
+    assert len(left_out) == 1, f"python blocks not run here: {sorted(left_out)}, not the " \
+        "README's `## Python` block alone"
+    assert list(left_out.values()) == [_readme_example()], sorted(left_out)
     _check_documents(python_problems)
 
 

@@ -382,14 +382,16 @@ def test_bad_argument(case, base, tmp_path, monkeypatch, capsys):
 
 
 def test_real_cli_exits_2_without_traceback(base, tmp_path):
-    """The installed command, as a user runs it: one line on stderr, exit 2, nothing written."""
+    """The installed `mjgait` script, as a user runs it: one line on stderr, exit 2, nothing
+    written. It is beside this interpreter (CI installs the package), or the test fails."""
+    script = Path(sys.executable).parent / "mjgait"
+    assert script.is_file(), f"no installed mjgait script beside {sys.executable}: pip install -e ."
     shutil.copytree(base, tmp_path / "run")
     _with_array("gait.npz", _nan_at("tau", (10, 3)))(tmp_path / "run")
     before = _snapshot(tmp_path)
     for argv, message in ((["simulate", "run", "--force"], "run/gait.npz: tau[10, 3] = nan"),
                           (["simulate", "run", "--perturb", "nan"], "perturb = nan")):
-        out = subprocess.run([sys.executable, "-m", "mjgait.cli", *argv], cwd=tmp_path,
-                             capture_output=True, text=True)
+        out = subprocess.run([script, *argv], cwd=tmp_path, capture_output=True, text=True)
         lines = out.stderr.strip().splitlines()
         assert out.returncode == 2 and len(lines) == 1, out.stderr
         assert lines[0].startswith("mjgait: error: ") and message in lines[0]

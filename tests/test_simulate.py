@@ -94,30 +94,39 @@ def test_outputs_extrapolate_with_slope_and_curvature(ctl):
         assert np.abs(inside - h0).max() < 1e-5
 
 
-def _output_acceleration(ctl, model, q, dq, corr, tau):
-    """ÿ of the outputs under τ, from the model's forward dynamics, and −kp y − kd ẏ."""
-    s, ds, j1, j2, djs = control.phase_state(ctl, q, dq, 0.0)
-    h, h1, h2 = control.outputs(ctl, s)[:3]
-    hc, hc1, hc2 = control.correction_terms(corr, s)
-    ddq = md.forward_dynamics(model, q, dq, tau)
-    dds = j1 * ddq[0] + j2 * ddq[1] + djs
-    y = q[1:] - h[1:] - hc
-    dy = dq[1:] - (h1[1:] + hc1) * ds
-    ddy = ddq[1:] - (h2[1:] + hc2) * ds**2 - (h1[1:] + hc1) * dds
-    return ddy, -ctl.gains.kp * y - ctl.gains.kd * dy
+def _pinned_outputs(m, d, S, ctl, corr, q):
+    """y = q_a − h(θ) − h_c(θ) at q, θ the hip's x over the stance ankle where MuJoCo's pinned
+    chain (mjcf.pinned_xml, qpos = S q) puts them."""
+    d.qpos[:] = S @ q
+    mujoco.mj_kinematics(m, d)
+    theta = d.xpos[m.body("trunk").id, 0] - d.xpos[m.body("stance_tibia").id, 0]
+    return q[1:] - control.outputs(ctl, theta)[0][1:] - control.correction_terms(corr, theta)[0]
 
 
-def test_the_law_linearises_the_outputs(ctl, rabbit_model, gait):
-    """Unsaturated, the torques make ÿ = −kp y − kd ẏ on the model: the virtual constraints."""
+def test_the_law_linearises_the_outputs(ctl, rabbit, gait):
+    """Unsaturated, the torques make ÿ = −kp y − kd ẏ: q̈ from MuJoCo's pinned chain under them
+    (M, C q̇ + G by mj_fullM, qfrc_bias; RABBIT has no drives, so no τ_f), ẏ and ÿ central
+    differences of y along q + t q̇ + ½ t² q̈ (not the law's h', h'', phase rates or dynamics)."""
+    m = mujoco.MjModel.from_xml_string(mjcf.pinned_xml(rabbit.robot))
+    d, S, M = mujoco.MjData(m), mjcf.pinned_map(rabbit.robot), np.zeros((m.nv, m.nv))
     rng = np.random.default_rng(2)
     q, dq, _ = gait.sample(rng.uniform(0.05, 0.45, 20))
     corr = control.correction(ctl, gait.q[0] + 0.003, gait.dq[0] - 0.05, 0.0)
+    eps = 1e-5  # s
     for i in range(len(q)):
         qi, dqi = q[i] + rng.normal(0, 0.003, 5), dq[i] + rng.normal(0, 0.03, 5)
         cmd = control.command(ctl, qi, dqi, 0.0, corr)
         assert not cmd.saturated
-        ddy, want = _output_acceleration(ctl, rabbit_model, qi, dqi, corr, cmd.tau)
-        assert np.allclose(ddy, want, rtol=1e-7, atol=1e-6), np.abs(ddy - want).max()
+        d.qpos[:], d.qvel[:] = S @ qi, S @ dqi
+        mujoco.mj_forward(m, d)
+        mujoco.mj_fullM(m, d, M)
+        ddq = np.linalg.solve(S.T @ M @ S, np.r_[0.0, cmd.tau] - S.T @ d.qfrc_bias)
+        y, ahead, behind = (_pinned_outputs(m, d, S, ctl, corr, qi + t * dqi + 0.5 * t * t * ddq)
+                            for t in (0.0, eps, -eps))
+        ddy, want = (ahead - 2 * y + behind) / eps**2, \
+            -ctl.gains.kp * y - ctl.gains.kd * (ahead - behind) / (2 * eps)
+        # the law's tabulated h', h'' are d/ds of its Hermite h to ~2e-4 rad/s² here
+        assert np.allclose(ddy, want, rtol=1e-4, atol=1e-3), (i, np.abs(ddy - want).max())
 
 
 def test_the_correction_zeroes_the_outputs_and_vanishes_by_mid_step(ctl, gait):

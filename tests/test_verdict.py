@@ -392,3 +392,183 @@ def test_the_pace_is_judged_both_ways_and_recovered_needs_both_limits(rabbit):
     assert not verdict(spread)["recovered"]
     growing = [dict(s, step_error=1e-3 if s["step"] <= 15 else 0.1) for s in good]
     assert not verdict(growing)["recovered"]
+
+
+def _step_samples(r, outcome, k: int) -> tuple[int, int, int]:
+    """(a, b, c) of step k: its first sample after the impact before it, its touchdown, its
+    first sample after its own impact (as test_each_step_s_figures finds them)."""
+    start = outcome.start_t if k == 1 else r.impact_t[k - 2]
+    a = int(np.searchsorted(r.t, start))
+    c = min(int(np.searchsorted(r.t, r.impact_t[k - 1])), len(r.t) - 1)
+    b = a + int(np.flatnonzero(r.stance[a:] != r.stance[a])[0]) - 1
+    return a, b, c
+
+
+def _per_step(rabbit, walk, **changed):
+    r, model, gait, outcome = walk
+    return metrics.per_step(dataclasses.replace(r, **changed), model, gait, rabbit, outcome)
+
+
+def test_the_strike_impulse_ratio_is_over_the_impact_s_samples(rabbit, walk):
+    """friction_strike_impulse: |Σ Fx| / Σ Fz / μ of the new stance foot from the touchdown to
+    the end of its impact, as measured by the loop."""
+    r, _, _, outcome = walk
+    steps = _per_step(rabbit, walk)
+    for k, s in enumerate(steps, start=1):
+        a, b, c = _step_samples(r, outcome, k)
+        F = r.foot_force[b:c, 1 - int(r.stance[a])].sum(axis=0)
+        assert s["friction_strike_impulse"] == pytest.approx(
+            abs(F[0]) / F[1] / rabbit.problem.mu, rel=1e-12)
+
+
+def test_the_impulse_ratio_of_a_foot():
+    """|Σ Fx| / Σ Fz, a backward impulse as a forward one; an unpressed foot: inf."""
+    assert metrics._impulse_ratio(np.array([[-3.0, 10.0], [-1.0, 10.0]])) == pytest.approx(0.2)
+    assert metrics._impulse_ratio(np.array([[0.1, 0.3], [0.0, 0.2]])) == pytest.approx(0.2)
+    assert metrics._impulse_ratio(np.array([[1.0, 0.0]])) == math.inf
+    assert metrics._impulse_ratio(np.array([[0.0, 0.0]])) == math.inf  # not 0 / 0
+
+
+def test_a_foot_is_loaded_above_one_newton_in_the_verdict_and_the_loop():
+    """metrics.friction_ratio: no ratio at or below LOADED (1 N); the walk loop's copy
+    (engine.friction_peak) gives the feet's larger one, −1 for none."""
+    from mjgait.sim import engine
+
+    force = np.array([[[3.0, 1.5], [0.2, 1.0]], [[-0.5, 0.25], [9.0, 0.0]],
+                      [[-1.0, 4.0], [2.0, 2.0]]])
+    ratio = metrics.friction_ratio(force)
+    assert ratio[0, 0] == 2.0 and np.isnan(ratio[[0, 1, 1], [1, 0, 1]]).all()
+    assert ratio[2].tolist() == [0.25, 1.0]
+    for each, pair in zip(ratio, force):
+        want = np.nanmax(each) if np.isfinite(each).any() else -1.0
+        assert engine.friction_peak(pair) == want
+
+
+def test_the_mid_step_window_includes_its_ends():
+    s = np.array([0.0, 0.0999, 0.1, 0.5, 0.9, 0.9001, 1.0])
+    assert metrics.mid_step(s).tolist() == [False, False, True, True, True, False, False]
+
+
+def test_a_figure_over_no_samples_is_zero():
+    assert metrics._rms_max(np.zeros((0, 5))) == (0.0, 0.0)
+    assert metrics._rms_max(np.array([[3.0, 4.0, 0, 0, 0], [0.0] * 5])) == (
+        pytest.approx(math.sqrt(12.5)), 5.0)
+
+
+def test_the_windows_of_the_torque_peak_skid_and_sliding(rabbit, walk):
+    """A spike in one sample: the torque peak of step k is over a…c (ends included), the skid
+    the new stance foot's path over b…c, the sliding the stance foot's over a…b; a sample just
+    outside a window is not in it (a hip moved at one sample moves both feet's x there)."""
+    r, _, _, outcome = walk
+    k = 3
+    a, b, c = _step_samples(r, outcome, k)
+    plain = _per_step(rabbit, walk)
+    for j, in_k in ((a, True), (c, True), (c + 1, False)):
+        tau = r.tau.copy()
+        tau[j, 1] = 1e4
+        steps = _per_step(rabbit, walk, tau=tau)
+        assert (steps[k - 1]["torque_peak"] == 1e4) is in_k, j
+    for j, key, in_k in ((b, "skid", True), (c, "skid", True), (c + 1, "skid", False),
+                         (b - 1, "skid", False), (a, "sliding", True), (b, "sliding", True),
+                         (b + 1, "sliding", False), (a - 1, "sliding", False)):
+        qpos = r.qpos.copy()
+        qpos[j, 0] += 1e-3
+        moved = _per_step(rabbit, walk, qpos=qpos)[k - 1][key] != plain[k - 1][key]
+        assert moved is in_k, (key, j - a)
+
+
+def test_a_step_of_no_length_has_no_cost_of_transport(rabbit, walk):
+    r, _, _, outcome = walk
+    a, _, c = _step_samples(r, outcome, 2)
+    foot = r.stance_foot.copy()
+    foot[c] = foot[a]
+    steps = _per_step(rabbit, walk, stance_foot=foot)
+    assert steps[1]["length"] == 0.0 and steps[1]["cot"] is None
+
+
+def test_a_log_that_ends_inside_the_last_impact(rabbit, walk):
+    """A walk whose log stops after its last touchdown but before that impact ended (a fall
+    ends the log): the last step ends at the last sample."""
+    r, model, gait, outcome = walk
+    _, b, _ = _step_samples(r, outcome, 6)
+    K = b + 3
+    cut = {f.name: getattr(r, f.name)[:K] for f in dataclasses.fields(r)
+           if isinstance(getattr(r, f.name), np.ndarray) and len(getattr(r, f.name)) == len(r.t)}
+    short = dataclasses.replace(r, **cut)
+    assert short.impact_t[-1] > short.t[-1]
+    steps = metrics.per_step(short, model, gait, rabbit, outcome)
+    a, _, _ = _step_samples(r, outcome, 6)
+    assert steps[-1]["length"] == short.stance_foot[K - 1, 0] - short.stance_foot[a, 0]
+
+
+def test_one_step_and_five_steps_are_summarised(rabbit, walk):
+    """A walk of one step has a speed and a cost of transport; of five, its settled figures
+    (the means of all five)."""
+    r, model, gait, outcome = walk
+    steps = metrics.per_step(r, model, gait, rabbit, outcome)
+    one = metrics.summary(steps[:1], r, model, gait, rabbit,
+                          dataclasses.replace(outcome, steps_asked=1))
+    assert one["speed"] == pytest.approx(steps[0]["length"] / r.touchdown_t[0])
+    assert one["cot"] == pytest.approx(steps[0]["work"] / (
+        model.total_mass * model.gravity * steps[0]["length"]))
+    five = metrics.summary(steps[:5], r, model, gait, rabbit,
+                           dataclasses.replace(outcome, steps_asked=5))
+    assert five["duration_error_settled"] == pytest.approx(
+        np.mean([s["duration_error"] for s in steps[:5]]))
+    fell = metrics.summary([], r, model, gait, rabbit, dataclasses.replace(outcome, fell=True))
+    assert fell["decay_steps_fitted"] == 0 and fell["speed"] == 0.0
+
+
+def test_the_outcome_and_the_window_are_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        metrics.Window().first = 2
+    outcome = metrics.Outcome(fell=False, reason="", fall_step=None, fall_t=None, start_t=0.0,
+                              start_state=np.zeros(10), clock="phase", perturb=0.0,
+                              steps_asked=1)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        outcome.fell = True
+
+
+def _cycle(durations, friction=None):
+    return [{"step": k + 1, "duration": d, "length": 0.5, "step_error": 1e-3,
+             "friction_peak": 0.5 if friction is None else friction[k], "slip": 1e-5,
+             "unloaded_steps": 0, "saturations": 0, "clearance": 0.02, "trunk_error": 1e-3}
+            for k, d in enumerate(durations)]
+
+
+def test_an_undisturbed_window_judges_from_the_first_step():
+    """Window(): the cost over every step from step 1, the steps to recover counted from the
+    start (an off first step: 2)."""
+    steps = _cycle([0.6] + [0.5] * 9, friction=[0.8] + [0.5] * 9)
+    cost = metrics.cost(steps, metrics.Window(), 0.01, 1e-3)
+    assert cost["friction_of_mu"] == 0.8 and cost["steps_to_recover"] == 2
+
+
+def test_the_cycle_spread_is_the_last_five_steps():
+    """Steps far off before the last five do not count; the last five alone are the cycle."""
+    durations = [0.5] * 5 + [0.7, 0.3] * 5 + [0.5] * 5
+    spread, _ = metrics.recovery(durations, [0.5] * 20, [1e-3] * 20, 0, 1e-3)
+    assert spread == 0.0
+
+
+def test_a_step_exactly_at_the_tolerance_is_on_the_cycle():
+    steps = [{"step": k + 1, "duration": d, "length": 0.5}
+             for k, d in enumerate([0.5] * 3 + [0.625] + [0.5] * 5)]
+    assert metrics.steps_to_recover(steps, 3, 0.25) == 1  # 0.625 / 0.5 − 1 = 0.25 exactly
+    assert metrics.steps_to_recover(steps, 3, 0.2) == 2
+
+
+def test_the_decay_fit_s_edges():
+    """From ten steps on; x_∞ any point (not the origin); an error at exactly three settled step
+    errors is not below the floor (six would be); three decaying steps are enough for a fit."""
+    e = 2.0**-20  # exact in binary: the floor 3e too
+    off = np.linspace(1.0, 2.0, 10)  # x_∞ away from the origin
+    dist = [0.5, 0.25, 0.125, 4 * e, 3 * e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    states = off + np.outer(dist, np.eye(10)[0])
+    errors = np.full(10, e)
+    rate, n = metrics.decay_rate(states, errors)  # ten errors: the fewest that fit
+    assert n == 5 and rate == pytest.approx(np.exp(np.polyfit(np.arange(5), np.log(dist[:5]),
+                                                              1)[0]))
+    dist[3] = 0.0  # below the floor from step 3: three steps fitted
+    rate, n = metrics.decay_rate(off + np.outer(dist, np.eye(10)[0]), errors)
+    assert n == 3 and rate is not None

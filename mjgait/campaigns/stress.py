@@ -19,11 +19,11 @@ height or a noise level when at least ⌈share · n⌉ of its n seeds (stress.sa
 floor walked rough_steps (100) steps (Byl & Tedrake's metastable walking: the share of floors
 survived, and the mean steps to the first fall of those that fall).
 
-The cases run on executor.py (a process pool or a Dask cluster), each walked by batch.py; the
-campaign folder is RUN/stress/cases. A case names its run folder (the client's path, never read
+The cases run on executor.py (a process pool or a Dask cluster), each walked by simulate.simulate;
+the campaign folder is RUN/stress/cases. A case names its run folder (the client's path, never read
 by a worker) and the digest of its gait files; the config and gait travel to the workers as the
-campaign's shared payload, so no worker reads the run folder. Same seed, same stress.yaml,
-wherever the cases ran and however often the campaign was resumed.
+campaign's shared payload, so no worker reads the run folder. Same seed, same stress.yaml, wherever
+the cases ran and however often the campaign was resumed.
 """
 
 from __future__ import annotations
@@ -99,8 +99,8 @@ def _changed(run) -> runio.RunError:
 
 def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list[Outcome]:
     """The survival outcome of each case (one gait, `walkers[case.digest]`: the campaign's shared
-    payload), the walkers stepped together."""
-    from mjgait.sim import batch, metrics
+    payload), the cases walked one after another."""
+    from mjgait.sim import metrics
     from mjgait.sim import simulate as sm
 
     if cases[0].digest not in walkers:
@@ -108,8 +108,9 @@ def walk_cases(walkers: dict[str, validate.Walkable], cases: list[Case]) -> list
     walker = walkers[cases[0].digest]
     config, model, gait = walker.config, walker.model, walker.gait
     undisturbed = sm.walk_length(config, metrics.Window())[0]  # judged as a disturbed walk is
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance, steps=undisturbed if (
-        c.steps is None and not c.disturbance.active) else c.steps) for c in cases], model=model)
+    results = [sm.simulate(config, gait, steps=undisturbed if (
+        c.steps is None and not c.disturbance.active) else c.steps, progress=False,
+        disturbance=c.disturbance, model=model) for c in cases]
     out = []
     for case, r in zip(cases, results):
         v = metrics.survival(r.summary, list(r.steps), config,

@@ -25,14 +25,14 @@ def write(folder: Path, config, model, gait, data: dict, failures: dict) -> list
 
 
 def _logs(folder: Path, config, model, gait, failures: dict) -> list[Path]:
-    from mjgait.sim import batch
+    from mjgait.sim import simulate as sm
     from mjgait.io import rrlog
 
     if not failures:
         return []
     (folder / LOGS).mkdir(exist_ok=True)
-    results = batch.walk(config, gait, [batch.Walk(c.disturbance, steps=c.steps)
-                                        for c in failures.values()], model=model)
+    results = [sm.simulate(config, gait, steps=c.steps, progress=False,
+                           disturbance=c.disturbance, model=model) for c in failures.values()]
     paths = []
     for name, result in zip(failures, results):
         path = folder / LOGS / f"{name}.rrd"

@@ -46,7 +46,8 @@ from mjgait.physics import model as md
 from mjgait.config import Problem
 from mjgait.design.trajectory import Motion
 
-# Violation that still counts as met, in each grid constraint's own unit (module docstring).
+# Violation that still counts as met, in each grid constraint's own unit; each one's reason:
+# docs/optimiser.md#feasibility (tests/test_constraints.py holds the two to each other).
 TOLERANCE = {"configuration": 1e-3, "touchdown": 1e-3, "knees": 1e-3, "clearance": 1e-3,
              "torques": 0.1, "rates": 0.01, "friction": 1.0, "zero_dynamics": 0.01,
              "impact_invariance": 1e-3, "impulse_cone": 0.01, "lift_off": 1e-3,
@@ -337,19 +338,23 @@ def _with_jacobians(model, problem, formulation: str, m: Motion, ev: Evaluation,
 
 
 def scales(model: md.Model, problem: Problem) -> dict[str, float]:
-    """Units that make margins comparable in the penalty and the solver: each is one 'unit'."""
-    weight = model.total_mass * model.gravity
-    return {"knees": 0.1, "clearance": 0.01, "torques": problem.tau_max, "rates": problem.dq_max,
-            "friction": 0.1 * weight, "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,
-            "touchdown_velocity": 1.0, "trunk": 0.1, "stance_load": 0.1 * weight,
-            "impact_invariance": 0.1, "configuration": 0.01, "touchdown": 0.01,
-            "boundary_rates": 0.1, "step_clearance": 0.01, "start_friction": 0.1 * weight,
+    """Units that make margins comparable in the penalty and the solver: each is one 'unit'.
+    They condition the solve only: a row's tolerance is TOLERANCE[k] / scale[k] in the same
+    units (optimise.tolerance_rows), so what counts as met does not depend on them."""
+    weight = model.total_mass * model.gravity  # pragma: no mutate (conditioning only)
+    return {"knees": 0.1, "clearance": 0.01, "torques": problem.tau_max,  # pragma: no mutate
+            "rates": problem.dq_max, "friction": 0.1 * weight,  # pragma: no mutate
+            "impulse_cone": 1.0, "lift_off": 1.0, "zero_dynamics": 1.0,  # pragma: no mutate
+            "touchdown_velocity": 1.0, "trunk": 0.1,  # pragma: no mutate
+            "stance_load": 0.1 * weight, "impact_invariance": 0.1,  # pragma: no mutate
+            "configuration": 0.01, "touchdown": 0.01, "boundary_rates": 0.1,  # pragma: no mutate
+            "step_clearance": 0.01, "start_friction": 0.1 * weight,  # pragma: no mutate
             "torque_speed": problem.tau_max}
 
 
-# Each entry of the dense report: (unit, tolerance in that unit); bounds are lower for
-# _LOWER_BOUNDED entries, upper otherwise.
-_REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
+# Each entry of the dense report: (unit, tolerance in that unit; its reason as TOLERANCE's);
+# bounds are lower for _LOWER_BOUNDED entries, upper otherwise.
+REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "knee_min": ("rad", 1e-3), "knee_max": ("rad", 1e-3),
            "clearance_margin": ("m", 1e-3), "torque_peak": ("N·m", 0.1),
            "rate_peak": ("rad/s", 0.01), "friction_ratio_peak": ("", 0.005),
@@ -429,15 +434,15 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     for name, (value, bound) in entries.items():
         value = float(value)
         violation = max(0.0, float(bound - value if name in _LOWER_BOUNDED else value - bound))
-        out[name] = {"value": value, "bound": float(bound), "unit": _REPORT[name][0],
+        out[name] = {"value": value, "bound": float(bound), "unit": REPORT[name][0],
                      "violation": violation}
     return out
 
 
 def judge(worst: dict[str, dict]) -> dict[str, dict]:
     """Each `report` entry's tolerance (in its own unit) and whether its violation is within."""
-    return {name: {"tolerance": _REPORT[name][1],
-                   "met": bool(entry["violation"] <= _REPORT[name][1])}
+    return {name: {"tolerance": REPORT[name][1],
+                   "met": bool(entry["violation"] <= REPORT[name][1])}
             for name, entry in worst.items()}
 
 

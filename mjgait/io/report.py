@@ -238,9 +238,7 @@ def fig5_reaction(fig, run: Run) -> None:
     F_gait = md.ground_reaction(run.model, g.q, g.dq, g.ddq)
     F_sim = _stance_force(run)
     colours = _step_colours(fig, run)
-    loaded = F_sim[:, 1] > metrics.LOADED
-    ratio_sim = np.divide(np.abs(F_sim[:, 0]), F_sim[:, 1], out=np.full(len(loaded), np.nan),
-                          where=loaded)
+    ratio_sim = metrics.friction_ratio(F_sim)
     for i, sl in enumerate(run.steps):
         t = _since_strike(run, sl)
         for ax, y in zip(axes, (F_sim[sl, 0], F_sim[sl, 1], ratio_sim[sl])):

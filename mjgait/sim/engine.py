@@ -136,6 +136,17 @@ def _quantised(raw, enc, resolution, period):
 
 
 @jit
+def friction_peak(force):
+    """The larger |Fx| / Fz of the feet (2, 2) with Fz > LOADED, −1 where neither is: the
+    single-state copy of metrics.friction_ratio."""
+    peak = -1.0
+    for foot in range(2):
+        if force[foot, 1] > metrics.LOADED:
+            peak = max(peak, abs(force[foot, 0]) / force[foot, 1])
+    return peak
+
+
+@jit
 def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist, fst, par,
              to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
              impact_t, physics, hold, enc, drive):
@@ -228,10 +239,7 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         at_sw, at_st = _AT[0] + 3 * swing, _AT[0] + 3 * stance
         strike = (not impact and touch_swing and sensed[at_sw] > sensed[at_st])
         # the step's friction peak (single support or impact) and unloaded count
-        peak = -1.0
-        for foot in range(2):
-            if force[foot, 1] > metrics.LOADED:
-                peak = max(peak, abs(force[foot, 0]) / force[foot, 1])
+        peak = friction_peak(force)
         col = 1 if (impact or strike) else 0
         if peak >= 0:
             physics[row, col] = max(physics[row, col], peak)

@@ -88,7 +88,7 @@ def gait_step_length(model: md.Model, gait: Gait) -> float:
     """Contact point to contact point [m]: the swing ankle's x at T plus the stance ankle's roll
     r (q1(T) − q1(0)) (model.py)."""
     roll = model.foot_radius * (gait.q[-1, 0] - gait.q[0, 0])
-    return float(md.swing_foot(model, gait.q[-1], gait.dq[-1])[0][0] + roll)
+    return float(md.points(model, gait.q[-1])[md.POINTS.index("swing_foot"), 0] + roll)
 
 
 def _windows(res, start_t: float) -> list[tuple[int, int, int]]:
@@ -112,6 +112,20 @@ def _rolling_free(res, model: md.Model) -> np.ndarray:
     rows = np.arange(len(res.t))
     legs[rows, res.stance], legs[rows, 1 - res.stance] = own[:, 0], own[:, 1]
     return legs
+
+
+def friction_ratio(force: np.ndarray) -> np.ndarray:
+    """|Fx| / Fz of each foot's force (..., 2), NaN where Fz ≤ LOADED (no friction ratio); the
+    walk loop's per-physics-step copy: engine.friction_peak."""
+    force = np.asarray(force, dtype=float)
+    loaded = force[..., 1] > LOADED
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(loaded, np.abs(force[..., 0]) / force[..., 1], np.nan)
+
+
+def mid_step(s: np.ndarray) -> np.ndarray:
+    """Whether each phase s of the single support lies in _MID_STEP, ends included."""
+    return (s >= _MID_STEP[0]) & (s <= _MID_STEP[1])
 
 
 def _path(u: np.ndarray) -> float:
@@ -152,7 +166,7 @@ def per_step(res, model: md.Model, gait: Gait, config: Config, outcome: Outcome)
         duration = float(touchdowns[k] - touchdowns[k - 1])
         single = slice(a, b + 1)  # single support after the impact, up to the touchdown
         s = (res.t[single] - res.t[a]) / (res.t[b] - res.t[a])
-        mid = (s >= _MID_STEP[0]) & (s <= _MID_STEP[1])
+        mid = mid_step(s)
         orbit_q = _rms_max(res.q[single] - res.q_ref[single])
         orbit_dq = _rms_max(res.dq[single] - res.dq_ref[single])
         skid, sliding = _path(u[b:c + 1, new]), _path(u[a:b + 1, leg])
@@ -251,8 +265,6 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
     }
     walked = not outcome.fell and len(steps) == outcome.steps_asked
     distance = float(col["length"].sum()) if steps else 0.0
-    duration = float(res.touchdown_t[len(steps) - 1]) if steps else 0.0
-    work = float(col["work"].sum()) if steps else 0.0
     rate, fitted = (decay_rate(np.vstack([outcome.start_state, res.impact_state[:len(steps)]]),
                                col["step_error"]) if steps else (None, 0))
     return {
@@ -284,11 +296,12 @@ def summary(steps: list[dict], res, model: md.Model, gait: Gait, config: Config,
         "swing_load_max": over("swing_load"),
         "length_mean": over("length", np.mean),
         "duration_mean": over("duration", np.mean),
-        "speed": distance / duration if duration > 0 else 0.0,
+        "speed": distance / float(res.touchdown_t[len(steps) - 1]) if steps else 0.0,
         "torque_peak": over("torque_peak"),
         "saturations": int(res.physics[:, 3:].sum()),
         "saturations_impact": int(res.physics[:, 4].sum()),
-        "cot": work / (model.total_mass * model.gravity * distance) if distance > 0 else None,
+        "cot": (float(col["work"].sum()) / (model.total_mass * model.gravity * distance)
+                if distance > 0 else None),
     }
 
 
