@@ -135,8 +135,8 @@ def _mutable(node, skip: set[int], marked: set[int], lo: int, hi: int) -> bool:
             and node.lineno not in marked)
 
 
-def mutants(module: str) -> list[Mutant]:
-    source = (ROOT / module).read_text()
+def mutants(module: str, root: Path = ROOT) -> list[Mutant]:
+    source = (root / module).read_text()
     tree = ast.parse(source)
     skip, (lo, hi), marked = _docstrings(tree), _lines(module, source), _marked(source)
     out, index = [], 0
@@ -183,8 +183,8 @@ class _Apply(ast.NodeTransformer):
                     value[[v is node for v in value].index(True)] = inner
 
 
-def mutated_source(m: Mutant) -> str:
-    source = (ROOT / m.module).read_text()
+def mutated_source(m: Mutant, source: str) -> str:
+    """`source` (the module's, as `mutants` read it) with mutant `m` applied."""
     tree = ast.parse(source)
     tree = _Apply(m.module, m.index, source, tree).run(tree)
     return ast.unparse(ast.fix_missing_locations(tree))
@@ -203,7 +203,7 @@ def _run(m: Mutant, copies: "cf.Queue", timeout: float) -> tuple[Mutant, bool, f
     try:
         target = where / m.module
         original = target.read_text()
-        target.write_text(mutated_source(m))
+        target.write_text(mutated_source(m, original))
         start = time.monotonic()
         env = {**os.environ, "PYTHONPATH": str(where)}
         try:
@@ -250,13 +250,14 @@ def main(argv=None) -> None:
     import queue
 
     with tempfile.TemporaryDirectory() as tmp:
-        copies = queue.Queue()
-        if not args.list:
+        copies, snapshot = queue.Queue(), ROOT  # the copies' sources once made: an edit to
+        if not args.list:                       # the repository meanwhile is not seen
             for j in range(args.jobs):
                 (Path(tmp) / str(j)).mkdir()
                 copies.put(_copy(Path(tmp) / str(j)))
+            snapshot = Path(tmp) / "0"
         for module in args.modules:
-            ms = _selected(mutants(module), args.lines)
+            ms = _selected(mutants(module, snapshot), args.lines)
             if args.list:
                 for m in ms:
                     print(f"{module}:{m.line}: {m.what}")
@@ -269,7 +270,7 @@ def main(argv=None) -> None:
                         _progress(module, len(results), len(ms),
                                   sum(k for _, k, _ in results), start)
             killed = sum(k for _, k, _ in results)
-            excluded = len(_marked((ROOT / module).read_text()))
+            excluded = len(_marked((snapshot / module).read_text()))
             print(f"{module}: {killed}/{len(ms)} mutants killed ({killed / max(len(ms), 1):.1%}), "
                   f"{time.monotonic() - start:.0f} s, {excluded} lines marked no mutate, "
                   f"tests {' '.join(TESTS[module])}", flush=True)

@@ -234,3 +234,137 @@ def test_a_violated_entry_is_judged_against_its_own_tolerance():
     judged = cs.judge(worst)
     assert judged["clearance_margin"]["met"] and not judged["normal_force_min"]["met"]
     assert judged["knee_min"]["met"] and not cs.feasible(worst)
+
+
+def test_the_step_clearance_window_s_slope_is_its_derivative(problem):
+    """dw/dx against central differences over both ramps, the plateau and beyond."""
+    p = dataclasses.replace(problem, robust=cfg.Robust(step_up=0.05, edge=0.5))
+    x = np.linspace(-0.2, 0.5, 701) * p.step_length + 1e-4 / 3  # off the ramps' kinks
+    h = 1e-7
+    w, dw = cs._window(p, x)
+    numeric = (cs._window(p, x + h)[0] - cs._window(p, x - h)[0]) / (2 * h)
+    assert np.allclose(dw, numeric, atol=1e-5) and np.abs(dw).max() > 1.0
+
+
+def test_the_start_window_holds_the_nodes_in_the_step_s_first_5_percent():
+    """Node j of n lies at j / (n − 1) of the step: those at or before START_WINDOW = 0.05."""
+    for n in range(2, 102):
+        assert cs.start_nodes(n) == np.count_nonzero(np.arange(n) / (n - 1) <= 0.05 + 1e-12), n
+
+
+def test_the_friction_ratio_peak_of_a_lightly_pressed_foot():
+    assert cs._ratio_peak(np.array([[0.1, 0.5], [-0.3, 0.6]])) == pytest.approx(0.5)
+    assert cs._ratio_peak(np.array([[0.0, 0.0], [0.1, 1.0]])) == np.inf  # not 0 / 0
+
+
+def test_each_joint_s_boundary_rate_is_its_own_row(problem):
+    p = dataclasses.replace(problem, boundary="transition", dq_initial=(0.0,) * 5,
+                            dq_final=(0.0,) * 5)
+    for formulation, joints in (("paper", range(5)), ("exact", range(1, 5))):
+        rows = []
+        for j in range(5):
+            dq = np.zeros((3, 5))
+            dq[0, j] = 1.0
+            rows.append(np.flatnonzero(cs.boundary_rates(p, formulation, dq)).tolist())
+        assert rows == [[i] if j in joints else [] for j, i in
+                        zip(range(5), np.cumsum([j in joints for j in range(5)]) - 1)], formulation
+
+
+def test_the_residual_bound_is_the_formulation_s(problem):
+    assert cs.residual_bound(problem, "paper") == problem.zero_dynamics_tol
+    assert cs.residual_bound(problem, "exact") == cs.EXACT_RESIDUAL
+
+
+def test_an_exact_gait_on_a_trunk_0_7_percent_heavier_fails_its_residual(rabbit):
+    """The dense re-check sees a model that is off: the committed `exact` gait's residual on its
+    own robot is well inside EXACT_RESIDUAL, on a trunk 0.7 % (140 g) heavier it is not (EXACT_RESIDUAL's
+    comment: 1 % gives 0.116 N·m)."""
+    from mjgait.design import solution
+    from mjgait.design.gait import Gait
+
+    gait = Gait.load(Path(__file__).parent / "baseline")
+    own = solution.check(md.build(rabbit.robot), rabbit.problem, "exact", gait)
+    robot = rabbit.robot
+    heavier = dataclasses.replace(robot, trunk=dataclasses.replace(
+        robot.trunk, mass=robot.trunk.mass * 1.007))
+    off = solution.check(md.build(heavier), rabbit.problem, "exact", gait)
+    assert own["zero_dynamics_residual"]["value"] < 0.2 * cs.EXACT_RESIDUAL
+    assert cs.judge(own)["zero_dynamics_residual"]["met"]
+    assert not cs.judge(off)["zero_dynamics_residual"]["met"], off["zero_dynamics_residual"]
+
+
+def test_the_evaluation_is_frozen_and_its_rows_follow_the_problem(rabbit):
+    """The optional rows appear exactly when their option is set (a stance load floor above 0,
+    not at it), each with its margin."""
+    from mjgait.design import trajectory as tj
+    from mjgait.design.gait import Gait
+
+    gait = Gait.load(Path(__file__).parent / "baseline")
+    model = md.build(rabbit.robot)
+    m = tj.Motion(gait.t, gait.q, gait.dq, gait.ddq, np.array(rabbit.problem.q_final))
+    ev = cs.evaluate(model, rabbit.problem, "exact", m)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ev.J = 0.0
+    assert rabbit.problem.stance_load_min == 0.0 and "stance_load" not in ev.inequalities
+    loaded = dataclasses.replace(rabbit.problem, stance_load_min=0.5)
+    g = cs.evaluate(model, loaded, "exact", m).inequalities["stance_load"]
+    F = md.ground_reaction(model, gait.q, gait.dq, gait.ddq)
+    assert np.allclose(g, F[:, 1] - 0.5, rtol=1e-12)
+    free = dataclasses.replace(rabbit.problem, boundary="free")
+    touchdown = cs.evaluate(model, free, "exact", m).equalities["touchdown"]
+    foot = md.points(model, gait.q[-1])[md.POINTS.index("swing_foot")]
+    assert np.allclose(touchdown, foot - [free.step_length, 0.0], atol=1e-12)
+    assert np.abs(touchdown).max() < 1e-3  # the gait lands where its step ends
+
+
+def test_every_optional_entry_of_the_report(rabbit):
+    """The dense report on the committed gait with every option set (a robust step, the trunk,
+    both touchdown bounds, the start friction, the drives' torque–speed line; a free boundary;
+    a transition's rates), each entry recomputed here: its value, its bound, its violation."""
+    from mjgait.design import solution
+    from mjgait.design.gait import Gait
+    from mjgait.physics import impact as im
+
+    gait = Gait.load(Path(__file__).parent / "baseline")
+    drives = cfg.load("rabbit-hardware").robot.actuators
+    model = md.build(dataclasses.replace(rabbit.robot, actuators=drives))
+    p = dataclasses.replace(rabbit.problem, robust=cfg.Robust(step_up=0.01, edge=0.5),
+                            trunk_lean_max=0.05, touchdown_vx_max=0.4, touchdown_vy_min=-0.1,
+                            start_friction_margin=0.5, boundary="free")
+    got = solution.check(model, p, "exact", gait)
+    q, dq, tau = gait.q, gait.dq, md.inverse_dynamics(model, gait.q, gait.dq, gait.ddq)[:, 1:]
+    F = md.ground_reaction(model, q, dq, gait.ddq)
+    v = md.swing_foot(model, q[-1], dq[-1])[1]
+    foot = md.points(model, q[[0, -1]])[:, md.POINTS.index("swing_foot")]
+    n = cs.start_nodes(len(q))
+    speed = dq[:, 1:] / model.no_load_speed[1:]
+    line = np.concatenate([p.tau_max * (1 - speed) - tau, tau + p.tau_max * (1 + speed)])
+    x = foot_x = md.points(model, q[1:-1])[:, md.POINTS.index("swing_foot")]
+    step = x[:, 1] - 0.01 * cs._window(p, foot_x[:, 0])[0]
+    expected = {  # name: (value, bound, lower bounded)
+        "configuration": (np.abs(np.concatenate([q[0] - im.relabel(q[-1]), q[-1] - q[-1]])).max(),
+                          0.0, False),
+        "touchdown_position": (np.abs(foot - [[-p.step_length, 0], [p.step_length, 0]]).max(),
+                               0.0, False),
+        "trunk_lean_peak": (np.abs(md.theta(q)[:, 2]).max(), 0.05, False),
+        "touchdown_vx": (abs(v[0]), 0.4, False),
+        "touchdown_vy": (v[1], -0.1, True),
+        "start_friction_ratio_peak": ((np.abs(F[:n, 0]) / F[:n, 1]).max(), p.mu_start, False),
+        "torque_speed_margin": (line.min(), 0.0, True),
+        "step_clearance_margin": (step.min(), 0.0, True),
+        "impact_invariance": (np.abs(dq[0] - im.heel_strike(model, q[-1], dq[-1]).dq_relabelled)
+                              .max(), 0.0, False),
+    }
+    for name, (value, bound, lower) in expected.items():
+        entry = got[name]
+        assert entry["value"] == pytest.approx(value, rel=1e-9, abs=1e-12), name
+        assert entry["bound"] == bound, name
+        assert entry["violation"] == pytest.approx(max(0.0, bound - value if lower
+                                                       else value - bound), abs=1e-12), name
+    assert got["trunk_lean_peak"]["violation"] > 0 and got["touchdown_vx"]["violation"] > 0
+    rates = {"dq_initial": tuple(dq[0] + 0.1), "dq_final": tuple(dq[-1] - 0.2)}
+    moving = dataclasses.replace(rabbit.problem, boundary="transition", **rates)
+    got = solution.check(model, moving, "exact", gait)
+    assert got["boundary_rates"]["value"] == pytest.approx(0.2, rel=1e-12)
+    assert "impact_invariance" not in got and got["boundary_rates"]["violation"] == \
+        pytest.approx(0.2, rel=1e-12)

@@ -105,11 +105,8 @@ def _window(problem: Problem, x):
     L, edge = problem.step_length, problem.robust.edge * problem.step_length
     r = STEP_RAMP * L
     rise, fall = np.clip((x + r) / r, 0, 1), np.clip((edge + r - x) / r, 0, 1)
-    S, dS = (lambda u: u * u * (3 - 2 * u)), (lambda u: 6 * u * (1 - u))
-    inside_rise, inside_fall = (x > -r) & (x < 0), (x > edge) & (x < edge + r)
-    w = S(rise) * S(fall)
-    dw = dS(rise) / r * S(fall) * inside_rise - S(rise) * dS(fall) / r * inside_fall
-    return w, dw
+    S, dS = (lambda u: u * u * (3 - 2 * u)), (lambda u: 6 * u * (1 - u))  # dS = 0 where clipped
+    return S(rise) * S(fall), (dS(rise) * S(fall) - S(rise) * dS(fall)) / r
 
 
 def step_clearance(model: md.Model, problem: Problem, q) -> np.ndarray:
