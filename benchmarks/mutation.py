@@ -191,11 +191,28 @@ def mutated_source(m: Mutant, source: str) -> str:
 
 
 def _copy(where: Path) -> Path:
-    """A copy of the repository's package and tests in `where` (its numba cache kept)."""
-    for name in ("mjgait", "tests", "pyproject.toml"):
+    """A copy of the repository's package, tests and the documents they read in `where` (its
+    numba cache kept)."""
+    for name in ("mjgait", "tests", "docs", "README.md", "pyproject.toml"):
         src = ROOT / name
         (shutil.copytree if src.is_dir() else shutil.copy2)(src, where / name)
     return where
+
+
+def _tests(where: Path, module: str, timeout: float) -> subprocess.CompletedProcess:
+    """`module`'s tests in the copy `where` (TimeoutExpired past `timeout`)."""
+    return subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p",
+                           "no:cacheprovider", *TESTS[module]], cwd=where,
+                          env={**os.environ, "PYTHONPATH": str(where)}, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def _clean(where: Path, module: str, timeout: float) -> None:
+    """The unmutated module's tests pass in the copy, or nothing it kills would mean anything."""
+    out = _tests(where, module, timeout)
+    if out.returncode != 0:
+        raise SystemExit(f"mutation: {module}'s tests fail unmutated in the copy:\n"
+                         f"{out.stdout[-2000:]}")
 
 
 def _run(m: Mutant, copies: "cf.Queue", timeout: float) -> tuple[Mutant, bool, float]:
@@ -205,12 +222,8 @@ def _run(m: Mutant, copies: "cf.Queue", timeout: float) -> tuple[Mutant, bool, f
         original = target.read_text()
         target.write_text(mutated_source(m, original))
         start = time.monotonic()
-        env = {**os.environ, "PYTHONPATH": str(where)}
         try:
-            out = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0",
-                                  "-p", "no:cacheprovider", *TESTS[m.module]], cwd=where,
-                                 env=env, capture_output=True, timeout=timeout)
-            killed = out.returncode != 0
+            killed = _tests(where, m.module, timeout).returncode != 0
         except subprocess.TimeoutExpired:
             killed = True
         target.write_text(original)
@@ -263,6 +276,7 @@ def main(argv=None) -> None:
                     print(f"{module}:{m.line}: {m.what}")
                 continue
             start, results = time.monotonic(), []
+            _clean(snapshot, module, args.timeout)
             with cf.ThreadPoolExecutor(args.jobs) as pool:
                 for result in pool.map(lambda m: _run(m, copies, args.timeout), ms):
                     results.append(result)

@@ -24,10 +24,12 @@ from mjgait.design import optimise as op
 
 BASELINE = Path(__file__).parent / "baseline"
 LIBRARY = "0.6:0.8:3"  # m/s
-U, W = 0.7, 0.8  # m/s: a speed-up in the small library, feasible in 2 steps on OpenBLAS's Haswell,
-#                  Sandybridge and Prescott (Katmai) kernels, J = 464.839104, 592.010869 on each
-#                  (3e-10 apart); 0.8 → 0.7, 0.6 → 0.7 and 0.7 → 0.6 m/s come out infeasible on
-#                  Haswell (an AMD EPYC), though 0.8 → 0.7 solved on other machines' last bits
+U, W = 0.7, 0.8  # m/s: a speed-up in the small library, robust in 2 steps: feasible on the library
+#                  and on it nudged (test_the_chain_solves_on_a_nudged_library) by one homotopy
+#                  path, J = 469.983786–469.983793 and 567.476164–567.476171 over 16 solves (4
+#                  OpenBLAS kernels, Haswell, Sandybridge, Nehalem, Katmai; the library and 3
+#                  nudged); 0.6 → 0.7, 0.7 → 0.6 and 0.8 → 0.7 m/s are feasible too, but 1e-10
+#                  moves their path and J by up to 0.5 %
 
 
 @pytest.fixture(scope="module")
@@ -89,6 +91,18 @@ def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two
         assert hit.lift_velocity[1] >= -1e-3
         record = runio.read_yaml(t.folder / runio.GAIT_YAML)
         assert record["feasible"] and record["transition"]["steps"] == 2
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_chain_solves_on_a_nudged_library(two_steps, nudged_library, tmp_path, seed):
+    """U → W in 2 steps solved again on the library with its gaits' coefficients nudged
+    (conftest.NUDGE, 1e-10 relative): feasible, each step on the same optimum (J within SLSQP's
+    ftol, 1e-5 of J/J(x0); measured within 1.1e-8)."""
+    out, rows, steps = two_steps
+    again = transitions.solve_chain(nudged_library(out, rows, seed, tmp_path / "lib"), U, W,
+                                    rows, 2)
+    assert all(t.feasible for t in again), again[0].why
+    assert [t.J for t in again] == pytest.approx([t.J for t in steps], rel=1e-5)
 
 
 def test_a_solved_chain_is_read_back_from_its_run_folders(two_steps):
@@ -173,8 +187,9 @@ def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps,
                                                                       capfd):
     """U → W tried as one step, then in 2 steps (the fixture's chains), each time into a copy of
     the library without its cache: one at a time here, and both at once on two worker
-    processes (executor.py). The same steps (keys, feasibility) and reasons come back, J and the
-    dense gaits to rounding: a worker process may sum in another order (7.6e-11 of J measured)."""
+    processes (executor.py). Both take the first candidate, the one step (feasible), with the
+    same J and dense gait to rounding: a worker process may sum in another order (7.6e-11 of J
+    measured)."""
     out, rows, _ = two_steps
     settings = gt.load_run(out / rows[U]["folder"])[0].transitions
     walked = {}
@@ -183,16 +198,13 @@ def test_the_parallel_search_takes_the_chain_the_sequential_one_takes(two_steps,
         shutil.copytree(out, lib, ignore=shutil.ignore_patterns(transitions.FOLDER))
         walked[workers] = lib, *chains.chain(lib, U, W, rows, settings, workers=workers)
     (lib_1, one, why_1), (lib_2, two, why_2) = walked[1], walked[2]
-    assert why_2 == why_1 and len(two) == len(one)  # the same reasons where none is feasible
-    for a, b in zip(one, two):
-        if isinstance(a, float):  # none feasible: a ramp step, a library speed
-            assert b == a
-            continue
-        assert (b.key, b.feasible) == (a.key, a.feasible) and b.J == pytest.approx(a.J, rel=1e-8)
-        assert b.folder.relative_to(lib_2) == a.folder.relative_to(lib_1)
-        assert np.allclose(a.gait.q, b.gait.q, atol=1e-7) and np.allclose(a.gait.dq, b.gait.dq,
-                                                                           atol=1e-6)
+    assert why_1 == why_2 == [] and [(t.key, t.feasible) for t in one] == [((U, W), True)]
+    assert [(t.key, t.feasible) for t in two] == [((U, W), True)]
+    a, b = one[0], two[0]
+    assert b.J == pytest.approx(a.J, rel=1e-8)
+    assert b.folder.relative_to(lib_2) == a.folder.relative_to(lib_1)
+    assert np.allclose(a.gait.q, b.gait.q, atol=1e-7) and np.allclose(a.gait.dq, b.gait.dq,
+                                                                       atol=1e-6)
     err = capfd.readouterr().err  # the workers' lines too
     assert "candidate 2/2: 2 steps: solving" in err
-    assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: (candidate [12] taken|none "
-                     r"feasible)", err)
+    assert re.search(r"candidates 1–2 of 2 solved in [\d.]+ s: candidate 1 taken", err)

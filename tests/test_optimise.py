@@ -166,18 +166,32 @@ def test_free_boundary_reaches_the_free_trajectory_optimum():
     assert abs(J - result.J) < 1e-3 * J
 
 
-def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scaling():
-    """rabbit-free with a 0.15 friction margin: from level 1's starts plain SLSQP ends 1.92e3
-    tolerances over (measured), the same starts in the Gauss–Newton scaling meet every row, near
-    rabbit-free's own J (its cone is not active at 1.0 m/s)."""
-    free = load("rabbit-free")
-    config = dataclasses.replace(free, problem=dataclasses.replace(free.problem,
-                                                                   friction_margin=0.15))
+def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scaling(monkeypatch):
+    """rabbit-free with level 2's unscaled solve made to meet nothing by construction: it
+    returns its start, level 1's candidates (each over its tolerances, asserted), after 0
+    iterations. The same starts are then solved in the Gauss–Newton scaling, which meets every
+    row, on the optimum rabbit-free's own unscaled solve reaches (J = 1030.443 on its grid),
+    to SLSQP's stopping tolerance (ftol of J/J(x0), x0 the winner's start)."""
+    local_solve, calls = op.local_solve, []
+
+    def unscaled_meets_nothing(obj, stage, x0, precondition=False, keep_best=False):
+        calls.append(precondition)
+        if not precondition:
+            return np.asarray(x0, float), 0, "no iterations (the test's)"
+        return local_solve(obj, stage, x0, precondition, keep_best)
+
+    monkeypatch.setattr(op, "local_solve", unscaled_meets_nothing)
+    config = load("rabbit-free")
     result = op.optimise(config)
     level2 = result.stages[-1].contribution
+    starts = config.optimiser.stages[-1].starts
+    assert calls == [False] * starts + [True] * starts
+    assert all(f["violation_start"] > 1.0 for f in level2["starts"])  # the unscaled result
     assert level2["unscaled"] == "no start met every row"
     assert level2["scaling"] == "Gauss–Newton Hessian of J at each start"
-    assert result.max_violation <= 1.0 and result.J == pytest.approx(1030.4, rel=0.01)
+    ftol = 1e-3 * config.optimiser.stages[-1].tol  # of J/J(x0): SLSQP's stopping tolerance
+    J0 = level2["starts"][level2["winner"] - 1]["J_start"]
+    assert result.max_violation <= 1.0 and abs(result.J - 1030.443) <= ftol * J0
 
 
 def test_free_boundary_of_another_geometry_is_one_step():
@@ -197,16 +211,20 @@ def test_free_boundary_of_another_geometry_is_one_step():
     assert np.abs(gait.q[-1] - guess).max() > 0.05, "the boundary was found, not kept"
 
 
-def test_levels_report_their_contribution(rabbit):
-    result = op.optimise(rabbit)
+def test_levels_report_their_contribution(rabbit, solved):
+    result = solved[0]
     level1, level2 = result.stages
     assert level1.contribution["grid"] == rabbit.optimiser.stages[0].grid
     fates = level2.contribution["starts"]
     assert len(fates) == rabbit.optimiser.stages[1].starts
     winner = fates[level2.contribution["winner"] - 1]
     assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
-    assert abs(result.J - 1926.57) < 0.01  # the optimiser's J on its grid (the dense gait's,
-    #                                         gait.yaml's and the README's: 1926.56)
+    # the optimiser's J on its grid (the dense gait's, gait.yaml's and the README's: 1926.56) to
+    # SLSQP's stopping tolerance: it stops once a step changes J/J(x0) by less than ftol (the
+    # stage's tol · 1e-3), x0 the winner's start (J 6108: 0.061); the other start's optimum, J =
+    # 1940.3, is 13.7 away
+    ftol = 1e-3 * rabbit.optimiser.stages[1].tol
+    assert abs(result.J - 1926.57) <= ftol * winner["J_start"]
 
 
 @pytest.mark.parametrize("n", [11, 12, 51, 1000, 1001])

@@ -1,52 +1,23 @@
 """CI regression: the committed reference gait walks in MuJoCo as it did when the baseline was made.
 
 tests/baseline/gait.npz (the default config's gait) is walked for the default config's steps on
-the plain loop (simulate.simulate) from the fixed point and from +10 %, on the campaign engine
-(batch.walk) pushed 10 N·s forward in step 3, and its analytic cycle is analysed. The figures of
-TOLERANCES, every check of the verdict (its value and its ok, so a check removed or added trips),
-and the verdict against limits of zero (STRICT: every check whose figure is not 0 fails, so a
-check that drops its |·| trips) are compared with tests/baseline/sim_baseline.yaml, each within
-its tolerance in either direction (a figure that moves is a change to look at, better or worse).
-The baseline records the versions it was made with; the tolerances hold across patch releases.
+simulate.simulate from the fixed point and from +10 %, on a campaign's walker pushed
+10 N·s forward in step 3, and its analytic cycle is analysed. The figures of TOLERANCES, every
+check of the verdict (its value and its ok, so a check removed or added trips) and the verdict
+against limits of zero (STRICT: every check whose figure is not 0 fails, so a check that drops
+its |·| trips) are compared with tests/baseline/sim_baseline.yaml, each within its tolerance in
+either direction (a figure that moves is a change to look at, better or worse).
 
-Tolerances. The walk is deterministic (runs on one machine agree bit for bit); what moves a
-figure is rounding: another mujoco, or the loop's order of operations, amplified ~4× a step by
-the settled walk's small chaotic attractor (docs/layout.md "One loop, compiled"). Measured
-with `python -m tests.test_regression --show` on mujoco 4.0.1 and 4.1.0 (numpy 2.4.6, scipy
-1.17.1, x86_64, OpenBLAS Haswell): the plain walk's figures, and the largest spread over nine
-pairs (each of the Python loop and issue 8's batched engine, undisturbed and +10 %, 4.0.1 against
-4.1.0; the two against each other on each version; and on 4.1.0 the compiled loop of issue 19
-against the Python loop, whose spreads are all within the others': 3.5e-4 in the decay rate,
-1.6e-5 in the step error). Each tolerance is 2 × that spread; a figure whose spread is
-rounding (< 1e-11: fixed in the first steps, before the attractor) gets 1e-6 in its unit.
-
-    figure (walk)                  4.0.1        4.1.0        largest spread        tolerance
-    duration_error_settled         −0.0019494   −0.0018659   5.6e-4 (engine, ver)  1.1e-3
-    length_error_settled           −0.000535    −0.000589    1.4e-4 (engine, ver)  3e-4
-    orbit_error_q_settled          0.001345     0.001310     2.0e-4 (engine, ver)  4e-4 rad
-    orbit_error_dq_settled         0.04104      0.04028      4.4e-3 (engine, ver)  9e-3 rad/s
-    step_error_last5               0.001962     0.002106     7.0e-4 (+10 %, 4.0.1) 1.4e-3
-    friction_single_support_of_mu  0.242400     0.242400     2.1e-5 (+10 %, ver)   4e-5
-    friction_strike_impulse_of_mu  0.471132     0.471132     5.9e-6 (+10 %, ver)   1.2e-5
-    slip_max                       4.502e-5     4.502e-5     2.1e-5 (4.1.0, eng.)  4.2e-5 m
-    clearance_min                  0.0165783    0.0165783    1e-13                 1e-6 m
-    decay_rate (+10 %)             0.7744       0.7688       5.8e-3 (4.0.1, eng.)  0.012
-    torque_peak (+10 %)            137.252      137.252      7e-12                 1e-6 N·m
-    max_abs_eigenvalue (analytic)  0.763060006  0.763060006  0                     1e-6
-    push: disturbed step's duration and impact error, next step error: spread < 1e-12, 1e-6
-    counts (saturations, unloaded steps), swing load 0 N, verdicts and survival: exact
-
-What deliberate changes move (4.1.0; one break test each, so each tolerance is below them):
-kp × 2: duration −0.00187 → −0.00042, strike impulse 0.47113 → 0.47088; kd × 2: duration
-−0.00187 → −0.00440, orbit q̇ 0.040 → 0.050, strike impulse → 0.47056; τmax 115 N·m: 0 → 126
-saturated physics steps, +10 % torque peak 137.25 → 115; single-support friction doubled (its
-tally): 0.2424 → 0.4848; a verdict check removed or its |·| dropped; the push 2 cm of hip travel
-later on the engine's path. Not caught: the plain walk's torque peak (119.6 N·m, 126.4 on the
-engine: the attractor's), so it is the +10 % walk's that is compared.
-
-After an intended change, refresh the baseline with
-    python -m tests.test_regression --refresh
-(from the repository root) and commit the new sim_baseline.yaml.
+Tolerances: TOLERANCES, each figure's with its reason. A run is deterministic on one machine;
+what moves a figure else is rounding (another BLAS kernel, compiler, mujoco or order of
+operations), which the settled walk's small chaotic attractor amplifies ~4× a step. R, a figure's
+rounding spread, is its largest departure from the committed gait's walk over 96 walks of that
+gait with its arrays nudged by 1e-15, 1e-14 and 1e-13 relative (32 seeds each, a few to a
+thousand ulps: `--spread 32`), and over OpenBLAS's Haswell, Sandybridge, Nehalem and
+Katmai kernels and mujoco 4.1.0 and 4.2.0 (the two bit for bit the same; numpy 2.4.6, scipy
+1.17.1, x86_64). A tolerance is 2R rounded up, or says why not; one test per deliberate break
+shows the break moves a figure past its tolerance. The refresh (`python -m tests.test_regression`,
+docs/layout.md) prints what moved and by how much.
 """
 
 from __future__ import annotations
@@ -55,50 +26,76 @@ import argparse
 import ctypes
 import dataclasses
 import platform
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from mjgait.sim import batch, disturb, engine, metrics, validate
-from mjgait.design import solution
-from mjgait.physics import model as md
 from mjgait import config as cfg
-from mjgait.sim import simulate as sm
+from mjgait import runio
+from mjgait.design import solution
 from mjgait.design.gait import Gait
+from mjgait.physics import model as md
+from mjgait.sim import disturb, engine, metrics, validate
+from mjgait.sim import simulate as sm
 
 BASELINE = Path(__file__).parent / "baseline"
 BASELINE_YAML = BASELINE / "sim_baseline.yaml"
 PUSH = disturb.Disturbance(push=10.0)  # N·s forward in step 3 (disturb.DISTURBED_STEP)
-TOLERANCES = {  # section: {figure: tolerance in its unit, either direction} (table above)
+NUDGES = (1e-15, 1e-14, 1e-13)  # relative: the gait's arrays nudged to measure R (docstring)
+TOLERANCES = {  # section: {figure: (tolerance in its unit, either direction; its reason)}
     "walk": {
-        "duration_error_settled": 1.1e-3,  # relative
-        "length_error_settled": 3e-4,  # relative
-        "orbit_error_q_settled": 4e-4,  # rad
-        "orbit_error_dq_settled": 9e-3,  # rad/s
-        "step_error_last5": 1.4e-3,  # rad and rad/s
-        "friction_single_support_of_mu": 4e-5,  # of μ
-        "friction_strike_impulse_of_mu": 1.2e-5,  # of μ
-        "slip_max": 4.2e-5,  # m per step
-        "clearance_min": 1e-6,  # m
-        "swing_load_max": 0.0,  # N
-        "unloaded_steps": 0,  # physics steps
-        "saturations": 0,  # physics steps
-        "passed": 0,
+        "duration_error_settled": (2.7e-3, "2R, R 1.34e-3: the attractor's"),
+        "length_error_settled": (4.5e-4, "2R, R 2.15e-4: the attractor's"),
+        "orbit_error_q_settled": (9e-4, "rad; 2R, R 4.2e-4: the attractor's"),
+        "orbit_error_dq_settled": (0.018, "rad/s; 2R, R 8.9e-3: the attractor's"),
+        "step_error_last5": (5e-3, "2R, R 2.3e-3 (it is 2.2e-3): only a noisier walk trips it"),
+        "friction_single_support_of_mu": (1e-4, "2R, R 5.0e-5 (its peak is an early step's "
+                                          "unless a late one passes it); a 1 % link mass moves "
+                                          "it 3.3e-4 (tibia) to 1.5e-3 (femur)"),
+        "friction_strike_impulse_of_mu": (3.2e-4, "2R, R 1.6e-4; kd × 2 moves it 5.7e-4"),
+        "slip_max": (4e-5, "m; 2R, R 1.9e-5: a late step's slip passes the early 4.5e-5"),
+        "clearance_min": (6e-5, "m; 2R, R 2.8e-5"),
+        "swing_load_max": (0.0, "N; 0 in every walk: the swing foot never touches the floor"),
+        "unloaded_steps": (0, "physics steps; 0 in every walk"),
+        "saturations": (0, "physics steps; 0 in every walk (τmax 115 N·m: 123)"),
+        "passed": (0, "the verdict, in every walk"),
     },
-    "perturbed": {"decay_rate": 0.012, "torque_peak": 1e-6, "saturations": 0, "passed": 0},
-    "push": {"duration_error_disturbed": 1e-6, "impact_error_disturbed": 1e-6,
-             "step_error_after": 1e-6, "slip_max": 1e-6, "saturations": 0, "unloaded_steps": 0,
-             "passed": 0},
-    "analytic": {"max_abs_eigenvalue": 1e-6},
+    "perturbed": {
+        "decay_rate": (0.08, "2R, R 0.039: the attractor's"),
+        "torque_peak": (0.06, "N·m; 2R, R 0.029: its first steps' peak, 137.252 or 137.223 "
+                        "(two branches); kp × 2 moves it 0.23, a 1 % link mass 0.67 to 1.2 "
+                        "(the undisturbed walk's peak is the attractor's: R 6.7 N·m)"),
+        "saturations": (0, "physics steps; 0 in every walk (τmax 115 N·m: 482)"),
+        "passed": (0, "the verdict, in 95 of the 96 walks: one at 1e-13 settles past the 0.5 % "
+                   "duration limit (96 more at 1e-15 and 1e-14: −0.20 to −0.44 %)"),
+    },
+    "push": {
+        "duration_error_disturbed": (2.5e-4, "2R, R 1.16e-4 (two branches); the push 2 cm "
+                                     "later moves it 4.7e-3, a 1 % link mass 8.6e-4 to 3.2e-3"),
+        "impact_error_disturbed": (1.6e-3, "2R, R 7.6e-4; the push 2 cm later moves it 0.035, "
+                                   "a 1 % link mass 2.9e-3 to 0.016"),
+        "step_error_after": (0.013, "2R, R 6.5e-3; the push 2 cm later moves it 0.016"),
+        "slip_max": (1e-5, "m; 2R, R 4.9e-6; the push 2 cm later moves it 4.9e-3, a 1 % link "
+                     "mass 3.5e-5 to 1.2e-3"),
+        "friction_peak_of_mu": (1e-3, "the judged friction; single support at the cone (1 μ: "
+                                "the pushed foot slides) in every walk, the impulse's 0.49"),
+        "saturations": (10, "physics steps; 2R, R 5: 41 or 46 (two branches)"),
+        "unloaded_steps": (0, "physics steps; 45 in every walk (the push 2 cm later: 64)"),
+        "passed": (0, "the survival verdict, in every walk"),
+    },
+    "analytic": {"max_abs_eigenvalue": (1e-8, "2R, R 4.2e-9; kd × 2 moves it 2e-7")},
 }
 CHECK_TOLERANCES = {  # a verdict check's value: the tolerance of the walk figure it judges
-    **{key: TOLERANCES["walk"][key] for key in ("step_error_last5", "duration_error_settled",
-                                                "length_error_settled", "orbit_error_q_settled",
-                                                "orbit_error_dq_settled")},
-    "friction_of_mu": TOLERANCES["walk"]["friction_single_support_of_mu"],
-    "slip_per_step": TOLERANCES["walk"]["slip_max"],
+    **{key: TOLERANCES["walk"][key][0] for key in ("step_error_last5", "duration_error_settled",
+                                                   "length_error_settled",
+                                                   "orbit_error_q_settled",
+                                                   "orbit_error_dq_settled")},
+    "friction_of_mu": max(TOLERANCES["walk"][key][0] for key in (  # the larger of the two
+        "friction_single_support_of_mu", "friction_strike_impulse_of_mu")),
+    "slip_per_step": TOLERANCES["walk"]["slip_max"][0],
     "unloaded_steps": 0, "swing_load": 0.0,
 }
 STRICT = {key: 1e-300 for key in ("max_step_error", "max_duration_error", "max_length_error",
@@ -115,8 +112,8 @@ def versions() -> dict:
 
 def blas_kernel() -> str | None:
     """The kernel numpy's OpenBLAS runs (DYNAMIC_ARCH picks it at run time, OPENBLAS_CORETYPE
-    overrides it; on this machine Haswell, Sandybridge and Katmai give three digests), None
-    when numpy has no OpenBLAS of its own."""
+    overrides it; on this machine Haswell, Sandybridge, Nehalem and Katmai give four walks),
+    None when numpy has no OpenBLAS of its own."""
     for lib in (Path(np.__file__).parent.parent / "numpy.libs").glob("*openblas*"):
         so = ctypes.CDLL(str(lib))
         for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename",
@@ -127,13 +124,23 @@ def blas_kernel() -> str | None:
     return None
 
 
-def rejudged(res: sm.SimResult, config: cfg.Config, gait: Gait) -> sm.SimResult:
-    """A finished undisturbed walk's figures and verdict recomputed under `config`'s limits
-    (simulate.judged reads only the fall from the loop's events: none, it walked)."""
+def nudged(gait: Gait, scale: float, seed: int) -> Gait:
+    """The gait with q, q̇, q̈, τ each × (1 + scale·N(0, 1)) (seeded; t kept): a change of
+    rounding in its input."""
+    rng = np.random.default_rng(seed)
+    return Gait(t=gait.t, **{key: a * (1 + scale * rng.standard_normal(a.shape)) for key, a in
+                             (("q", gait.q), ("dq", gait.dq), ("ddq", gait.ddq),
+                              ("tau", gait.tau))})
+
+
+def rejudged(res: sm.SimResult, config: cfg.Config, gait: Gait,
+             dist: disturb.Disturbance = disturb.NONE) -> sm.SimResult:
+    """A finished walk's figures and verdict recomputed under `config`'s limits (simulate.judged
+    reads only the fall from the loop's events: none, it walked)."""
     s = res.summary
     return sm.judged(dataclasses.replace(res, steps=(), summary={}), config,
                      md.build(config.robot), gait, engine.Events(), s["clock"], s["perturb"],
-                     s["steps"], disturb.NONE)
+                     s["steps"], dist)
 
 
 def walk_figures(res: sm.SimResult, config: cfg.Config, gait: Gait) -> dict:
@@ -152,13 +159,14 @@ def perturbed_figures(res: sm.SimResult) -> dict:
 
 
 def push_figures(res: sm.SimResult) -> dict:
-    """The pushed walk's disturbed step and the one after it, its counts and survival."""
+    """The pushed walk's disturbed step and the one after it, its judged friction, its counts
+    and survival."""
     s, k = res.summary, disturb.DISTURBED_STEP
     return {"duration_error_disturbed": res.steps[k - 1]["duration_error"],
             "impact_error_disturbed": res.steps[k - 1]["impact_error"],
             "step_error_after": res.steps[k]["step_error"],
-            "slip_max": s["slip_max"], "saturations": s["saturations"],
-            "unloaded_steps": s["unloaded_steps"], "passed": s["passed"],
+            **{key: s[key] for key in ("slip_max", "friction_peak_of_mu", "saturations",
+                                       "unloaded_steps", "passed")},
             "survival": {key: c["ok"] for key, c in s["survival"]["checks"].items()}}
 
 
@@ -168,22 +176,22 @@ def _plain(config: cfg.Config, gait: Gait) -> tuple[sm.SimResult, sm.SimResult]:
 
 
 def _pushed(config: cfg.Config, gait: Gait) -> sm.SimResult:
-    """batch.walk of the 10 N·s push (a campaign's walker)."""
-    return batch.walk(config, gait, [batch.Walk(PUSH)])[0]
+    """The 10 N·s push, walked as a campaign's walker is."""
+    return sm.simulate(config, gait, progress=False, disturbance=PUSH)
 
 
 def _figures(config, gait, plain, pushed) -> dict:
-    return {"walk": walk_figures(plain[0], config, gait), "perturbed": perturbed_figures(plain[1]),
-            "push": push_figures(pushed),
-            "analytic": {"max_abs_eigenvalue": validate.analyse(config, gait,
-                                                                config.simulation.clock).max_abs}}
+    return _plain_floats({
+        "walk": walk_figures(plain[0], config, gait), "perturbed": perturbed_figures(plain[1]),
+        "push": push_figures(pushed),
+        "analytic": {"max_abs_eigenvalue": validate.analyse(config, gait,
+                                                            config.simulation.clock).max_abs}})
 
 
-def figures(config: cfg.Config | None = None) -> dict:
-    """The baseline figures of the committed gait under `config` (default: the built-in one)."""
-    config = config or cfg.load("rabbit")
-    gait = Gait.load(BASELINE)
-    return _plain_floats(_figures(config, gait, _plain(config, gait), _pushed(config, gait)))
+def figures(gait: Gait | None = None) -> dict:
+    """The baseline figures of `gait` (default: the committed one) under the built-in config."""
+    config, gait = cfg.load("rabbit"), gait or Gait.load(BASELINE)
+    return _figures(config, gait, _plain(config, gait), _pushed(config, gait))
 
 
 def _plain_floats(data):
@@ -199,39 +207,48 @@ def _off(value, base, tol) -> bool:
     return not abs(value - base) <= tol
 
 
-def departures(current: dict, base: dict) -> dict[str, str]:
-    """The figures of `current`'s sections outside their tolerance of `base`'s, each with what
-    it was and is; for the checks, also one missing or new."""
-    out = {}
+def compared(current: dict, base: dict) -> list[tuple]:
+    """Every figure of `current`'s sections against `base`'s: (name, baseline, now, tolerance
+    (None: exact), within); a check's value and ok as one entry, one missing or new not within."""
+    out = []
     for section, figs in current.items():
         was = base.get(section, {})
-        for key, tol in TOLERANCES[section].items():
-            if _off(figs[key], was.get(key), tol):
-                out[f"{section}.{key}"] = f"{figs[key]!r}, baseline {was.get(key)!r} (±{tol:g})"
+        out += [(f"{section}.{key}", was.get(key), figs[key], tol,
+                 not _off(figs[key], was.get(key), tol))
+                for key, (tol, _) in TOLERANCES[section].items()]
         for group in ("checks", "strict", "survival"):
             if group in figs:
-                out |= _check_departures(f"{section}.{group}", figs[group], was.get(group, {}))
+                out += _group(f"{section}.{group}", figs[group], was.get(group, {}))
     return out
 
 
-def _check_departures(where: str, now: dict, was: dict) -> dict[str, str]:
-    out = {f"{where}.{key}": "missing" for key in set(was) - set(now)}
-    out |= {f"{where}.{key}": "new: refresh the baseline" for key in set(now) - set(was)}
-    for key in set(now) & set(was):
-        a, b = now[key], was[key]
-        if isinstance(a, dict):
+def _group(where: str, now: dict, was: dict) -> list[tuple]:
+    out = []
+    for key in [*now, *(k for k in was if k not in now)]:
+        a, b = now.get(key), was.get(key)
+        if isinstance(a, dict) or isinstance(b, dict):  # a check: its value and its ok
             tol = CHECK_TOLERANCES.get(key)
-            if a["ok"] != b["ok"] or tol is None or _off(a["value"], b["value"], tol):
-                out[f"{where}.{key}"] = f"{a}, baseline {b} (±{tol})"
-        elif a != b:
-            out[f"{where}.{key}"] = f"ok {a}, baseline {b}"
+            within = (a is not None and b is not None and tol is not None
+                      and a["ok"] == b["ok"] and not _off(a["value"], b["value"], tol))
+            out.append((f"{where}.{key}", b, a, tol, within))
+        else:
+            out.append((f"{where}.{key}", b, a, None, a is not None and a == b))
     return out
+
+
+def departures(current: dict, base: dict) -> dict[str, str]:
+    """The entries of `compared` not within their tolerance, each with what it was and is."""
+    return {name: ("new" if was is None else "missing" if now is None else
+                   f"{now!r}, baseline {was!r}" + ("" if tol is None else f" (±{tol:g})"))
+            for name, was, now, tol, within in compared(current, base) if not within}
+
+
+REFRESH = "python -m tests.test_regression"  # prints what moved; `--write` rewrites the baseline
 
 
 def _compare(current: dict, base: dict, what: str) -> None:
     bad = departures(current, base)
-    assert not bad, (f"{what}: {bad} (after an intended change: "
-                     "python -m tests.test_regression --refresh)")
+    assert not bad, f"{what}: {bad} (what moved; after an intended change the refresh: {REFRESH})"
 
 
 @pytest.fixture(scope="module")
@@ -263,7 +280,7 @@ def test_baseline_records_its_versions_and_every_figure(base):
     assert set(base["versions"]) == {"mujoco", "numpy", "scipy", "python", "machine", "blas"}
     for section, figs in TOLERANCES.items():
         missing = set(figs) - set(base["figures"].get(section, {}))
-        assert not missing, f"{section}: {missing}: python -m tests.test_regression --refresh"
+        assert not missing, f"{section}: {missing}: {REFRESH} --write"
 
 
 def test_still_passes(current):
@@ -277,6 +294,14 @@ def test_figures_match_the_baseline(current, base, section):
              f"baseline made on {base['versions']}")
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_nudged_gait_matches_the_baseline_too(base, seed):
+    """The committed gait's arrays nudged by 1e-14 relative (a change of rounding, as another
+    kernel or compiler makes): every figure still within its tolerance."""
+    _compare(figures(nudged(Gait.load(BASELINE), 1e-14, seed)), base["figures"],
+             f"nudged 1e-14, seed {seed}")
+
+
 # --- deliberate breaks: each moves a figure beyond its tolerance ------------------------------
 
 def _with(config: cfg.Config, **changes) -> cfg.Config:
@@ -285,11 +310,16 @@ def _with(config: cfg.Config, **changes) -> cfg.Config:
 
 @pytest.mark.parametrize("change", ["kp", "kd"])
 def test_a_changed_gain_trips_it(base, rabbit, gait, change):
-    """kp × 2 or kd × 2: the settled duration and the impact's friction move (table above)."""
+    """kp × 2 or kd × 2: the +10 % walk's torque peak moves 0.23 or 0.22 N·m and max |λ| 1.6e-6
+    or 2e-7 (TOLERANCES; the settled figures move less than the attractor does: kp's duration
+    1.5e-3)."""
     changed = _with(rabbit, **{change: 2 * getattr(rabbit.simulation, change)})
-    walk = walk_figures(sm.simulate(changed, gait, progress=False), changed, gait)
-    bad = departures({"walk": walk}, base["figures"])
-    assert {"walk.duration_error_settled", "walk.friction_strike_impulse_of_mu"} <= set(bad), bad
+    res = sm.simulate(changed, gait, perturb=rabbit.simulation.perturb, progress=False)
+    analytic = {"max_abs_eigenvalue": validate.analyse(changed, gait,
+                                                       rabbit.simulation.clock).max_abs}
+    bad = departures({"perturbed": perturbed_figures(res), "analytic": analytic},
+                     base["figures"])
+    assert {"perturbed.torque_peak", "analytic.max_abs_eigenvalue"} <= set(bad), bad
 
 
 def test_a_lower_torque_limit_trips_it(base, rabbit, gait):
@@ -301,6 +331,17 @@ def test_a_lower_torque_limit_trips_it(base, rabbit, gait):
     assert {"perturbed.torque_peak", "perturbed.saturations"} <= set(bad), bad
 
 
+def test_a_heavier_trunk_trips_it(base, rabbit, gait):
+    """MuJoCo's trunk 1 % heavier than the controller's model (an MJCF mass 1 % off): the +10 %
+    walk's torque peak moves 1.16 N·m."""
+    trunk = dataclasses.replace(rabbit.robot.trunk, mass=1.01 * rabbit.robot.trunk.mass)
+    walker = dataclasses.replace(rabbit, robot=dataclasses.replace(rabbit.robot, trunk=trunk))
+    res = sm.simulate(rabbit, gait, perturb=rabbit.simulation.perturb, progress=False,
+                      walker=walker)
+    assert "perturbed.torque_peak" in departures({"perturbed": perturbed_figures(res)},
+                                                 base["figures"])
+
+
 def test_doubled_single_support_friction_trips_it(base, rabbit, gait, plain):
     """The single-support tally doubled (the impact's kept): its own figure trips, though
     max(single support, impulse) moves only 0.014 μ."""
@@ -308,6 +349,21 @@ def test_doubled_single_support_friction_trips_it(base, rabbit, gait, plain):
     walk = walk_figures(rejudged(doubled, rabbit, gait), rabbit, gait)
     bad = departures({"walk": walk}, base["figures"])
     assert "walk.friction_single_support_of_mu" in bad, bad
+
+
+def test_judged_friction_without_single_support_trips_it(base, rabbit, gait, pushed,
+                                                         monkeypatch):
+    """Each step's judged friction its impulse's alone (the same pushed walk, judged again): the
+    undisturbed walk's is its impulse's either way (0.471 against 0.242 μ), the pushed walk's
+    falls from its sliding single support's 1 μ to 0.49."""
+    per_step = metrics.per_step
+
+    def impulse_only(*args):
+        return [s | {"friction_peak": s["friction_strike_impulse"]} for s in per_step(*args)]
+
+    monkeypatch.setattr(metrics, "per_step", impulse_only)
+    push = push_figures(rejudged(pushed, rabbit, gait, PUSH))
+    assert set(departures({"push": push}, base["figures"])) == {"push.friction_peak_of_mu"}
 
 
 def test_a_removed_check_trips_it(base, rabbit, gait, plain, monkeypatch):
@@ -337,36 +393,78 @@ def test_a_later_push_trips_it(base, rabbit, gait, monkeypatch):
     """The push 2 cm of hip travel later than at the hip over the foot (walked to the step
     after the disturbed one: the figures asserted end there)."""
     monkeypatch.setattr(engine, "PUSH_AT", 0.02)
-    pushed = batch.walk(rabbit, gait, [batch.Walk(PUSH)], steps=disturb.DISTURBED_STEP + 1)[0]
+    pushed = sm.simulate(rabbit, gait, steps=disturb.DISTURBED_STEP + 1, progress=False,
+                         disturbance=PUSH)
     bad = departures({"push": push_figures(pushed)}, base["figures"])
     assert {"push.duration_error_disturbed", "push.impact_error_disturbed"} <= set(bad), bad
 
 
-def _refresh() -> None:
-    data = {"note": "written by `python -m tests.test_regression --refresh`; do not edit",
-            "versions": versions(), "figures": figures()}
-    BASELINE_YAML.write_text(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
-    print(f"wrote {BASELINE_YAML}")
-    print(yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+# --- the refresh ------------------------------------------------------------------------------
+
+def _cell(value) -> str:
+    if isinstance(value, dict):
+        return f"{_cell(value['value'])} ({'ok' if value['ok'] else 'fails'})"
+    if isinstance(value, float):
+        return f"{value:.10g}"
+    return "—" if value is None else str(value)
 
 
-def _show() -> None:
-    """Print the figures."""
-    config, gait = cfg.load("rabbit"), Gait.load(BASELINE)
-    data = {"versions": versions(),
-            "figures": _figures(config, gait, _plain(config, gait), _pushed(config, gait))}
-    print(yaml.safe_dump(_plain_floats(data), sort_keys=False, allow_unicode=True))
+def refresh(write: bool) -> int:
+    """Print each figure's baseline, new value, change and whether it is within its tolerance;
+    with `write`, replace the baseline by the new figures. → exit status: 1 if a figure is
+    outside its tolerance and the baseline was not written, else 0."""
+    base = yaml.safe_load(BASELINE_YAML.read_text())
+    now = figures()
+    print(f"baseline made on {base['versions']}\nnow on           {versions()}")
+    print(f"{'figure':48s} {'baseline':>22s} {'now':>22s} {'change':>10s} {'tolerance':>9s}")
+    rows = compared(now, base["figures"])
+    for name, was, new, tol, within in rows:
+        numbers = [v["value"] if isinstance(v, dict) else v for v in (was, new)]
+        change = (f"{numbers[1] - numbers[0]:+.2e}" if all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in numbers) else "")
+        print(f"{name:48s} {_cell(was):>22s} {_cell(new):>22s} {change:>10s} "
+              f"{'exact' if not tol else f'±{tol:g}':>9s}  {'within' if within else 'OUT'}")
+    out = sum(not r[-1] for r in rows)
+    print(f"{out} of {len(rows)} outside their tolerance")
+    if write:
+        data = {"note": f"written by `{REFRESH} --write`; do not edit",
+                "versions": versions(), "figures": now}
+        runio.write_text(BASELINE_YAML, yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
+        print(f"wrote {BASELINE_YAML}")
+    return int(bool(out) and not write)
+
+
+def spread(n: int) -> None:
+    """Print R of each number figure (module docstring), its largest departure from the
+    committed gait's walk over n walks at each of NUDGES, and in how many walks each exact
+    entry moved."""
+    gait = Gait.load(BASELINE)
+    ref, R, moved = figures(gait), {}, {}
+    for scale in NUDGES:
+        for seed in range(n):
+            for name, was, now, tol, _ in compared(figures(nudged(gait, scale, seed)), ref):
+                was, now = ((v["value"] if isinstance(v, dict) else v) for v in (was, now))
+                if tol is None or isinstance(was, bool):
+                    moved[name] = moved.get(name, 0) + (was != now)
+                else:
+                    R[name] = max(R.get(name, 0.0), abs(now - was))
+            print(f"nudged {scale:g}, seed {seed}", file=sys.stderr, flush=True)
+    for name, r in R.items():
+        print(f"{name:48s} R {r:.3g}")
+    for name, count in moved.items():
+        print(f"{name:48s} moved in {count} of {n * len(NUDGES)} walks")
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--refresh", action="store_true", help="rewrite sim_baseline.yaml")
-    parser.add_argument("--show", action="store_true",
-                        help="print the figures")
+    parser = argparse.ArgumentParser(description="The regression baseline's refresh: "
+                                     "each figure's baseline, new value, change and tolerance")
+    parser.add_argument("--write", action="store_true",
+                        help="replace tests/baseline/sim_baseline.yaml by the new figures")
+    parser.add_argument("--spread", type=int, metavar="N",
+                        help="instead, measure each figure's rounding spread R over N nudged "
+                             "walks at each of 1e-15, 1e-14, 1e-13")
     args = parser.parse_args()
-    if args.refresh:
-        _refresh()
-    elif args.show:
-        _show()
+    if args.spread:
+        spread(args.spread)
     else:
-        parser.print_help()
+        sys.exit(refresh(args.write))

@@ -23,9 +23,11 @@ from mjgait.physics import model as md
 from mjgait.design import solution
 
 LIBRARY = "0.6:0.8:3"  # m/s
-U, W = 0.7, 0.8  # m/s: the direct transition between them solves on OpenBLAS's Haswell,
-#                  Sandybridge and Prescott (Katmai) kernels, J = 1010.15440 on each (2e-10 apart);
-#                  0.6 → 0.8 and 0.6 → 0.7 m/s in one step solve on some machines' last bits only
+U, W = 0.7, 0.8  # m/s: the direct transition between them, robust: feasible on the library and
+#                  on it nudged (test_the_transition_solves_on_a_nudged_library), on every homotopy
+#                  step at once, J = 1029.35900–1029.35906 over 16 solves (4 OpenBLAS kernels,
+#                  Haswell, Sandybridge, Nehalem, Katmai; the library and 3 nudged) (0.6 → 0.7 and
+#                  0.7 → 0.6 m/s are feasible too, but 1e-10 moves their path and J by up to 1 %)
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +96,18 @@ def test_the_passive_ankle_and_every_limit_hold_on_the_dense_gait(small_library)
     assert record["feasible"] and record["transition"]["feasible"]
     assert record["constraints"]["boundary_rates"]["value"] < 1e-3
     assert "impact_invariance" not in record["constraints"]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_transition_solves_on_a_nudged_library(small_library, nudged_library, tmp_path, seed):
+    """U → W solved again on the library with its gaits' coefficients nudged (conftest.NUDGE,
+    1e-10 relative): feasible, on the same optimum: J within SLSQP's ftol of the library's (the
+    stages' tol · 1e-3 = 1e-5 of J/J(x0); measured within 3.7e-8, where 0.7 → 0.6 m/s, nudged,
+    lands on other optima 2.7e-4 to 6.4e-3 away)."""
+    out, rows, chain, _ = small_library
+    again = transitions.solve(nudged_library(out, rows, seed, tmp_path / "lib"), U, W, rows)
+    assert again.feasible, again.why
+    assert again.J == pytest.approx(chain[0].J, rel=1e-5)
 
 
 def test_a_solved_transition_is_read_back_from_its_run_folder(small_library):

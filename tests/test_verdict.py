@@ -549,6 +549,8 @@ def test_the_cycle_spread_is_the_last_five_steps():
     durations = [0.5] * 5 + [0.7, 0.3] * 5 + [0.5] * 5
     spread, _ = metrics.recovery(durations, [0.5] * 20, [1e-3] * 20, 0, 1e-3)
     assert spread == 0.0
+    spread, _ = metrics.recovery([0.5] * 20, durations, [1e-3] * 20, 0, 1e-3)  # the lengths'
+    assert spread == 0.0
 
 
 def test_a_step_exactly_at_the_tolerance_is_on_the_cycle():

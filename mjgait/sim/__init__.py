@@ -6,7 +6,6 @@ mjcf        the MJCF planar walker generated from the robot, and the maps to the
 control     virtual constraints in a phase variable with a post-impact correction (compiled)
 engine      the compiled walk loop: the law, mj_step, contacts, heel strikes, leg swap, falls
 simulate    one walker: built, started on the fixed point, walked by engine, judged
-batch       N walkers, one after another through the same loop (the campaign engine)
 metrics     per-step and overall figures, and the verdict
 disturb     disturbances the controller does not know about
 stability   the Poincaré map of the analytic closed loop (its integration compiled)

@@ -27,7 +27,7 @@ MAX_STEP·T.
 The loop (`_advance`, numba) calls MuJoCo's C `mj_step` on the raw mjModel/mjData pointers and
 returns to Python only at a heel strike (a schedule's change of gait, the progress line), when
 its sample buffer is full, and at the end. It is the one loop: a campaign's walkers are walked one
-after another through it (batch.py).
+after another through it (simulate.simulate each).
 """
 
 from __future__ import annotations
