@@ -138,9 +138,10 @@ def test_simpson_weights_integrate_cubics_exactly():
         w = cs.simpson_weights(t)
         assert w @ (t**3 - t) == pytest.approx(2.0**4 / 4 - 2.0, rel=1e-12)
         assert np.all(w > 0)
-    t = np.linspace(0.0, 2.0, 6)
-    w = cs.simpson_weights(t)
-    assert w @ (t**2 + 1) == pytest.approx(8 / 3 + 2, rel=1e-12) and np.all(w > 0)
+    for n in (6, 8):
+        t = np.linspace(1.0, 3.0, n)  # not from 0: the width is t[-1] − t[0]
+        w = cs.simpson_weights(t)
+        assert w @ (t**2 + 1) == pytest.approx(26 / 3 + 2, rel=1e-12) and np.all(w > 0)
     tau = np.ones((5, 4))
     assert cs.cost(np.linspace(0, 1, 5), tau) == pytest.approx(4.0)
 
@@ -362,9 +363,14 @@ def test_every_optional_entry_of_the_report(rabbit):
         assert entry["violation"] == pytest.approx(max(0.0, bound - value if lower
                                                        else value - bound), abs=1e-12), name
     assert got["trunk_lean_peak"]["violation"] > 0 and got["touchdown_vx"]["violation"] > 0
-    rates = {"dq_initial": tuple(dq[0] + 0.1), "dq_final": tuple(dq[-1] - 0.2)}
-    moving = dataclasses.replace(rabbit.problem, boundary="transition", **rates)
-    got = solution.check(model, moving, "exact", gait)
-    assert got["boundary_rates"]["value"] == pytest.approx(0.2, rel=1e-12)
-    assert "impact_invariance" not in got and got["boundary_rates"]["violation"] == \
-        pytest.approx(0.2, rel=1e-12)
+    for start, end in ((0.3, 0.2), (0.1, 0.2)):  # the larger at either end
+        rates = {"dq_initial": tuple(dq[0] + start), "dq_final": tuple(dq[-1] - end)}
+        moving = dataclasses.replace(rabbit.problem, boundary="transition", **rates)
+        got = solution.check(model, moving, "exact", gait)
+        assert got["boundary_rates"]["value"] == pytest.approx(max(start, end), rel=1e-12)
+        assert "impact_invariance" not in got and got["boundary_rates"]["violation"] == \
+            pytest.approx(max(start, end), rel=1e-12)
+    backward = dataclasses.replace(gait, dq=-gait.dq)  # the swing foot landing backward
+    v = md.swing_foot(model, q[-1], -dq[-1])[1]
+    assert v[0] < 0 and solution.check(model, p, "exact", backward)["touchdown_vx"]["value"] == \
+        pytest.approx(-v[0], rel=1e-12)

@@ -173,7 +173,8 @@ def test_a_whole_number_axis_bisects_in_whole_steps():
 
 @pytest.mark.parametrize("passed, n, share, ok", [(9, 10, 0.9, True), (8, 10, 0.9, False),
                                                   (10, 10, 1.0, True), (3, 4, 0.9, False),
-                                                  (4, 4, 0.9, True), (2, 3, 0.6, True)])
+                                                  (4, 4, 0.9, True), (2, 3, 0.6, True),
+                                                  (7, 10, 0.7, True), (6, 10, 0.7, False)])
 def test_a_seeded_magnitude_passes_by_its_share_rounded_up(passed, n, share, ok):
     verdicts = [True] * passed + [False] * (n - passed)
     assert stress.share_passes("noise", verdicts, share) is ok

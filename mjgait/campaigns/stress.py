@@ -137,10 +137,11 @@ def passes(name: str, outcomes: list[Outcome], verdict: str, share: float) -> bo
 
 
 def share_passes(name: str, ok: list[bool], share: float) -> bool:
-    """Whether a magnitude passes from its cases' verdicts `ok`: a SEEDED axis's when at least
-    ⌈share · n⌉ of its n seeds do, any other when every case does."""
+    """Whether a magnitude passes from its cases' verdicts `ok`: a SEEDED axis's when a share of
+    at least `share` of its n seeds do (⌈share · n⌉ of them; k / n is rounded as `share` is, so
+    7 of 10 meet 0.7), any other when every case does."""
     if name in SEEDED:
-        return sum(ok) >= math.ceil(share * len(ok) - 1e-9)
+        return sum(ok) / len(ok) >= share
     return all(ok)
 
 
@@ -200,9 +201,9 @@ class _Search:
         lo, hi = self.bounds()
         if hi is None or lo is None or hi - lo <= self.resolution:
             return []
-        n = self.interior
-        points = {self._round(lo + (hi - lo) * j / (n + 1)) for j in range(1, n + 1)}
-        return sorted(p for p in points if lo < p < hi and p not in self.results)
+        n = self.interior  # lo and hi are walked: a point that rounds onto either is left out
+        points = {self._round(lo + (hi - lo) * (j + 1) / (n + 1)) for j in range(n)}
+        return sorted(p for p in points if p not in self.results)
 
 
 def magnitude_cases(name: str, a: float, run: str, dig: str, mu0: float, dt: float,

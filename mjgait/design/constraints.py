@@ -409,8 +409,7 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
         "normal_force_min": (F[:, 1].min(), problem.stance_load_min),
         "zero_dynamics_residual": (np.abs(residual).max(), residual_bound(problem, formulation)),
         **_boundary_rate_entry(problem, ev, dq),
-        "impulse_ratio": (abs(hit.impulse[0]) / hit.impulse[1] if hit.impulse[1] > 0
-                          else np.inf, problem.mu_opt),
+        "impulse_ratio": (_ratio_peak(hit.impulse[None]), problem.mu_opt),
         "impulse_normal": (hit.impulse[1], 0.0),
         "lift_off_velocity": (hit.lift_velocity[1], 0.0),
     }
