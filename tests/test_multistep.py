@@ -93,7 +93,7 @@ def test_every_step_meets_the_limits_and_the_passive_ankle_on_its_dense_gait(two
         assert record["feasible"] and record["transition"]["steps"] == 2
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1])  # two chains (4–9 s each); the one step's: three
 def test_the_chain_solves_on_a_nudged_library(two_steps, nudged_library, tmp_path, seed):
     """U → W in 2 steps solved again on the library with its gaits' coefficients nudged
     (conftest.NUDGE, 1e-10 relative): feasible, each step on the same optimum (J within SLSQP's

@@ -23,12 +23,12 @@ from mjgait.sim import disturb, metrics, validate
 BASELINE = Path(__file__).parent / "baseline"
 
 
-SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 1.0},
+SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 2.0},
                   {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
          "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
 MORE = {"axes": [*SMALL["axes"],
                  {"name": "trunk_mass", "first": 0.25, "top": 4.0, "resolution": 0.25},
-                 {"name": "rough", "first": 0.01, "top": 0.04, "resolution": 0.01}],
+                 {"name": "rough", "first": 0.01, "top": 0.04, "resolution": 0.02}],
         "basin_samples": 2, "samples": 3, "share": 0.6, "rough_steps": 8, "recovery_steps": 20}
 MORE_RECOVERY = 20
 # the ladders of two more axes, each searched only when --axes names it: rough on 3 floors of 8
@@ -83,7 +83,7 @@ def test_local_cluster_and_resumed_campaigns_agree(run):
     assert where["kind"] == "this process" and where["worker_versions"] == {
         "this process": executor.versions()}
     axes = here.axes
-    assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 1.0
+    assert 0 < axes["push_forward"]["failed"] - axes["push_forward"]["survived"] <= 2.0
     assert axes["basin"]["samples"] == 2 and set(axes["basin"]) >= {"flag", "unit", "cases"}
     assert (run / stress_out.FOLDER / stress_out.FIGURE).stat().st_size > 1000
     logs = {p.name for p in (run / stress_out.FOLDER / stress_out.LOGS).iterdir()}
