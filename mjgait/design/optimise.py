@@ -155,7 +155,7 @@ class _StartPool:
         return sorted(range(len(self.x)), key=lambda i: self.J[i])
 
 
-def _search_box(obj: Objective, stage: Stage, centre: np.ndarray) -> np.ndarray:
+def search_box(obj: Objective, stage: Stage, centre: np.ndarray) -> np.ndarray:
     """Half-widths of level 1's box about `centre`: knots, q̇1(0), a free q(T)."""
     names = obj.layout.names
     return np.array([stage.rate_range if n.startswith("dq") else
@@ -173,7 +173,7 @@ def _global_search(config: Config, stage: Stage, x0: np.ndarray, rng: np.random.
     `stage.enough_starts` distinct feasible-ish candidates are held. → (starts, record parts)."""
     obj = Objective(config, stage.grid)
     centre = obj.start if x0 is None else np.asarray(x0, dtype=float)
-    half = _search_box(obj, stage, centre)
+    half = search_box(obj, stage, centre)
     lo, hi = centre - half, centre + half
     init = lo + (hi - lo) * _latin_hypercube(rng, stage.population, obj.layout.size)
     init[0] = centre

@@ -1,0 +1,150 @@
+"""How often each way of running the optimiser finds the optimum, over seeds (issue 31).
+
+    python benchmarks/seeds.py [CONFIG …] [--seeds N] [--free-speeds 0.8,1.0,1.2]
+
+For each config (default: every shipped one, and rabbit-free at the free-speed list) and seeds
+1 … N, four methods:
+  both         the config's stages as configured (level 1, then level 2 from its starts)
+  level2       level 2 alone from the default guess (the straight line): one run, as it does
+               not depend on the seed
+  random       level 2 from random starts in level 1's search box, one after another, until the
+               median wall time of `both` on that config is spent; the best feasible kept
+  annealing    scipy's dual_annealing on level 1's penalty in the same box and budget of
+               evaluations, then level 2 from its best point
+Per config and method it prints the share of seeds that end feasible (every row within its
+tolerance) with J within 1 % of the best J any run found, the feasible J's range and the median
+wall time. The optimiser's own progress lines are silenced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import time
+
+import numpy as np
+from scipy import optimize
+
+from mjgait import config as cfg
+from mjgait.design import optimise as op
+from mjgait.design import trajectory as tj
+
+WITHIN = 0.01  # of the best J: a run that found the optimum
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    J: float
+    feasible: bool
+    seconds: float
+
+
+def _quiet(f, *args, **kwargs):
+    with contextlib.redirect_stderr(io.StringIO()):
+        return f(*args, **kwargs)
+
+
+def _seeded(config: cfg.Config, seed: int) -> cfg.Config:
+    return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser, seed=seed))
+
+
+def _level2_only(config: cfg.Config) -> cfg.Config:
+    stage = dataclasses.replace(op.local_stage(config), starts=1)
+    return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
+                                                                     stages=(stage,)))
+
+
+def _result(r: op.OptimiseResult, seconds: float) -> Run:
+    return Run(float(r.J), bool(r.max_violation <= 1.0), seconds)
+
+
+def both(config: cfg.Config, seed: int, budget: float) -> Run:
+    t = time.perf_counter()
+    return _result(_quiet(op.optimise, _seeded(config, seed)), time.perf_counter() - t)
+
+
+def level2(config: cfg.Config, seed: int, budget: float) -> Run:
+    t = time.perf_counter()
+    return _result(_quiet(op.optimise, _level2_only(config)), time.perf_counter() - t)
+
+
+def _box(config: cfg.Config) -> tuple[np.ndarray, np.ndarray, op.Stage]:
+    """(lo, hi) of level 1's search box about the straight line, and level 1's stage."""
+    stage = config.optimiser.stages[0]
+    obj = op.Objective(config, stage.grid)
+    half = op.search_box(obj, stage, obj.start)
+    return obj.start - half, obj.start + half, stage
+
+
+def random(config: cfg.Config, seed: int, budget: float) -> Run:
+    rng = np.random.default_rng(seed)
+    lo, hi, _ = _box(config)
+    one, t, best = _level2_only(config), time.perf_counter(), None
+    while best is None or time.perf_counter() - t < budget:
+        r = _quiet(op.optimise, one, lo + (hi - lo) * rng.random(lo.size), origin="random")
+        run = _result(r, 0.0)
+        if best is None or (run.feasible, -run.J) > (best.feasible, -best.J):
+            best = run
+    return dataclasses.replace(best, seconds=time.perf_counter() - t)
+
+
+def annealing(config: cfg.Config, seed: int, budget: float) -> Run:
+    lo, hi, stage = _box(config)
+    obj, t = op.Objective(config, stage.grid), time.perf_counter()
+
+    def penalty(x):
+        J, g, h = obj.evaluate(x[None])
+        return float(obj.penalty(J, g, h, stage.penalty)[0])
+
+    res = optimize.dual_annealing(penalty, list(zip(lo, hi)), maxfun=stage.max_evaluations,
+                                  rng=np.random.default_rng(seed), no_local_search=True)
+    r = _quiet(op.optimise, _level2_only(config), res.x, origin="dual annealing")
+    return _result(r, time.perf_counter() - t)
+
+
+METHODS = {"both": both, "level2": level2, "random": random, "annealing": annealing}
+
+
+def _configs(names: list[str], free_speeds: list[float]) -> dict[str, cfg.Config]:
+    out = {name: cfg.load(name) for name in names}
+    free = cfg.load("rabbit-free")
+    for v in free_speeds:
+        problem = dataclasses.replace(free.problem, speed=v)
+        out[f"rabbit-free at {v:g} m/s"] = dataclasses.replace(free, problem=problem)
+    return out
+
+
+def study(config: cfg.Config, seeds: int) -> dict[str, list[Run]]:
+    runs = {"both": [both(config, s, 0.0) for s in range(1, seeds + 1)]}
+    budget = float(np.median([r.seconds for r in runs["both"]]))
+    runs["level2"] = [level2(config, 0, budget)] * seeds  # deterministic: one run
+    for name in ("random", "annealing"):
+        runs[name] = [METHODS[name](config, s, budget) for s in range(1, seeds + 1)]
+    return runs
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("configs", nargs="*", default=cfg.builtin_names())
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--free-speeds", default="0.8,1.0,1.2")
+    args = parser.parse_args(argv)
+    speeds = [float(v) for v in args.free_speeds.split(",") if v]
+    print(f"{'config':28s} {'method':10s} {'found':>7s} {'J min':>10s} {'J max':>10s} "
+          f"{'median s':>9s}")
+    for name, config in _configs(args.configs, speeds).items():
+        runs = study(config, args.seeds)
+        feasible = [r.J for rs in runs.values() for r in rs if r.feasible]
+        best = min(feasible, default=np.inf)
+        for method, rs in runs.items():
+            ok = [r.J for r in rs if r.feasible]
+            found = sum(r.feasible and r.J <= best * (1 + WITHIN) for r in rs)
+            span = (f"{min(ok):10.2f} {max(ok):10.2f}" if ok else f"{'-':>10s} {'-':>10s}")
+            print(f"{name:28s} {method:10s} {found:3d}/{len(rs):<3d} {span} "
+                  f"{np.median([r.seconds for r in rs]):9.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
