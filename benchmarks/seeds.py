@@ -78,7 +78,7 @@ def _box(config: cfg.Config) -> tuple[np.ndarray, np.ndarray, op.Stage]:
     return obj.start - half, obj.start + half, stage
 
 
-def random(config: cfg.Config, seed: int, budget: float) -> Run:
+def random_starts(config: cfg.Config, seed: int, budget: float) -> Run:
     rng = np.random.default_rng(seed)
     lo, hi, _ = _box(config)
     one, t, best = _level2_only(config), time.perf_counter(), None
@@ -104,7 +104,7 @@ def annealing(config: cfg.Config, seed: int, budget: float) -> Run:
     return _result(r, time.perf_counter() - t)
 
 
-METHODS = {"both": both, "level2": level2, "random": random, "annealing": annealing}
+METHODS = {"both": both, "level2": level2, "random": random_starts, "annealing": annealing}
 
 
 def _configs(names: list[str], free_speeds: list[float]) -> dict[str, cfg.Config]:

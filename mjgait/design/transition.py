@@ -26,8 +26,10 @@ step (λ 0.75 → 1) ended 665 tolerances over (infeasible, 75 s); halving alone
 best iterate kept, λ = 1 is met (J = 971.3, 0.85 tolerances) and the chain is feasible in 16.6 s
 (docs/decisions.md). On today's code that chain is met without either; 0.8 → 0.6 m/s in one
 step is infeasible without them (on the library and 3 of 5 libraries nudged by 1e-10) and
-feasible with them in 16 of 16 solves over four OpenBLAS kernels (tests/test_robust_transition.py). On `rabbit-library`, 1.4 → 0.8 m/s in 3 steps from A's gait: λ = 0.25 ended
-5.29e3 tolerances over (312 s), λ = 0.125 was met (6.9 s) and eighths on to λ = 1, feasible.
+feasible with them in 16 of 16 solves over four OpenBLAS kernels
+(tests/test_robust_transition.py). On `rabbit-library`, 1.4 → 0.8 m/s in 3 steps from A's gait:
+λ = 0.25 ended 5.29e3 tolerances over (312 s), λ = 0.125 was met (6.9 s) and eighths on to
+λ = 1, feasible.
 The durations tried, the verdict on the dense gait and the cache are campaigns/transitions.py's.
 """
 

@@ -265,8 +265,7 @@ def _log_contact(rec, sim, times) -> None:
             _style(rec, path, f"{name} {comp}", _LEG_COLORS[foot], 2.0 if axis else 1.5)
             _scalars(rec, path, times, force[:, foot, axis])
     each = metrics.friction_ratio(force)
-    ratio = np.where(np.isnan(each), -np.inf, each).max(axis=1)
-    ratio[np.isnan(each).all(axis=1)] = np.nan  # in the air: a gap in the plot
+    ratio = np.fmax(each[:, 0], each[:, 1])  # NaN in the air: a gap in the plot
     _style(rec, "sim/contact/friction_ratio", "max |Fx|/Fz of the loaded feet", _JOINT_COLORS[3])
     _scalars(rec, "sim/contact/friction_ratio", times, ratio)
     mu = (getattr(sim, "summary", None) or {}).get("mu")
