@@ -11,7 +11,8 @@ states q, q̇, the accelerations q̈ and torques τ as variables at the nodes, M
 at every node (model.py's closed forms), the heel strike in extended coordinates (impact.py) as its
 KKT equations on 9 more variables; constraints 1–8 of constraints.py on the nodes: knees, clearance, torques,
 rates, friction and stance load, impulse cone, lift-off, impact invariance, a free boundary's
-touchdown and trunk bound. Cost Σ trapezoidal ‖τ‖². Started from the straight line q(0) → q(T)
+touchdown, the trunk bound and the touchdown's vertical velocity bounds, less those of the
+problem's `constraints_off`. Cost Σ trapezoidal ‖τ‖². Started from the straight line q(0) → q(T)
 (free: the config's q(T) guess). With SPEEDs it solves them in turn, the first from the straight
 line, each other warm-started from the nearest solved (a continuation, in continuation.py's
 order: the anchor, up, then down), one NLP with T as a parameter. Prints one line a
@@ -108,6 +109,7 @@ def build(d: dict):
     R = np.array(d["R"])
     N = d["grid"]
     mu = p["mu"] * (1.0 - p["friction_margin"])
+    off = set(p.get("constraints_off", ()))
     inf = np.inf
     qs, dqs, ddqs, taus = ca.SX.sym("q", 5), ca.SX.sym("dq", 5), ca.SX.sym("ddq", 5), \
         ca.SX.sym("tau", 4)
@@ -135,12 +137,15 @@ def build(d: dict):
     c.add(q[:, -1] - qT)
     at = node(q, dq, ddq, tau)  # (12, N)
     c.add(at[:5, :])
-    c.add(at[5:7, :], 0.0, inf)
-    c.add(at[7, :], p["stance_load_min"], inf)
-    s = np.linspace(0.0, 1.0, N)[1:-1]
-    c.g.append(ca.vec(at[8, 1:-1]))
-    c.lo += list(p["clearance"] * 4 * s * (1 - s))
-    c.hi += [inf] * (N - 2)
+    if "friction" not in off:
+        c.add(at[5:7, :], 0.0, inf)
+    if "friction" not in off or p["stance_load_min"] > 0:
+        c.add(at[7, :], p["stance_load_min"], inf)
+    if "clearance" not in off:
+        s = np.linspace(0.0, 1.0, N)[1:-1]
+        c.g.append(ca.vec(at[8, 1:-1]))
+        c.lo += list(p["clearance"] * 4 * s * (1 - s))
+        c.hi += [inf] * (N - 2)
     if p["trunk_lean_max"] is not None:
         c.add(at[9, :], -p["trunk_lean_max"], p["trunk_lean_max"])
     c.add(defect(q[:, :-1], dq[:, :-1], ddq[:, :-1], q[:, 1:], dq[:, 1:], ddq[:, 1:],
@@ -149,15 +154,22 @@ def build(d: dict):
     qTs, dqTs = ca.SX.sym("qT", 5), ca.SX.sym("dqT", 5)
     residual, dq_plus, impulse, lift_y = heel_strike(qTs, dqTs, strike)
     sx, sy = swing_foot(qTs)
+    vy = ca.mtimes(ca.jacobian(sy, qTs), dqTs)  # the swing foot's ẏ at touchdown
     impact = ca.Function("impact", [qTs, dqTs, strike], [ca.vertcat(
         residual, ca.mtimes(R, dq_plus), mu * impulse[1] - impulse[0],
-        mu * impulse[1] + impulse[0], lift_y, sx - p["step_length"], sy)])
+        mu * impulse[1] + impulse[0], lift_y, sx - p["step_length"], sy, vy)])
     hit = impact(qT, dq[:, -1], split["strike"])
     c.add(hit[:9])
     c.add(dq[:, 0] - hit[9:14])
-    c.add(hit[14:17], 0.0, inf)
+    if "impulse_cone" not in off:
+        c.add(hit[14:16], 0.0, inf)
+    if "lift_off" not in off:
+        c.add(hit[16], 0.0, inf)
     if free:
         c.add(hit[17:19])
+    vy_lo, vy_hi = p.get("touchdown_vy_min"), p.get("touchdown_vy_max")
+    if vy_lo is not None or vy_hi is not None:
+        c.add(hit[19], -inf if vy_lo is None else vy_lo, inf if vy_hi is None else vy_hi)
     weights = np.full(N, 1.0)
     weights[[0, -1]] = 0.5
     cost = T / (N - 1) * ca.dot(ca.DM(weights), ca.sum1(tau**2).T)

@@ -3,8 +3,11 @@
     python benchmarks/seeds.py [CONFIG …] [--seeds N] [--free-speeds 0.8,1.0,1.2]
 
 For each config (default: every shipped one, and rabbit-free at the free-speed list) and seeds
-1 … N, four methods:
-  both         the config's stages as configured (level 1, then level 2 from its starts)
+1 … N, five methods:
+  default      the config's stages as shipped (level 2 from the guess; the two levels after it
+               only if it ends infeasible)
+  both         the two levels: level 1 (the config's differential evolution), then level 2 from
+               its starts, whatever level 2 alone would have found
   level2       level 2 alone from the default guess (the straight line): one run, as it does
                not depend on the seed
   random       level 2 from random starts in level 1's search box, one after another, until the
@@ -51,28 +54,47 @@ def _seeded(config: cfg.Config, seed: int) -> cfg.Config:
 
 
 def _level2_only(config: cfg.Config) -> cfg.Config:
-    stage = dataclasses.replace(op.local_stage(config), starts=1)
+    stage = dataclasses.replace(op.local_stage(config), starts=1, when="always")
+    return _with_stages(config, (stage,))
+
+
+def _with_stages(config: cfg.Config, stages) -> cfg.Config:
     return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
-                                                                     stages=(stage,)))
+                                                                     stages=tuple(stages)))
+
+
+def _two_levels(config: cfg.Config) -> cfg.Config:
+    """The config's stages from its level 1 on, each run whatever the stage before found."""
+    stages = config.optimiser.stages
+    first = [s.method for s in stages].index("differential_evolution")
+    return _with_stages(config, [dataclasses.replace(s, when="always") for s in stages[first:]])
 
 
 def _result(r: op.OptimiseResult, seconds: float) -> Run:
     return Run(float(r.J), bool(r.max_violation <= 1.0), seconds)
 
 
-def both(config: cfg.Config, seed: int, budget: float) -> Run:
+def _timed(config: cfg.Config, x0=None, origin: str = "given x0") -> Run:
     t = time.perf_counter()
-    return _result(_quiet(op.optimise, _seeded(config, seed)), time.perf_counter() - t)
+    r = _quiet(op.optimise, config, x0, origin=origin)
+    return _result(r, time.perf_counter() - t)
+
+
+def default(config: cfg.Config, seed: int, budget: float) -> Run:
+    return _timed(_seeded(config, seed))
+
+
+def both(config: cfg.Config, seed: int, budget: float) -> Run:
+    return _timed(_seeded(_two_levels(config), seed))
 
 
 def level2(config: cfg.Config, seed: int, budget: float) -> Run:
-    t = time.perf_counter()
-    return _result(_quiet(op.optimise, _level2_only(config)), time.perf_counter() - t)
+    return _timed(_level2_only(config))
 
 
 def _box(config: cfg.Config) -> tuple[np.ndarray, np.ndarray, op.Stage]:
     """(lo, hi) of level 1's search box about the straight line, and level 1's stage."""
-    stage = config.optimiser.stages[0]
+    stage = _two_levels(config).optimiser.stages[0]
     obj = op.Objective(config, stage.grid)
     half = op.search_box(obj, stage, obj.start)
     return obj.start - half, obj.start + half, stage
@@ -83,8 +105,7 @@ def random_starts(config: cfg.Config, seed: int, budget: float) -> Run:
     lo, hi, _ = _box(config)
     one, t, best = _level2_only(config), time.perf_counter(), None
     while best is None or time.perf_counter() - t < budget:
-        r = _quiet(op.optimise, one, lo + (hi - lo) * rng.random(lo.size), origin="random")
-        run = _result(r, 0.0)
+        run = _timed(one, lo + (hi - lo) * rng.random(lo.size), origin="random")
         if best is None or (run.feasible, -run.J) > (best.feasible, -best.J):
             best = run
     return dataclasses.replace(best, seconds=time.perf_counter() - t)
@@ -100,11 +121,12 @@ def annealing(config: cfg.Config, seed: int, budget: float) -> Run:
 
     res = optimize.dual_annealing(penalty, list(zip(lo, hi)), maxfun=stage.max_evaluations,
                                   rng=np.random.default_rng(seed), no_local_search=True)
-    r = _quiet(op.optimise, _level2_only(config), res.x, origin="dual annealing")
-    return _result(r, time.perf_counter() - t)
+    r = _timed(_level2_only(config), res.x, origin="dual annealing")
+    return dataclasses.replace(r, seconds=time.perf_counter() - t)
 
 
-METHODS = {"both": both, "level2": level2, "random": random_starts, "annealing": annealing}
+METHODS = {"default": default, "both": both, "level2": level2, "random": random_starts,
+           "annealing": annealing}
 
 
 def _configs(names: list[str], free_speeds: list[float]) -> dict[str, cfg.Config]:
@@ -117,7 +139,8 @@ def _configs(names: list[str], free_speeds: list[float]) -> dict[str, cfg.Config
 
 
 def study(config: cfg.Config, seeds: int) -> dict[str, list[Run]]:
-    runs = {"both": [both(config, s, 0.0) for s in range(1, seeds + 1)]}
+    runs = {name: [METHODS[name](config, s, 0.0) for s in range(1, seeds + 1)]
+            for name in ("default", "both")}
     budget = float(np.median([r.seconds for r in runs["both"]]))
     runs["level2"] = [level2(config, 0, budget)] * seeds  # deterministic: one run
     for name in ("random", "annealing"):

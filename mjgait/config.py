@@ -23,6 +23,8 @@ CONFIG_DIR = Path(__file__).parent / "configs"
 FORMULATIONS = ("exact", "paper")
 BOUNDARIES = ("fixed", "free", "transition")
 METHODS = ("differential_evolution", "trust-constr", "slsqp")
+OPTIONAL_ROWS = ("knees", "clearance", "torques", "rates", "friction", "impulse_cone", "lift_off")
+WHEN = ("always", "infeasible")  # a stage runs always, or only after one that ended infeasible
 CLOCKS = ("phase", "time")
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")  # safe in MJCF attributes and file names
 MIN_MASS = 1e-6  # kg and kg·m²: MuJoCo's compiler rejects lighter bodies (the MJCF rounds to 1e-9)
@@ -191,6 +193,8 @@ class Problem:
     robust: Robust | None = None  # design against blind floor steps; None: the nominal floor
     start_friction_margin: float | None = None  # the cone over the step's first START_WINDOW
     #   (constraints.py), just after its heel strike, is mu·(1 − it); None: the step's own
+    touchdown_vy_max: float | None = None  # m/s, ẏ of the swing foot at t = T ≤ it; None: no bound
+    constraints_off: tuple[str, ...] = ()  # inequalities left out (OPTIONAL_ROWS): a peer's problem
 
     @property
     def T(self) -> float:
@@ -236,6 +240,10 @@ class Problem:
         if self.trunk_lean_max is not None and self.trunk_lean_max <= 0:
             raise ConfigError(
                 f"{where}.trunk_lean_max = {self.trunk_lean_max!r}: must be positive or null")
+        unknown = [name for name in self.constraints_off if name not in OPTIONAL_ROWS]
+        if unknown or len(set(self.constraints_off)) < len(self.constraints_off):
+            raise ConfigError(f"{where}.constraints_off = {list(self.constraints_off)!r}: each "
+                              f"once, of {list(OPTIONAL_ROWS)}")
         if self.touchdown_vx_max is not None and self.touchdown_vx_max <= 0:
             raise ConfigError(
                 f"{where}.touchdown_vx_max = {self.touchdown_vx_max!r}: must be positive or null")
@@ -246,6 +254,7 @@ class Stage:
     """One optimiser stage (the paper's Fig. 3 levels), run from the previous stage's best."""
 
     method: str
+    when: str = "always"  # "infeasible": run only if the stage before ended with a row unmet
     # differential_evolution (level 1, Table 2)
     population: int = 300
     knot_range: float = 0.8  # rad, search box for the knot deviations (trajectory.py)
@@ -268,6 +277,8 @@ class Stage:
     def check(self, where: str) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"{where}.method = {self.method!r}: must be one of {list(METHODS)}")
+        if self.when not in WHEN:
+            raise ConfigError(f"{where}.when = {self.when!r}: must be one of {list(WHEN)}")
         for key in ("population", "stall_generations", "max_evaluations", "maxiter", "starts",
                     "enough_starts"):
             if getattr(self, key) < 1:
@@ -313,6 +324,9 @@ class Optimiser:
             raise ConfigError(f"{where}.stages: at least one stage is needed")
         for i, stage in enumerate(self.stages):
             stage.check(f"{where}.stages[{i}]")
+        if self.stages[0].when != "always":
+            raise ConfigError(f"{where}.stages[0].when = {self.stages[0].when!r}: the first "
+                              "stage has no stage before it, so it must be 'always'")
 
 
 @dataclass(frozen=True)

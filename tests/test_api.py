@@ -45,9 +45,6 @@ def test_results_carry_the_figures(rabbit, tmp_path):
     """A config built from a dict, optimised without a folder: the result holds its figures and
     nothing is written."""
     data = cfg.to_dict(rabbit)
-    stages = data["optimiser"]["stages"]
-    stages[0].update(population=40, max_evaluations=400)
-    stages[1].update(maxiter=20, starts=1)
     result = mjgait.optimise_gait(data, seed=3)
     assert result.folder is None and result.paths == ()
     assert result.config.optimiser.seed == 3 and result.record["seed"] == 3

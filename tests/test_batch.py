@@ -25,11 +25,11 @@ D = disturb.Disturbance
 # numba, machine). The loop's arithmetic is its own (numba, no BLAS), and the reference a nominal
 # walk reaches is elementwise numpy (up to reach.GRACE past the touchdown), so numpy's kernel does
 # not enter. On an intended change of the loop, print digest(...) for each key and paste it here
-# (last: the reach past the touchdown, issue 18).
+# (last: the committed gait found again from the straight line's rate, issue 31).
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "44f4462b046149c3efd36c005192b0377a6311f8535a237690f7c59fd2e7cce9",
-        0.1: "4cde8699e97e7c23f9557d30352de2b97318bd8e4fda7b7079aab126f76e8c18"},
+        0.0: "8fa235b886ea222e82bc8f415a266afc858e275f05950543bcc5fe52f7e72630",
+        0.1: "2065b4b7b9d8770b246659d1c3f40dc11d2b7a589e3354c3b6ec09ad9a89ce13"},
 }
 
 

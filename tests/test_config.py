@@ -56,13 +56,17 @@ _DELETE = object()
     ("problem.friction_margin", 1.0, "problem.friction_margin = 1.0"),
     ("optimiser.formulation", "magic", "optimiser.formulation = 'magic'"),
     ("optimiser.stages.0.method", "ga", "optimiser.stages[0].method = 'ga'"),
+    ("optimiser.stages.1.when", "sometimes", "optimiser.stages[1].when = 'sometimes': must be "
+     "one of ['always', 'infeasible']"),
+    ("optimiser.stages.0.when", "infeasible", "optimiser.stages[0].when = 'infeasible': the "
+     "first stage has no stage before it"),
     ("simulation.timestep", 0.01, "simulation.timestep = 0.01: must be in [1e-05, 0.001] s"),
     ("problem.boundary", "loose", "problem.boundary = 'loose': must be one of"),
     ("problem.q_final", _DELETE, "problem.q_final: missing key (needed with boundary: fixed)"),
     ("problem.q_initial", [0.1, 0.2], "problem.q_initial = [0.1, 0.2]: needs 5 angles"),
     ("problem.touchdown_vx_max", -1.0, "problem.touchdown_vx_max = -1.0: must be positive"),
     ("problem.stance_load_min", -5.0, "problem.stance_load_min = -5.0: must be ≥ 0"),
-    ("optimiser.stages.0.grid", 5, "optimiser.stages[0].grid = 5: must be ≥ 11 nodes"),
+    ("optimiser.stages.1.grid", 5, "optimiser.stages[1].grid = 5: must be ≥ 11 nodes"),
     ("robot.foot_radius", 0.0, "robot.foot_radius = 0.0: must be in (0, 0.02] m"),
     ("robot.foot_radius", 0.05, "robot.foot_radius = 0.05: must be in (0, 0.02] m"),
     ("simulation.foot_radius", 0.002, "simulation.foot_radius: moved to robot.foot_radius"),

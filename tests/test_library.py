@@ -150,7 +150,8 @@ def test_a_stopped_build_can_be_replaced_with_force(tmp_path):
 def test_a_warm_start_needs_a_gradient_stage():
     config = cfg.load("rabbit-free")
     only_de = dataclasses.replace(config, optimiser=dataclasses.replace(
-        config.optimiser, stages=config.optimiser.stages[:1]))
+        config.optimiser, stages=tuple(s for s in config.optimiser.stages
+                                       if s.method == "differential_evolution")))
     with pytest.raises(cfg.ConfigError, match="gradient-based stage"):
         op.refine(only_de, np.zeros(3))
 

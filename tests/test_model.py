@@ -315,6 +315,23 @@ def test_symmetric_stance_is_table4_with_its_knees_and_trunk(rabbit):
     assert np.allclose(md.points(model, other)[SWING_FOOT], [0.35, 0.0], atol=1e-12)
 
 
+@pytest.mark.parametrize("tibia, femur", [(0.5, 0.45), (0.35, 0.5)])
+def test_symmetric_stance_is_one_periodic_step_on_unequal_legs(rabbit, tibia, femur):
+    """Both knees bent forward by `knee` and the foot a step ahead, whichever link is longer
+    (with equal links a leg is its own mirror image, which hid a wrong swing leg: the 0.5/0.45 m
+    legs' swing foot stood 4.7 mm off the ground)."""
+    from mjgait.physics.boundary import periodicity_error, symmetric_stance
+
+    robot = dataclasses.replace(rabbit.robot,
+                                tibia=dataclasses.replace(rabbit.robot.tibia, length=tibia),
+                                femur=dataclasses.replace(rabbit.robot.femur, length=femur))
+    model = md.build(robot)
+    q = symmetric_stance(model, 0.6, knee=0.3)
+    assert np.allclose(q[[1, 4]], 0.3, atol=1e-12), q
+    assert np.allclose(md.points(model, q)[SWING_FOOT], [0.6, 0.0], atol=1e-12)
+    assert periodicity_error(model, relabel(q), q, 0.6) is None
+
+
 def test_swing_height_is_the_swing_foots_height_and_its_gradient(model, states):
     """One home of the touchdown surface: swing_height is swing_foot's y (batched), its gradient
     the central difference of it."""

@@ -120,17 +120,29 @@ def test_heel_strike_is_periodic_and_inside_the_cone(rabbit, solved):
     assert (jacp @ qvel_plus)[2] > 0, "the old stance foot must lift off"
 
 
+def _level1(config, **changes):
+    """The config's level 1 as a stage that always runs, with `changes`."""
+    de = next(s for s in config.optimiser.stages if s.method == "differential_evolution")
+    return dataclasses.replace(de, **{"when": "always", **changes})
+
+
 def test_same_seed_same_gait(rabbit):
-    stages = (dataclasses.replace(rabbit.optimiser.stages[0], population=40, max_evaluations=400),
-              dataclasses.replace(rabbit.optimiser.stages[1], maxiter=15, starts=1))
+    stages = (_level1(rabbit, population=40, max_evaluations=400),
+              dataclasses.replace(op.local_stage(rabbit), maxiter=15, starts=2))
     small = dataclasses.replace(rabbit, optimiser=dataclasses.replace(
         rabbit.optimiser, seed=7, stages=stages))
     a, b = op.optimise(small), op.optimise(small)
     assert np.array_equal(a.x, b.x)
     assert [s.nfev for s in a.stages] == [s.nfev for s in b.stages]
+    assert a.stages[1].contribution == {**b.stages[1].contribution, "starts": [
+        {**f, "wall_time": g["wall_time"]} for f, g in zip(b.stages[1].contribution["starts"],
+                                                           a.stages[1].contribution["starts"])]}
     other = op.optimise(dataclasses.replace(small, optimiser=dataclasses.replace(
         small.optimiser, seed=8)))
-    assert not np.array_equal(a.x, other.x), "the seed must matter"
+    # level 1's best is its first member, the guess, in both (level 2 from it is as good as
+    # any): the seed shows in the rest of the population it hands on
+    starts = lambda r: [f["J_start"] for f in r.stages[1].contribution["starts"]]  # noqa: E731
+    assert starts(a)[1] != starts(other)[1], "the seed must matter"
 
 
 J_STAR_FREE = 1033.3  # N²·m²·s, free-trajectory collocation with a free boundary (issue 9)
@@ -138,7 +150,7 @@ POINT_FOOT = 1e-6  # m: a foot radius at which the rolling terms are nil, J*'s p
 
 
 def _level2_only(config, degree):
-    stage = dataclasses.replace(config.optimiser.stages[-1], starts=1)
+    stage = dataclasses.replace(op.local_stage(config), starts=1)
     return dataclasses.replace(config, optimiser=dataclasses.replace(
         config.optimiser, degree=degree, stages=(stage,)))
 
@@ -168,10 +180,10 @@ def test_free_boundary_reaches_the_free_trajectory_optimum():
 
 def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scaling(monkeypatch):
     """rabbit-free with level 2's unscaled solve made to meet nothing by construction: it
-    returns its start, level 1's candidates (each over its tolerances, asserted), after 0
-    iterations. The same starts are then solved in the Gauss–Newton scaling, which meets every
-    row, on the optimum rabbit-free's own unscaled solve reaches (J = 1030.443 on its grid),
-    to SLSQP's stopping tolerance (ftol of J/J(x0), x0 the winner's start)."""
+    returns its start, the straight line (over its tolerances, asserted), after 0 iterations.
+    The same start is then solved in the Gauss–Newton scaling, which meets every row, on the
+    optimum rabbit-free's own unscaled solve reaches (J = 1030.443 on its grid), to SLSQP's
+    stopping tolerance (ftol of J/J(x0), x0 the start); the two levels after it do not run."""
     local_solve, calls = op.local_solve, []
 
     def unscaled_meets_nothing(obj, stage, x0, precondition=False, keep_best=False):
@@ -183,13 +195,13 @@ def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scalin
     monkeypatch.setattr(op, "local_solve", unscaled_meets_nothing)
     config = load("rabbit-free")
     result = op.optimise(config)
-    level2 = result.stages[-1].contribution
-    starts = config.optimiser.stages[-1].starts
-    assert calls == [False] * starts + [True] * starts
+    assert [s.method for s in result.stages] == ["slsqp"]
+    level2 = result.stages[0].contribution
+    assert calls == [False, True]
     assert all(f["violation_start"] > 1.0 for f in level2["starts"])  # the unscaled result
     assert level2["unscaled"] == "no start met every row"
     assert level2["scaling"] == "Gauss–Newton Hessian of J at each start"
-    ftol = 1e-3 * config.optimiser.stages[-1].tol  # of J/J(x0): SLSQP's stopping tolerance
+    ftol = 1e-3 * op.local_stage(config).tol  # of J/J(x0): SLSQP's stopping tolerance
     J0 = level2["starts"][level2["winner"] - 1]["J_start"]
     assert result.max_violation <= 1.0 and abs(result.J - 1030.443) <= ftol * J0
 
@@ -211,20 +223,52 @@ def test_free_boundary_of_another_geometry_is_one_step():
     assert np.abs(gait.q[-1] - guess).max() > 0.05, "the boundary was found, not kept"
 
 
-def test_levels_report_their_contribution(rabbit, solved):
+def test_level_2_from_the_guess_needs_no_level_1(rabbit, solved):
+    """The paper's problem, as shipped: level 2 from the straight line meets every row, so the two
+    levels after it (`when: infeasible`) do not run; its J on the grid (the dense gait's,
+    gait.yaml's and the README's: 1926.56) to SLSQP's stopping tolerance, ftol·J(x0)."""
     result = solved[0]
-    level1, level2 = result.stages
-    assert level1.contribution["grid"] == rabbit.optimiser.stages[0].grid
+    assert [s.method for s in rabbit.optimiser.stages] == ["slsqp", "differential_evolution",
+                                                           "slsqp"]
+    (level2,) = result.stages
+    (fate,) = level2.contribution["starts"]
+    assert fate["start"] == "straight line" and fate["violation_start"] > 1.0
+    ftol = 1e-3 * rabbit.optimiser.stages[0].tol
+    assert abs(result.J - 1925.834) <= ftol * fate["J_start"]
+
+
+def test_levels_run_after_a_level_2_that_ended_infeasible(rabbit):
+    """Level 2 stopped after one iteration from the straight line (many tolerances over, by
+    construction): level 1 then searches about the guess, not about that stopped point, and
+    level 2 from its starts meets every row; each says why it ran, and the result is the best
+    stage's."""
+    first = dataclasses.replace(rabbit.optimiser.stages[0], maxiter=1)
+    stages = (first, _level1(rabbit, when="infeasible"),
+              dataclasses.replace(rabbit.optimiser.stages[2], starts=1))
+    config = dataclasses.replace(rabbit, optimiser=dataclasses.replace(rabbit.optimiser,
+                                                                       stages=stages))
+    result = op.optimise(config)
+    stopped, level1, level2 = result.stages
+    assert stopped.max_violation > 10.0 and not stopped.success
+    reason = f"stage 1 ended {stopped.max_violation:.3g} tolerances over"
+    assert level1.contribution["ran because"] == reason
+    assert level2.contribution["ran because"] == "stage 2 ended " \
+        f"{level1.max_violation:.3g} tolerances over" or level1.success
+    assert level1.contribution["grid"] == config.optimiser.stages[1].grid
     fates = level2.contribution["starts"]
-    assert len(fates) == rabbit.optimiser.stages[1].starts
-    winner = fates[level2.contribution["winner"] - 1]
-    assert winner["J"] == min(f["J"] for f in fates if f["violation"] <= 1.0)
-    # the optimiser's J on its grid (the dense gait's, gait.yaml's and the README's: 1926.56) to
-    # SLSQP's stopping tolerance: it stops once a step changes J/J(x0) by less than ftol (the
-    # stage's tol · 1e-3), x0 the winner's start (J 6108: 0.061); the other start's optimum, J =
-    # 1940.3, is 13.7 away
-    ftol = 1e-3 * rabbit.optimiser.stages[1].tol
-    assert abs(result.J - 1926.57) <= ftol * winner["J_start"]
+    assert fates[0]["start"].startswith("level 1")
+    assert level2.success and result.J == level2.J and result.max_violation <= 1.0
+    assert abs(result.J - 1925.834) <= 1e-3 * stages[2].tol * fates[0]["J_start"]
+
+
+def test_a_stage_after_one_that_met_every_row_is_skipped(rabbit, capsys):
+    stages = (rabbit.optimiser.stages[0], _level1(rabbit, when="infeasible"))
+    config = dataclasses.replace(rabbit, optimiser=dataclasses.replace(rabbit.optimiser,
+                                                                       stages=stages))
+    result = op.optimise(config)
+    assert [s.method for s in result.stages] == ["slsqp"] and result.max_violation <= 1.0
+    assert "stage 2/2: differential_evolution not needed (stage 1 met every row)" in \
+        capsys.readouterr().err
 
 
 @pytest.mark.parametrize("n", [11, 12, 51, 1000, 1001])

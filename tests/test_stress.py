@@ -27,12 +27,13 @@ SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolutio
                   {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
          "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
 MORE = {"axes": [*SMALL["axes"],
-                 {"name": "trunk_mass", "first": 0.25, "top": 4.0, "resolution": 0.25},
+                 {"name": "trunk_mass", "first": 0.25, "top": 4.0, "resolution": 0.125},
                  {"name": "rough", "first": 0.01, "top": 0.04, "resolution": 0.02}],
         "basin_samples": 2, "samples": 3, "share": 0.6, "rough_steps": 8, "recovery_steps": 20}
 MORE_RECOVERY = 20
 # the ladders of two more axes, each searched only when --axes names it: rough on 3 floors of 8
-# steps, a height passing when ⌈0.6 · 3⌉ = 2 of them do
+# steps, a height passing when ⌈0.6 · 3⌉ = 2 of them do; trunk_mass to 0.125, where ×1.3125 is
+# regulated in its search's walk and not in one 3× as long (at 0.25 no such case is probed)
 TINY = {"axes": [{"name": "mu", "first": 0.1, "top": 0.2, "resolution": 0.15}]}
 # one round: the undisturbed walk and μ 0.1 and 0.2 below the floor's, the bracket then final,
 # and the survived boundary confirmed by a walk three times as long

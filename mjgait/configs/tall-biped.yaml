@@ -30,8 +30,12 @@ optimiser:
   degree: 6                          # degree 4: J 4 % higher
   grid: 51                           # time nodes for the constraints and the cost
   seed: 0
-  stages:
+  stages:                            # level 2 from the guess; the two levels only if it ends
+    - method: slsqp                  # infeasible (docs/optimiser.md#two-levels)
+      tol: 0.01                      # ftol = tol·1e-3 on J/J(x0)
+      maxiter: 200
     - method: differential_evolution # level 1: global search on F(x, r), Table 2's operators
+      when: infeasible               # only if level 2 from the guess left a row unmet
       population: 60                 # (Table 2: 300) a coarse search that only hands starts on;
                                      # at 30 seeds 0–3 gave 2 of 4 infeasible or a local J 629
       grid: 21                       # time nodes of level 1's coarse grid
@@ -47,6 +51,7 @@ optimiser:
       distinct: 0.1                  # starts differ by > 10 % of the box in some coordinate
       enough_starts: 2               # stop once this many distinct feasible-ish starts exist
     - method: slsqp                  # level 2: gradient-based, exact Jacobians
+      when: infeasible
       tol: 0.01                      # ftol = tol·1e-3 on J/J(x0)
       maxiter: 200
       starts: 2                      # from level 1's 2 starts

@@ -20,12 +20,14 @@ residual h = 0. Arrays are batched: motion arrays (..., N, 5) on uniform times o
                     `chained`: neither; multistep.py joins the steps (8 across them)
   + impulse cone    heel-strike impulse inside the cone                                 N·s
   + lift-off        the old stance foot leaves the ground upward                        m/s
-  + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, ẏ_swing(T) ≥ vy_min             m/s
+  + touchdown velocity (optional) |ẋ_swing(T)| ≤ vx_max, vy_min ≤ ẏ_swing(T) ≤ vy_max    m/s
   + trunk (optional) |θ3| ≤ trunk_lean_max: a free boundary can otherwise hang the trunk
                     below the hip as a pendulum (J 956 < J* = 1033 at L = 0.5 m, 1 m/s)  rad
   + step clearance (optional, problem.robust) y_swing ≥ h·w(x_swing): over a blind step up of
                     h whose edge is anywhere in [0, edge·L] ahead of the stance foot, w the
                     window 1 there, 0 beyond ramps of STEP_RAMP·L (smoothstep)             m
+`problem.constraints_off` leaves out any of constraints 2–6, the impulse cone and the lift-off
+(a peer's problem that lacks them), and their entries of the dense report.
 Cost J = ∫₀ᵀ ‖τ‖² dt (Eq. 27), τ from rows 2–5 of Eq. 3 (with the drives' armature and friction,
 model.py), Simpson's rule.
 With the motion's derivatives (`trajectory.Motion.d`) every value comes with its exact Jacobian
@@ -173,6 +175,8 @@ def touchdown_velocity(problem: Problem, v) -> np.ndarray:
         parts += [problem.touchdown_vx_max - v[..., 0], problem.touchdown_vx_max + v[..., 0]]
     if problem.touchdown_vy_min is not None:
         parts.append(v[..., 1] - problem.touchdown_vy_min)
+    if problem.touchdown_vy_max is not None:
+        parts.append(problem.touchdown_vy_max - v[..., 1])
     return np.stack(parts, axis=-1)
 
 
@@ -189,7 +193,8 @@ def boundary_rates(problem: Problem, formulation: str, dq) -> np.ndarray:
 
 
 def has_touchdown_bound(problem: Problem) -> bool:
-    return problem.touchdown_vx_max is not None or problem.touchdown_vy_min is not None
+    return any(b is not None for b in (problem.touchdown_vx_max, problem.touchdown_vy_min,
+                                       problem.touchdown_vy_max))
 
 
 def simpson_weights(t: np.ndarray) -> np.ndarray:
@@ -230,15 +235,16 @@ def evaluate(model: md.Model, problem: Problem, formulation: str, m: Motion) -> 
     F = md.ground_reaction(model, q, dq, ddq)
     hit = im.heel_strike(model, q[..., -1, :], dq[..., -1, :])
     swing = md.swing_foot(model, q[..., -1, :], dq[..., -1, :])
-    inequalities = {
-        "knees": knees(problem, q),
-        "clearance": clearance(model, problem, t, q),
-        "torques": two_sided(tau, problem.tau_max),
-        "rates": two_sided(dq, problem.dq_max),
-        "friction": friction(problem, F),
-        "impulse_cone": impulse_cone(problem, hit.impulse),
-        "lift_off": hit.lift_velocity[..., 1:],
+    rows = {
+        "knees": lambda: knees(problem, q),
+        "clearance": lambda: clearance(model, problem, t, q),
+        "torques": lambda: two_sided(tau, problem.tau_max),
+        "rates": lambda: two_sided(dq, problem.dq_max),
+        "friction": lambda: friction(problem, F),
+        "impulse_cone": lambda: impulse_cone(problem, hit.impulse),
+        "lift_off": lambda: hit.lift_velocity[..., 1:],
     }
+    inequalities = {k: row() for k, row in rows.items() if k not in problem.constraints_off}
     if has_touchdown_bound(problem):
         inequalities["touchdown_velocity"] = touchdown_velocity(problem, swing[1])
     if has_torque_speed(model):
@@ -359,12 +365,20 @@ REPORT = {"configuration": ("rad", 1e-3), "touchdown_position": ("m", 1e-3),
            "impact_invariance": ("rad/s", 1e-3), "impulse_ratio": ("", 0.005),
            "impulse_normal": ("N·s", 0.0), "lift_off_velocity": ("m/s", 1e-3),
            "touchdown_vx": ("m/s", 1e-3), "touchdown_vy": ("m/s", 1e-3),
+           "touchdown_vy_max": ("m/s", 1e-3),
            "trunk_lean_peak": ("rad", 1e-3), "boundary_rates": ("rad/s", 1e-3),
            "step_clearance_margin": ("m", 1e-3), "start_friction_ratio_peak": ("", 0.005),
            "torque_speed_margin": ("N·m", 0.1)}
 _LOWER_BOUNDED = {"knee_min", "clearance_margin", "normal_force_min", "impulse_normal",
                   "lift_off_velocity", "touchdown_vy", "step_clearance_margin",
                   "torque_speed_margin"}
+
+
+_ENTRIES_OF_ROW = {"knees": ("knee_min", "knee_max"), "clearance": ("clearance_margin",),
+                   "torques": ("torque_peak",), "rates": ("rate_peak",),
+                   "friction": ("friction_ratio_peak",),
+                   "impulse_cone": ("impulse_ratio", "impulse_normal"),
+                   "lift_off": ("lift_off_velocity",)}  # config.OPTIONAL_ROWS' report entries
 
 
 def _boundary_rate_entry(problem: Problem, ev: Evaluation, dq) -> dict[str, tuple]:
@@ -398,21 +412,29 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
                                                        [problem.step_length, 0.0]]
     velocity = md.swing_foot(model, q[-1], dq[-1])[1]
     entries = {
-        "configuration": (np.abs(np.concatenate([q[0] - start, q[-1] - m.q_end])).max(), 0.0),
-        "touchdown_position": (np.abs(feet).max(), 0.0),
-        "knee_min": (knee.min(), 0.0),
-        "knee_max": (knee.max(), problem.knee_max),
-        "clearance_margin": (ev.inequalities["clearance"].min(), 0.0),
-        "torque_peak": (np.abs(ev.tau).max(), problem.tau_max),
-        "rate_peak": (np.abs(dq).max(), problem.dq_max),
-        "friction_ratio_peak": (_ratio_peak(F), problem.mu_opt),
-        "normal_force_min": (F[:, 1].min(), problem.stance_load_min),
-        "zero_dynamics_residual": (np.abs(residual).max(), residual_bound(problem, formulation)),
-        **_boundary_rate_entry(problem, ev, dq),
-        "impulse_ratio": (_ratio_peak(hit.impulse[None]), problem.mu_opt),
-        "impulse_normal": (hit.impulse[1], 0.0),
-        "lift_off_velocity": (hit.lift_velocity[1], 0.0),
+        "configuration": lambda: (np.abs(np.concatenate([q[0] - start, q[-1] - m.q_end])).max(),
+                                  0.0),
+        "touchdown_position": lambda: (np.abs(feet).max(), 0.0),
+        "knee_min": lambda: (knee.min(), 0.0),
+        "knee_max": lambda: (knee.max(), problem.knee_max),
+        "clearance_margin": lambda: (ev.inequalities["clearance"].min(), 0.0),
+        "torque_peak": lambda: (np.abs(ev.tau).max(), problem.tau_max),
+        "rate_peak": lambda: (np.abs(dq).max(), problem.dq_max),
+        "friction_ratio_peak": lambda: (_ratio_peak(F), problem.mu_opt),
+        "normal_force_min": lambda: (F[:, 1].min(), problem.stance_load_min),
+        "zero_dynamics_residual": lambda: (np.abs(residual).max(),
+                                           residual_bound(problem, formulation)),
+        "impulse_ratio": lambda: (_ratio_peak(hit.impulse[None]), problem.mu_opt),
+        "impulse_normal": lambda: (hit.impulse[1], 0.0),
+        "lift_off_velocity": lambda: (hit.lift_velocity[1], 0.0),
     }
+    off = {e for row in problem.constraints_off for e in _ENTRIES_OF_ROW[row]}
+    if "friction" in problem.constraints_off and problem.stance_load_min == 0:
+        off.add("normal_force_min")  # no row keeps the foot pressed
+    entries = {k: entry() for k, entry in entries.items() if k not in off}
+    ends = list(entries).index("zero_dynamics_residual") + 1  # the boundary rates after it
+    entries = dict([*list(entries.items())[:ends], *_boundary_rate_entry(problem, ev, dq).items(),
+                    *list(entries.items())[ends:]])
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
     if has_torque_speed(model):
@@ -426,6 +448,8 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
         entries["touchdown_vx"] = (abs(velocity[0]), problem.touchdown_vx_max)
     if problem.touchdown_vy_min is not None:
         entries["touchdown_vy"] = (velocity[1], problem.touchdown_vy_min)
+    if problem.touchdown_vy_max is not None:
+        entries["touchdown_vy_max"] = (velocity[1], problem.touchdown_vy_max)
     out = {}
     for name, (value, bound) in entries.items():
         value = float(value)

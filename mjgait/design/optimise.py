@@ -168,9 +168,11 @@ def _latin_hypercube(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
     return (np.argsort(rng.random((d, n)), axis=1).T + rng.random((n, d))) / n
 
 
-def _global_search(config: Config, stage: Stage, x0: np.ndarray, rng: np.random.Generator):
-    """Level 1: scipy's differential evolution on the penalty (coarse grid `stage.grid`), until
-    `stage.enough_starts` distinct feasible-ish candidates are held. → (starts, record parts)."""
+def _global_search(config: Config, stage: Stage, x0: np.ndarray | None,
+                   rng: np.random.Generator):
+    """Level 1: scipy's differential evolution on the penalty (coarse grid `stage.grid`) in the
+    box about x0 (None: the guess), until `stage.enough_starts` distinct feasible-ish candidates
+    are held. → (starts, record parts)."""
     obj = Objective(config, stage.grid)
     centre = obj.start if x0 is None else np.asarray(x0, dtype=float)
     half = search_box(obj, stage, centre)
@@ -363,33 +365,37 @@ def _winner_violation(contribution: dict) -> float:
 
 def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "given x0",
              precondition: bool = False, keep_best: bool = False) -> OptimiseResult:
-    """Run every stage of `config.optimiser.stages` in order; seeded by `optimiser.seed`.
-    `x0`, if given (a neighbour's solution in this layout; `origin` says which in the record),
-    centres level 1's search and is its first member, or is level 2's start. `precondition`:
-    level 2 in the Gauss–Newton scaling of `local_solve` (without it, a level 2 whose every start
-    ends infeasible is solved again in that scaling: measured, `rabbit-free` with a 0.15 friction
-    margin, its 1.0 m/s cold solve 14816 at 1.92e3 tolerances over, scaled 1030.8, met);
-    `keep_best`: its best iterate (`local_solve`). Raises ConfigError for a fixed boundary that is
-    not one periodic step."""
+    """Run the stages of `config.optimiser.stages` in order, each from the last's result (level
+    1 always about x0 or the guess); a stage with `when: infeasible` only if the stage before it
+    ended with a row unmet. The result is the best stage's (feasible, then least J; else least
+    violation). Seeded by `optimiser.seed`. `x0`, if given (a neighbour's solution in this
+    layout; `origin` says which in the record), centres level 1's search and is its first
+    member, or is level 2's start. `precondition`: level 2 in the Gauss–Newton scaling of
+    `local_solve` (without it, a level 2 whose every start ends infeasible is solved again in
+    that scaling: measured, `rabbit-free` with a 0.15 friction margin, its 1.0 m/s cold solve
+    14816 at 1.92e3 tolerances over, scaled 1030.8, met); `keep_best`: its best iterate
+    (`local_solve`). Raises ConfigError for a fixed boundary that is not one periodic step."""
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
     lay = tj.of_config(config)
-    records, start = [], time.perf_counter()
+    records, outcomes, start = [], [], time.perf_counter()
     starts = None if x0 is None else [np.asarray(x0, dtype=float)]
     origins = None if x0 is None else [origin]
-    x = x0
-    final = None
+    final = Objective(config)
+    n = len(config.optimiser.stages)
     for i, stage in enumerate(config.optimiser.stages):
-        print(f"stage {i + 1}/{len(config.optimiser.stages)}: {stage.method} "
-              f"({lay.size} variables, {lay.formulation} formulation, {config.problem.boundary} "
-              "boundary)", file=sys.stderr, flush=True)
+        if stage.when == "infeasible" and records and records[-1].success:
+            print(f"stage {i + 1}/{n}: {stage.method} not needed (stage {len(records)} met every "
+                  "row)", file=sys.stderr, flush=True)
+            continue
+        print(f"stage {i + 1}/{n}: {stage.method} ({lay.size} variables, {lay.formulation} "
+              f"formulation, {config.problem.boundary} boundary)", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
         if stage.method == "differential_evolution":
-            starts, origins, nit, nfev, contribution = _global_search(config, stage, x, rng)
+            starts, origins, nit, nfev, contribution = _global_search(config, stage, x0, rng)
             x, message = starts[0], "population search finished"
-            final = Objective(config)
         else:
-            final = Objective(config)
+            final.nfev = 0
             if starts is None:
                 starts, origins = [final.start], ["straight line"]
             x, nit, message, contribution = _best_local(final, stage, starts[:stage.starts],
@@ -405,13 +411,18 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
                     contribution = {**contribution, "unscaled": "no start met every row"}
             nfev = final.nfev
             starts, origins = [x], [f"stage {i + 1}"]
+        if stage.when == "infeasible" and records:
+            contribution = {**contribution, "ran because": f"stage {len(records)} ended "
+                            f"{records[-1].max_violation:.3g} tolerances over"}
         J, g, h = final.evaluate(np.asarray(x, float)[None])
         viol = float(final.violation(g, h)[0])
         records.append(StageRecord(stage.method, nfev, nit, float(J[0]), viol, viol <= 1.0,
                                    str(message), time.perf_counter() - t0, contribution))
+        outcomes.append(((viol > 1.0, float(J[0]) if viol <= 1.0 else viol), len(records) - 1,
+                         np.asarray(x, float)))
         _progress(stage.method, nit, float(J[0]), viol)
-    last = records[-1]
-    return OptimiseResult(x=np.asarray(x, float), J=last.J, max_violation=last.max_violation,
+    _, k, x = min(outcomes, key=lambda o: (o[0], -o[1]))  # ties: the later stage's
+    return OptimiseResult(x=x, J=records[k].J, max_violation=records[k].max_violation,
                           stages=tuple(records), wall_time=time.perf_counter() - start)
 
 
@@ -422,7 +433,7 @@ def local_stage(config: Config) -> Stage:
     if not local:
         raise ConfigError("optimiser.stages: a warm start needs a gradient-based stage "
                           "(slsqp or trust-constr)")
-    return local[-1]
+    return dataclasses.replace(local[-1], when="always")
 
 
 def refine(config: Config, x0: np.ndarray, origin: str = "given x0",

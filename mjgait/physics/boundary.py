@@ -68,16 +68,16 @@ def check(robot: Robot, p: Problem) -> None:
 
 def symmetric_stance(model: md.Model, step_length: float, knee: float = _KNEE_GUESS,
                      trunk: float = _TRUNK_GUESS) -> np.ndarray:
-    """q(T) with both legs bent by `knee`, mirror images about the hip, feet at (0, 0) and
-    (step_length, 0), trunk at θ3 = `trunk`. Leg chord c² = l1² + l2² + 2 l1 l2 cos(knee); the
-    tibia leans ψ + asin(l2 sin(knee)/c) with ψ = asin(L / 2c) the chord's lean."""
+    """q(T) with both legs bent forward by `knee`, their chords (foot to hip) leaning ±ψ, feet
+    at (0, 0) and (step_length, 0), trunk at θ3 = `trunk`. Chord c² = l1² + l2² + 2 l1 l2
+    cos(knee), ψ = asin(L / 2c); each tibia leans β = asin(l2 sin(knee)/c) ahead of its chord."""
     l1, l2 = model.length[0], model.length[1]
     chord = np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * np.cos(knee))
     if step_length >= 2 * chord:
         raise ConfigError(f"problem.step_length = {step_length!r}: the legs reach at most "
                           f"{2 * chord:.3f} m with knees bent by {knee} rad")
-    th1 = np.arcsin(step_length / (2 * chord)) + np.arcsin(l2 * np.sin(knee) / chord)
-    th = np.array([th1, th1 - knee, trunk, -th1, -(th1 - knee)])
+    psi, beta = np.arcsin(step_length / (2 * chord)), np.arcsin(l2 * np.sin(knee) / chord)
+    th = np.array([psi + beta, psi + beta - knee, trunk, beta - psi - knee, beta - psi])
     return np.array([th[0], th[0] - th[1], th[1] - th[2], th[2] - th[3], th[4] - th[3]])
 
 

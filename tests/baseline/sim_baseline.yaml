@@ -8,40 +8,40 @@ versions:
   blas: Haswell
 figures:
   walk:
-    duration_error_settled: -0.0018108310445189347
-    length_error_settled: -0.0006252029103083867
-    orbit_error_q_settled: 0.0012866711068728438
-    orbit_error_dq_settled: 0.039793052260077774
-    step_error_last5: 0.0022008747896526577
-    friction_single_support_of_mu: 0.2423998370171874
-    friction_strike_impulse_of_mu: 0.47113175323273976
-    slip_max: 4.502001106132525e-05
-    clearance_min: 0.016578324838715686
+    duration_error_settled: -0.0020357478454918975
+    length_error_settled: -0.0006249407776822036
+    orbit_error_q_settled: 0.0012640313535322123
+    orbit_error_dq_settled: 0.039159272308953816
+    step_error_last5: 0.0014911175748421699
+    friction_single_support_of_mu: 0.2423931906470299
+    friction_strike_impulse_of_mu: 0.4710124541631618
+    slip_max: 4.40170205662227e-05
+    clearance_min: 0.01657897423527982
     swing_load_max: -0.0
     unloaded_steps: 0
     saturations: 0
     passed: true
     checks:
       step_error_last5:
-        value: 0.0022008747896526577
+        value: 0.0014911175748421699
         ok: true
       duration_error_settled:
-        value: -0.0018108310445189347
+        value: -0.0020357478454918975
         ok: true
       length_error_settled:
-        value: -0.0006252029103083867
+        value: -0.0006249407776822036
         ok: true
       orbit_error_q_settled:
-        value: 0.0012866711068728438
+        value: 0.0012640313535322123
         ok: true
       orbit_error_dq_settled:
-        value: 0.039793052260077774
+        value: 0.039159272308953816
         ok: true
       friction_of_mu:
-        value: 0.47113175323273976
+        value: 0.4710124541631618
         ok: true
       slip_per_step:
-        value: 4.502001106132525e-05
+        value: 4.40170205662227e-05
         ok: true
       unloaded_steps:
         value: 0.0
@@ -60,17 +60,17 @@ figures:
       unloaded_steps: true
       swing_load: true
   perturbed:
-    decay_rate: 0.7688506550778499
-    torque_peak: 137.25189057787367
+    decay_rate: 0.7671899507239404
+    torque_peak: 137.21773840704319
     saturations: 0
     passed: true
   push:
-    duration_error_disturbed: -0.1092887462228096
-    impact_error_disturbed: 0.9624738065905298
-    step_error_after: 0.14998299078192392
-    slip_max: 0.00390351984383297
-    friction_peak_of_mu: 1.0
-    saturations: 41
+    duration_error_disturbed: -0.10917339291696493
+    impact_error_disturbed: 0.9616947376111457
+    step_error_after: 0.14352181272579398
+    slip_max: 0.003899598430412543
+    friction_peak_of_mu: 1.0000000000000002
+    saturations: 46
     unloaded_steps: 45
     passed: true
     survival:
@@ -81,4 +81,4 @@ figures:
       cycle_spread: true
       step_error_growth: true
   analytic:
-    max_abs_eigenvalue: 0.7630600063794616
+    max_abs_eigenvalue: 0.7630616702326656
