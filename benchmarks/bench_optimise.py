@@ -13,6 +13,8 @@ Prints (medians of REPEATS runs, the machine being shared):
   boundary, degree 4), and of the free boundary (`rabbit-free`) at degrees 4 and 6 (target
   ≤ 1.02 J*, J_STAR_FREE), each with its dense constraint check;
 - batched M, C, G evaluations per second (target ≥ 10⁶).
+`python benchmarks/bench_optimise.py --problem CONFIG PATH [GRID]` instead writes the collocation's
+PROBLEM.json of CONFIG (`problem_data`; GRID nodes, else its optimiser.grid) to PATH.
 """
 
 from __future__ import annotations
@@ -183,6 +185,13 @@ def bench_dynamics(config: cfg.Config, batch: int = 100_000, repeats: int = 5) -
 
 if __name__ == "__main__":
     args = sys.argv[1:]
+    if args[:1] == ["--problem"]:
+        config = cfg.load(args[1])
+        if len(args) > 3:
+            config = dataclasses.replace(config, optimiser=dataclasses.replace(
+                config.optimiser, grid=int(args[3])))
+        problem_data(config, Path(args[2]))
+        sys.exit(0)
     ipopt = args.pop(args.index("--ipopt") + 1) if "--ipopt" in args else None
     args = [a for a in args if a != "--ipopt"]
     repeats = int(args[0]) if args else 5

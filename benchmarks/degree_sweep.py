@@ -1,6 +1,6 @@
 """How close is the polynomial gait to the free-trajectory optimum? `python benchmarks/degree_sweep.py [CONFIG]`
 
-Solves the default problem at degree 4 (both levels), then raises the degree step by step, each
+Solves the problem at degree 4 (its config's stages), then raises the degree step by step, each
 solve (level 2 only) warm-started from the previous optimum re-expressed exactly in the finer
 basis (`trajectory.elevate`). J must fall monotonically and level off: the limit estimates the
 free-trajectory optimum J* of the same problem (issue 2 quotes J* ≈ 1823 N²·m²·s from direct

@@ -8,8 +8,8 @@ For each config (default: every shipped one, and rabbit-free at the free-speed l
                only if it ends infeasible)
   both         the two levels: level 1 (the config's differential evolution), then level 2 from
                its starts, whatever level 2 alone would have found
-  level2       level 2 alone from the default guess (the straight line): one run, as it does
-               not depend on the seed
+  level2       level 2 alone from the default guess (the straight line): LEVEL2_RUNS runs, as
+               it does not depend on the seed
   random       level 2 from random starts in level 1's search box, one after another, until the
                median wall time of `both` on that config is spent; the best feasible kept
   annealing    scipy's dual_annealing on level 1's penalty in the same box and budget of
@@ -35,6 +35,7 @@ from mjgait.design import optimise as op
 from mjgait.design import trajectory as tj
 
 WITHIN = 0.01  # of the best J: a run that found the optimum
+LEVEL2_RUNS = 3  # level 2 alone does not depend on the seed: its time is the median of 3 runs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +143,7 @@ def study(config: cfg.Config, seeds: int) -> dict[str, list[Run]]:
     runs = {name: [METHODS[name](config, s, 0.0) for s in range(1, seeds + 1)]
             for name in ("default", "both")}
     budget = float(np.median([r.seconds for r in runs["both"]]))
-    runs["level2"] = [level2(config, 0, budget)] * seeds  # deterministic: one run
+    runs["level2"] = [level2(config, 0, budget) for _ in range(LEVEL2_RUNS)]  # deterministic
     for name in ("random", "annealing"):
         runs[name] = [METHODS[name](config, s, budget) for s in range(1, seeds + 1)]
     return runs

@@ -51,11 +51,10 @@ def states() -> tuple[np.ndarray, np.ndarray]:
 NUDGE = 1e-10  # relative: a library's gaits nudged to show that a transition solve is robust
 
 
-@pytest.fixture(scope="session")
-def nudged_library():
-    """nudged_library(folder, rows, seed, out) → out: a copy of the library in `folder` (rows:
-    {speed: library.yaml row}) without its transitions' cache, each gait's decision vector
-    × (1 + NUDGE·N(0, 1)) (seeded) in its gait.yaml and its gait.npz made again from it."""
+def nudge_library(folder: Path, rows: dict, seed: int, out: Path) -> Path:
+    """out: a copy of the library in `folder` (rows: {speed: library.yaml row}) without its
+    transitions' cache, each gait's decision vector × (1 + NUDGE·N(0, 1)) (seeded) in its
+    gait.yaml and its gait.npz made again from it."""
     import shutil
 
     from mjgait import runio
@@ -63,21 +62,24 @@ def nudged_library():
     from mjgait.design import gait as gt
     from mjgait.design import trajectory as tj
 
-    def make(folder: Path, rows: dict, seed: int, out: Path) -> Path:
-        shutil.copytree(folder, out, ignore=shutil.ignore_patterns(transitions.FOLDER))
-        rng = np.random.default_rng(seed)
-        for row in rows.values():
-            config, _, record = gt.load_run(out / row["folder"])
-            lay = tj.of_config(config)
-            x = np.array([record["decision"][name] for name in lay.names])
-            x = x * (1 + NUDGE * rng.standard_normal(x.size))
-            runio.write_yaml(out / row["folder"] / runio.GAIT_YAML,
-                             record | {"decision": dict(zip(lay.names, map(float, x)))})
-            gt.from_solution(md.build(config.robot), lay, config.problem, x).save(
-                out / row["folder"])
-        return out
+    shutil.copytree(folder, out, ignore=shutil.ignore_patterns(transitions.FOLDER))
+    rng = np.random.default_rng(seed)
+    for row in rows.values():
+        config, _, record = gt.load_run(out / row["folder"])
+        lay = tj.of_config(config)
+        x = np.array([record["decision"][name] for name in lay.names])
+        x = x * (1 + NUDGE * rng.standard_normal(x.size))
+        runio.write_yaml(out / row["folder"] / runio.GAIT_YAML,
+                         record | {"decision": dict(zip(lay.names, map(float, x)))})
+        gt.from_solution(md.build(config.robot), lay, config.problem, x).save(
+            out / row["folder"])
+    return out
 
-    return make
+
+@pytest.fixture(scope="session")
+def nudged_library():
+    """nudge_library, for the tests that solve a library's transitions again on it nudged."""
+    return nudge_library
 
 
 @contextlib.contextmanager

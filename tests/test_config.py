@@ -56,6 +56,10 @@ _DELETE = object()
     ("problem.friction_margin", 1.0, "problem.friction_margin = 1.0"),
     ("optimiser.formulation", "magic", "optimiser.formulation = 'magic'"),
     ("optimiser.stages.0.method", "ga", "optimiser.stages[0].method = 'ga'"),
+    ("problem.constraints_off", ["frction"], "problem.constraints_off = ['frction']: each "
+     "once, of ['knees', 'clearance'"),
+    ("problem.constraints_off", ["knees", "knees"], "problem.constraints_off = ['knees', "
+     "'knees']: each once"),
     ("optimiser.stages.1.when", "sometimes", "optimiser.stages[1].when = 'sometimes': must be "
      "one of ['always', 'infeasible']"),
     ("optimiser.stages.0.when", "infeasible", "optimiser.stages[0].when = 'infeasible': the "

@@ -101,7 +101,8 @@ def test_fast_rollout_matches_the_plain_one(rabbit, boundary):
 def test_every_jacobian_matches_central_differences(rabbit, formulation, boundary):
     rates = {"dq_initial": (0.5, -1.0, 0.3, 0.2, -0.4), "dq_final": (1.0, 0.5, -0.3, 2.0, 0.1)}
     problem = dataclasses.replace(rabbit.problem, boundary=boundary, touchdown_vx_max=0.5,
-                                  touchdown_vy_min=-0.3, trunk_lean_max=0.5, stance_load_min=50.0,
+                                  touchdown_vy_min=-0.3, touchdown_vy_max=0.4,
+                                  trunk_lean_max=0.5, stance_load_min=50.0,
                                   robust=cfg.Robust(step_up=0.05), start_friction_margin=0.6,
                                   **(rates if boundary == "transition" else {}))
     drives = cfg.load("rabbit-hardware").robot.actuators  # armature, friction, torque–speed rows

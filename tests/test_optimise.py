@@ -23,14 +23,14 @@ from mjgait.design import optimise as op
 from mjgait.design import solution
 from mjgait.design import trajectory as tj
 from mjgait.config import load
-from mjgait.physics.impact import relabel
+from mjgait.physics.impact import heel_strike, relabel
 
 J_STAR = 1823.0  # N²·m²·s, free-trajectory direct collocation of the same problem (issue 2)
 
 
 @pytest.fixture(scope="module")
 def rabbit():
-    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1926.56 on its 2 mm
+    """The paper's problem (`rabbit-paper`): the figures of issue 2 (J = 1925.83 on its 2 mm
     rolling feet, 1.06 J*) are its; the default `rabbit` adds the touchdown-velocity bound."""
     return load("rabbit-paper")
 
@@ -134,15 +134,14 @@ def test_same_seed_same_gait(rabbit):
     a, b = op.optimise(small), op.optimise(small)
     assert np.array_equal(a.x, b.x)
     assert [s.nfev for s in a.stages] == [s.nfev for s in b.stages]
-    assert a.stages[1].contribution == {**b.stages[1].contribution, "starts": [
-        {**f, "wall_time": g["wall_time"]} for f, g in zip(b.stages[1].contribution["starts"],
-                                                           a.stages[1].contribution["starts"])]}
+    fates = lambda r: [{k: v for k, v in f.items() if k != "wall_time"}  # noqa: E731
+                       for f in r.stages[1].contribution["starts"]]
+    assert fates(a) == fates(b)
     other = op.optimise(dataclasses.replace(small, optimiser=dataclasses.replace(
         small.optimiser, seed=8)))
     # level 1's best is its first member, the guess, in both (level 2 from it is as good as
     # any): the seed shows in the rest of the population it hands on
-    starts = lambda r: [f["J_start"] for f in r.stages[1].contribution["starts"]]  # noqa: E731
-    assert starts(a)[1] != starts(other)[1], "the seed must matter"
+    assert fates(a)[1]["J_start"] != fates(other)[1]["J_start"], "the seed must matter"
 
 
 J_STAR_FREE = 1033.3  # N²·m²·s, free-trajectory collocation with a free boundary (issue 9)
@@ -206,6 +205,32 @@ def test_a_level_2_that_meets_nothing_is_solved_again_in_the_gauss_newton_scalin
     assert result.max_violation <= 1.0 and abs(result.J - 1030.443) <= ftol * J0
 
 
+J_STAR_OPTIMTRAJ = 469.65  # N²·m²·s: the free-trajectory collocation of configs/optimtraj.yaml's
+#   problem (benchmarks/ipopt_collocation.py, trapezoidal, N = 51 / 101 / 201 / 401 nodes: 470.69
+#   / 469.92 / 469.72 / 469.67, second order: the limit 469.65)
+
+
+def test_the_peers_problem_reaches_its_free_trajectory_optimum():
+    """OptimTraj's five-link biped demo (configs/optimtraj.yaml): the rows it lacks are left out,
+    and their dense entries; what it bounds holds on the dense gait, checked here from the
+    gait: the knees never hyperextend, |u| ≤ 100 N·m, the swing foot rises at lift-off and falls
+    at touchdown; J at the collocation's limit (degree 8: 469.70)."""
+    config = load("optimtraj")
+    result, gait, worst, found = _solve_and_check(config)
+    rows = op.Objective(config)._evaluation(result.x[None]).inequalities
+    assert not {"friction", "impulse_cone", "clearance"} & set(rows)
+    assert {"knees", "torques", "lift_off", "touchdown_velocity", "trunk"} <= set(rows)
+    assert not {"friction_ratio_peak", "impulse_ratio", "impulse_normal", "clearance_margin",
+                "normal_force_min"} & set(worst)
+    assert cs.feasible(worst) and found["periodic"]
+    model = md.build(config.robot)
+    assert gait.q[:, [1, 4]].min() >= -1e-3 and np.abs(gait.tau).max() <= 100.0 + 0.1
+    assert md.swing_foot(model, gait.q[-1], gait.dq[-1])[1][1] <= 1e-3
+    assert heel_strike(model, gait.q[-1], gait.dq[-1]).lift_velocity[1] >= -1e-3
+    J = float(cs.cost(gait.t, gait.tau))
+    assert 0.9995 * J_STAR_OPTIMTRAJ <= J <= 1.001 * J_STAR_OPTIMTRAJ, f"J = {J:.2f}"
+
+
 def test_free_boundary_of_another_geometry_is_one_step():
     tall = load("tall-biped")  # its geometry; the touchdown bound (for MuJoCo) needs level 1
     tall = dataclasses.replace(tall, problem=dataclasses.replace(tall.problem,
@@ -226,7 +251,7 @@ def test_free_boundary_of_another_geometry_is_one_step():
 def test_level_2_from_the_guess_needs_no_level_1(rabbit, solved):
     """The paper's problem, as shipped: level 2 from the straight line meets every row, so the two
     levels after it (`when: infeasible`) do not run; its J on the grid (the dense gait's,
-    gait.yaml's and the README's: 1926.56) to SLSQP's stopping tolerance, ftol·J(x0)."""
+    gait.yaml's and the README's: 1925.83) to SLSQP's stopping tolerance, ftol·J(x0)."""
     result = solved[0]
     assert [s.method for s in rabbit.optimiser.stages] == ["slsqp", "differential_evolution",
                                                            "slsqp"]

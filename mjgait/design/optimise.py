@@ -1,4 +1,6 @@
-"""The paper's two-level optimiser (Fig. 3) as a list of stages, each started from the last.
+"""The paper's two-level optimiser (Fig. 3) as a list of stages, each started from the last; a
+stage with `when: infeasible` runs only after one that ended with a row unmet (the shipped
+configs: level 2 from the guess, then level 1 and level 2 from its starts if it fails).
 
 Level 1 `differential_evolution`: a population-based global search (scipy, vectorised) on the
 penalty function F(x, r) = J(x) + r Σ (max(0, −g_i/s_i)² + (h_j/s_j)²) on a coarse grid. It

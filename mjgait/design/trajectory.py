@@ -117,8 +117,8 @@ def boundary_configurations(lay: Layout, problem: Problem, x: np.ndarray):
 def straight_line(model: md.Model, lay: Layout, problem: Problem) -> np.ndarray:
     """x of the straight line q(0) → q(T) (no knot deviations), a free q(T) at `boundary.guess`,
     and an `exact` q̇1(0) at the line's rate (q1(T) − q1(0))/T: started at rest, the stance leg
-    of `tall-biped` fell back and level 2 from it ended 6.3e4 tolerances over (J 473.26 from the
-    line's rate; benchmarks/seeds.py)."""
+    of `tall-biped` fell back and level 2 from it ended infeasible (J 473.26 from the line's
+    rate; benchmarks/seeds.py, docs/decisions.md)."""
     x = np.zeros(lay.size)
     if lay.boundary == "free":
         x[lay.end] = bd.guess(model, problem)
