@@ -32,7 +32,6 @@ from scipy import optimize
 
 from mjgait import config as cfg
 from mjgait.design import optimise as op
-from mjgait.design import trajectory as tj
 
 WITHIN = 0.01  # of the best J: a run that found the optimum
 LEVEL2_RUNS = 3  # level 2 alone does not depend on the seed: its time is the median of 3 runs
@@ -54,11 +53,6 @@ def _seeded(config: cfg.Config, seed: int) -> cfg.Config:
     return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser, seed=seed))
 
 
-def _level2_only(config: cfg.Config) -> cfg.Config:
-    stage = dataclasses.replace(op.local_stage(config), starts=1, when="always")
-    return _with_stages(config, (stage,))
-
-
 def _with_stages(config: cfg.Config, stages) -> cfg.Config:
     return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
                                                                      stages=tuple(stages)))
@@ -71,14 +65,10 @@ def _two_levels(config: cfg.Config) -> cfg.Config:
     return _with_stages(config, [dataclasses.replace(s, when="always") for s in stages[first:]])
 
 
-def _result(r: op.OptimiseResult, seconds: float) -> Run:
-    return Run(float(r.J), bool(r.max_violation <= 1.0), seconds)
-
-
 def _timed(config: cfg.Config, x0=None, origin: str = "given x0") -> Run:
     t = time.perf_counter()
     r = _quiet(op.optimise, config, x0, origin=origin)
-    return _result(r, time.perf_counter() - t)
+    return Run(float(r.J), bool(r.max_violation <= 1.0), time.perf_counter() - t)
 
 
 def default(config: cfg.Config, seed: int, budget: float) -> Run:
@@ -90,21 +80,22 @@ def both(config: cfg.Config, seed: int, budget: float) -> Run:
 
 
 def level2(config: cfg.Config, seed: int, budget: float) -> Run:
-    return _timed(_level2_only(config))
+    return _timed(op.level2_only(config))
 
 
-def _box(config: cfg.Config) -> tuple[np.ndarray, np.ndarray, op.Stage]:
-    """(lo, hi) of level 1's search box about the straight line, and level 1's stage."""
+def _box(config: cfg.Config):
+    """(lo, hi) of level 1's search box about the straight line, level 1's stage and its
+    objective (on level 1's grid)."""
     stage = _two_levels(config).optimiser.stages[0]
     obj = op.Objective(config, stage.grid)
     half = op.search_box(obj, stage, obj.start)
-    return obj.start - half, obj.start + half, stage
+    return obj.start - half, obj.start + half, stage, obj
 
 
 def random_starts(config: cfg.Config, seed: int, budget: float) -> Run:
     rng = np.random.default_rng(seed)
-    lo, hi, _ = _box(config)
-    one, t, best = _level2_only(config), time.perf_counter(), None
+    lo, hi, _, _ = _box(config)
+    one, t, best = op.level2_only(config), time.perf_counter(), None
     while best is None or time.perf_counter() - t < budget:
         run = _timed(one, lo + (hi - lo) * rng.random(lo.size), origin="random")
         if best is None or (run.feasible, -run.J) > (best.feasible, -best.J):
@@ -113,8 +104,8 @@ def random_starts(config: cfg.Config, seed: int, budget: float) -> Run:
 
 
 def annealing(config: cfg.Config, seed: int, budget: float) -> Run:
-    lo, hi, stage = _box(config)
-    obj, t = op.Objective(config, stage.grid), time.perf_counter()
+    t = time.perf_counter()
+    lo, hi, stage, obj = _box(config)
 
     def penalty(x):
         J, g, h = obj.evaluate(x[None])
@@ -122,7 +113,7 @@ def annealing(config: cfg.Config, seed: int, budget: float) -> Run:
 
     res = optimize.dual_annealing(penalty, list(zip(lo, hi)), maxfun=stage.max_evaluations,
                                   rng=np.random.default_rng(seed), no_local_search=True)
-    r = _timed(_level2_only(config), res.x, origin="dual annealing")
+    r = _timed(op.level2_only(config), res.x, origin="dual annealing")
     return dataclasses.replace(r, seconds=time.perf_counter() - t)
 
 

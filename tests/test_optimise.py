@@ -149,9 +149,8 @@ POINT_FOOT = 1e-6  # m: a foot radius at which the rolling terms are nil, J*'s p
 
 
 def _level2_only(config, degree):
-    stage = dataclasses.replace(op.local_stage(config), starts=1)
-    return dataclasses.replace(config, optimiser=dataclasses.replace(
-        config.optimiser, degree=degree, stages=(stage,)))
+    one = op.level2_only(config)
+    return dataclasses.replace(one, optimiser=dataclasses.replace(one.optimiser, degree=degree))
 
 
 def _solve_and_check(config):

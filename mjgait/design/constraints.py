@@ -424,6 +424,7 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
         "normal_force_min": lambda: (F[:, 1].min(), problem.stance_load_min),
         "zero_dynamics_residual": lambda: (np.abs(residual).max(),
                                            residual_bound(problem, formulation)),
+        **{k: (lambda v=v: v) for k, v in _boundary_rate_entry(problem, ev, dq).items()},
         "impulse_ratio": lambda: (_ratio_peak(hit.impulse[None]), problem.mu_opt),
         "impulse_normal": lambda: (hit.impulse[1], 0.0),
         "lift_off_velocity": lambda: (hit.lift_velocity[1], 0.0),
@@ -432,9 +433,6 @@ def report(model: md.Model, problem: Problem, formulation: str, ev: Evaluation, 
     if "friction" in problem.constraints_off and problem.stance_load_min == 0:
         off.add("normal_force_min")  # no row keeps the foot pressed
     entries = {k: entry() for k, entry in entries.items() if k not in off}
-    ends = list(entries).index("zero_dynamics_residual") + 1  # the boundary rates after it
-    entries = dict([*list(entries.items())[:ends], *_boundary_rate_entry(problem, ev, dq).items(),
-                    *list(entries.items())[ends:]])
     if problem.robust is not None:
         entries["step_clearance_margin"] = (ev.inequalities["step_clearance"].min(), 0.0)
     if has_torque_speed(model):

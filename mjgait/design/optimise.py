@@ -380,7 +380,7 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
     bd.check(config.robot, config.problem)
     rng = np.random.default_rng(config.optimiser.seed)
     lay = tj.of_config(config)
-    records, outcomes, start = [], [], time.perf_counter()
+    records, xs, start = [], [], time.perf_counter()
     starts = None if x0 is None else [np.asarray(x0, dtype=float)]
     origins = None if x0 is None else [origin]
     final = Objective(config)
@@ -420,11 +420,12 @@ def optimise(config: Config, x0: np.ndarray | None = None, *, origin: str = "giv
         viol = float(final.violation(g, h)[0])
         records.append(StageRecord(stage.method, nfev, nit, float(J[0]), viol, viol <= 1.0,
                                    str(message), time.perf_counter() - t0, contribution))
-        outcomes.append(((viol > 1.0, float(J[0]) if viol <= 1.0 else viol), len(records) - 1,
-                         np.asarray(x, float)))
+        xs.append(np.asarray(x, float))
         _progress(stage.method, nit, float(J[0]), viol)
-    _, k, x = min(outcomes, key=lambda o: (o[0], -o[1]))  # ties: the later stage's
-    return OptimiseResult(x=x, J=records[k].J, max_violation=records[k].max_violation,
+    k = min(range(len(records)), key=lambda i: (not records[i].success, records[i].J if
+                                               records[i].success else records[i].max_violation,
+                                               -i))  # ties: the later stage's
+    return OptimiseResult(x=xs[k], J=records[k].J, max_violation=records[k].max_violation,
                           stages=tuple(records), wall_time=time.perf_counter() - start)
 
 
@@ -443,7 +444,12 @@ def refine(config: Config, x0: np.ndarray, origin: str = "given x0",
     """Level 2 alone from x0 (a warm start, e.g. a neighbouring speed's optimum in this layout;
     `origin` names it in the record): the config's last gradient-based stage, from that one
     start, in the Gauss–Newton scaling at x0 (`local_solve`; `keep_best` as there)."""
+    return optimise(level2_only(config), x0, origin=origin, precondition=True,
+                    keep_best=keep_best)
+
+
+def level2_only(config: Config) -> Config:
+    """`config` with its last gradient-based stage alone, from one start (`local_stage`)."""
     stage = dataclasses.replace(local_stage(config), starts=1)
-    one = dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
-                                                                    stages=(stage,)))
-    return optimise(one, x0, origin=origin, precondition=True, keep_best=keep_best)
+    return dataclasses.replace(config, optimiser=dataclasses.replace(config.optimiser,
+                                                                     stages=(stage,)))
