@@ -24,12 +24,9 @@ import numpy as np
 from mjgait import api
 from mjgait import config as cfg
 
-GOALS = {  # stress.yaml's boundary (verdict) ≥ goal, in the flag's unit (issue 28)
-    "step_down": ("survived", 0.08), "step_up": ("survived", 0.05),
-    "trunk_mass": ("regulated", 1.5), "push_forward": ("survived", 30.0),
-    "push_backward": ("survived", 40.0), "delay": ("survived", 0.005),
-    "basin": ("survived", 0.4), "mu": ("survived", 0.37),  # μ: at most, rabbit's 0.369 today
-}
+import goals  # benchmarks/goals.py: issue 28's goals
+
+GOALS = {name: goals.GOALS[name] for name in goals.DEFAULT_GOALS}  # the default axes'
 LINKS = ("tibia", "femur", "trunk")
 
 
@@ -46,14 +43,6 @@ def robot(seed: int) -> dict:
         part["com"] = float(min(part["com"] * rng.uniform(0.7, 1.3), 0.9 * part["length"]))
     data["problem"]["boundary"] = "free"
     return data
-
-
-def _meets(axes: dict, name: str) -> bool:
-    verdict, goal = GOALS[name]
-    value = axes[name][verdict]
-    if value is None:
-        return False
-    return value <= goal if name == "mu" else abs(value) >= goal
 
 
 def main(argv=None) -> None:
@@ -81,7 +70,7 @@ def main(argv=None) -> None:
         axes = campaign.axes
         cells = []
         for name in GOALS:
-            ok = _meets(axes, name)
+            ok = goals.meets(axes, name)
             met[name] += ok
             value = axes[name][GOALS[name][0]]
             cells.append(f"{'n/a' if value is None else format(value, '.4g'):>12s}"

@@ -359,8 +359,9 @@ class Simulation:
     #                               design's − 1| within it (issue 8), besides not falling
     noslip_iterations: int = 0  # MuJoCo's noslip passes after the main solver (0: off;
     #                             benchmarks/contact_convergence.py measures 20)
-    speed_gain: float = 0.0  # the fraction of the settled speed error the trunk's lean removes
-    #                          at each heel strike (sim/regulator.py); 0: no regulation
+    speed_gain: float = 0.3  # the fraction of the settled speed error the trunk's lean removes
+    #                          at each heel strike (sim/regulator.py; on by default: issue 28,
+    #                          docs/decisions.md); 0: no regulation
     max_lean: float = 0.15  # rad, the regulator's largest lean
     reach_drop: float = 0.5  # past the designed touchdown the swing foot descends this many m a
     #                          m of the hip's travel (sim/reach.py); 0: the gait's Taylor extension
@@ -369,6 +370,9 @@ class Simulation:
     recovery_height: float = 0.005  # m: a heel strike this far off the floor's design height
     #                                 (from the joint angles) starts a recovery step
     recovery_until: float = 0.9  # a recovery step's correction_until
+    friction_guard: float = 0.9  # the law keeps the model's predicted stance reaction within
+    #                              this fraction of μ (sim/control.py's friction guard: the
+    #                              verdict's own max_friction_ratio, not chosen by walking; 0: off)
     control_period: float = dataclasses.field(default=0.0, metadata=runio.WHEN_SET)  # s: the
     #                       law computed once a period, its torques held between (0: every
     #                       physics step); a whole number of timesteps
@@ -408,6 +412,9 @@ class Simulation:
         if not self.correction_until <= self.recovery_until <= 1:
             raise ConfigError(f"{where}.recovery_until = {self.recovery_until!r}: must be in "
                               f"[correction_until = {self.correction_until!r}, 1]")
+        if not 0 <= self.friction_guard <= 1:
+            raise ConfigError(f"{where}.friction_guard = {self.friction_guard!r}: must be in "
+                              "[0, 1] (a fraction of μ; 0 turns it off)")
         if not 0 < self.max_lean <= 0.5:
             raise ConfigError(f"{where}.max_lean = {self.max_lean!r}: must be in (0, 0.5] rad")
         for key in ("max_swing_load", "min_stance_load", "noslip_iterations"):

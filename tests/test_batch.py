@@ -25,11 +25,11 @@ D = disturb.Disturbance
 # numba, machine). The loop's arithmetic is its own (numba, no BLAS), and the reference a nominal
 # walk reaches is elementwise numpy (up to reach.GRACE past the touchdown), so numpy's kernel does
 # not enter. On an intended change of the loop, print digest(...) for each key and paste it here
-# (last: the committed gait found again from the straight line's rate, issue 31).
+# (last: issue 28's default controller, the regulator and the friction guard on).
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "8fa235b886ea222e82bc8f415a266afc858e275f05950543bcc5fe52f7e72630",
-        0.1: "2065b4b7b9d8770b246659d1c3f40dc11d2b7a589e3354c3b6ec09ad9a89ce13"},
+        0.0: "6e77472ab2e21adb50a035a7c1adf408dd589ddf22a64ba85a1fe5bc2fd3e0a8",
+        0.1: "35982b5ef6797fe4b520b034b56cf950ec4e22dd4a1d2c8716265a5a7d24bbab"},
 }
 
 

@@ -331,17 +331,34 @@ def test_noise_is_gaussian_on_the_seen_q_afresh_each_step_and_seeded(rabbit, gai
     assert np.array_equal(plain.q_seen, plain.q)  # no noise: the controller sees the walker
 
 
-def test_a_heavier_trunk_survives_but_is_not_regulated(rabbit, gait):
-    """Trunk mass × 1.5 on the default gait: it walks all 20 steps within the friction and slip
-    limits (survived), but settles about 4 % quicker than designed (not regulated, limit 2 %);
-    a disturbed walk's `passed` is the survived verdict."""
+def test_a_heavier_trunk_is_survived_and_regulated_by_the_default_controller(rabbit, gait):
+    """Trunk mass × 1.5 on the default gait: it walks within the friction and slip limits and
+    comes back to a cycle (survived), its step-to-step regulator (on by default) holding the
+    settled pace within 2 % of the design's (regulated; without the regulator it settles about
+    4 % quicker: tests/test_regulator.py); a disturbed walk's `passed` is the survived verdict."""
     r = sm.simulate(rabbit, gait, progress=False, disturbance=D(mass_scale=1.5))
     v = r.summary["survival"]
-    assert r.summary["verdict"] == "walked" and v["survived"] and not v["regulated"]
+    assert rabbit.simulation.speed_gain > 0
+    assert r.summary["verdict"] == "walked" and v["survived"] and v["regulated"]
     assert r.summary["passed"] is True
-    assert -0.05 < r.summary["duration_error_settled"] < -rabbit.simulation.survival_error
-    assert v["checks"]["duration_error_settled"]["ok"] is False
+    assert abs(r.summary["duration_error_settled"]) < rabbit.simulation.survival_error
     assert v["checks"]["friction_of_mu_outside"]["ok"] and v["checks"]["slip_per_step_outside"]["ok"]
+
+
+def test_the_friction_guard_carries_a_push_the_full_law_slides_under(rabbit, gait):
+    """15 N·s forward on the default gait: the full law (friction_guard 0) asks more of the floor
+    than μ in step 4, the step after the push (measured 1.0 μ), and does not survive; the
+    guarded law keeps that step within 0.9 μ (measured 0.56) and survives. Step 3, the pushed
+    step, slides at the cone in both: the push itself, exempt."""
+    guardless = dataclasses.replace(rabbit, simulation=dataclasses.replace(
+        rabbit.simulation, friction_guard=0.0))
+    walks = {name: sm.simulate(c, gait, progress=False, disturbance=D(push=15.0))
+             for name, c in (("full", guardless), ("guarded", rabbit))}
+    full, guarded = (walks[k].summary["survival"] for k in ("full", "guarded"))
+    assert not full["survived"] and guarded["survived"]
+    assert full["checks"]["friction_of_mu_outside"]["value"] > 0.99
+    assert guarded["checks"]["friction_of_mu_outside"]["value"] <= rabbit.simulation.max_friction_ratio
+    assert walks["guarded"].steps[2]["friction_single_support"] > 0.99  # the pushed step
 
 
 @pytest.mark.parametrize("argv, message", [

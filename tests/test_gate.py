@@ -4,14 +4,15 @@
 (the run folder made here as `mjgait optimise` would leave it) exits 0 only if every axis reaches
 at least its GATE value, and 1 naming each that does not (tests/test_stress.py checks that exit on
 a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 with issue 28's verdict
-(survived: recovered, each boundary confirmed walked three times as long; `mjgait stress RUN
---quick`, 168 cases in 24 s; `mjgait stress RUN --quick --axes
-rough,slope_up,slope_down,payload,noise`, 181 cases in 61 s; 2026-12-23), survived / regulated
-where they differ: push +14.38 / −30 N·s, μ 0.375, trunk ×4.969 / ×1.25, step −90 / +20 mm,
-delay 15.5 / 2.5 ms, basin 0.4625; rough ±10 mm, slope +1.1625° / +0.0625° and −2.2° / −0.05°,
-payload 6.4375 / 0.3125 kg, noise 3.375 mrad; and (`--axes model,period,encoder`, 122 cases in
-26 s, issue 29) the model off by ±0.6 / ±0.03125, a control period of 2 ms, encoders of 74 898
-counts a revolution (8.39e-5 rad a count). Each GATE
+(survived: recovered, each boundary confirmed walked three times as long) and the default
+controller since issue 28 (the step-to-step regulator and the friction guard on; `mjgait stress
+RUN --quick`, 160 cases in 39 s; `mjgait stress RUN --quick --axes
+rough,slope_up,slope_down,payload,noise`, 242 cases in 122 s; 2026-12-24), survived / regulated
+where they differ: push +19.38 / −30 N·s, μ 0.375, trunk ×4.906, step −90 / +20 mm, delay 17 ms,
+basin 0.525; rough ±10 mm, slope +1.575° / +1.413° and −1.975° / −1.45°, payload 8.375 kg, noise
+2.0 mrad; and (`--axes model,period,encoder`, 130 cases in 26 s, issue 29) the model off by
+±0.6 / ±0.275, a control period of 2 ms, encoders of 65 536 counts a revolution (9.59e-5 rad a
+count). Each GATE
 is that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
 delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
 boundary by a bracket, a loss of robustness moves it further. `AXIS:regulated` gates the
@@ -30,14 +31,14 @@ from mjgait.campaigns import stress_axes, stress_out
 from mjgait import config as cfg
 
 BASELINE = Path(__file__).parent / "baseline"
-GATE = {"push_forward": 12.38, "push_backward": -28.0, "mu": 0.415, "trunk_mass": 4.88,
-        "trunk_mass:regulated": 1.17, "step_down": -0.082, "step_up": 0.016, "delay": 0.0145,
-        "delay:regulated": 0.0015, "basin": 0.44}  # the default axes
-NAMED = {"rough": 0.006, "slope_up": 1.1225, "slope_up:regulated": 0.0225, "slope_down": -2.16,
-         "slope_down:regulated": -0.01, "payload": 6.2375, "payload:regulated": 0.1125,
-         "noise": 0.002975}  # the axes run when named
-HARDWARE = {"model": 0.58, "model:regulated": 0.01125, "period": 0.001,
-            "encoder": 143000}  # the controller's hardware and the model's mismatch (issue 29):
+GATE = {"push_forward": 17.38, "push_backward": -28.0, "mu": 0.415, "trunk_mass": 4.82,
+        "trunk_mass:regulated": 4.82, "step_down": -0.082, "step_up": 0.016, "delay": 0.016,
+        "delay:regulated": 0.016, "basin": 0.505}  # the default axes
+NAMED = {"rough": 0.006, "slope_up": 1.535, "slope_up:regulated": 1.373, "slope_down": -1.935,
+         "slope_down:regulated": -1.41, "payload": 8.175, "payload:regulated": 8.175,
+         "noise": 0.0016}  # the axes run when named
+HARDWARE = {"model": 0.58, "model:regulated": 0.255, "period": 0.001,
+            "encoder": 112500}  # the controller's hardware and the model's mismatch (issue 29):
 #                                  an encoder gate is the finest count it must survive on
 
 

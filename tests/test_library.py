@@ -88,6 +88,8 @@ def test_library_is_not_overwritten_silently(free_library, capsys):
 def test_a_plan_of_one_gait_is_the_single_gait_walk_bit_for_bit(free_library):
     out, record = free_library
     config, gait, _ = gt.load_run(out / record["gaits"][1]["folder"])
+    config = dataclasses.replace(config, simulation=dataclasses.replace(
+        config.simulation, speed_gain=0.0))  # a schedule's steps are its gaits': no regulator
     one = sm.simulate(config, gait, steps=4, progress=False)
     plan = sm.walk_plan(config, lambda k, t: gait, 4, progress=False)
     for name in ("t", "qpos", "qvel", "ctrl", "tau", "foot_force", "impact_state", "physics"):

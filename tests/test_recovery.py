@@ -7,6 +7,8 @@ and its monotonic flag."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from pathlib import Path
 
 import numpy as np
@@ -166,12 +168,14 @@ def test_a_disturbed_walk_ends_once_recovered_and_stays_so(rabbit, gait):
 
 
 def test_a_slope_walk_that_has_not_fallen_yet_does_not_survive(rabbit, gait):
-    """Uphill at 1.21° the default gait slows step by step, from 0.5 s toward 1.5 s a step: 20
+    """Uphill at 1.21° the default gait without its regulator slows step by step, from 0.5 s toward 1.5 s a step: 20
     steps of it do not fall, within the friction and slip limits (the verdict before issue 28
     called that survived), but its last five steps are not one cycle. Walked on until it
     recovers, it stalls, or settles on a cycle near three times the design's step: survived at
     best, never regulated."""
     dist = disturb.Disturbance(slope=1.21)
+    rabbit = dataclasses.replace(rabbit, simulation=dataclasses.replace(
+        rabbit.simulation, speed_gain=0.0))  # the default gait without its regulator
     short = sm.simulate(rabbit, gait, steps=20, progress=False, disturbance=dist)
     v = short.summary["survival"]
     assert short.summary["verdict"] == "walked"

@@ -16,8 +16,10 @@ gait with its arrays nudged by 1e-15, 1e-14 and 1e-13 relative (32 seeds each, a
 thousand ulps: `--spread 32`), and over OpenBLAS's Haswell, Sandybridge, Nehalem and
 Katmai kernels and mujoco 4.1.0 and 4.2.0 (the two bit for bit the same; numpy 2.4.6, scipy
 1.17.1, x86_64). A tolerance is 2R rounded up, or says why not; one test per deliberate break
-shows the break moves a figure past its tolerance. The refresh (`python -m tests.test_regression`,
-docs/layout.md) prints what moved and by how much.
+shows the break moves a figure past its tolerance. R was measured again for issue 28's default
+controller (the step-to-step regulator and the friction guard on: `--spread 32` on Haswell and
+mujoco 4.1.0, 2026-12-24; the other kernels and mujoco 4.2.0 not walked again). The refresh
+(`python -m tests.test_regression`, docs/layout.md) prints what moved and by how much.
 """
 
 from __future__ import annotations
@@ -47,46 +49,42 @@ PUSH = disturb.Disturbance(push=10.0)  # N·s forward in step 3 (disturb.DISTURB
 NUDGES = (1e-15, 1e-14, 1e-13)  # relative: the gait's arrays nudged to measure R (docstring)
 TOLERANCES = {  # section: {figure: (tolerance in its unit, either direction; its reason)}
     "walk": {
-        "duration_error_settled": (2.7e-3, "2R, R 1.34e-3: the attractor's"),
-        "length_error_settled": (4.5e-4, "2R, R 2.15e-4: the attractor's"),
-        "orbit_error_q_settled": (9e-4, "rad; 2R, R 4.2e-4: the attractor's"),
-        "orbit_error_dq_settled": (0.018, "rad/s; 2R, R 8.9e-3: the attractor's"),
-        "step_error_last5": (5e-3, "2R, R 2.3e-3 (it is 2.2e-3): only a noisier walk trips it"),
-        "friction_single_support_of_mu": (1e-4, "2R, R 5.0e-5 (its peak is an early step's "
-                                          "unless a late one passes it); a 1 % link mass moves "
-                                          "it 3.3e-4 (tibia) to 1.5e-3 (femur)"),
-        "friction_strike_impulse_of_mu": (3.2e-4, "2R, R 1.6e-4; kd × 2 moves it 5.7e-4"),
-        "slip_max": (4e-5, "m; 2R, R 1.9e-5: a late step's slip passes the early 4.5e-5"),
-        "clearance_min": (6e-5, "m; 2R, R 2.8e-5"),
+        "duration_error_settled": (5.8e-3, "2R, R 2.87e-3: the attractor's (the regulator's "
+                                   "lean follows it)"),
+        "length_error_settled": (4.9e-4, "2R, R 2.43e-4: the attractor's"),
+        "orbit_error_q_settled": (1.2e-3, "rad; 2R, R 5.8e-4: the attractor's"),
+        "orbit_error_dq_settled": (0.026, "rad/s; 2R, R 0.0127: the attractor's"),
+        "step_error_last5": (5.2e-3, "2R, R 2.56e-3 (it is 3.8e-3): only a noisier walk trips "
+                             "it"),
+        "friction_single_support_of_mu": (7.1e-4, "2R, R 3.5e-4 (its peak is an early step's "
+                                          "unless a late one passes it)"),
+        "friction_strike_impulse_of_mu": (1.6e-3, "2R, R 7.7e-4"),
+        "slip_max": (4.1e-5, "m; 2R, R 2.0e-5: a late step's slip passes the early 4.5e-5"),
+        "clearance_min": (6e-5, "m; 2R, R 2.6e-5"),
         "swing_load_max": (0.0, "N; 0 in every walk: the swing foot never touches the floor"),
         "unloaded_steps": (0, "physics steps; 0 in every walk"),
         "saturations": (0, "physics steps; 0 in every walk (τmax 115 N·m: 123)"),
         "passed": (0, "the verdict, in every walk"),
     },
     "perturbed": {
-        "decay_rate": (0.08, "2R, R 0.039: the attractor's"),
+        "decay_rate": (0.03, "2R, R 0.0144: the attractor's"),
         "torque_peak": (0.06, "N·m; 2R, R 0.029: its first steps' peak, 137.252 or 137.223 "
-                        "(two branches); kp × 2 moves it 0.23, a 1 % link mass 0.67 to 1.2 "
-                        "(the undisturbed walk's peak is the attractor's: R 6.7 N·m)"),
+                        "(two branches; the undisturbed walk's peak is the attractor's)"),
         "saturations": (0, "physics steps; 0 in every walk (τmax 115 N·m: 482)"),
-        "passed": (0, "the verdict, in 95 of the 96 walks: one at 1e-13 settles past the 0.5 % "
-                   "duration limit (96 more at 1e-15 and 1e-14: −0.20 to −0.44 %)"),
+        "passed": (0, "the verdict, in every walk"),
     },
     "push": {
-        "duration_error_disturbed": (2.5e-4, "2R, R 1.16e-4 (two branches); the push 2 cm "
-                                     "later moves it 4.7e-3, a 1 % link mass 8.6e-4 to 3.2e-3"),
-        "impact_error_disturbed": (1.6e-3, "2R, R 7.6e-4; the push 2 cm later moves it 0.035, "
-                                   "a 1 % link mass 2.9e-3 to 0.016"),
-        "step_error_after": (0.013, "2R, R 6.5e-3; the push 2 cm later moves it 0.016"),
-        "slip_max": (1e-5, "m; 2R, R 4.9e-6; the push 2 cm later moves it 4.9e-3, a 1 % link "
-                     "mass 3.5e-5 to 1.2e-3"),
+        "duration_error_disturbed": (2.5e-4, "2R, R 1.2e-4 (two branches)"),
+        "impact_error_disturbed": (1.6e-3, "2R, R 6.4e-4"),
+        "step_error_after": (2.5e-3, "2R, R 1.24e-3"),
+        "slip_max": (1.6e-5, "m; 2R, R 7.7e-6"),
         "friction_peak_of_mu": (1e-3, "the judged friction; single support at the cone (1 μ: "
                                 "the pushed foot slides) in every walk, the impulse's 0.49"),
-        "saturations": (10, "physics steps; 2R, R 5: 41 or 46 (two branches)"),
-        "unloaded_steps": (0, "physics steps; 45 in every walk (the push 2 cm later: 64)"),
+        "saturations": (4, "physics steps; 2R, R 2"),
+        "unloaded_steps": (0, "physics steps; the same in every walk"),
         "passed": (0, "the survival verdict, in every walk"),
     },
-    "analytic": {"max_abs_eigenvalue": (1e-8, "2R, R 4.2e-9; kd × 2 moves it 2e-7")},
+    "analytic": {"max_abs_eigenvalue": (1e-8, "2R, R 4.0e-9")},
 }
 CHECK_TOLERANCES = {  # a verdict check's value: the tolerance of the walk figure it judges
     **{key: TOLERANCES["walk"][key][0] for key in ("step_error_last5", "duration_error_settled",

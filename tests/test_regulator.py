@@ -37,10 +37,11 @@ def setup(regulated):
     return model, gait, ctl, simulate.regulation(model, ctl, gait, regulated)
 
 
-def test_the_default_config_walks_without_it(rabbit, setup):
+def test_the_default_config_walks_with_it_and_zero_turns_it_off(rabbit, setup):
     model, gait, ctl, _ = setup
-    assert rabbit.simulation.speed_gain == 0
-    assert simulate.regulation(model, ctl, gait, rabbit) is None
+    assert rabbit.simulation.speed_gain == GAIN  # on by default (issue 28, decisions.md)
+    assert simulate.regulation(model, ctl, gait, rabbit) is not None
+    assert simulate.regulation(model, ctl, gait, _gain(rabbit, 0.0)) is None
 
 
 def test_a_lean_turns_the_trunk_back_and_leaves_the_legs(setup):
@@ -61,7 +62,12 @@ def test_the_settled_estimate_ignores_a_decaying_transient_and_integrates_an_off
     e0 = -0.12
     assert regulator.lean(reg, 0.01, reg.pole * e0, e0) == pytest.approx(0.01, abs=1e-15)
     assert regulator.lean(reg, 0.01, 0.02, 0.02) == pytest.approx(0.01 + reg.gain * 0.02)
-    assert regulator.lean(reg, 0.0, 10.0, 0.0) == reg.max_lean  # clipped
+    small = 0.5 * reg.jump  # an error that moved less than an offset the lean cancels can move it
+    assert regulator.lean(reg, 0.0, small, small) == pytest.approx(reg.gain * small)
+    big = reg.max_lean / reg.gain + reg.jump  # a settled error beyond what the lean can cancel
+    assert regulator.lean(reg, 0.0, big, big - 0.5 * reg.jump) == reg.max_lean  # clipped
+    assert regulator.lean(reg, 0.01, 10.0, 0.0) == 0.01  # a jump (a push) holds the lean
+    assert reg.jump == pytest.approx((1 - reg.pole) * -reg.sensitivity * reg.max_lean)
 
 
 def test_the_zero_dynamics_slope_is_the_step_maps_leading_eigenvalue(rabbit, setup):
@@ -101,7 +107,7 @@ def test_a_heavier_trunk_walks_the_designed_duration_only_with_the_regulator(rab
     gait = Gait.load(REFERENCE)
     heavy = disturb.Disturbance(mass_scale=1.5)
     on = simulate.simulate(regulated, gait, progress=False, disturbance=heavy)
-    off = simulate.simulate(rabbit, gait, progress=False, disturbance=heavy)
+    off = simulate.simulate(_gain(rabbit, 0.0), gait, progress=False, disturbance=heavy)
     assert on.summary["verdict"] == off.summary["verdict"] == "walked"
     assert abs(on.summary["duration_error_settled"]) < 0.01, on.summary
     assert off.summary["duration_error_settled"] < -0.03, off.summary  # the model's error

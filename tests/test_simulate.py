@@ -159,6 +159,57 @@ def test_on_the_orbit_the_law_sends_the_gaits_torques(ctl, gait):
         assert np.allclose(cmd.tau, gait.tau[i], atol=0.05), (i, cmd.tau - gait.tau[i])
 
 
+def test_the_laws_ground_reaction_is_the_models(ctl, rabbit_model, states):
+    q, dq = states
+    ddq = np.random.default_rng(3).uniform(-20, 20, q.shape)
+    for i in range(len(q)):
+        assert np.allclose(control.ground_reaction(ctl, q[i], dq[i], ddq[i]),
+                           md.ground_reaction(rabbit_model, q[i], dq[i], ddq[i]),
+                           rtol=1e-12, atol=1e-9), i
+
+
+def _reaction(model, q, dq, tau):
+    """The model's stance reaction under τ: q̈ = M⁻¹((0, τ) − C q̇ − G) (RABBIT: no drives)."""
+    ddq = np.linalg.solve(md.mass_matrix(model, q), np.r_[0.0, tau] - md.bias(model, q, dq))
+    return md.ground_reaction(model, q, dq, ddq)
+
+
+def test_the_friction_guard_keeps_the_stance_foot_in_its_cone(rabbit, rabbit_model, gait):
+    """Off the orbit, where the full law would ask more than f μ of the floor, the guarded law's
+    torques put the model's reaction on the cone's edge (or F_z on its least load); where no α
+    keeps it inside, they are the gait's own acceleration alone (the law with no feedback and no
+    correction, α = 0) or the full law's (every broken bound mended by more of it); where the
+    full law asks less, they are the full law's, bit for bit."""
+    gains = dataclasses.replace(sm.gains(rabbit), tau_max=1e9)  # unsaturated: τ is the law's
+    free, guarded, bare = (control.controller(rabbit_model, gait, g, "phase") for g in (
+        dataclasses.replace(gains, friction_guard=0.0), gains,
+        dataclasses.replace(gains, kp=0.0, kd=0.0)))
+    cone = rabbit.simulation.friction_guard * rabbit.problem.mu
+    assert cone > 0
+    rng = np.random.default_rng(4)
+    tally = {"inside": 0, "edge": 0, "alone or full": 0}
+    for t in rng.uniform(0.02, 0.48, 200):
+        q, dq, _ = gait.sample(t)
+        size = rng.uniform(0.1, 2.0)
+        q, dq = q + rng.normal(0, 0.05 * size, 5), dq + rng.normal(0, size, 5)
+        full, kept, alone = (control.command(c, q, dq, t, control.NO_CORRECTION)
+                             for c in (free, guarded, bare))
+        fx, fz = _reaction(rabbit_model, q, dq, full.tau)
+        if abs(fx) <= cone * fz and fz >= rabbit.simulation.min_stance_load:
+            assert np.array_equal(kept.tau, full.tau)
+            tally["inside"] += 1
+            continue
+        gx, gz = _reaction(rabbit_model, q, dq, kept.tau)
+        if (min(abs(gx - cone * gz), abs(gx + cone * gz)) < 1e-9 * (1 + abs(gz))
+                or gz == pytest.approx(rabbit.simulation.min_stance_load, abs=1e-9)):
+            tally["edge"] += 1
+        else:
+            assert np.array_equal(kept.tau, full.tau) or np.allclose(
+                kept.tau, alone.tau, rtol=1e-12, atol=1e-9), (gx, gz)
+            tally["alone or full"] += 1
+    assert tally["inside"] >= 3 and tally["edge"] >= 3, tally
+
+
 # --- the walk ---------------------------------------------------------------------------------
 
 def test_default_gait_walks_and_passes(walk, rabbit):

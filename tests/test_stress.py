@@ -23,7 +23,7 @@ from mjgait.sim import disturb, metrics, validate
 BASELINE = Path(__file__).parent / "baseline"
 
 
-SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 16.0, "resolution": 2.0},
+SMALL = {"axes": [{"name": "push_forward", "first": 2.0, "top": 32.0, "resolution": 2.0},
                   {"name": "basin", "first": 0.2, "top": 0.4, "resolution": 0.1}],
          "basin_samples": 2, "quick_samples": 3}  # two axes, coarse: push forward and the basin
 MORE = {"axes": [*SMALL["axes"],
@@ -47,12 +47,13 @@ def tiny(run: Path) -> Path:
     return run
 
 
-def _run(folder: Path, rabbit, search: dict) -> Path:
+def _run(folder: Path, rabbit, search: dict, **simulation) -> Path:
     """A run folder of the reference gait whose walks are 6 steps (5 settled), searched by
-    `search` (the run config's stress section)."""
+    `search` (the run config's stress section), its simulation settings changed by
+    `simulation`."""
     folder.mkdir()
     config = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
-                                                                        steps=6))
+                                                                        steps=6, **simulation))
     data = cfg.to_dict(config) | {"stress": search}
     runio.write_yaml(folder / runio.GAIT_YAML, {"config": data})
     shutil.copy(BASELINE / runio.GAIT_NPZ, folder / runio.GAIT_NPZ)
@@ -66,7 +67,9 @@ def run(tmp_path, rabbit) -> Path:
 
 @pytest.fixture()
 def more(tmp_path, rabbit) -> Path:
-    return _run(tmp_path / "more", rabbit, MORE)
+    """Without the step-to-step regulator: a heavier trunk then walks on far past where it keeps
+    the design's pace, so its axis has two boundaries."""
+    return _run(tmp_path / "more", rabbit, MORE, speed_gain=0.0)
 
 
 def _record(run: Path) -> tuple[dict, dict]:

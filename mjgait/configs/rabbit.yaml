@@ -79,8 +79,8 @@ simulation:
   min_hip_height: 0.4                # m
   survival_error: 0.02               # a disturbed walk survives: settled duration and length
                                      # within 2 % of the design (issue 8; `mjgait stress`)
-  speed_gain: 0.0                    # the fraction of the settled speed error the trunk lean removes
-                                     # at each heel strike (sim/regulator.py; 0 off, 0.3 regulates)
+  speed_gain: 0.3                    # the fraction of the settled speed error the trunk lean removes
+                                     # at each heel strike (sim/regulator.py; 0 turns it off)
   max_lean: 0.15                     # rad, the regulator's largest lean
   reach_drop: 0.5                    # past the designed touchdown the swing foot reaches down, m a m
                                      # of the hip's travel (sim/reach.py; 0: the gait's Taylor extension)
@@ -88,6 +88,8 @@ simulation:
   reach_coast: 0.02                  # m of the hip's travel over which the reach blends in
   recovery_height: 0.005             # m: a heel strike this far off the floor's height (joint angles)
   recovery_until: 0.9                # starts a recovery step, its correction gone at 0.9 of the step
+  friction_guard: 0.9                # the law keeps the stance foot's predicted reaction within 0.9 μ
+                                     # (sim/control.py; the verdict's own limit; 0 turns it off)
 transitions:                         # transition gaits between a library's speeds (`--schedule`)
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order
   steps_via: [2, 3]                  # ... for a hop to a library speed on the way

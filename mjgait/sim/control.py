@@ -11,7 +11,17 @@ The torques enforce ÿ = −kp y − kd ẏ on the pinned model M q̈ + C q̇ + 
     q̈1 = −(M[0, 1:] q̈_a + (C q̇ + G)_1) / M[0, 0]                (row 1: the passive ankle),
 a linear system in q̈_a that is a rank-one update of the identity (Sherman–Morrison); then
 τ = M[1:, 0] q̈1 + M[1:, 1:] q̈_a + (C q̇ + G)[1:] + τ_f, clipped to ±τmax: M with the rotors'
-armature and τ_f the joints' friction (model.py), compensated. The amplifier then gives what the
+armature and τ_f the joints' friction (model.py), compensated.
+
+Friction guard (`Gains.friction_guard` f; 0: off): q̈ is affine in what the law adds to the gait's
+own output acceleration, w = w_gait + α w_x (w_x = v + h_c'' ṡ², the feedback and the
+correction), and so is the stance foot's reaction the model predicts, F = m p̈_com + (0, m g)
+(model.ground_reaction, `law_ground_reaction`). The law takes the largest α ∈ [0, 1] that keeps
+|F_x| ≤ f μ F_z and F_z ≥ min_load, or α = 0 where no α does (the gait's own acceleration
+alone): the stance foot is kept in its cone by giving up tracking for as long as tracking would
+slide it, rather than by a gain chosen on one robot's walk. On the designed orbit, whose
+reaction the optimiser holds within μ (1 − friction_margin) < f μ, α = 1 and the law is
+unchanged. The amplifier then gives what the
 motor's torque–speed line allows at the joint's speed (`law_amplifier`). On y = 0 the closed loop is the
 gait's hybrid zero dynamics: any speed along the designed path, the designed step length exactly.
 
@@ -55,6 +65,9 @@ class Gains:
     kd: float  # 1/s
     tau_max: float  # N·m
     correction_until: float  # fraction of the step by which the post-impact correction is gone
+    friction_guard: float = 0.0  # f: the predicted stance reaction kept within f μ (0: off)
+    mu: float = 0.0  # the design's floor friction μ
+    min_load: float = 0.0  # N: the predicted stance reaction's F_z kept at least this
 
 
 @dataclass(frozen=True)
@@ -77,7 +90,8 @@ class Reference:
 class Law(NamedTuple):
     """What the compiled law reads: the reference's tables, the model's constants (dynamics'
     formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0,
-    the trunk's lean δ [rad])."""
+    the trunk's lean δ [rad], the guard's cone f μ (0: off), its least F_z [N], m g [N],
+    m r [kg·m])."""
 
     s: np.ndarray  # (N,)
     table: np.ndarray  # (N − 1, 4, 10)
@@ -87,11 +101,12 @@ class Law(NamedTuple):
     gw: np.ndarray  # (5,) g·w
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
-    par: np.ndarray  # (9,)
+    w: np.ndarray  # (5,) w, m times the centre of mass (model.py)
+    par: np.ndarray  # (13,)
     drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.drives)
 
 
-KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN = range(9)  # Law.par
+KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN, CONE, LOAD, MG, MR = range(13)  # Law.par
 
 
 @dataclass(frozen=True)
@@ -186,11 +201,14 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
     s_until = phase_at(ref, gait.T, gains.correction_until)
     c1, c2 = float(model.point_coef[_HIP, 0]), float(model.point_coef[_HIP, 1])
     par = np.array([gains.kp, gains.kd, gains.tau_max, s_until, c1, c2,
-                    model.total_mass * model.foot_radius**2, float(clock == "time"), 0.0])
+                    model.total_mass * model.foot_radius**2, float(clock == "time"), 0.0,
+                    gains.friction_guard * gains.mu, gains.min_load,
+                    model.total_mass * model.gravity, model.total_mass * model.foot_radius])
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
-              rw=model.foot_radius * model.w, par=par, drive=drives(model))
+              rw=model.foot_radius * model.w, w=np.ascontiguousarray(model.w, dtype=float),
+              par=par, drive=drives(model))
     return Controller(gains=gains, clock=clock, ref=ref, T=gait.T, law=law)
 
 
@@ -387,6 +405,55 @@ def law_amplifier(drive, tau_max, dq, tau):
 
 
 @jit
+def law_ground_reaction(law, q, dq, ddq1, ddqa, out):
+    """out (2,) = the stance foot's reaction (F_x, F_z) [N] at (q, q̇), q̈ = (ddq1, ddqa), of the
+    law's model: m p̈_com + (0, m g), the rolling foot's m r q̈1 in F_x (model.ground_reaction)."""
+    fx, fz = law.par[MR] * ddq1, law.par[MG]
+    for i in range(5):
+        th, dth, ddth = 0.0, 0.0, law.A[i, 0] * ddq1
+        for j in range(5):
+            th += law.A[i, j] * q[j]
+            dth += law.A[i, j] * dq[j]
+        for j in range(4):
+            ddth += law.A[i, 1 + j] * ddqa[j]
+        sn, cs = np.sin(th), np.cos(th)
+        fx += law.w[i] * (ddth * cs - dth * dth * sn)
+        fz -= law.w[i] * (ddth * sn + dth * dth * cs)
+    out[0], out[1] = fx, fz
+
+
+@jit
+def law_guard(law, q, dq, ddq1, ddqa, dx1, dx):
+    """The largest α ∈ [0, 1] whose q̈ = (ddq1, ddqa) + α (dx1, dx) keeps the predicted reaction
+    (law_ground_reaction) in the cone |F_x| ≤ f μ F_z with F_z ≥ the least load; each bound
+    affine in α, c0 + α c1 ≥ 0. A bound already broken at α = 0 leaves α = 0 if more α breaks it
+    further (the gait's own acceleration alone), and does not limit α if more α mends it."""
+    base, full = np.empty(2), np.empty(2)
+    law_ground_reaction(law, q, dq, ddq1, ddqa, base)
+    step = np.empty(4)
+    for j in range(4):
+        step[j] = ddqa[j] + dx[j]
+    law_ground_reaction(law, q, dq, ddq1 + dx1, step, full)
+    cone = law.par[CONE]
+    alpha = 1.0
+    for b in range(3):
+        if b == 0:
+            c0, c1 = cone * base[1] - base[0], cone * full[1] - full[0]
+        elif b == 1:
+            c0, c1 = cone * base[1] + base[0], cone * full[1] + full[0]
+        else:
+            c0, c1 = base[1] - law.par[LOAD], full[1] - law.par[LOAD]
+        c1 -= c0  # now the bound is c0 + α c1 ≥ 0
+        if c0 + c1 >= 0.0:
+            continue
+        if c0 >= 0.0:
+            alpha = min(alpha, -c0 / c1)
+        elif c1 < 0.0:
+            alpha = 0.0
+    return max(alpha, 0.0)
+
+
+@jit
 def law_command(law, q, dq, elapsed, corr, tau, ref, M, b):
     """The torques τ (4,) for the state (q, q̇) `elapsed` s after the heel strike, outputs
     corrected by corr (10,): the module docstring's law. ref (10,) gets the gait's q at the phase
@@ -400,24 +467,32 @@ def law_command(law, q, dq, elapsed, corr, tau, ref, M, b):
     law_correction_terms(corr, s, hc)
     law_dynamics(law, q, dq, M, b)
     m00 = M[0, 0]
-    rows = np.empty((4, 4))
-    p1, w, k, ddqa = rows[0], rows[1], rows[2], rows[3]
+    rows = np.empty((6, 4))
+    p1, w, k, ddqa, wx, dx = rows[0], rows[1], rows[2], rows[3], rows[4], rows[5]
     for j in range(4):
         p = o[1 + j] + hc[j]
         p1[j] = o[6 + j] + hc[4 + j]
         v = -kp * (q[1 + j] - p) - kd * (dq[1 + j] - p1[j] * ds)
-        w[j] = v + (o[11 + j] + hc[8 + j]) * (ds * ds) + p1[j] * (djs - j1 * b[0] / m00)
+        wx[j] = v + hc[8 + j] * (ds * ds)  # what the law adds to the gait's own acceleration
+        w[j] = o[11 + j] * (ds * ds) + p1[j] * (djs - j1 * b[0] / m00)
         k[j] = -j1 * M[0, 1 + j] / m00  # J_s q̈ = kᵀ q̈_a + const, with q̈1 from row 1
     k[0] += j2
-    kw, kp1 = 0.0, 0.0
+    kw, kx, kp1 = 0.0, 0.0, 0.0
     for j in range(4):
         kw += k[j] * w[j]
+        kx += k[j] * wx[j]
         kp1 += k[j] * p1[j]
-    f = kw / (1.0 - kp1)
-    ddq1 = -b[0] / m00
+    f, fx = kw / (1.0 - kp1), kx / (1.0 - kp1)
+    ddq1, dx1 = -b[0] / m00, 0.0  # q̈ = (ddq1, ddqa) + α (dx1, dx), affine in α
     for j in range(4):
         ddqa[j] = w[j] + p1[j] * f
+        dx[j] = wx[j] + p1[j] * fx
         ddq1 -= M[0, 1 + j] / m00 * ddqa[j]
+        dx1 -= M[0, 1 + j] / m00 * dx[j]
+    alpha = law_guard(law, q, dq, ddq1, ddqa, dx1, dx) if law.par[CONE] > 0 else 1.0
+    ddq1 += alpha * dx1
+    for j in range(4):
+        ddqa[j] += alpha * dx[j]
     limit = law.par[TAU_MAX]
     saturated = False
     for i in range(4):
@@ -517,6 +592,16 @@ def dynamics(ctl: Controller, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray
     M, h = np.empty((5, 5)), np.empty(5)
     law_dynamics(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float), M, h)
     return M, h
+
+
+def ground_reaction(ctl: Controller, q: np.ndarray, dq: np.ndarray,
+                    ddq: np.ndarray) -> np.ndarray:
+    """(F_x, F_z) (2,) of the law's model at (q, q̇, q̈) (law_ground_reaction; the friction
+    guard's), as model.ground_reaction."""
+    out, ddq = np.empty(2), np.asarray(ddq, dtype=float)
+    law_ground_reaction(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
+                        float(ddq[0]), np.ascontiguousarray(ddq[1:]), out)
+    return out
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,10 @@ itself) sets the lean δ (control.leaned: θ3 − δ, the trunk back for δ > 0)
 S the settled error of a lean held (e∞ = S δ; stability.speed_response), so that each step
 removes the fraction g (simulation.speed_gain) of the settled error whatever the robot.
 A model error that moves the settled speed (a heavier trunk) is integrated away; a start off the
-orbit (a push, +10 % rates) leaves ê∞ ≈ 0. docs/decisions.md has the laws measured against it.
+orbit (+10 % rates) leaves ê∞ ≈ 0. A step whose error moved by more than an offset the lean can
+cancel moves it in one step, |e_k − e_{k−1}| > (1 − a) |S| max_lean, is a disturbance within the
+step (a push: ê∞ of the pushed step alone is no settled error), and the lean holds
+(`Regulation.jump`). docs/decisions.md has the laws measured against it.
 
 Recovery (after Park, Ramezani & Grizzle, IEEE T-RO 2013, who estimate a step-down's height at
 impact from the joint angles): the floor at the new stance foot, relative to the old one, is the
@@ -51,6 +54,12 @@ class Regulation:
     pole: float  # a, the zero dynamics' step-map slope (stability.speed_response)
     rate: float  # v̄ [m/s], the gait's mean hip speed over the stance foot
     sensitivity: float  # S [1/rad], the settled speed error of a lean held (speed_response)
+
+    @property
+    def jump(self) -> float:
+        """(1 − a) |S| max_lean: the most one step's error moves under an offset the lean can
+        cancel; a larger move holds the lean."""
+        return (1.0 - self.pole) * abs(self.sensitivity) * self.max_lean
 
 
 @dataclass(frozen=True)
@@ -89,7 +98,9 @@ def error(ctl: control.Controller, rate: float, st: State, q_pre: np.ndarray,
 
 
 def lean(reg: Regulation, lean_k: float, e: float, e_before: float) -> float:
-    """δ_{k+1} from δ_k, e_k and e_{k−1} (the module docstring)."""
+    """δ_{k+1} from δ_k, e_k and e_{k−1} (the module docstring): held after a jump."""
+    if abs(e - e_before) > reg.jump:
+        return lean_k
     settled = (e - reg.pole * e_before) / (1.0 - reg.pole)
     return float(np.clip(lean_k + reg.gain * settled, -reg.max_lean, reg.max_lean))
 

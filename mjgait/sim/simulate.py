@@ -92,7 +92,8 @@ def controller(model: md.Model, gait: Gait, config: Config, clock: str) -> contr
 def gains(config: Config) -> control.Gains:
     sim = config.simulation
     return control.Gains(kp=sim.kp, kd=sim.kd, tau_max=config.problem.tau_max,
-                         correction_until=sim.correction_until)
+                         correction_until=sim.correction_until, friction_guard=sim.friction_guard,
+                         mu=config.problem.mu, min_load=sim.min_stance_load)
 
 
 _RESPONSES: dict = {}  # stability.speed_response by gait and controller: a campaign's worker
@@ -231,9 +232,10 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
               model: md.Model | None = None) -> SimResult:
     """Walk `steps` heel strikes, step k (1-based) under the controller of gait_of_step(k, t) (a
     Gait; t the time of heel strike k − 1; one controller per distinct gait, the config's clock),
-    from the fixed point of gait_of_step(1, 0): a change of gait at a heel strike. Figures as `judged` against the first
-    gait (those comparing with a gait hold only while it is walked; schedule.py judges).
-    `model` as in `simulate`."""
+    from the fixed point of gait_of_step(1, 0): a change of gait at a heel strike, each step the
+    schedule's gait (no step-to-step regulator). Figures as `judged` against the first gait
+    (those comparing with a gait hold only while it is walked; schedule.py judges). `model` as
+    in `simulate`."""
     sim = config.simulation
     model = model or md.build(config.robot)
     xml = mjcf.config_xml(config)

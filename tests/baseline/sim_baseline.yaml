@@ -8,40 +8,40 @@ versions:
   blas: Haswell
 figures:
   walk:
-    duration_error_settled: -0.0020357478454918975
-    length_error_settled: -0.0006249407776822036
-    orbit_error_q_settled: 0.0012640313535322123
-    orbit_error_dq_settled: 0.039159272308953816
-    step_error_last5: 0.0014911175748421699
-    friction_single_support_of_mu: 0.2423931906470299
-    friction_strike_impulse_of_mu: 0.4710124541631618
-    slip_max: 4.40170205662227e-05
-    clearance_min: 0.01657897423527982
+    duration_error_settled: -0.0015239365210369727
+    length_error_settled: -0.0005058328589246485
+    orbit_error_q_settled: 0.0015021215684551162
+    orbit_error_dq_settled: 0.042909688097326995
+    step_error_last5: 0.004331742858462371
+    friction_single_support_of_mu: 0.24274317062339487
+    friction_strike_impulse_of_mu: 0.47110600320380996
+    slip_max: 6.46705727147534e-05
+    clearance_min: 0.01657455386763801
     swing_load_max: -0.0
     unloaded_steps: 0
     saturations: 0
     passed: true
     checks:
       step_error_last5:
-        value: 0.0014911175748421699
+        value: 0.004331742858462371
         ok: true
       duration_error_settled:
-        value: -0.0020357478454918975
+        value: -0.0015239365210369727
         ok: true
       length_error_settled:
-        value: -0.0006249407776822036
+        value: -0.0005058328589246485
         ok: true
       orbit_error_q_settled:
-        value: 0.0012640313535322123
+        value: 0.0015021215684551162
         ok: true
       orbit_error_dq_settled:
-        value: 0.039159272308953816
+        value: 0.042909688097326995
         ok: true
       friction_of_mu:
-        value: 0.4710124541631618
+        value: 0.47110600320380996
         ok: true
       slip_per_step:
-        value: 4.40170205662227e-05
+        value: 6.46705727147534e-05
         ok: true
       unloaded_steps:
         value: 0.0
@@ -60,18 +60,18 @@ figures:
       unloaded_steps: true
       swing_load: true
   perturbed:
-    decay_rate: 0.7671899507239404
-    torque_peak: 137.21773840704319
+    decay_rate: 0.7542572623458085
+    torque_peak: 137.2177384070419
     saturations: 0
     passed: true
   push:
-    duration_error_disturbed: -0.10917339291696493
-    impact_error_disturbed: 0.9616947376111457
-    step_error_after: 0.14352181272579398
-    slip_max: 0.003899598430412543
-    friction_peak_of_mu: 1.0000000000000002
-    saturations: 46
-    unloaded_steps: 45
+    duration_error_disturbed: -0.10336297372142855
+    impact_error_disturbed: 0.9562637631679041
+    step_error_after: 0.14305661061028987
+    slip_max: 0.00017400058621053205
+    friction_peak_of_mu: 1.0
+    saturations: 15
+    unloaded_steps: 5
     passed: true
     survival:
       duration_error_settled: true
@@ -81,4 +81,4 @@ figures:
       cycle_spread: true
       step_error_growth: true
   analytic:
-    max_abs_eigenvalue: 0.7630616702326656
+    max_abs_eigenvalue: 0.7633976425911009
