@@ -308,9 +308,8 @@ def _with(config: cfg.Config, **changes) -> cfg.Config:
 
 @pytest.mark.parametrize("change", ["kp", "kd"])
 def test_a_changed_gain_trips_it(base, rabbit, gait, change):
-    """kp × 2 or kd × 2: the +10 % walk's torque peak moves 0.23 or 0.22 N·m and max |λ| 1.6e-6
-    or 2e-7 (TOLERANCES; the settled figures move less than the attractor does: kp's duration
-    1.5e-3)."""
+    """kp × 2 or kd × 2: the +10 % walk's torque peak moves 0.23 or 0.22 N·m and max |λ| 1.1e-6
+    or 2.0e-6 (TOLERANCES; the settled figures move less than the attractor does)."""
     changed = _with(rabbit, **{change: 2 * getattr(rabbit.simulation, change)})
     res = sm.simulate(changed, gait, perturb=rabbit.simulation.perturb, progress=False)
     analytic = {"max_abs_eigenvalue": validate.analyse(changed, gait,
@@ -331,7 +330,7 @@ def test_a_lower_torque_limit_trips_it(base, rabbit, gait):
 
 def test_a_heavier_trunk_trips_it(base, rabbit, gait):
     """MuJoCo's trunk 1 % heavier than the controller's model (an MJCF mass 1 % off): the +10 %
-    walk's torque peak moves 1.16 N·m."""
+    walk's torque peak moves 0.92 N·m."""
     trunk = dataclasses.replace(rabbit.robot.trunk, mass=1.01 * rabbit.robot.trunk.mass)
     walker = dataclasses.replace(rabbit, robot=dataclasses.replace(rabbit.robot, trunk=trunk))
     res = sm.simulate(rabbit, gait, perturb=rabbit.simulation.perturb, progress=False,

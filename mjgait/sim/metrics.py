@@ -60,7 +60,7 @@ _FLOOR = 3.0  # noise floor of the decay fit, in settled step-to-step errors
 GROWTH = 2.0  # recovered: the last five steps' mean step-to-step error at most this many times
 #               the five before's (or the floor). Under encoder noise the error is a stationary
 #               process whose two five-step means differ by chance, so the ratio passes 1 in a
-#               quarter to 40 % of noisy walks and reaches 1.6–2.06 on four robots (decisions.md);
+#               quarter to half of noisy walks and reaches 1.33–2.09 on four robots (stress.md);
 #               a walk whose error grows by λ a step shows λ⁵
 
 
