@@ -405,21 +405,25 @@ def law_amplifier(drive, tau_max, dq, tau):
 
 
 @jit
-def law_ground_reaction(law, q, dq, ddq1, ddqa, out):
-    """out (2,) = the stance foot's reaction (F_x, F_z) [N] at (q, q̇), q̈ = (ddq1, ddqa), of the
-    law's model: m p̈_com + (0, m g), the rolling foot's m r q̈1 in F_x (model.ground_reaction)."""
-    fx, fz = law.par[MR] * ddq1, law.par[MG]
+def law_ground_reaction(law, q, dq, ddq1, ddqa, d1, da, out):
+    """out (2, 2): row 0 the stance foot's reaction (F_x, F_z) [N] at (q, q̇), q̈ = (ddq1, ddqa),
+    of the law's model, m p̈_com + (0, m g), the rolling foot's m r q̈1 in F_x
+    (model.ground_reaction); row 1 its change for the change (d1, da) of q̈ (linear in q̈)."""
+    out[0, 0], out[0, 1] = law.par[MR] * ddq1, law.par[MG]
+    out[1, 0], out[1, 1] = law.par[MR] * d1, 0.0
     for i in range(5):
-        th, dth, ddth = 0.0, 0.0, law.A[i, 0] * ddq1
+        th, dth, ddth, dd = 0.0, 0.0, law.A[i, 0] * ddq1, law.A[i, 0] * d1
         for j in range(5):
             th += law.A[i, j] * q[j]
             dth += law.A[i, j] * dq[j]
         for j in range(4):
             ddth += law.A[i, 1 + j] * ddqa[j]
+            dd += law.A[i, 1 + j] * da[j]
         sn, cs = np.sin(th), np.cos(th)
-        fx += law.w[i] * (ddth * cs - dth * dth * sn)
-        fz -= law.w[i] * (ddth * sn + dth * dth * cs)
-    out[0], out[1] = fx, fz
+        out[0, 0] += law.w[i] * (ddth * cs - dth * dth * sn)
+        out[0, 1] -= law.w[i] * (ddth * sn + dth * dth * cs)
+        out[1, 0] += law.w[i] * dd * cs
+        out[1, 1] -= law.w[i] * dd * sn
 
 
 @jit
@@ -428,22 +432,16 @@ def law_guard(law, q, dq, ddq1, ddqa, dx1, dx):
     (law_ground_reaction) in the cone |F_x| ≤ f μ F_z with F_z ≥ the least load; each bound
     affine in α, c0 + α c1 ≥ 0. A bound already broken at α = 0 leaves α = 0 if more α breaks it
     further (the gait's own acceleration alone), and does not limit α if more α mends it."""
-    base, full = np.empty(2), np.empty(2)
-    law_ground_reaction(law, q, dq, ddq1, ddqa, base)
-    step = np.empty(4)
-    for j in range(4):
-        step[j] = ddqa[j] + dx[j]
-    law_ground_reaction(law, q, dq, ddq1 + dx1, step, full)
+    F = np.empty((2, 2))
+    law_ground_reaction(law, q, dq, ddq1, ddqa, dx1, dx, F)
     cone = law.par[CONE]
     alpha = 1.0
     for b in range(3):
-        if b == 0:
-            c0, c1 = cone * base[1] - base[0], cone * full[1] - full[0]
-        elif b == 1:
-            c0, c1 = cone * base[1] + base[0], cone * full[1] + full[0]
+        if b == 2:
+            c0, c1 = F[0, 1] - law.par[LOAD], F[1, 1]
         else:
-            c0, c1 = base[1] - law.par[LOAD], full[1] - law.par[LOAD]
-        c1 -= c0  # now the bound is c0 + α c1 ≥ 0
+            side = 1.0 if b == 0 else -1.0  # cone F_z ∓ F_x ≥ 0
+            c0, c1 = cone * F[0, 1] - side * F[0, 0], cone * F[1, 1] - side * F[1, 0]
         if c0 + c1 >= 0.0:
             continue
         if c0 >= 0.0:
@@ -598,10 +596,10 @@ def ground_reaction(ctl: Controller, q: np.ndarray, dq: np.ndarray,
                     ddq: np.ndarray) -> np.ndarray:
     """(F_x, F_z) (2,) of the law's model at (q, q̇, q̈) (law_ground_reaction; the friction
     guard's), as model.ground_reaction."""
-    out, ddq = np.empty(2), np.asarray(ddq, dtype=float)
+    out, ddq = np.empty((2, 2)), np.asarray(ddq, dtype=float)
     law_ground_reaction(ctl.law, np.asarray(q, dtype=float), np.asarray(dq, dtype=float),
-                        float(ddq[0]), np.ascontiguousarray(ddq[1:]), out)
-    return out
+                        float(ddq[0]), np.ascontiguousarray(ddq[1:]), 0.0, np.zeros(4), out)
+    return out[0]
 
 
 @dataclass(frozen=True)
