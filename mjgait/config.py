@@ -373,6 +373,10 @@ class Simulation:
     friction_guard: float = 0.9  # the law keeps the model's predicted stance reaction within
     #                              this fraction of μ (sim/control.py's friction guard: the
     #                              verdict's own max_friction_ratio, not chosen by walking; 0: off)
+    placement_at: float = 0.6  # fraction of the step at which the swing leg's touchdown angle
+    #                            is set from the hip's measured speed (sim/placement.py; 0: off)
+    placement_deadband: float = 0.4  # |centre-of-mass speed error| at or below which it is not
+    placement_limit: float = 0.25  # of the step length: the most the rotation moves the foot
     control_period: float = dataclasses.field(default=0.0, metadata=runio.WHEN_SET)  # s: the
     #                       law computed once a period, its torques held between (0: every
     #                       physics step); a whole number of timesteps
@@ -415,6 +419,15 @@ class Simulation:
         if not 0 <= self.friction_guard <= 1:
             raise ConfigError(f"{where}.friction_guard = {self.friction_guard!r}: must be in "
                               "[0, 1] (a fraction of μ; 0 turns it off)")
+        if not (self.placement_at == 0 or 0.5 <= self.placement_at < 1):
+            raise ConfigError(f"{where}.placement_at = {self.placement_at!r}: must be 0 (off) or "
+                              "in [0.5, 1) of the step (after mid-stance)")
+        if not 0 <= self.placement_deadband <= 1:
+            raise ConfigError(f"{where}.placement_deadband = {self.placement_deadband!r}: must be "
+                              "in [0, 1]")
+        if not 0 < self.placement_limit <= 0.5:
+            raise ConfigError(f"{where}.placement_limit = {self.placement_limit!r}: must be in "
+                              "(0, 0.5] of the step length")
         if not 0 < self.max_lean <= 0.5:
             raise ConfigError(f"{where}.max_lean = {self.max_lean!r}: must be in (0, 0.5] rad")
         for key in ("max_swing_load", "min_stance_load", "noslip_iterations"):

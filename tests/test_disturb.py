@@ -349,11 +349,14 @@ def test_the_friction_guard_carries_a_push_the_full_law_slides_under(rabbit, gai
     """15 N·s forward on the default gait: the full law (friction_guard 0) asks more of the floor
     than μ in step 4, the step after the push (measured 1.0 μ), and does not survive; the
     guarded law keeps that step within 0.9 μ (measured 0.56) and survives. Step 3, the pushed
-    step, slides at the cone in both: the push itself, exempt."""
-    guardless = dataclasses.replace(rabbit, simulation=dataclasses.replace(
-        rabbit.simulation, friction_guard=0.0))
+    step, slides at the cone in both: the push itself, exempt. Both without the foot placement,
+    which changes the steps after the push (test_placement.py)."""
+    placeless = dataclasses.replace(rabbit, simulation=dataclasses.replace(
+        rabbit.simulation, placement_at=0.0))
+    guardless = dataclasses.replace(placeless, simulation=dataclasses.replace(
+        placeless.simulation, friction_guard=0.0))
     walks = {name: sm.simulate(c, gait, progress=False, disturbance=D(push=15.0))
-             for name, c in (("full", guardless), ("guarded", rabbit))}
+             for name, c in (("full", guardless), ("guarded", placeless))}
     full, guarded = (walks[k].summary["survival"] for k in ("full", "guarded"))
     assert not full["survived"] and guarded["survived"]
     assert full["checks"]["friction_of_mu_outside"]["value"] > 0.99

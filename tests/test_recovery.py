@@ -175,7 +175,8 @@ def test_a_slope_walk_that_has_not_fallen_yet_does_not_survive(rabbit, gait):
     best, never regulated."""
     dist = disturb.Disturbance(slope=1.21)
     rabbit = dataclasses.replace(rabbit, simulation=dataclasses.replace(
-        rabbit.simulation, speed_gain=0.0))  # the default gait without its regulator
+        rabbit.simulation, speed_gain=0.0, placement_at=0.0))  # without the regulator and
+    #                                                            the foot placement
     short = sm.simulate(rabbit, gait, steps=20, progress=False, disturbance=dist)
     v = short.summary["survival"]
     assert short.summary["verdict"] == "walked"

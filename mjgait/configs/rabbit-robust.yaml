@@ -93,6 +93,9 @@ simulation:
   recovery_until: 0.9                # starts a recovery step, its correction gone at 0.9 of the step
   friction_guard: 0.9                # the law keeps the stance foot's predicted reaction within 0.9 μ
                                      # (sim/control.py; the verdict's own limit; 0 turns it off)
+  placement_at: 0.6                  # the swing foot placed by the capture point from 0.6 of the step
+  placement_deadband: 0.4            # when the centre of mass's speed is more than 40 % off the gait's
+  placement_limit: 0.25              # the touchdown moved at most a quarter of the step length
 transitions:                         # transition gaits between a library's speeds (`--schedule`)
   steps: [3, 2]                      # chains tried for a hop straight to the target, in order
   steps_via: [2, 3]                  # ... for a hop to a library speed on the way

@@ -91,7 +91,8 @@ class Law(NamedTuple):
     """What the compiled law reads: the reference's tables, the model's constants (dynamics'
     formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0,
     the trunk's lean δ [rad], the guard's cone f μ (0: off), its least F_z [N], m g [N],
-    m r [kg·m])."""
+    m r [kg·m], the swing leg's rotation φ [rad] and the phases s_a, s_b it blends in between
+    (s_a = ∞: no placement; placement.py))."""
 
     s: np.ndarray  # (N,)
     table: np.ndarray  # (N − 1, 4, 10)
@@ -102,11 +103,12 @@ class Law(NamedTuple):
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
     w: np.ndarray  # (5,) w, m times the centre of mass (model.py)
-    par: np.ndarray  # (13,)
+    par: np.ndarray  # (16,)
     drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.drives)
 
 
-KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN, CONE, LOAD, MG, MR = range(13)  # Law.par
+(KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN, CONE, LOAD, MG, MR, PLACE, PLACE_FROM,
+ PLACE_TO) = range(16)  # Law.par
 
 
 @dataclass(frozen=True)
@@ -190,9 +192,11 @@ def reference(model: md.Model, gait: Gait, clock: str, past: rc.Reach | None = N
 
 
 def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
-               past: rc.Reach | None = None) -> Controller:
+               past: rc.Reach | None = None, place_at: float = 0.0) -> Controller:
     """The controller of the gait; past its touchdown the reference is the reach `past`
-    (reach.py), or None: the Taylor extension of law_outputs."""
+    (reach.py), or None: the Taylor extension of law_outputs. `place_at` (0: never): the
+    fraction of the step at whose phase the walk loop asks where to place the swing foot
+    (placement.py); the rotation then blends in up to the gait's end."""
     if clock not in CLOCKS:
         raise ValueError(f"clock {clock!r}: must be one of {list(CLOCKS)}")
     if np.any(model.point_coef[_HIP, 2:] != 0):
@@ -203,7 +207,9 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
     par = np.array([gains.kp, gains.kd, gains.tau_max, s_until, c1, c2,
                     model.total_mass * model.foot_radius**2, float(clock == "time"), 0.0,
                     gains.friction_guard * gains.mu, gains.min_load,
-                    model.total_mass * model.gravity, model.total_mass * model.foot_radius])
+                    model.total_mass * model.gravity, model.total_mass * model.foot_radius,
+                    0.0, phase_at(ref, gait.T, place_at) if place_at else np.inf,
+                    phase_at(ref, gait.T, 1.0)])
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
@@ -226,6 +232,15 @@ def leaned(ctl: Controller, lean: float, s_until: float | None = None) -> Contro
     par[LEAN] = lean
     if s_until is not None:
         par[S_UNTIL] = s_until
+    return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
+
+
+def placed(ctl: Controller, rotation: float) -> Controller:
+    """ctl with the swing leg rotated forward about the hip by φ = `rotation` rad from the phase
+    s_a on, q4 + φ b(s) (θ4 and θ5 − φ b: a leg's angle is that of its foot→hip vector; the
+    stance leg and the trunk unchanged; law_outputs)."""
+    par = ctl.law.par.copy()
+    par[PLACE] = rotation
     return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
 
 
@@ -261,10 +276,20 @@ def law_hip_x(law, q):
 def law_outputs(law, s, out):
     """out (16,) = (h, h', h'') (5 each) and the gait's ṡ at phase s: Hermite inside the gait,
     the second-order Taylor expansion in s at the nearer end outside it (ṡ held); h of q3 and q4
-    shifted by ± the lean."""
+    shifted by ± the lean, and q4 by + φ b(s), the swing leg's rotation blended in by the
+    quintic b = 10u³ − 15u⁴ + 6u⁵, u = (s − s_a) / (s_b − s_a) clipped to [0, 1] (b′ and b″
+    vanish at both ends: no step in the torques where it starts or ends)."""
     _gait_outputs(law, s, out)
     out[2] += law.par[LEAN]
     out[3] -= law.par[LEAN]
+    phi, a, b = law.par[PLACE], law.par[PLACE_FROM], law.par[PLACE_TO]
+    if phi != 0.0 and s > a:
+        L = b - a
+        u = min((s - a) / L, 1.0)
+        v = 1.0 - u
+        out[3] += phi * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        out[8] += phi * 30.0 * u * u * v * v / L
+        out[13] += phi * 60.0 * u * v * (v - u) / (L * L)
 
 
 @jit

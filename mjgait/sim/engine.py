@@ -25,9 +25,11 @@ contact), and stance-load count (metrics.py). A fall ends the run: the hip below
 MAX_STEP·T.
 
 The loop (`_advance`, numba) calls MuJoCo's C `mj_step` on the raw mjModel/mjData pointers and
-returns to Python only at a heel strike (a schedule's change of gait, the progress line), when
-its sample buffer is full, and at the end. It is the one loop: a campaign's walkers are walked one
-after another through it (simulate.simulate each).
+returns to Python only at a heel strike (a schedule's change of gait, the progress line), at the
+first sample of a step whose phase has reached the law's placement phase s_a (the swing foot's
+placement, placement.py; the law of the rest of the step from what the controller sees there),
+when its sample buffer is full, and at the end. It is the one loop: a campaign's walkers are
+walked one after another through it (simulate.simulate each).
 """
 
 from __future__ import annotations
@@ -65,10 +67,10 @@ _COLUMNS = int(sum(SAMPLES.values()))
 # command (mjcf.MOTORS order) and whether that saturated
 SEEN_Q, SEEN_DQ, REF, COMMAND, SATURATED, _HOLD = 0, 5, 10, 20, 24, 25
 # the loop's state between calls: integers and floats, by name
-(STANCE, IMPACT, STRIKES, LAST, K, ROW, NLOG, PENDING, NTOUCH, NIMPACT) = range(10)
+(STANCE, IMPACT, STRIKES, LAST, K, ROW, NLOG, PENDING, NTOUCH, NIMPACT, PLACED) = range(11)
 (T_GAIT, T_NOW, T_TOUCH, NEXT_LOG, PREV_T, PREV_H, PUSH, T_STEP) = range(8)
 # what _advance returns
-STRIKE, DONE, LINK_DOWN, HIP_DOWN, STALLED, FULL = range(6)
+STRIKE, DONE, LINK_DOWN, HIP_DOWN, STALLED, FULL, PLACE = range(7)
 
 
 def _library() -> ctypes.CDLL:
@@ -151,10 +153,11 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
              to_q, to_ctrl, floor_x, floor_z, ring, prev, log, touchdown_t, impact_state,
              impact_t, physics, hold, enc, drive):
     """Step the walk (module docstring) from the state (ist, fst, corr, prev, ring, hold, enc)
-    until a heel strike, the end, a fall or a full `log`; return which (STRIKE …). par = (dt,
-    log_every, impact_duration, min_hip_height, min_stance_load, steps, delay steps, disturbed
-    step, PUSH_AT, encoder noise RMS, control period in physics steps, encoder resolution [rad]
-    (0: exact), the amplifier's tau_max); drive: the walker's (model.drives)."""
+    until a heel strike, the placement phase, the end, a fall or a full `log`; return which
+    (STRIKE …). par = (dt, log_every, impact_duration, min_hip_height, min_stance_load, steps,
+    delay steps, disturbed step, PUSH_AT, encoder noise RMS, control period in physics steps,
+    encoder resolution [rad] (0: exact), the amplifier's tau_max); drive: the walker's
+    (model.drives)."""
     dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
     steps, lag, disturbed, push_at, noise = int(par[5]), int(par[6]), int(par[7]), par[8], par[9]
     period, resolution, tau_max = int(par[10]), par[11], par[12]
@@ -287,12 +290,18 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
             ist[STANCE] = swing
             fst[T_TOUCH] = t
             ist[IMPACT] = 1
+            ist[PLACED] = 0
         elif t - fst[T_TOUCH] > MAX_STEP * fst[T_GAIT]:
             return STALLED
         fst[PREV_T], fst[PREV_H] = t, height
         prev[:5], prev[5:10], prev[10:15], prev[15:] = q, dq, seen_q, seen_dq
         if strike:
             return STRIKE
+        place_from = law.par[control.PLACE_FROM]
+        if (sample and not impact and ist[PLACED] == 0 and place_from < np.inf
+                and control.law_phase(law, seen_q, seen_dq, elapsed)[0] >= place_from):
+            ist[PLACED] = 1  # what the controller saw this sample is in hold
+            return PLACE
 
 
 @dataclass(frozen=True)
@@ -355,7 +364,8 @@ def _samples(log: np.ndarray) -> dict[str, np.ndarray]:
 
 def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
         dist: disturb.Disturbance = disturb.NONE, floor: tuple[tuple[float, float], ...] = (),
-        plan=None, until=None, hardware: Hardware = IDEAL) -> tuple[dict[str, np.ndarray], Events]:
+        plan=None, until=None, hardware: Hardware = IDEAL,
+        place=None) -> tuple[dict[str, np.ndarray], Events]:
     """Walk the walker (m, d built with sensors, on `floor`: mjcf.Scene's) until the impact of
     heel strike `steps` is over, or a fall: its samples (SAMPLES, by name) and Events; the
     encoder noise drawn from dist.noise_seed, so a walk repeats. `plan` (None: ctl throughout)
@@ -365,11 +375,14 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     touchdown times, stance-foot x at each touchdown, pre-impact states (k, 10): views of the
     loop's buffers, to read only) at heel strike k to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
     has recovered); Events.steps is the heel strikes the walk was asked for in the end.
-    `hardware`: the control period, the encoders and the amplifier (IDEAL: none of them)."""
+    `hardware`: the control period, the encoders and the amplifier (IDEAL: none of them).
+    `place` (None: the step's controller throughout) maps (k, elapsed, q, q̇) to the controller
+    of the rest of step k, or None to keep it, at the first sample of the step at the law's
+    placement phase: q, q̇ as the controller sees them, `elapsed` s after the heel strike."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
-    ist = np.zeros(10, dtype=np.int64)
+    ist = np.zeros(11, dtype=np.int64)
     ist[IMPACT], ist[PENDING] = 1, int(bool(dist.push))
     fst = np.array([ctl.T, d.time, 0.0, 0.0, 0.0, 0.0, disturb.push_force(dist, dt), d.time])
     par = np.array([dt, sim.log_every, sim.impact_duration, sim.min_hip_height,
@@ -404,6 +417,13 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
                         enc, drive)
         if code == FULL:
             log = np.concatenate([log, np.empty_like(log)])
+            continue
+        if code == PLACE:
+            if place is not None:
+                seen = hold[SEEN_Q:SEEN_DQ + 5].copy()
+                new = place(int(ist[STRIKES]) + 1, float(fst[T_NOW] - dt - fst[T_TOUCH]),
+                            seen[:5], seen[5:])
+                ctl = ctl if new is None else new
             continue
         if code != STRIKE:
             break

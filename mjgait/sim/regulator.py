@@ -43,6 +43,7 @@ from mjgait.design.gait import Gait
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
 from mjgait.sim import control
+from mjgait.sim import placement as pm
 
 
 @dataclass(frozen=True)
@@ -115,16 +116,19 @@ def update(ctl: control.Controller, reg: Regulation, st: State, x_pre: np.ndarra
 
 
 class Planner:
-    """engine.run's `plan`: the controller of each step, leaned by the regulator `reg` and
-    recovering after a floor off its height (`recovery`), either None for none; `leans` and
-    `floors` hold every step's δ and the floor found at the heel strike that began it (step 1's
-    first: 0, 0)."""
+    """engine.run's `plan` and `place`: the controller of each step, leaned by the regulator
+    `reg`, recovering after a floor off its height (`recovery`) and its swing leg placed within
+    the step (`placement`), each None for none; `leans`, `floors` and `rotations` hold every
+    step's δ, the floor found at the heel strike that began it and its swing leg's rotation φ
+    (step 1's first: 0, 0, 0)."""
 
     def __init__(self, model: md.Model, ctl: control.Controller, reg: Regulation | None,
-                 recovery: Recovery | None, x_post: np.ndarray):
+                 recovery: Recovery | None, x_post: np.ndarray,
+                 placement: pm.Placement | None = None):
         self.model, self.ctl, self.reg, self.recovery = model, ctl, reg, recovery
+        self.placement, self.current = placement, ctl
         self.state = start(ctl, x_post)
-        self.leans, self.floors = [0.0], [0.0]
+        self.leans, self.floors, self.rotations = [0.0], [0.0], [0.0]
         self._made: dict[tuple, control.Controller] = {}  # by (δ, s_until): without the
         #                                                  regulator, two in a whole walk
 
@@ -142,4 +146,16 @@ class Planner:
         key = (self.state.lean, s_until)
         if key not in self._made:
             self._made[key] = control.leaned(self.ctl, *key)
-        return self._made[key]
+        self.rotations.append(0.0)
+        self.current = self._made[key]
+        return self.current
+
+    def place(self, k: int, elapsed: float, q: np.ndarray,
+              dq: np.ndarray) -> control.Controller | None:
+        """The controller of the rest of step k from what the controller sees at the placement
+        phase (placement.py); None: the step's own."""
+        if self.placement is None:
+            return None
+        phi = pm.rotation(self.placement, self.model, q, dq)
+        self.rotations[-1] = phi
+        return None if phi == 0 else control.placed(self.current, phi)

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait.sim import control, disturb, engine, metrics, mjcf, reach, regulator, stability
+from mjgait.sim import (control, disturb, engine, metrics, mjcf, placement, reach, regulator,
+                        stability)
 from mjgait.physics import model as md
 from mjgait import runio
 from mjgait.config import Config
@@ -81,11 +82,11 @@ def controller(model: md.Model, gait: Gait, config: Config, clock: str) -> contr
     past = (reach.Reach(drop=sim.reach_drop, forward=sim.reach_forward, coast=sim.reach_coast)
             if sim.reach_drop else None)
     gain = gains(config)
-    key = (_gait_key(gait), repr(config.robot), repr(gain), clock, repr(past))
+    key = (_gait_key(gait), repr(config.robot), repr(gain), clock, repr(past), sim.placement_at)
     if key not in _CONTROLLERS:
         if len(_CONTROLLERS) >= _CACHED:
             del _CONTROLLERS[next(iter(_CONTROLLERS))]
-        _CONTROLLERS[key] = control.controller(model, gait, gain, clock, past)
+        _CONTROLLERS[key] = control.controller(model, gait, gain, clock, past, sim.placement_at)
     return _CONTROLLERS[key]
 
 
@@ -122,6 +123,25 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
                              f"speed error {S:+.3g} per rad)")
     return regulator.Regulation(gain=sim.speed_gain / -S, max_lean=sim.max_lean, pole=pole,
                                 rate=regulator.mean_rate(ctl, gait), sensitivity=S)
+
+
+def placement_of(model: md.Model, ctl: control.Controller, gait: Gait,
+                 config: Config) -> placement.Placement | None:
+    """The foot placement's law for this gait and controller (None when
+    simulation.placement_at is 0), made once per process for each."""
+    sim = config.simulation
+    if not sim.placement_at:
+        return None
+    key = ("placement", _gait_key(gait), repr(config.robot), ctl.law.par.tobytes(), ctl.clock,
+           sim.placement_limit, sim.placement_deadband)
+    try:
+        if key not in _RESPONSES:
+            _RESPONSES[key] = placement.placement(model, ctl, gait, sim.placement_limit,
+                                                  sim.placement_deadband)
+    except RuntimeError as err:
+        raise runio.RunError(f"the foot placement (simulation.placement_at; 0 turns it off): "
+                             f"{err}") from None
+    return _RESPONSES[key]
 
 
 def recovery_of(ctl: control.Controller, config: Config) -> regulator.Recovery | None:
@@ -220,12 +240,18 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     reg = regulation(model, ctl, gait, config) if steps > 1 else None
     recovery = recovery_of(ctl, config)
-    plan = (None if reg is None and recovery is None else
-            regulator.Planner(model, ctl, reg, recovery, x0))
+    place = placement_of(model, ctl, gait, config) if steps > 1 else None
+    plan = (None if reg is None and recovery is None and place is None else
+            regulator.Planner(model, ctl, reg, recovery, x0, place))
     samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until,
-                             hardware(world, dist))
-    return judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
-                  ev.steps, dist, world)
+                             hardware(world, dist), plan and plan.place)
+    result = judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
+                    ev.steps, dist, world)
+    placed = [{"step": k, "rotation": phi} for k, phi in enumerate(plan.rotations if place
+                                                                   else (), 1) if phi]
+    if placed:  # the steps whose swing leg the foot placement turned, and by how much [rad]
+        result.summary["placements"] = placed
+    return result
 
 
 def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
