@@ -44,6 +44,19 @@ def test_the_default_config_walks_with_it_and_zero_turns_it_off(rabbit, setup):
     assert simulate.regulation(model, ctl, gait, _gain(rabbit, 0.0)) is None
 
 
+def test_the_constants_are_each_controllers_own(rabbit, setup):
+    """Made once per process and controller: one with the reach past the touchdown and one
+    without share every `par` entry but differ in their reference, and get their own (a, S)."""
+    model, gait, taylor, _ = setup  # no reach
+    reached = simulate.controller(model, gait, dataclasses.replace(rabbit, simulation=(
+        dataclasses.replace(rabbit.simulation, placement_at=0.0))), rabbit.simulation.clock)
+    assert np.array_equal(taylor.law.par, reached.law.par)
+    first = simulate.regulation(model, taylor, gait, rabbit)
+    second = simulate.regulation(model, reached, gait, rabbit)
+    a, S = stability.speed_response(model, reached, gait, rabbit.simulation.min_hip_height)
+    assert (second.pole, second.sensitivity) == (a, S) != (first.pole, first.sensitivity)
+
+
 def test_a_lean_turns_the_trunk_back_and_leaves_the_legs(setup):
     model, gait, ctl, _ = setup
     lean = 0.05

@@ -97,8 +97,16 @@ def gains(config: Config) -> control.Gains:
                          mu=config.problem.mu, min_load=sim.min_stance_load)
 
 
-_RESPONSES: dict = {}  # stability.speed_response by gait and controller: a campaign's worker
-#                       walks one gait many times
+_RESPONSES: dict = {}  # stability.speed_response and the placement law by gait and controller:
+#                       a campaign's worker walks one gait many times
+
+
+def _law_key(ctl: control.Controller) -> str:
+    """A controller's law as a key: its constants and its reference's tables (two controllers
+    alike in `par` differ in their reach past the touchdown)."""
+    law = ctl.law
+    return hashlib.sha1(b"".join(np.ascontiguousarray(a).tobytes() for a in (
+        law.par, law.s, law.table, law.linear, law.drive)) + ctl.clock.encode()).hexdigest()
 
 
 def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
@@ -108,8 +116,7 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
     sim = config.simulation
     if not sim.speed_gain:
         return None
-    key = (_gait_key(gait), repr(config.robot), ctl.law.par.tobytes(), ctl.clock,
-           sim.min_hip_height)
+    key = (_gait_key(gait), repr(config.robot), _law_key(ctl), sim.min_hip_height)
     try:
         if key not in _RESPONSES:
             _RESPONSES[key] = stability.speed_response(model, ctl, gait, sim.min_hip_height)
@@ -132,7 +139,7 @@ def placement_of(model: md.Model, ctl: control.Controller, gait: Gait,
     sim = config.simulation
     if not sim.placement_at:
         return None
-    key = ("placement", _gait_key(gait), repr(config.robot), ctl.law.par.tobytes(), ctl.clock,
+    key = ("placement", _gait_key(gait), repr(config.robot), _law_key(ctl),
            sim.placement_limit, sim.placement_deadband)
     try:
         if key not in _RESPONSES:
