@@ -123,6 +123,9 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
                   f"{c['flight_time'] * 1e3:.1f} ms, {c['saturations']} saturated physics steps, "
                   f"clearance {c['clearance_min'] * 1e3:.1f} mm, trunk pitch ±"
                   f"{c['trunk_error_max']:.3f} rad")
+    if s.get("placements"):
+        print("  foot placement: " + ", ".join(f"step {p['step']} turned {p['rotation']:+.3f} rad"
+                                               for p in s["placements"]))
     if s["steps"]:
         print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
               f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "

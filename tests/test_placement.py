@@ -151,3 +151,17 @@ def test_a_placement_setting_out_of_range_is_one_error_naming_it(rabbit, key, va
     data["simulation"][key] = value
     with pytest.raises(ConfigError, match=f"simulation.{key}"):
         from_dict(data)
+
+
+def test_mjgait_simulate_says_which_steps_it_placed(tmp_path, capsys):
+    from mjgait import cli, runio
+
+    run = tmp_path / "run"
+    run.mkdir()
+    runio.write_yaml(run / runio.GAIT_YAML, {"config": to_dict(load("rabbit"))})
+    (run / runio.GAIT_NPZ).write_bytes((REFERENCE / runio.GAIT_NPZ).read_bytes())
+    assert cli.main(["simulate", str(run), "--push", "-31.25", "--no-analysis"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if "foot placement" in x)
+    assert line.strip().startswith(f"foot placement: step {disturb.DISTURBED_STEP} turned -0.")
+    assert runio.read_yaml(run / "sim.yaml")["summary"]["placements"][0]["rotation"] < 0

@@ -266,9 +266,9 @@ def walk_plan(config: Config, gait_of_step, steps: int, progress: bool = True,
     """Walk `steps` heel strikes, step k (1-based) under the controller of gait_of_step(k, t) (a
     Gait; t the time of heel strike k − 1; one controller per distinct gait, the config's clock),
     from the fixed point of gait_of_step(1, 0): a change of gait at a heel strike, each step the
-    schedule's gait (no step-to-step regulator). Figures as `judged` against the first gait
-    (those comparing with a gait hold only while it is walked; schedule.py judges). `model` as
-    in `simulate`."""
+    schedule's gait (no step-to-step regulator, no foot placement). Figures as `judged` against
+    the first gait (those comparing with a gait hold only while it is walked; schedule.py
+    judges). `model` as in `simulate`."""
     sim = config.simulation
     model = model or md.build(config.robot)
     xml = mjcf.config_xml(config)
