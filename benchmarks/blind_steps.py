@@ -23,8 +23,8 @@ from mjgait.sim import disturb, simulate as sm
 REFERENCE = Path(__file__).parent.parent / "tests" / "baseline"
 HEIGHTS = (-0.015, -0.03, -0.05, -0.08, -0.10, -0.11, 0.02, 0.025)  # m
 VARIANTS = {  # name: simulation settings over the default config's
-    "taylor": {"reach_drop": 0.0, "recovery_until": 0.5},
-    "taylor+recovery": {"reach_drop": 0.0},
+    "taylor": {"reach_drop": 0.0, "recovery_until": 0.5, "placement_at": 0.0},
+    "taylor+recovery": {"reach_drop": 0.0, "placement_at": 0.0},
     "reach": {"recovery_until": 0.5},
     "reach+recovery": {},
     "reach coast 0.05+recovery": {"reach_coast": 0.05},

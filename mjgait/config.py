@@ -422,6 +422,10 @@ class Simulation:
         if not (self.placement_at == 0 or 0.5 <= self.placement_at < 1):
             raise ConfigError(f"{where}.placement_at = {self.placement_at!r}: must be 0 (off) or "
                               "in [0.5, 1) of the step (after mid-stance)")
+        if self.placement_at and not self.reach_drop:
+            raise ConfigError(f"{where}.placement_at = {self.placement_at!r} needs the reach past "
+                              f"the touchdown ({where}.reach_drop > 0): a swing leg turned forward "
+                              "lands past the gait's end; set placement_at: 0 to walk without it")
         if not 0 <= self.placement_deadband <= 1:
             raise ConfigError(f"{where}.placement_deadband = {self.placement_deadband!r}: must be "
                               "in [0, 1]")

@@ -167,17 +167,10 @@ def test_mjgait_simulate_says_which_steps_it_placed(tmp_path, capsys):
     assert runio.read_yaml(run / "sim.yaml")["summary"]["placements"][0]["rotation"] < 0
 
 
-def test_without_the_reach_the_landing_is_the_taylor_extensions(rabbit):
-    """A controller without the reach past the touchdown (simulation.reach_drop 0) has no
-    reference past the gait's end: a leg turned forward lands on law_outputs' Taylor
-    extension, and the table keeps the rotations whose foot comes down further with them."""
-    model, gait = md.build(rabbit.robot), Gait.load(REFERENCE)
-    config = _sim(rabbit, reach_drop=0.0)
-    ctl = simulate.controller(model, gait, config, "phase")
-    pl = simulate.placement_of(model, ctl, gait, config)
-    limit = rabbit.simulation.placement_limit * md.points(model, gait.q[-1])[_FOOT, 0]
-    assert pl.shift[0] >= -limit - 1e-12 and pl.shift[-1] <= limit + 1e-12
-    assert np.all(np.diff(pl.rotation) > 0)
-    design = placement.landing(model, ctl, 0.0)
-    for shift, phi in zip(pl.shift[::5], pl.rotation[::5]):
-        assert placement.landing(model, ctl, phi) - design == pytest.approx(shift, abs=2e-3)
+def test_the_placement_without_the_reach_is_one_error_naming_both(rabbit):
+    data = to_dict(rabbit)
+    data["simulation"]["reach_drop"] = 0.0
+    with pytest.raises(ConfigError, match=r"simulation.placement_at .*\(simulation.reach_drop"):
+        from_dict(data)
+    data["simulation"]["placement_at"] = 0.0
+    assert from_dict(data).simulation.reach_drop == 0.0

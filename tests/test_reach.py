@@ -25,7 +25,8 @@ def _sim(config, **kw):
 @pytest.fixture(scope="module")
 def both(rabbit):
     model, gait = md.build(rabbit.robot), Gait.load(REFERENCE)
-    taylor = simulate.controller(model, gait, _sim(rabbit, reach_drop=0.0), "phase")
+    taylor = simulate.controller(model, gait, _sim(rabbit, reach_drop=0.0, placement_at=0.0),
+                                 "phase")
     return model, gait, simulate.controller(model, gait, rabbit, "phase"), taylor
 
 
@@ -76,7 +77,8 @@ def test_a_blind_80_mm_step_down_is_walked_with_the_reach_and_the_recovery_and_n
     down = disturb.Disturbance(step_height=-0.08)
     ours = simulate.simulate(rabbit, gait, progress=False, disturbance=down)
     assert ours.summary["passed"], ours.summary["survival"]
-    for without in ({"reach_drop": 0.0}, {"recovery_until": rabbit.simulation.correction_until}):
+    for without in ({"reach_drop": 0.0, "placement_at": 0.0},  # the placement needs the reach
+                    {"recovery_until": rabbit.simulation.correction_until}):
         theirs = simulate.simulate(_sim(rabbit, **without), gait, progress=False,
                                    disturbance=down)
         assert theirs.summary["verdict"] == "fell", without

@@ -65,51 +65,41 @@ def rotation(pl: Placement, model: md.Model, q: np.ndarray, dq: np.ndarray) -> f
     return float(np.interp(shift, pl.shift, pl.rotation))  # clipped to the table's ends
 
 
-def landing(model: md.Model, ctl: control.Controller, phi: float) -> float | None:
+def landing(model: md.Model, ctl: control.Controller, phi: float) -> float:
     """The swing foot's x over the stance foot where the reference rotated by φ
-    (control.placed) first comes down through the floor past the placement phase, the crossing
-    between samples by the secant: on the reference (its reach past the touchdown included),
-    else within a step's phase past the gait's end (law_outputs' Taylor extension, where the
-    controller has no reach); None if it does not come down."""
-    turned, law = control.placed(ctl, phi), ctl.law
-    end = law.par[control.PLACE_TO]
-    for a, b in ((law.par[control.PLACE_FROM], law.s[-1]), (law.s[-1], end + (end - law.s[0]))):
-        s = np.linspace(a, b, LANDING_SAMPLES)
-        q = np.array([control.outputs(turned, x)[0] for x in s])
-        height = md.swing_height(model, q)
-        down = np.flatnonzero((height[:-1] > 0) & (height[1:] <= 0))
-        if down.size:
-            i = int(down[0])
-            u = height[i] / (height[i] - height[i + 1])
-            feet = md.points(model, q[i:i + 2])[:, _FOOT, 0]
-            return float((1 - u) * feet[0] + u * feet[1])
-    return None
+    (control.placed) first comes down through the floor past the placement phase; the
+    crossing between the reference's samples by the secant."""
+    turned = control.placed(ctl, phi)
+    s = np.linspace(ctl.law.par[control.PLACE_FROM], ctl.law.s[-1], LANDING_SAMPLES)
+    q = np.array([control.outputs(turned, x)[0] for x in s])
+    height = md.swing_height(model, q)
+    down = np.flatnonzero((height[:-1] > 0) & (height[1:] <= 0))
+    if not down.size:
+        raise RuntimeError(f"the swing foot rotated by {phi:+.3g} rad does not come down on "
+                           "the reference")
+    i = int(down[0])
+    u = height[i] / (height[i] - height[i + 1])
+    feet = md.points(model, q[i:i + 2])[:, _FOOT, 0]
+    return float((1 - u) * feet[0] + u * feet[1])
 
 
 def placement(model: md.Model, ctl: control.Controller, gait: Gait, fraction: float,
               deadband: float) -> Placement:
     """The placement law of the gait and its controller (its phase s_a set); the touchdown foot
     moved at most `fraction` of the step length L, its rotation found on ±`fraction` L / ℓ
-    (ℓ the hip-to-foot distance at the touchdown) and as far again, and clipped to the
-    rotations around φ = 0 whose foot comes down further the further it is turned
-    (`landing`)."""
+    (ℓ the hip-to-foot distance at the touchdown) and as far again."""
     p = md.points(model, gait.q[-1])
     reach = float(np.linalg.norm(p[_FOOT] - p[_HIP]))  # ℓ
     limit = fraction * float(p[_FOOT, 0])
     phi = np.linspace(-2 * limit / reach, 2 * limit / reach, ROTATIONS)
-    zero = landing(model, ctl, 0.0)
-    if zero is None:
-        raise RuntimeError("the gait's own swing foot does not come down on its reference")
-    found = [landing(model, ctl, x) for x in phi]
-    lo = hi = ROTATIONS // 2  # out from φ = 0 while the foot comes down, further with φ
-    while lo > 0 and found[lo - 1] is not None and found[lo - 1] < found[lo]:
-        lo -= 1
-    while hi < ROTATIONS - 1 and found[hi + 1] is not None and found[hi + 1] > found[hi]:
-        hi += 1
-    if lo == hi:
-        raise RuntimeError("the rotated swing foot's touchdown does not move with the rotation")
-    phi, shift = phi[lo:hi + 1], np.array(found[lo:hi + 1]) - zero
-    grid = np.linspace(max(-limit, shift[0]), min(limit, shift[-1]), ROTATIONS)
+    shift = np.array([landing(model, ctl, x) for x in phi]) - landing(model, ctl, 0.0)
+    if np.any(np.diff(shift) <= 0):
+        raise RuntimeError("the rotated swing foot's touchdown does not move forward with the "
+                           "rotation")
+    if shift[0] > -limit or shift[-1] < limit:
+        raise RuntimeError(f"rotating the swing leg by ±{2 * limit / reach:.3g} rad does not move "
+                           f"its touchdown ±{limit:.3g} m")
+    grid = np.linspace(-limit, limit, ROTATIONS)
     theta, z, rate = com_state(model, gait.q, gait.dq)
     return Placement(theta=theta, com_rate=rate, period=np.sqrt(z / model.gravity),
                      shift=grid, rotation=np.interp(grid, shift, phi),
