@@ -29,6 +29,10 @@ def variants(name: str, deadbands: list[float]) -> dict[str, dict]:
             for suffix, sim in changes}
 
 
+def figure(value) -> str:
+    return "n/a" if value is None else format(value, ".5g")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
@@ -49,11 +53,8 @@ def main(argv=None) -> None:
                   flush=True)
         print(f"{name:16s} " + " ".join(f"{s:>20s}" for s in rows))
         for axis in next(iter(rows.values())):
-            cells = []
-            for axes in rows.values():
-                a = axes[axis]
-                cells.append(f"{a['survived'] if a['survived'] is not None else 'n/a'!s:>9.6s}"
-                             f" ({a['regulated'] if a['regulated'] is not None else 'n/a'!s:.6s})")
+            cells = (f"{figure(a[axis]['survived'])} ({figure(a[axis]['regulated'])})"
+                     for a in rows.values())
             print(f"{axis:16s} " + " ".join(f"{c:>20s}" for c in cells), flush=True)
 
 

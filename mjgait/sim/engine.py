@@ -156,11 +156,11 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
     until a heel strike, the placement phase, the end, a fall or a full `log`; return which
     (STRIKE …). par = (dt, log_every, impact_duration, min_hip_height, min_stance_load, steps,
     delay steps, disturbed step, PUSH_AT, encoder noise RMS, control period in physics steps,
-    encoder resolution [rad] (0: exact), the amplifier's tau_max); drive: the walker's
-    (model.drives)."""
+    encoder resolution [rad] (0: exact), the amplifier's tau_max, 1 to stop at the placement
+    phase else 0); drive: the walker's (model.drives)."""
     dt, every, lasting, min_hip, min_load = par[0], par[1], par[2], par[3], par[4]
     steps, lag, disturbed, push_at, noise = int(par[5]), int(par[6]), int(par[7]), par[8], par[9]
-    period, resolution, tau_max = int(par[10]), par[11], par[12]
+    period, resolution, tau_max, placing = int(par[10]), par[11], par[12], par[13] > 0
     eps = 0.25 * dt  # tolerance on sums of dt
     q, dq = np.empty(5), np.empty(5)
     seen_q, seen_dq = hold[SEEN_Q:SEEN_Q + 5], hold[SEEN_DQ:SEEN_DQ + 5]
@@ -297,9 +297,9 @@ def _advance(fn, m_addr, d_addr, qpos, qvel, ctrl, sensed, xfrc, law, corr, ist,
         prev[:5], prev[5:10], prev[10:15], prev[15:] = q, dq, seen_q, seen_dq
         if strike:
             return STRIKE
-        place_from = law.par[control.PLACE_FROM]
-        if (sample and not impact and ist[PLACED] == 0 and place_from < np.inf
-                and control.law_phase(law, seen_q, seen_dq, elapsed)[0] >= place_from):
+        if (placing and sample and not impact and ist[PLACED] == 0
+                and control.law_phase(law, seen_q, seen_dq, elapsed)[0]
+                >= law.par[control.PLACE_FROM]):
             ist[PLACED] = 1  # what the controller saw this sample is in hold
             return PLACE
 
@@ -376,9 +376,10 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     loop's buffers, to read only) at heel strike k to whether the walk ends with that heel strike's impact (simulate.py: a disturbed walk that
     has recovered); Events.steps is the heel strikes the walk was asked for in the end.
     `hardware`: the control period, the encoders and the amplifier (IDEAL: none of them).
-    `place` (None: the step's controller throughout) maps (k, elapsed, q, q̇) to the controller
-    of the rest of step k, or None to keep it, at the first sample of the step at the law's
-    placement phase: q, q̇ as the controller sees them, `elapsed` s after the heel strike."""
+    `place` (None: the step's controller throughout, and no stop) maps (k, elapsed, q, q̇) to the
+    controller of the rest of step k, or None to keep it, at the first sample of the step at the
+    law's placement phase: q, q̇ as the controller sees them, `elapsed` s after the heel
+    strike."""
     dt = m.opt.timestep
     lag = dist.delay_steps(dt)
     trunk = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -387,8 +388,8 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
     fst = np.array([ctl.T, d.time, 0.0, 0.0, 0.0, 0.0, disturb.push_force(dist, dt), d.time])
     par = np.array([dt, sim.log_every, sim.impact_duration, sim.min_hip_height,
                     sim.min_stance_load, steps, lag, disturb.DISTURBED_STEP, PUSH_AT,
-                    dist.noise, hardware.period, hardware.resolution, hardware.tau_max],
-                   dtype=float)
+                    dist.noise, hardware.period, hardware.resolution, hardware.tau_max,
+                    float(place is not None)], dtype=float)
     hold = np.zeros(_HOLD)
     state = np.concatenate([d.qpos, d.qvel])
     enc = state[2:7] - state[9:14] * hardware.period * dt  # as if it had moved at its rate
@@ -419,11 +420,10 @@ def run(m, d, ctl: control.Controller, sim, steps: int, progress: bool,
             log = np.concatenate([log, np.empty_like(log)])
             continue
         if code == PLACE:
-            if place is not None:
-                seen = hold[SEEN_Q:SEEN_DQ + 5].copy()
-                new = place(int(ist[STRIKES]) + 1, float(fst[T_NOW] - dt - fst[T_TOUCH]),
-                            seen[:5], seen[5:])
-                ctl = ctl if new is None else new
+            seen = hold[SEEN_Q:SEEN_DQ + 5].copy()
+            new = place(int(ist[STRIKES]) + 1, float(fst[T_NOW] - dt - fst[T_TOUCH]), seen[:5],
+                        seen[5:])
+            ctl = ctl if new is None else new
             continue
         if code != STRIKE:
             break

@@ -153,9 +153,8 @@ class Planner:
     def place(self, k: int, elapsed: float, q: np.ndarray,
               dq: np.ndarray) -> control.Controller | None:
         """The controller of the rest of step k from what the controller sees at the placement
-        phase (placement.py); None: the step's own."""
-        if self.placement is None:
-            return None
+        phase (placement.py; engine.run's `place` when the planner has a placement); None: the
+        step's own."""
         phi = pm.rotation(self.placement, self.model, q, dq)
         self.rotations[-1] = phi
         return None if phi == 0 else control.placed(self.current, phi)

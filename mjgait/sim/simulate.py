@@ -251,13 +251,13 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     plan = (None if reg is None and recovery is None and place is None else
             regulator.Planner(model, ctl, reg, recovery, x0, place))
     samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until,
-                             hardware(world, dist), plan and plan.place)
+                             hardware(world, dist), None if place is None else plan.place)
     result = judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
                     ev.steps, dist, world)
-    placed = [{"step": k, "rotation": phi} for k, phi in enumerate(plan.rotations if place
-                                                                   else (), 1) if phi]
-    if placed:  # the steps whose swing leg the foot placement turned, and by how much [rad]
-        result.summary["placements"] = placed
+    if place is not None:  # the steps whose swing leg the placement turned, and by how much
+        placed = [{"step": k, "rotation": phi} for k, phi in enumerate(plan.rotations, 1) if phi]
+        if placed:
+            result.summary["placements"] = placed
     return result
 
 
