@@ -126,6 +126,9 @@ def _print_sim_summary(s: dict, stab: dict, folder: Path) -> None:
     if s.get("placements"):
         print("  foot placement: " + ", ".join(f"step {p['step']} turned {p['rotation']:+.3f} rad"
                                                for p in s["placements"]))
+    if s.get("lifts"):
+        print("  recovery lift: " + ", ".join(f"step {p['step']} lifted {1000 * p['lift']:.1f} mm"
+                                              for p in s["lifts"]))
     if s["steps"]:
         print(f"  step length {s['length_mean']:.4f} m, duration {s['duration_mean']:.4f} s, "
               f"speed {s['speed']:.3f} m/s, clearance min {s['clearance_min'] * 1e3:.1f} mm, "

@@ -370,6 +370,8 @@ class Simulation:
     recovery_height: float = 0.005  # m: a heel strike this far off the floor's design height
     #                                 (from the joint angles) starts a recovery step
     recovery_until: float = 0.9  # a recovery step's correction_until
+    recovery_lift: bool = True  # after a step down, the swing foot kept over the floor it
+    #                             leaves while it is behind the stance foot (sim/lift.py)
     friction_guard: float = 0.9  # the law keeps the model's predicted stance reaction within
     #                              this fraction of μ (sim/control.py's friction guard: the
     #                              verdict's own max_friction_ratio, not chosen by walking; 0: off)
@@ -662,7 +664,7 @@ def _coerce(hint, value, key: str):
         if not math.isfinite(number):
             raise ConfigError(f"{key} = {_short(value)}: must be a finite number")
         return number
-    if hint in (int, str) and type(value) is hint:
+    if hint in (int, str, bool) and type(value) is hint:
         return value
     raise ConfigError(f"{key} = {_short(value)}: expected {getattr(hint, '__name__', hint)}")
 

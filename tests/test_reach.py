@@ -86,7 +86,7 @@ def test_a_blind_80_mm_step_down_is_walked_with_the_reach_and_the_recovery_and_n
 
 def test_the_recovery_step_follows_the_floor_found_at_the_heel_strike(rabbit, both):
     model, gait, ctl, _ = both
-    rec = simulate.recovery_of(ctl, rabbit)
+    rec = simulate.recovery_of(model, ctl, rabbit)
     plan = regulator.Planner(model, ctl, None, rec, gait.fixed_point(model))
     q = gait.q[-1].copy()
     level = plan(2, gait.T, np.concatenate([q, gait.dq[-1]]))

@@ -92,6 +92,7 @@ simulation:
   reach_coast: 0.02                  # m of the hip's travel over which the reach blends in
   recovery_height: 0.005             # m: a heel strike this far off the floor's height (joint angles)
   recovery_until: 0.9                # starts a recovery step, its correction gone at 0.9 of the step
+  recovery_lift: true                # and after a step down keeps the swing foot over the floor it leaves
   friction_guard: 0.9                # the law keeps the stance foot's predicted reaction within 0.9 μ
                                      # (sim/control.py; the verdict's own limit; 0 turns it off)
   placement_at: 0.6                  # the swing foot placed by the capture point from 0.6 of the step

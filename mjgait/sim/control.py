@@ -92,7 +92,9 @@ class Law(NamedTuple):
     formulas) and `par` = (kp, kd, τmax, s_until, c1, c2, m r², 1 for the time clock else 0,
     the trunk's lean δ [rad], the guard's cone f μ (0: off), its least F_z [N], m g [N],
     m r [kg·m], the swing leg's rotation φ [rad] and the phases s_a, s_b it blends in between
-    (s_a = ∞: no placement; placement.py))."""
+    (s_a = ∞: no placement; placement.py), and the recovery step's lift of the swing leg
+    (Δq4, Δq5) [rad] at its peak, and the phases s_0, s_m, s_e it rises from, peaks at and is
+    gone by (lift.py))."""
 
     s: np.ndarray  # (N,)
     table: np.ndarray  # (N − 1, 4, 10)
@@ -103,12 +105,12 @@ class Law(NamedTuple):
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
     w: np.ndarray  # (5,) w, m times the centre of mass (model.py)
-    par: np.ndarray  # (16,)
+    par: np.ndarray  # (21,)
     drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.drives)
 
 
 (KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN, CONE, LOAD, MG, MR, PLACE, PLACE_FROM,
- PLACE_TO) = range(16)  # Law.par
+ PLACE_TO, LIFT4, LIFT5, LIFT_FROM, LIFT_PEAK, LIFT_TO) = range(21)  # Law.par
 
 
 @dataclass(frozen=True)
@@ -209,7 +211,7 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
                     gains.friction_guard * gains.mu, gains.min_load,
                     model.total_mass * model.gravity, model.total_mass * model.foot_radius,
                     0.0, phase_at(ref, gait.T, place_at) if place_at else np.inf,
-                    phase_at(ref, gait.T, 1.0)])
+                    phase_at(ref, gait.T, 1.0), 0.0, 0.0, 0.0, 0.0, 0.0])
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
@@ -241,6 +243,16 @@ def placed(ctl: Controller, rotation: float) -> Controller:
     stance leg and the trunk unchanged; law_outputs)."""
     par = ctl.law.par.copy()
     par[PLACE] = rotation
+    return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
+
+
+def lifted(ctl: Controller, dq4: float, dq5: float, s0: float, sm: float,
+           se: float) -> Controller:
+    """ctl with the swing leg lifted, (q4, q5) + (Δq4, Δq5) β(s), β rising from 0 at s0 to 1 at
+    sm and back to 0 at se, each half the quintic b of law_outputs (the recovery step's,
+    lift.py)."""
+    par = ctl.law.par.copy()
+    par[LIFT4:LIFT_TO + 1] = dq4, dq5, s0, sm, se
     return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
 
 
@@ -278,7 +290,8 @@ def law_outputs(law, s, out):
     the second-order Taylor expansion in s at the nearer end outside it (ṡ held); h of q3 and q4
     shifted by ± the lean, and q4 by + φ b(s), the swing leg's rotation blended in by the
     quintic b = 10u³ − 15u⁴ + 6u⁵, u = (s − s_a) / (s_b − s_a) clipped to [0, 1] (b′ and b″
-    vanish at both ends: no step in the torques where it starts or ends)."""
+    vanish at both ends: no step in the torques where it starts or ends); q4 and q5 by
+    + (Δq4, Δq5) β(s), the recovery step's lift (`lifted`)."""
     _gait_outputs(law, s, out)
     out[2] += law.par[LEAN]
     out[3] -= law.par[LEAN]
@@ -290,6 +303,18 @@ def law_outputs(law, s, out):
         out[3] += phi * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
         out[8] += phi * 30.0 * u * u * v * v / L
         out[13] += phi * 60.0 * u * v * (v - u) / (L * L)
+    a, m, b = law.par[LIFT_FROM], law.par[LIFT_PEAK], law.par[LIFT_TO]
+    if a < s < b:
+        L, sign = (m - a, 1.0) if s < m else (b - m, -1.0)
+        u = (s - a) / L if s < m else (s - m) / L
+        v = 1.0 - u
+        bump = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        beta = bump if s < m else 1.0 - bump
+        d1, d2 = sign * 30.0 * u * u * v * v / L, sign * 60.0 * u * v * (v - u) / (L * L)
+        for j, k in ((3, LIFT4), (4, LIFT5)):
+            out[j] += law.par[k] * beta
+            out[5 + j] += law.par[k] * d1
+            out[10 + j] += law.par[k] * d2
 
 
 @jit

@@ -14,7 +14,9 @@ there, x_0 the Taylor extension's value there, λ = `coast`, c(Δ) = λ (1 − e
       z(Δ) = z_0 − drop Δ + (z′ + drop) c(Δ)                      (over the stance foot),
       x(Δ) − x_hip = x_0 − x_hip,0 + forward·drop Δ + (x′ − x′_hip − forward·drop) c(Δ);
   q1 from θ (and q2), q3 = θ2 − θ3, and q4, q5 from the foot by Newton's method (the swing leg's
-  inverse kinematics), within REACH of the leg's length.
+  inverse kinematics), within REACH of the leg's length, or the length it touches down with
+  where that is longer (a gait that lands on a straighter leg: the reference would otherwise
+  step where the reach begins).
 So the reference is C¹, and a foot that lands late lands ahead of the hip, as the design's
 geometry has it, rather than behind it. `tail` samples it, q and its θ-derivatives (numerical
 past GRACE), for control.reference to append to the gait's tables.
@@ -46,7 +48,7 @@ class Reach:
     coast: float  # λ [m of the hip's travel] (simulation.reach_coast)
 
 
-def _stance(model: md.Model, theta: float, q2: float, q1: float) -> float:
+def stance(model: md.Model, theta: float, q2: float, q1: float) -> float:
     """q1 with the hip's x over the stance foot θ, the stance knee at q2 (Newton from q1)."""
     c1, c2 = model.point_coef[_HIP, 0], model.point_coef[_HIP, 1]
     for _ in range(NEWTON):
@@ -85,6 +87,7 @@ def tail(model: md.Model, reach: Reach, q_T: np.ndarray, h1: np.ndarray,
     rel0, rel_v = points[_FOOT] - points[_HIP], foot_v - hip_v
     trunk0, trunk_v = md.theta(q0)[2], md.theta(v0)[2]
     legs = np.abs(coef_foot[3:]).sum()
+    cap = max(REACH * legs, float(np.linalg.norm(rel0)))  # never shorter than at the touchdown
     lam, fall, ahead = reach.coast, reach.drop, reach.forward * reach.drop
     D = np.concatenate([np.linspace(0.0, 4 * lam, SAMPLES + 1),
                         np.linspace(4 * lam, SPAN * legs, SAMPLES + 1)[1:]])
@@ -93,13 +96,13 @@ def tail(model: md.Model, reach: Reach, q_T: np.ndarray, h1: np.ndarray,
     for i, d in enumerate(D[1:], 1):
         c = lam * (1.0 - np.exp(-d / lam))
         q2 = q0[1] + v0[1] * c
-        q1 = _stance(model, theta0 + d, q2, q[0])
+        q1 = stance(model, theta0 + d, q2, q[0])
         q = np.array([q1, q2, (q1 - q2) - (trunk0 + trunk_v * c), q[3], q[4]])
         hip = md.points(model, q)[_HIP]
         foot = np.array([hip[0] + rel0[0] + ahead * d + (rel_v[0] - ahead) * c,
                          points[_FOOT, 1] - fall * d + (foot_v[1] + fall) * c])
         rel = foot - hip
-        Q[i] = q = _swing_leg(model, q, hip + rel * min(1.0, REACH * legs / np.linalg.norm(rel)))
+        Q[i] = q = _swing_leg(model, q, hip + rel * min(1.0, cap / np.linalg.norm(rel)))
     Q1 = np.gradient(Q, D, axis=0, edge_order=2)
     Q1[0] = v0
     Q2 = np.gradient(Q1, D, axis=0, edge_order=2)

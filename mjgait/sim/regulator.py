@@ -30,7 +30,8 @@ swing foot's height over the stance foot at the touchdown, md.swing_height(q⁻)
 than `height` off the design's 0, the step that begins takes its post-impact correction over a
 longer part of the step (simulation.recovery_until instead of correction_until), so the walker,
 off its orbit after the unexpected landing, is not driven back within half a step at torques
-past the motors' limit (docs/decisions.md).
+past the motors' limit (docs/decisions.md); after a step down, its swing foot is lifted over the
+floor it leaves (lift.py).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from mjgait.design.gait import Gait
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
 from mjgait.sim import control
+from mjgait.sim import lift as lf
 from mjgait.sim import placement as pm
 
 
@@ -68,6 +70,8 @@ class Recovery:
     height: float  # m: a floor this far off the design's at a heel strike starts a recovery step
     s_until: float  # the recovery step's phase by which its correction is gone
     s_normal: float  # every other step's
+    passing: float | None = None  # the gait's phase where its swing foot passes the stance
+    #                               foot (lift.passing); None: no lift after a step down
 
 
 @dataclass(frozen=True)
@@ -119,8 +123,8 @@ class Planner:
     """engine.run's `plan` and `place`: the controller of each step, leaned by the regulator
     `reg`, recovering after a floor off its height (`recovery`) and its swing leg placed within
     the step (`placement`), each None for none; `leans`, `floors` and `rotations` hold every
-    step's δ, the floor found at the heel strike that began it and its swing leg's rotation φ
-    (step 1's first: 0, 0, 0)."""
+    step's δ, the floor found at the heel strike that began it, its swing leg's rotation φ and
+    its lift κ [m] (step 1's first: 0, 0, 0, 0)."""
 
     def __init__(self, model: md.Model, ctl: control.Controller, reg: Regulation | None,
                  recovery: Recovery | None, x_post: np.ndarray,
@@ -128,7 +132,7 @@ class Planner:
         self.model, self.ctl, self.reg, self.recovery = model, ctl, reg, recovery
         self.placement, self.current = placement, ctl
         self.state = start(ctl, x_post)
-        self.leans, self.floors, self.rotations = [0.0], [0.0], [0.0]
+        self.leans, self.floors, self.rotations, self.lifts = [0.0], [0.0], [0.0], [0.0]
         self._made: dict[tuple, control.Controller] = {}  # by (δ, s_until): without the
         #                                                  regulator, two in a whole walk
 
@@ -139,15 +143,21 @@ class Planner:
         floor = float(md.swing_height(self.model, x_pre[:5]))
         self.leans.append(self.state.lean)
         self.floors.append(floor)
-        s_until = None
+        s_until, recovering = None, False
         if self.recovery is not None:
-            s_until = (self.recovery.s_until if abs(floor) > self.recovery.height
-                       else self.recovery.s_normal)
+            recovering = abs(floor) > self.recovery.height
+            s_until = self.recovery.s_until if recovering else self.recovery.s_normal
         key = (self.state.lean, s_until)
         if key not in self._made:
             self._made[key] = control.leaned(self.ctl, *key)
+        self.current, kappa = self._made[key], 0.0
+        if recovering and self.recovery.passing is not None:
+            found = lf.lift(self.model, self.current, x_pre, self.recovery.passing)
+            if found is not None:
+                kappa = found[0]
+                self.current = control.lifted(self.current, *found[1:])
         self.rotations.append(0.0)
-        self.current = self._made[key]
+        self.lifts.append(kappa)
         return self.current
 
     def place(self, k: int, elapsed: float, q: np.ndarray,

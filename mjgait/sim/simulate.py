@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait.sim import (control, disturb, engine, metrics, mjcf, placement, reach, regulator,
-                        stability)
+from mjgait.sim import (control, disturb, engine, lift, metrics, mjcf, placement, reach,
+                        regulator, stability)
 from mjgait.physics import model as md
 from mjgait import runio
 from mjgait.config import Config
@@ -151,14 +151,18 @@ def placement_of(model: md.Model, ctl: control.Controller, gait: Gait,
     return _RESPONSES[key]
 
 
-def recovery_of(ctl: control.Controller, config: Config) -> regulator.Recovery | None:
-    """The recovery step's constants (None when simulation.recovery_until is correction_until)."""
+def recovery_of(model: md.Model, ctl: control.Controller,
+                config: Config) -> regulator.Recovery | None:
+    """The recovery step's constants (None when simulation.recovery_until is correction_until;
+    its lift with simulation.recovery_lift and the phase clock)."""
     sim = config.simulation
     if sim.recovery_until == sim.correction_until:
         return None
+    lifting = sim.recovery_lift and ctl.clock == "phase"
     return regulator.Recovery(height=sim.recovery_height,
                               s_until=control.phase_at(ctl.ref, ctl.T, sim.recovery_until),
-                              s_normal=control.phase_at(ctl.ref, ctl.T, sim.correction_until))
+                              s_normal=control.phase_at(ctl.ref, ctl.T, sim.correction_until),
+                              passing=lift.passing(model, ctl) if lifting else None)
 
 
 def pre_impact_start(gait: Gait, perturb: float) -> np.ndarray:
@@ -246,7 +250,7 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
     reg = regulation(model, ctl, gait, config) if steps > 1 else None
-    recovery = recovery_of(ctl, config)
+    recovery = recovery_of(model, ctl, config)
     place = placement_of(model, ctl, gait, config) if steps > 1 else None
     plan = (None if reg is None and recovery is None and place is None else
             regulator.Planner(model, ctl, reg, recovery, x0, place))
@@ -258,6 +262,10 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
         placed = [{"step": k, "rotation": phi} for k, phi in enumerate(plan.rotations, 1) if phi]
         if placed:
             result.summary["placements"] = placed
+    if plan is not None:  # the recovery steps whose swing foot was lifted (lift.py) [m]
+        lifted = [{"step": k, "lift": kappa} for k, kappa in enumerate(plan.lifts, 1) if kappa]
+        if lifted:
+            result.summary["lifts"] = lifted
     return result
 
 
