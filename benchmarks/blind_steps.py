@@ -27,6 +27,7 @@ VARIANTS = {  # name: simulation settings over the default config's
     "taylor+recovery": {"reach_drop": 0.0, "placement_at": 0.0},
     "reach": {"recovery_until": 0.5},
     "reach+recovery": {},
+    "reach+recovery, no lift": {"recovery_lift": False},
     "reach coast 0.05+recovery": {"reach_coast": 0.05},
     "reach drop 1+recovery": {"reach_drop": 1.0},
 }

@@ -38,7 +38,8 @@ TESTS = {  # module → the tests that judge it (fast ones: each mutant runs the
     "mjgait/physics/impact.py": ["tests/test_model.py", "tests/test_derivatives.py"],
     "mjgait/design/constraints.py": ["tests/test_constraints.py", "tests/test_derivatives.py"],
     "mjgait/sim/metrics.py": ["tests/test_verdict.py", "tests/test_recovery.py"],
-    "mjgait/sim/regulator.py": ["tests/test_regulator.py"],
+    "mjgait/sim/regulator.py": ["tests/test_regulator.py", "tests/test_lift.py"],
+    "mjgait/sim/lift.py": ["tests/test_lift.py"],
     "mjgait/campaigns/stress.py": ["tests/test_verdict.py", "tests/test_recovery.py"],
 }
 RANGES = {  # module → (first, last) lines mutated: the campaign's boundary search alone

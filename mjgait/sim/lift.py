@@ -28,7 +28,7 @@ from mjgait.sim import reach as rc
 
 _FOOT = md.POINTS.index("swing_foot")
 SAMPLES = 60  # of the phase from s0 to s_m
-UPDATES = 6  # linearised updates of κ (each a little short of the deficit's)
+UPDATES = 6  # linearised updates of κ (the foot's height is near linear in it)
 TOLERANCE = 1e-4  # m of the deficit left
 
 
@@ -48,7 +48,8 @@ def passing(model: md.Model, ctl: control.Controller) -> float:
     """s_m: the gait's phase where its swing foot passes over the stance foot (x = 0)."""
     S = np.linspace(ctl.ref.s[0], ctl.ref.s[-1], 4 * SAMPLES)
     _, foot = path(model, ctl, control.NO_CORRECTION, S, float(ctl.ref.table[0, 0, 0]))
-    return float(np.interp(0.0, foot[:, 0], S))  # x increases through the swing
+    i = int(np.flatnonzero((foot[:-1, 0] < 0) & (foot[1:, 0] >= 0))[0])  # the first crossing
+    return float(np.interp(0.0, foot[i:i + 2, 0], S[i:i + 2]))
 
 
 def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
