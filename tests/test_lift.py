@@ -57,29 +57,72 @@ def test_the_lift_is_a_bump_from_s0_to_se_with_its_derivatives_and_only_in_q4_q5
                        atol=1e-2 * abs(h2).max())
 
 
-def test_after_a_step_down_the_swing_foot_is_kept_over_the_floor_it_leaves(setup):
+@pytest.mark.parametrize("dq1", [0.06, 0.18])  # floors found 30 and 90 mm lower
+def test_after_a_step_down_the_swing_foot_is_kept_over_the_floor_it_leaves(setup, dq1):
     model, gait, ctl, rec = setup
-    x_pre = _stepped_down(gait, 0.18)
+    x_pre = _stepped_down(gait, dq1)
     h = -float(md.swing_height(model, x_pre[:5]))
-    assert h > 0.05  # the floor found this far down
+    assert h > 0.025  # the floor found this far down
     found = lift.lift(model, ctl, x_pre, rec.passing)
     assert found is not None
     kappa, dq4, dq5, s0, sm, se = found
-    assert s0 < sm == rec.passing < se == ctl.law.par[control.S_UNTIL] and kappa > 0
     x_post, _ = im.next_state(model, x_pre[:5], x_pre[5:])
     corr = control.correction(ctl, x_post[:5], x_post[5:], 0.0)
-    S = np.linspace(s0, sm, 201)
-    u = (S - s0) / (sm - s0)
-    judged = u**3 * (10 - 15 * u + 6 * u**2) >= 0.5
+    assert (s0, sm, se) == (corr.s0, rec.passing, ctl.law.par[control.S_UNTIL]) and kappa > 0
+    up = control.lifted(ctl, dq4, dq5, s0, sm, se)
+    for S, slack in ((np.linspace(s0, sm, lift.SAMPLES + 1), lift.TOLERANCE),  # its own grid
+                     (np.linspace(s0, sm, 301), 2e-3)):  # and between its samples
+        beta = np.array([control.law_lift_bump(s0, sm, se, s)[0] for s in S])
+        _, gait_foot = lift.path(model, ctl, control.NO_CORRECTION, S, float(x_post[0]))
+        Q, before = lift.path(model, ctl, corr, S, float(x_post[0]))
+        _, after = lift.path(model, up, corr, S, float(x_post[0]))
+        need = h + gait_foot[:, 1]  # the gait's own height, over the upper floor
+        behind = (beta >= 0.5) & (before[:, 0] < 0)
+        assert np.any(before[behind, 1] < need[behind] - 0.005)  # unlifted, it comes down on it
+        assert np.all(after[behind, 1] >= need[behind] - slack)
+        assert np.all(after[:, 1] >= before[:, 1] - 1e-9)  # the lift only raises the foot
+    S = np.linspace(s0, sm, lift.SAMPLES + 1)
+    Q, before = lift.path(model, ctl, corr, S, float(x_post[0]))
+    J = md.point_jacobian(model.point_coef[_FOOT], Q[lift.SAMPLES // 2])[:, 3:]
+    assert J @ np.array([dq4, dq5]) == pytest.approx([0.0, kappa], abs=1e-12)  # halfway: up
+    # one update from 0 met it here: κ is the largest ratio of a sample's deficit to its rate
+    beta = np.array([control.law_lift_bump(s0, sm, se, s)[0] for s in S])
     _, gait_foot = lift.path(model, ctl, control.NO_CORRECTION, S, float(x_post[0]))
-    _, before = lift.path(model, ctl, corr, S, float(x_post[0]))
-    _, after = lift.path(model, control.lifted(ctl, dq4, dq5, s0, sm, se), corr, S,
-                         float(x_post[0]))
-    need = h + gait_foot[:, 1]  # the gait's own height, over the upper floor
-    behind = judged & (before[:, 0] < 0)
-    assert np.any(before[behind, 1] < need[behind] - 0.01)  # unlifted, it comes down on it
-    assert np.all(after[behind, 1] >= need[behind] - 2e-3)
-    assert np.all(after[:, 1] >= before[:, 1] - 1e-9)  # the lift only raises the foot
+    deficit = h + gait_foot[:, 1] - before[:, 1]
+    rate = md.point_jacobian(model.point_coef[_FOOT], Q)[:, 1, 3:] @ (np.array([dq4, dq5]) /
+                                                                       kappa) * beta
+    judged = (beta >= 0.5) & (before[:, 0] < 0) & (deficit > 0) & (rate > 0)
+    assert kappa == pytest.approx(np.max(deficit[judged] / rate[judged]), rel=1e-12)
+
+
+def test_the_path_is_on_the_phase_and_passing_is_where_the_gaits_foot_passes(setup):
+    model, gait, ctl, rec = setup
+    S = np.linspace(-0.2, 0.2, 41)
+    Q, foot = lift.path(model, ctl, control.NO_CORRECTION, S, float(gait.q[0, 0]))
+    assert np.allclose([control.law_hip_x(ctl.law, q) for q in Q], S, atol=1e-12)
+    assert np.allclose(Q[:, 1:], [control.outputs(ctl, s)[0][1:] for s in S], atol=0)
+    assert np.allclose(foot, md.points(model, Q)[:, _FOOT])
+    sm = rec.passing
+    Q, foot = lift.path(model, ctl, control.NO_CORRECTION, np.array([sm - 1e-3, sm, sm + 1e-3]),
+                        float(gait.q[0, 0]))
+    assert foot[0, 0] < 0 < foot[2, 0] and abs(foot[1, 0]) < 1e-4
+    assert ctl.ref.s[0] < sm < ctl.ref.s[-1]
+
+
+def test_no_lift_with_the_passing_phase_outside_the_correction_or_on_the_time_clock(
+        rabbit, setup):
+    model, gait, ctl, rec = setup
+    x_pre = _stepped_down(gait, 0.12)
+    x_post, _ = im.next_state(model, x_pre[:5], x_pre[5:])
+    s0 = control.correction(ctl, x_post[:5], x_post[5:], 0.0).s0
+    se = ctl.law.par[control.S_UNTIL]
+    assert lift.lift(model, ctl, x_pre, 0.5 * (s0 + se)) is not None
+    for s_m in (s0, s0 - 0.01, se, se + 0.01):
+        assert lift.lift(model, ctl, x_pre, s_m) is None, s_m
+    timed = dataclasses.replace(ctl, clock="time")
+    assert lift.lift(model, timed, x_pre, rec.passing) is None
+    assert simulate.recovery_of(model, simulate.controller(model, gait, rabbit, "time"),
+                                rabbit).passing is None
 
 
 @pytest.mark.parametrize("dq1", [0.0, -0.04])  # a level floor, a floor found higher
@@ -98,7 +141,10 @@ def test_the_planner_lifts_only_a_recovery_step_after_a_step_down(rabbit, setup)
     level = plan(2, gait.T, np.concatenate([gait.q[-1], gait.dq[-1]]))
     down = plan(3, 2 * gait.T, _stepped_down(gait, 0.06))
     assert plan.lifts[1] == 0 and level.law.par[control.LIFT4] == 0
-    assert plan.lifts[2] > 0 and down.law.par[control.LIFT5] != 0
+    kappa, *par = lift.lift(model, control.leaned(base, 0.0, rec.s_until),
+                            _stepped_down(gait, 0.06), rec.passing)
+    assert plan.lifts == [0.0, 0.0, kappa] and kappa > 0
+    assert list(down.law.par[control.LIFT4:control.LIFT_TO + 1]) == par
     off = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
                                                                      recovery_lift=False))
     assert simulate.recovery_of(model, base, off).passing is None

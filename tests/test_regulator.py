@@ -80,6 +80,9 @@ def test_the_settled_estimate_ignores_a_decaying_transient_and_integrates_an_off
     big = reg.max_lean / reg.gain + reg.jump  # a settled error beyond what the lean can cancel
     assert regulator.lean(reg, 0.0, big, big - 0.5 * reg.jump) == reg.max_lean  # clipped
     assert regulator.lean(reg, 0.01, 10.0, 0.0) == 0.01  # a jump (a push) holds the lean
+    assert regulator.lean(reg, 0.01, -10.0, 0.0) == 0.01  # either way
+    at = regulator.lean(reg, 0.0, reg.jump, 0.0)  # a move of exactly the jump is no jump
+    assert at == pytest.approx(min(reg.gain * reg.jump / (1 - reg.pole), reg.max_lean)) != 0
     assert reg.jump == pytest.approx((1 - reg.pole) * -reg.sensitivity * reg.max_lean)
 
 
@@ -224,3 +227,21 @@ def test_a_recovery_step_follows_a_floor_off_its_height_either_way(setup):
             c = plan(2, 0.5, np.concatenate([qq, gait.dq[-1]]))
             assert plan.floors[-1] == pytest.approx(h)
             assert c.law.par[control.S_UNTIL] == (until if recovering else normal), (h, height)
+
+
+def test_the_planner_places_nothing_on_the_gaits_own_speed_and_records_each_step(rabbit):
+    model, gait = md.build(rabbit.robot), Gait.load(REFERENCE)
+    ctl = simulate.controller(model, gait, rabbit, "phase")
+    place = simulate.placement_of(model, ctl, gait, rabbit)
+    plan = regulator.Planner(model, ctl, None, None, gait.fixed_point(model), place)
+    assert plan.rotations == plan.lifts == plan.floors == plan.leans == [0.0]
+    i = int(np.searchsorted(gait.t, 0.6 * gait.T))
+    plan.rotations[0] = 1.0  # a stale value, overwritten by step 1's
+    assert plan.place(1, gait.t[i], gait.q[i], gait.dq[i]) is None  # within the deadband
+    assert plan.rotations == [0.0]
+    nxt = plan(1, gait.T, np.concatenate([gait.q[-1], gait.dq[-1]]))
+    assert plan.rotations == [0.0, 0.0] and plan.lifts == [0.0, 0.0] and nxt is plan.current
+    fast = gait.dq[i] * 2.0  # twice the gait's speed: past the deadband, turned forward
+    turned = plan.place(2, gait.t[i], gait.q[i], fast)
+    assert turned is not None and plan.rotations[-1] > 0
+    assert turned.law.par[control.PLACE] == plan.rotations[-1]

@@ -305,16 +305,25 @@ def law_outputs(law, s, out):
         out[13] += phi * 60.0 * u * v * (v - u) / (L * L)
     a, m, b = law.par[LIFT_FROM], law.par[LIFT_PEAK], law.par[LIFT_TO]
     if a < s < b:
-        L, sign = (m - a, 1.0) if s < m else (b - m, -1.0)
-        u = (s - a) / L if s < m else (s - m) / L
-        v = 1.0 - u
-        bump = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-        beta = bump if s < m else 1.0 - bump
-        d1, d2 = sign * 30.0 * u * u * v * v / L, sign * 60.0 * u * v * (v - u) / (L * L)
+        beta, d1, d2 = law_lift_bump(a, m, b, s)
         for j, k in ((3, LIFT4), (4, LIFT5)):
             out[j] += law.par[k] * beta
             out[5 + j] += law.par[k] * d1
             out[10 + j] += law.par[k] * d2
+
+
+@jit
+def law_lift_bump(a, m, b, s):
+    """(β, β', β'') of the lift at s: the quintic b of law_outputs up from a to m, down from m to
+    b, zero outside (a, b)."""
+    if not a < s < b:
+        return 0.0, 0.0, 0.0
+    L, sign = (m - a, 1.0) if s < m else (b - m, -1.0)
+    u = (s - a) / L if s < m else (s - m) / L
+    v = 1.0 - u
+    bump = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+    return (bump if s < m else 1.0 - bump, sign * 30.0 * u * u * v * v / L,
+            sign * 60.0 * u * v * (v - u) / (L * L))
 
 
 @jit

@@ -10,11 +10,13 @@ foot along d = J⁻¹ (0, 1): (q4, q5) + κ d β(s), β rising from the post-imp
 s_m, where the gait's foot passes the stance foot, and gone by the recovery step's s_e
 (control.lifted); J is the swing foot's Jacobian in (q4, q5) halfway from s0 to s_m, where the
 leg is bent (at s_m a near-straight leg's J is near singular: a lift along it saturated the
-torques and slid the stance foot, docs/decisions.md). κ is the least that keeps the foot at
-h + z_g(s) or above while it is behind the stance foot, from where the lift is half risen (before
-it the foot is still leaving the upper floor, as the gait's leaves its own), found along the
-reference by the model's kinematics (q1 from the phase θ and q2: the phase clock) in a few
-linearised updates.
+torques and slid the stance foot, docs/decisions.md). κ keeps the foot at h + z_g(s) or above
+while it is behind the stance foot, from where the lift is half risen (before it the foot is
+still leaving the upper floor, as the gait's leaves its own), checked along the reference by the
+model's kinematics (q1 from the phase θ and q2: the phase clock). It grows from 0 by linearised
+updates, each the largest ratio of a sample's deficit to its rate dz/dκ, and never shrinks: where
+the foot rises faster than linearly in κ it overshoots (on the committed gait, found 30–90 mm
+lower, the lowest sample clears the requirement by 7–47 mm).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from mjgait.sim import reach as rc
 
 _FOOT = md.POINTS.index("swing_foot")
 SAMPLES = 60  # of the phase from s0 to s_m
-UPDATES = 6  # linearised updates of κ (the foot's height is near linear in it)
+UPDATES = 6  # linearised updates of κ at most
 TOLERANCE = 1e-4  # m of the deficit left
 
 
@@ -54,10 +56,10 @@ def passing(model: md.Model, ctl: control.Controller) -> float:
 
 def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
          s_m: float) -> tuple[float, float, float, float, float, float] | None:
-    """(κ [m], Δq4, Δq5, s0, s_m, s_e), the last five control.lifted's, for the step that the heel strike at the
-    pre-impact state x_pre (10,) begins under `ctl` (its s_until the recovery's s_e), its
-    post-impact state from the model's impact map; None where the floor is not lower, the phase
-    clock is not used or s_m is not between s0 and s_e."""
+    """(κ [m], Δq4, Δq5, s0, s_m, s_e), the last five control.lifted's, for the step that the
+    heel strike at the pre-impact state x_pre (10,) begins under `ctl` (its s_until the
+    recovery's s_e), its post-impact state from the model's impact map; None where the floor is
+    not lower, the phase clock is not used or s_m is not between s0 and s_e."""
     h = -float(md.swing_height(model, x_pre[:5]))
     if h <= 0 or ctl.clock != "phase":
         return None
@@ -69,12 +71,11 @@ def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
     S = np.linspace(s0, s_m, SAMPLES + 1)
     Q, foot = path(model, ctl, corr, S, float(x_post[0]))
     _, gait = path(model, ctl, control.NO_CORRECTION, S, float(x_post[0]))
-    u = (S - s0) / (s_m - s0)
-    beta = u**3 * (10 - 15 * u + 6 * u**2)
+    beta = np.array([control.law_lift_bump(s0, s_m, s_e, s)[0] for s in S])
     behind = (foot[:, 0] < 0) & (beta >= 0.5)  # before, the foot is still leaving the floor
     J = md.point_jacobian(model.point_coef[_FOOT], Q[SAMPLES // 2])[:, 3:]
     d = np.linalg.solve(J, [0.0, 1.0])  # where the lift is half risen: a bent leg
-    kappa, lifted = 0.0, ctl
+    kappa = 0.0
     for _ in range(UPDATES):
         deficit = np.where(behind, h + gait[:, 1] - foot[:, 1], -np.inf)
         if deficit.max() <= TOLERANCE:
