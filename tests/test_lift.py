@@ -15,7 +15,7 @@ from mjgait.config import ConfigError, from_dict, to_dict
 from mjgait.design.gait import Gait
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
-from mjgait.sim import control, lift, reach, simulate
+from mjgait.sim import control, disturb, lift, reach, simulate
 
 REFERENCE = Path(__file__).parent / "baseline"  # the committed reference gait
 _FOOT, _HIP = md.POINTS.index("swing_foot"), md.POINTS.index("hip")
@@ -181,3 +181,31 @@ def test_the_reach_never_shortens_a_leg_that_lands_straighter_than_its_limit(rab
                              gait.dq[-1] / rate, gait.ddq[-1] / rate**2)
     taylor = Q[0] + Q1[0] * (D[1] - D[0])  # the reference's own continuation, 2 mm on
     assert np.abs(Q[1] - taylor).max() < 0.01  # rad (0.154 clipped to the reach's limit)
+
+
+def test_in_mujoco_the_lifted_step_clears_the_floor_it_leaves_and_simulate_says_so(
+        rabbit, tmp_path, capsys):
+    """The committed gait blind over a 90 mm step down (its survived boundary): the step after
+    it, lifted, clears the floor by more than without the lift, and sim.yaml and the CLI say
+    which step was lifted and by how much."""
+    from mjgait import cli, runio
+
+    gait = Gait.load(REFERENCE)
+    down = dataclasses.replace(disturb.NONE, step_height=-0.09)
+    off = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
+                                                                     recovery_lift=False))
+    ours = simulate.simulate(rabbit, gait, steps=6, progress=False, disturbance=down)
+    theirs = simulate.simulate(off, gait, steps=6, progress=False, disturbance=down)
+    lifted = ours.summary["lifts"]
+    assert [x["step"] for x in lifted] == [disturb.DISTURBED_STEP + 1] and \
+        0.02 < lifted[0]["lift"] < 0.2  # m
+    assert "lifts" not in theirs.summary
+    k = disturb.DISTURBED_STEP  # steps[k] is the step after the step down
+    assert ours.steps[k]["clearance"] > theirs.steps[k]["clearance"] + 0.003
+    run = tmp_path / "run"
+    run.mkdir()
+    runio.write_yaml(run / runio.GAIT_YAML, {"config": to_dict(rabbit)})
+    (run / runio.GAIT_NPZ).write_bytes((REFERENCE / runio.GAIT_NPZ).read_bytes())
+    cli.main(["simulate", str(run), "--step-height", "-0.09", "--no-analysis", "--steps", "6"])
+    line = next(x for x in capsys.readouterr().out.splitlines() if "recovery lift" in x)
+    assert line.strip().startswith(f"recovery lift: step {disturb.DISTURBED_STEP + 1} lifted ")
