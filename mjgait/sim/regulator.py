@@ -122,9 +122,9 @@ def update(ctl: control.Controller, reg: Regulation, st: State, x_pre: np.ndarra
 class Planner:
     """engine.run's `plan` and `place`: the controller of each step, leaned by the regulator
     `reg`, recovering after a floor off its height (`recovery`) and its swing leg placed within
-    the step (`placement`), each None for none; `leans`, `floors` and `rotations` hold every
-    step's δ, the floor found at the heel strike that began it, its swing leg's rotation φ and
-    its lift κ [m] (step 1's first: 0, 0, 0, 0)."""
+    the step (`placement`), each None for none; `leans`, `floors`, `rotations` and `lifts` hold
+    every step's δ, the floor found at the heel strike that began it, its swing leg's rotation φ
+    and its lift κ [m] (step 1's first: 0, 0, 0, 0)."""
 
     def __init__(self, model: md.Model, ctl: control.Controller, reg: Regulation | None,
                  recovery: Recovery | None, x_post: np.ndarray,

@@ -109,14 +109,14 @@ def _law_key(ctl: control.Controller) -> str:
         law.par, law.s, law.table, law.linear, law.drive)) + ctl.clock.encode()).hexdigest()
 
 
-def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
-               config: Config) -> regulator.Regulation | None:
+def regulation(model: md.Model, ctl: control.Controller, gait: Gait, config: Config,
+               law_key: str | None = None) -> regulator.Regulation | None:
     """The step-to-step regulator's constants for this gait and controller (None when
-    simulation.speed_gain is 0)."""
+    simulation.speed_gain is 0). `law_key`: _law_key(ctl), if the caller has it."""
     sim = config.simulation
     if not sim.speed_gain:
         return None
-    key = (_gait_key(gait), repr(config.robot), _law_key(ctl), sim.min_hip_height)
+    key = (_gait_key(gait), repr(config.robot), law_key or _law_key(ctl), sim.min_hip_height)
     try:
         if key not in _RESPONSES:
             _RESPONSES[key] = stability.speed_response(model, ctl, gait, sim.min_hip_height)
@@ -132,14 +132,15 @@ def regulation(model: md.Model, ctl: control.Controller, gait: Gait,
                                 rate=regulator.mean_rate(ctl, gait), sensitivity=S)
 
 
-def placement_of(model: md.Model, ctl: control.Controller, gait: Gait,
-                 config: Config) -> placement.Placement | None:
+def placement_of(model: md.Model, ctl: control.Controller, gait: Gait, config: Config,
+                 law_key: str | None = None) -> placement.Placement | None:
     """The foot placement's law for this gait and controller (None when
-    simulation.placement_at is 0), made once per process for each."""
+    simulation.placement_at is 0), made once per process for each; `law_key` as in
+    `regulation`."""
     sim = config.simulation
     if not sim.placement_at:
         return None
-    key = ("placement", _gait_key(gait), repr(config.robot), _law_key(ctl),
+    key = ("placement", _gait_key(gait), repr(config.robot), law_key or _law_key(ctl),
            sim.placement_limit, sim.placement_deadband)
     try:
         if key not in _RESPONSES:
@@ -151,18 +152,24 @@ def placement_of(model: md.Model, ctl: control.Controller, gait: Gait,
     return _RESPONSES[key]
 
 
-def recovery_of(model: md.Model, ctl: control.Controller,
-                config: Config) -> regulator.Recovery | None:
+def recovery_of(model: md.Model, ctl: control.Controller, config: Config,
+                law_key: str | None = None) -> regulator.Recovery | None:
     """The recovery step's constants (None when simulation.recovery_until is correction_until;
-    its lift with simulation.recovery_lift and the phase clock)."""
+    its lift with simulation.recovery_lift and the phase clock, its passing phase made once per
+    process for each controller); `law_key` as in `regulation`."""
     sim = config.simulation
     if sim.recovery_until == sim.correction_until:
         return None
-    lifting = sim.recovery_lift and ctl.clock == "phase"
+    passing = None
+    if sim.recovery_lift and ctl.clock == "phase":
+        key = ("passing", repr(config.robot), law_key or _law_key(ctl))
+        if key not in _RESPONSES:
+            _RESPONSES[key] = lift.passing(model, ctl)
+        passing = _RESPONSES[key]
     return regulator.Recovery(height=sim.recovery_height,
                               s_until=control.phase_at(ctl.ref, ctl.T, sim.recovery_until),
                               s_normal=control.phase_at(ctl.ref, ctl.T, sim.correction_until),
-                              passing=lift.passing(model, ctl) if lifting else None)
+                              passing=passing)
 
 
 def pre_impact_start(gait: Gait, perturb: float) -> np.ndarray:
@@ -249,23 +256,22 @@ def simulate(config: Config, gait: Gait, steps: int | None = None, perturb: floa
     ctl = controller(model, gait, config, clock)
     x0 = start_state(model, gait, perturb, dist)
     d.qpos[:], d.qvel[:] = mjcf.from_paper(model, x0[:5], x0[5:], "a", (0.0, 0.0))
-    reg = regulation(model, ctl, gait, config) if steps > 1 else None
-    recovery = recovery_of(model, ctl, config)
-    place = placement_of(model, ctl, gait, config) if steps > 1 else None
+    law_key = _law_key(ctl)  # the per-process caches' key of the law, hashed once a walk
+    reg = regulation(model, ctl, gait, config, law_key) if steps > 1 else None
+    recovery = recovery_of(model, ctl, config, law_key)
+    place = placement_of(model, ctl, gait, config, law_key) if steps > 1 else None
     plan = (None if reg is None and recovery is None and place is None else
             regulator.Planner(model, ctl, reg, recovery, x0, place))
     samples, ev = engine.run(m, d, ctl, sim, steps, progress, dist, scene.floor, plan, until,
                              hardware(world, dist), None if place is None else plan.place)
     result = judged(raw_result(samples, ev, xml), config, model, gait, ev, clock, perturb,
                     ev.steps, dist, world)
-    if place is not None:  # the steps whose swing leg the placement turned, and by how much
-        placed = [{"step": k, "rotation": phi} for k, phi in enumerate(plan.rotations, 1) if phi]
-        if placed:
-            result.summary["placements"] = placed
-    if plan is not None:  # the recovery steps whose swing foot was lifted (lift.py) [m]
-        lifted = [{"step": k, "lift": kappa} for k, kappa in enumerate(plan.lifts, 1) if kappa]
-        if lifted:
-            result.summary["lifts"] = lifted
+    if plan is not None:  # the steps the placement turned (φ [rad]) and the lift raised (κ [m])
+        for name, field, values in (("placements", "rotation", plan.rotations),
+                                    ("lifts", "lift", plan.lifts)):
+            changed = [{"step": k, field: x} for k, x in enumerate(values, 1) if x]
+            if changed:
+                result.summary[name] = changed
     return result
 
 
