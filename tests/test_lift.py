@@ -85,14 +85,18 @@ def test_after_a_step_down_the_swing_foot_is_kept_over_the_floor_it_leaves(setup
     Q, before = lift.path(model, ctl, corr, S, float(x_post[0]))
     J = md.point_jacobian(model.point_coef[_FOOT], Q[lift.SAMPLES // 2])[:, 3:]
     assert J @ np.array([dq4, dq5]) == pytest.approx([0.0, kappa], abs=1e-12)  # halfway: up
-    # one update from 0 met it here: κ is the largest ratio of a sample's deficit to its rate
+    # κ is the least lift that meets it: the lowest sample is on its requirement, and a lift
+    # 0.1 mm shorter leaves one below it
     beta = np.array([control.law_lift_bump(s0, sm, se, s)[0] for s in S])
     _, gait_foot = lift.path(model, ctl, control.NO_CORRECTION, S, float(x_post[0]))
-    deficit = h + gait_foot[:, 1] - before[:, 1]
-    rate = md.point_jacobian(model.point_coef[_FOOT], Q)[:, 1, 3:] @ (np.array([dq4, dq5]) /
-                                                                       kappa) * beta
-    judged = (beta >= 0.5) & (before[:, 0] < 0) & (deficit > 0) & (rate > 0)
-    assert kappa == pytest.approx(np.max(deficit[judged] / rate[judged]), rel=1e-12)
+    behind = (beta >= 0.5) & (before[:, 0] < 0)
+
+    def lowest(k):  # the largest deficit behind the stance foot lifted by k, m
+        _, foot = lift.path(model, control.lifted(ctl, k * dq4 / kappa, k * dq5 / kappa, s0, sm,
+                                                  se), corr, S, float(x_post[0]))
+        return np.max((h + gait_foot[:, 1] - foot[:, 1])[behind])
+
+    assert abs(lowest(kappa)) < 1e-5 and lowest(kappa - 1e-4) > 2e-5
 
 
 def test_the_path_is_on_the_phase_and_passing_is_where_the_gaits_foot_passes(setup):

@@ -13,15 +13,17 @@ leg is bent (at s_m a near-straight leg's J is near singular: a lift along it sa
 torques and slid the stance foot, docs/decisions.md). κ keeps the foot at h + z_g(s) or above
 while it is behind the stance foot, from where the lift is half risen (before it the foot is
 still leaving the upper floor, as the gait's leaves its own), checked along the reference by the
-model's kinematics (q1 from the phase θ and q2: the phase clock). It grows from 0 by linearised
-updates, each the largest ratio of a sample's deficit to its rate dz/dκ, and never shrinks: where
-the foot rises faster than linearly in κ it overshoots (on the committed gait, found 30–90 mm
-lower, the lowest sample clears the requirement by 7–47 mm).
+model's kinematics (q1 from the phase θ and q2: the phase clock). κ is the least lift that meets
+it: linearised updates from 0 (each the largest ratio of a sample's deficit to its rate dz/dκ)
+bracket it, and Brent's method finds it within KAPPA_TOLERANCE. The updates alone overshoot where
+the foot rises faster than linearly in κ: on `tall-biped` they lifted twice as far, and its
+step-down fell to −20 mm (docs/decisions.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy import optimize
 
 from mjgait.physics import impact as im
 from mjgait.physics import model as md
@@ -31,7 +33,8 @@ from mjgait.sim import reach as rc
 _FOOT = md.POINTS.index("swing_foot")
 SAMPLES = 60  # of the phase from s0 to s_m
 UPDATES = 6  # linearised updates of κ at most
-TOLERANCE = 1e-4  # m of the deficit left
+TOLERANCE = 1e-4  # m of a deficit that needs no lift
+KAPPA_TOLERANCE = 1e-6  # m of κ from the least
 
 
 def path(model: md.Model, ctl: control.Controller, corr: control.Correction,
@@ -75,18 +78,26 @@ def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
     behind = (foot[:, 0] < 0) & (beta >= 0.5)  # before, the foot is still leaving the floor
     J = md.point_jacobian(model.point_coef[_FOOT], Q[SAMPLES // 2])[:, 3:]
     d = np.linalg.solve(J, [0.0, 1.0])  # where the lift is half risen: a bent leg
-    kappa = 0.0
-    for _ in range(UPDATES):
-        deficit = np.where(behind, h + gait[:, 1] - foot[:, 1], -np.inf)
-        if deficit.max() <= TOLERANCE:
-            break
-        gain = md.point_jacobian(model.point_coef[_FOOT], Q)[:, 1, 3:] @ d * beta
+    gain = md.point_jacobian(model.point_coef[_FOOT], Q)[:, 1, 3:] @ d * beta
+
+    def shortfall(kappa: float) -> np.ndarray:
+        """The deficit of each sample behind the stance foot (−∞ elsewhere) lifted by κ, m."""
+        up = control.lifted(ctl, kappa * d[0], kappa * d[1], s0, s_m, s_e)
+        _, lifted = path(model, up, corr, S, float(x_post[0]))
+        return np.where(behind, h + gait[:, 1] - lifted[:, 1], -np.inf)
+
+    low, kappa, deficit = 0.0, 0.0, shortfall(0.0)
+    if deficit.max() <= TOLERANCE:
+        return None
+    for _ in range(UPDATES):  # linearised updates up to a κ that meets it: a bracket
         use = (deficit > 0) & (gain > 0)
         if not use.any():
             break
-        kappa += float(np.max(deficit[use] / gain[use]))
-        lifted = control.lifted(ctl, kappa * d[0], kappa * d[1], s0, s_m, s_e)
-        Q, foot = path(model, lifted, corr, S, float(x_post[0]))
+        low, kappa = kappa, kappa + float(np.max(deficit[use] / gain[use]))
+        deficit = shortfall(kappa)
+        if deficit.max() <= 0:  # met: the least κ lies in (low, κ]
+            kappa = optimize.brentq(lambda k: shortfall(k).max(), low, kappa, xtol=KAPPA_TOLERANCE)
+            break
     if kappa == 0.0:
         return None
     return kappa, kappa * d[0], kappa * d[1], s0, s_m, s_e
