@@ -86,7 +86,7 @@ def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
         _, lifted = path(model, up, corr, S, float(x_post[0]))
         return np.where(behind, h + gait[:, 1] - lifted[:, 1], -np.inf)
 
-    low, kappa, deficit = 0.0, 0.0, shortfall(0.0)
+    kappa, deficit = 0.0, shortfall(0.0)
     if deficit.max() <= TOLERANCE:
         return None
     for _ in range(UPDATES):  # linearised updates up to a κ that meets it: a bracket
