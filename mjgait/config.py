@@ -362,7 +362,8 @@ class Simulation:
     speed_gain: float = 0.3  # the fraction of the settled speed error the trunk's lean removes
     #                          at each heel strike (sim/regulator.py; on by default: issue 28,
     #                          docs/decisions.md); 0: no regulation
-    max_lean: float = 0.15  # rad, the regulator's largest lean
+    max_lean: float = 0.3  # rad, the regulator's largest lean (chosen on `rabbit`'s slopes and
+    #                        payload: docs/decisions.md)
     reach_drop: float = 0.5  # past the designed touchdown the swing foot descends this many m a
     #                          m of the hip's travel (sim/reach.py); 0: the gait's Taylor extension
     reach_forward: float = 0.5  # m the foot moves ahead of the hip a m of descent

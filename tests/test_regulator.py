@@ -131,6 +131,22 @@ def test_a_heavier_trunk_walks_the_designed_duration_only_with_the_regulator(rab
     assert off.summary["survival"]["survived"]  # it walks, friction and slip within limits
 
 
+def test_a_2_degree_downhill_is_regulated_only_with_the_lean_up_to_max_lean(rabbit):
+    """The committed gait down a 2° slope (`mjgait stress`'s slope axis): the lean, up to the
+    default max_lean (0.3 rad), brings the pace back within survival_error; held within the
+    0.15 rad it was, it saturates and the walk settles 14 % fast (docs/decisions.md)."""
+    gait = Gait.load(REFERENCE)
+    down = disturb.Disturbance(slope=-2.0)
+    narrow = dataclasses.replace(rabbit, simulation=dataclasses.replace(rabbit.simulation,
+                                                                        max_lean=0.15))
+    assert rabbit.simulation.max_lean == 0.3
+    wide = simulate.simulate(rabbit, gait, steps=30, progress=False, disturbance=down)
+    held = simulate.simulate(narrow, gait, steps=30, progress=False, disturbance=down)
+    assert wide.summary["survival"]["regulated"], wide.summary["survival"]
+    assert abs(wide.summary["duration_error_settled"]) < rabbit.simulation.survival_error
+    assert held.summary["duration_error_settled"] < -rabbit.simulation.survival_error
+
+
 def test_the_planner_leans_each_step_from_what_it_measured(setup):
     model, gait, ctl, reg = setup
     x0 = gait.fixed_point(model)

@@ -85,7 +85,7 @@ simulation:
                                      # within 2 % of the design (issue 8; `mjgait stress`)
   speed_gain: 0.3                    # the fraction of the settled speed error the trunk lean removes
                                      # at each heel strike (sim/regulator.py; 0 turns it off)
-  max_lean: 0.15                     # rad, the regulator's largest lean
+  max_lean: 0.3                      # rad, the regulator's largest lean
   reach_drop: 0.5                    # past the designed touchdown the swing foot reaches down, m a m
                                      # of the hip's travel (sim/reach.py; 0: the gait's Taylor extension)
   reach_forward: 0.5                 # and ahead of the hip, m a m of descent
