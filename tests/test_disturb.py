@@ -349,10 +349,11 @@ def test_the_friction_guard_carries_a_push_the_full_law_slides_under(rabbit, gai
     """15 N·s forward on the default gait: the full law (friction_guard 0) asks more of the floor
     than μ in step 4, the step after the push (measured 1.0 μ), and does not survive; the
     guarded law keeps that step within 0.9 μ (measured 0.56) and survives. Step 3, the pushed
-    step, slides at the cone in both: the push itself, exempt. Both without the foot placement,
-    which changes the steps after the push (test_placement.py)."""
+    step, slides at the cone in both: the push itself, exempt. Both without the foot placement
+    and the regulator, which change the steps after the push (test_placement.py; with the lean
+    to 0.3 rad the guarded law's step 4 reaches 1.0 μ too: docs/decisions.md)."""
     placeless = dataclasses.replace(rabbit, simulation=dataclasses.replace(
-        rabbit.simulation, placement_at=0.0))
+        rabbit.simulation, placement_at=0.0, speed_gain=0.0))
     guardless = dataclasses.replace(placeless, simulation=dataclasses.replace(
         placeless.simulation, friction_guard=0.0))
     walks = {name: sm.simulate(c, gait, progress=False, disturbance=D(push=15.0))

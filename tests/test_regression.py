@@ -18,7 +18,8 @@ Katmai kernels and mujoco 4.1.0 and 4.2.0 (the two bit for bit the same; numpy 2
 1.17.1, x86_64). A tolerance is 2R rounded up, or says why not; one test per deliberate break
 shows the break moves a figure past its tolerance. R was measured again for issue 28's default
 controller (the step-to-step regulator and the friction guard on: `--spread 32` on Haswell and
-mujoco 4.1.0, 2026-12-24; the other kernels and mujoco 4.2.0 not walked again). The refresh
+mujoco 4.1.0, 2026-12-24, and the push's again with the lean to 0.3 rad; the other kernels and
+mujoco 4.2.0 not walked again). The refresh
 (`python -m tests.test_regression`, docs/layout.md) prints what moved and by how much.
 """
 
@@ -80,7 +81,8 @@ TOLERANCES = {  # section: {figure: (tolerance in its unit, either direction; it
         "slip_max": (1.6e-5, "m; 2R, R 7.7e-6"),
         "friction_peak_of_mu": (1e-3, "the judged friction; single support at the cone (1 μ: "
                                 "the pushed foot slides) in every walk, the impulse's 0.49"),
-        "saturations": (4, "physics steps; 2R, R 2"),
+        "saturations": (12, "physics steps; 2R, R 6 with the lean to 0.3 rad (R 2 within "
+                        "0.15: the lean now integrates the pushed step's error)"),
         "unloaded_steps": (0, "physics steps; the same in every walk"),
         "passed": (0, "the survival verdict, in every walk"),
     },

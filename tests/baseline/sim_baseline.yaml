@@ -66,11 +66,11 @@ figures:
     passed: true
   push:
     duration_error_disturbed: -0.10336297372142855
-    impact_error_disturbed: 0.9562637631679041
-    step_error_after: 0.14305661061028987
-    slip_max: 0.00017400058621053205
-    friction_peak_of_mu: 1.0
-    saturations: 15
+    impact_error_disturbed: 0.9562637631679671
+    step_error_after: 0.18657011494567427
+    slip_max: 0.0001740757174382157
+    friction_peak_of_mu: 1.0000000000000002
+    saturations: 25
     unloaded_steps: 5
     passed: true
     survival:
