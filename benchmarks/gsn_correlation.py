@@ -17,6 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import mjgait  # noqa: F401  first: the BLAS on one thread, as the CLI's (mjgait/__init__.py)
 import numpy as np
 from scipy import stats
 

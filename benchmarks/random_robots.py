@@ -19,6 +19,7 @@ import argparse
 import time
 from pathlib import Path
 
+import mjgait  # noqa: F401  first: the BLAS on one thread, as the CLI's (mjgait/__init__.py)
 import numpy as np
 
 from mjgait import api
