@@ -80,13 +80,16 @@ def lift(model: md.Model, ctl: control.Controller, x_pre: np.ndarray,
     d = np.linalg.solve(J, [0.0, 1.0])  # where the lift is half risen: a bent leg
     gain = md.point_jacobian(model.point_coef[_FOOT], Q)[:, 1, 3:] @ d * beta
 
-    def shortfall(kappa: float) -> np.ndarray:
-        """The deficit of each sample behind the stance foot (−∞ elsewhere) lifted by κ, m."""
-        up = control.lifted(ctl, kappa * d[0], kappa * d[1], s0, s_m, s_e)
-        _, lifted = path(model, up, corr, S, float(x_post[0]))
-        return np.where(behind, h + gait[:, 1] - lifted[:, 1], -np.inf)
+    def deficit_of(swing: np.ndarray) -> np.ndarray:
+        """The deficit of each sample behind the stance foot (−∞ elsewhere) [m]."""
+        return np.where(behind, h + gait[:, 1] - swing[:, 1], -np.inf)
 
-    kappa, deficit = 0.0, shortfall(0.0)
+    def shortfall(kappa: float) -> np.ndarray:
+        """deficit_of the path lifted by κ."""
+        up = control.lifted(ctl, kappa * d[0], kappa * d[1], s0, s_m, s_e)
+        return deficit_of(path(model, up, corr, S, float(x_post[0]))[1])
+
+    kappa, deficit = 0.0, deficit_of(foot)  # the unlifted path, walked above
     if deficit.max() <= TOLERANCE:
         return None
     for _ in range(UPDATES):  # linearised updates up to a κ that meets it: a bracket
