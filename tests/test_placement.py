@@ -35,7 +35,7 @@ def setup(rabbit):
 
 def test_the_rotation_blends_in_from_the_placement_phase_and_moves_only_the_swing_leg(setup):
     model, gait, ctl = setup
-    a, b = ctl.law.par[control.PLACE_FROM], ctl.law.par[control.PLACE_TO]
+    a, b = ctl.law.par[control.PLACE_FROM], ctl.law.par[control.S_END]
     assert a == pytest.approx(control.phase_at(ctl.ref, gait.T, 0.6)) and \
         b == pytest.approx(float(control.phase(model, gait.q[-1])))
     phi = 0.07

@@ -18,8 +18,8 @@ Katmai kernels and mujoco 4.1.0 and 4.2.0 (the two bit for bit the same; numpy 2
 1.17.1, x86_64). A tolerance is 2R rounded up, or says why not; one test per deliberate break
 shows the break moves a figure past its tolerance. R was measured again for issue 28's default
 controller (the step-to-step regulator and the friction guard on: `--spread 32` on Haswell and
-mujoco 4.1.0, 2026-12-24, and the push's again with the lean to 0.3 rad; the other kernels and
-mujoco 4.2.0 not walked again). The refresh
+mujoco 4.1.0, 2026-12-24, and again with the lean to 0.3 rad and with it blended over its step;
+the other kernels and mujoco 4.2.0 not walked again). The refresh
 (`python -m tests.test_regression`, docs/layout.md) prints what moved and by how much.
 """
 
@@ -77,16 +77,16 @@ TOLERANCES = {  # section: {figure: (tolerance in its unit, either direction; it
     "push": {
         "duration_error_disturbed": (2.5e-4, "2R, R 1.2e-4 (two branches)"),
         "impact_error_disturbed": (1.6e-3, "2R, R 6.4e-4"),
-        "step_error_after": (2.5e-3, "2R, R 1.24e-3"),
+        "step_error_after": (2.6e-3, "2R, R 1.29e-3"),
         "slip_max": (1.6e-5, "m; 2R, R 7.7e-6"),
         "friction_peak_of_mu": (1e-3, "the judged friction; single support at the cone (1 μ: "
                                 "the pushed foot slides) in every walk, the impulse's 0.49"),
-        "saturations": (12, "physics steps; 2R, R 6 with the lean to 0.3 rad (R 2 within "
-                        "0.15: the lean now integrates the pushed step's error)"),
+        "saturations": (6, "physics steps; 2R, R 3 with the lean blended over its step (R 6 "
+                        "stepped at the heel strike, 2 within 0.15 rad)"),
         "unloaded_steps": (0, "physics steps; the same in every walk"),
         "passed": (0, "the survival verdict, in every walk"),
     },
-    "analytic": {"max_abs_eigenvalue": (1e-8, "2R, R 4.0e-9")},
+    "analytic": {"max_abs_eigenvalue": (1e-8, "2R, R 4.7e-9")},
 }
 CHECK_TOLERANCES = {  # a verdict check's value: the tolerance of the walk figure it judges
     **{key: TOLERANCES["walk"][key][0] for key in ("step_error_last5", "duration_error_settled",

@@ -70,6 +70,30 @@ def test_a_lean_turns_the_trunk_back_and_leaves_the_legs(setup):
         assert np.allclose(np.delete(thl, 2), np.delete(th, 2), atol=1e-15)  # the legs kept
 
 
+def test_a_new_lean_blends_in_over_the_step_from_the_last(setup):
+    """δ0 at the gait's start, δ from its end on (and past it, in the reach), a smooth quintic
+    between whose rates are the h′ and h″ of q3 and q4; the legs as without a lean."""
+    model, gait, ctl, _ = setup
+    d0, d = 0.02, 0.07
+    blended = control.leaned(ctl, d, lean_from=d0)
+    a, b = ctl.ref.s[0], blended.law.par[control.S_END]
+    for s, want in ((a - 0.01, d0), (a, d0), (b, d), (b + 0.01, d), (ctl.ref.s[-1], d)):
+        h, dh, ddh, _ = control.outputs(blended, s)
+        hd, dhd, ddhd, _ = control.outputs(control.leaned(ctl, want), s)
+        assert np.allclose(h, hd, atol=1e-15) and np.allclose(dh, dhd, atol=1e-12)
+        assert np.allclose(ddh, ddhd, atol=1e-9)
+    mid = 0.5 * (a + b)
+    h, dh, ddh, _ = control.outputs(blended, mid)
+    h0 = control.outputs(ctl, mid)[0]
+    assert (h - h0)[2] == pytest.approx(0.5 * (d0 + d), abs=1e-15)  # b(½) = ½
+    assert np.allclose(np.delete(md.theta(h), 2), np.delete(md.theta(h0), 2), atol=1e-15)
+    step = 1e-6
+    up, down = (control.outputs(blended, mid + e) for e in (step, -step))
+    assert np.allclose(dh, (up[0] - down[0]) / (2 * step), atol=1e-7)
+    assert np.allclose(ddh, (up[1] - down[1]) / (2 * step), atol=1e-5)
+    assert (dh - control.outputs(ctl, mid)[1])[2] == pytest.approx(1.875 * (d - d0) / (b - a))
+
+
 def test_the_settled_estimate_ignores_a_decaying_transient_and_integrates_an_offset(setup):
     reg = setup[3]
     e0 = -0.12
@@ -108,7 +132,7 @@ def test_the_settled_sensitivity_is_that_of_a_lean_held_for_many_steps(rabbit, s
 def test_the_whole_step_map_is_stable_with_the_lean_near_zero_on_the_model(regulated, setup):
     model, gait, ctl, reg = setup
     whole = validate.analyse(regulated, gait, regulated.simulation.clock, model)
-    assert len(whole.eigenvalues) == 11 and whole.stable
+    assert len(whole.eigenvalues) == 12 and whole.stable
     assert abs(whole.lean) < 2e-3  # the analytic closed loop walks its own gait's speed
     assert whole.residual < 1e-8
     # the regulator's one measured error on the cycle is the gait's own speed
@@ -261,3 +285,20 @@ def test_the_planner_places_nothing_on_the_gaits_own_speed_and_records_each_step
     turned = plan.place(2, gait.t[i], gait.q[i], fast)
     assert turned is not None and plan.rotations[-1] > 0
     assert turned.law.par[control.PLACE] == plan.rotations[-1]
+
+
+def test_a_payload_is_regulated_within_the_cone_only_with_the_lean_blended(rabbit, monkeypatch):
+    """10 kg at the trunk's top (MuJoCo only): the lean blended over each step walks it back to
+    the design's pace inside the verdict's 0.9 μ; the same leans stepped at each heel strike
+    (the post-impact correction makes them) reach 1.0 μ (docs/decisions.md)."""
+    gait = Gait.load(REFERENCE)
+    load = disturb.Disturbance(payload=10.0)
+    blended = simulate.simulate(rabbit, gait, progress=False, disturbance=load)
+    assert blended.summary["survival"]["regulated"], blended.summary["survival"]
+    assert max(st["friction_peak"] for st in blended.steps) < 0.9
+    stepped = control.leaned
+    monkeypatch.setattr(control, "leaned", lambda ctl, lean, s_until=None, lean_from=None:
+                        stepped(ctl, lean, s_until))
+    held = simulate.simulate(rabbit, gait, progress=False, disturbance=load)
+    assert max(st["friction_peak"] for st in held.steps) > 0.99
+    assert not held.summary["survival"]["survived"]

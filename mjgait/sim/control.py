@@ -105,12 +105,12 @@ class Law(NamedTuple):
     inertia: np.ndarray  # (5,) I
     rw: np.ndarray  # (5,) r·w, the rolling foot's (model.py)
     w: np.ndarray  # (5,) w, m times the centre of mass (model.py)
-    par: np.ndarray  # (21,)
+    par: np.ndarray  # (22,)
     drive: np.ndarray  # (4, 5) the model's armature, viscous, coulomb, no_load_speed (model.drives)
 
 
 (KP, KD, TAU_MAX, S_UNTIL, C1, C2, MR2, TIME_CLOCK, LEAN, CONE, LOAD, MG, MR, PLACE, PLACE_FROM,
- PLACE_TO, LIFT4, LIFT5, LIFT_FROM, LIFT_PEAK, LIFT_TO) = range(21)  # Law.par
+ S_END, LIFT4, LIFT5, LIFT_FROM, LIFT_PEAK, LIFT_TO, LEAN_FROM) = range(22)  # Law.par
 
 
 @dataclass(frozen=True)
@@ -211,7 +211,7 @@ def controller(model: md.Model, gait: Gait, gains: Gains, clock: str,
                     gains.friction_guard * gains.mu, gains.min_load,
                     model.total_mass * model.gravity, model.total_mass * model.foot_radius,
                     0.0, phase_at(ref, gait.T, place_at) if place_at else np.inf,
-                    phase_at(ref, gait.T, 1.0), 0.0, 0.0, 0.0, 0.0, 0.0])
+                    phase_at(ref, gait.T, 1.0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     law = Law(s=ref.s, table=ref.table, linear=np.ascontiguousarray(ref.linear),
               A=np.ascontiguousarray(md.A, dtype=float), B=np.ascontiguousarray(model.B),
               gw=model.gravity * model.w, inertia=np.ascontiguousarray(model.inertia, dtype=float),
@@ -226,12 +226,16 @@ def drives(model: md.Model) -> np.ndarray:
                                           model.no_load_speed]), dtype=float)
 
 
-def leaned(ctl: Controller, lean: float, s_until: float | None = None) -> Controller:
+def leaned(ctl: Controller, lean: float, s_until: float | None = None,
+           lean_from: float | None = None) -> Controller:
     """ctl with the trunk leaned back by δ = `lean` rad: q3 + δ, q4 − δ, so θ3 − δ and the legs
-    unchanged; and, given, the post-impact correction gone by the phase s_until (the
-    step-to-step controller's parameters, regulator.py)."""
+    unchanged; blended in over the step from δ0 = `lean_from` (None: δ held from the start),
+    δ0 + (δ − δ0) b(s) from the gait's start to its end (law_outputs); and, given, the
+    post-impact correction gone by the phase s_until (the step-to-step controller's
+    parameters, regulator.py)."""
     par = ctl.law.par.copy()
     par[LEAN] = lean
+    par[LEAN_FROM] = lean if lean_from is None else lean_from
     if s_until is not None:
         par[S_UNTIL] = s_until
     return dataclasses.replace(ctl, law=ctl.law._replace(par=par))
@@ -288,24 +292,27 @@ def law_hip_x(law, q):
 def law_outputs(law, s, out):
     """out (16,) = (h, h', h'') (5 each) and the gait's ṡ at phase s: Hermite inside the gait,
     the second-order Taylor expansion in s at the nearer end outside it (ṡ held); h of q3 and q4
-    shifted by ± the lean, and q4 by + φ b(s), the swing leg's rotation blended in by the
-    quintic b = 10u³ − 15u⁴ + 6u⁵, u = (s − s_a) / (s_b − s_a) clipped to [0, 1] (b′ and b″
-    vanish at both ends: no step in the torques where it starts or ends); q4 and q5 by
+    shifted by ± the lean, blended from the step's start to its end, δ0 + (δ − δ0) b(s); q4 by
+    + φ b(s), the swing leg's rotation blended in from s_a to the end (b, law_blend: b′ and b″
+    vanish at both ends, so no step in the torques where a blend starts or ends); q4 and q5 by
     + (Δq4, Δq5) β(s), the recovery step's lift (`lifted`)."""
     _gait_outputs(law, s, out)
-    out[2] += law.par[LEAN]
-    out[3] -= law.par[LEAN]
-    phi, a, b = law.par[PLACE], law.par[PLACE_FROM], law.par[PLACE_TO]
-    if phi != 0.0 and s > a:
-        L = b - a
-        u = min((s - a) / L, 1.0)
-        v = 1.0 - u
-        out[3] += phi * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-        out[8] += phi * 30.0 * u * u * v * v / L
-        out[13] += phi * 60.0 * u * v * (v - u) / (L * L)
-    a, m, b = law.par[LIFT_FROM], law.par[LIFT_PEAK], law.par[LIFT_TO]
-    if a < s < b:
-        beta, d1, d2 = law_lift_bump(a, m, b, s)
+    end = law.par[S_END]
+    d0, dd = law.par[LEAN_FROM], law.par[LEAN] - law.par[LEAN_FROM]
+    b, d1, d2 = law_blend(law.s[0], end, s)
+    for j, sign in ((2, 1.0), (3, -1.0)):
+        out[j] += sign * (d0 + dd * b)
+        out[5 + j] += sign * dd * d1
+        out[10 + j] += sign * dd * d2
+    phi = law.par[PLACE]
+    if phi != 0.0:
+        b, d1, d2 = law_blend(law.par[PLACE_FROM], end, s)
+        out[3] += phi * b
+        out[8] += phi * d1
+        out[13] += phi * d2
+    a, m, e = law.par[LIFT_FROM], law.par[LIFT_PEAK], law.par[LIFT_TO]
+    if a < s < e:
+        beta, d1, d2 = law_lift_bump(a, m, e, s)
         for j, k in ((3, LIFT4), (4, LIFT5)):
             out[j] += law.par[k] * beta
             out[5 + j] += law.par[k] * d1
@@ -313,17 +320,30 @@ def law_outputs(law, s, out):
 
 
 @jit
+def law_blend(a, b, s):
+    """(b, b′, b″) at s of the quintic b = 10u³ − 15u⁴ + 6u⁵, u = (s − a) / (b − a) clipped to
+    [0, 1]: 0 before a, 1 after b."""
+    if s <= a:
+        return 0.0, 0.0, 0.0
+    if s >= b:
+        return 1.0, 0.0, 0.0
+    L = b - a
+    u = (s - a) / L
+    v = 1.0 - u
+    return (u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * v * v / L,
+            60.0 * u * v * (v - u) / (L * L))
+
+
+@jit
 def law_lift_bump(a, m, b, s):
-    """(β, β', β'') of the lift at s: the quintic b of law_outputs up from a to m, down from m to
-    b, zero outside (a, b)."""
+    """(β, β', β'') of the lift at s: law_blend up from a to m, down from m to b, zero outside
+    (a, b)."""
     if not a < s < b:
         return 0.0, 0.0, 0.0
-    L, sign = (m - a, 1.0) if s < m else (b - m, -1.0)
-    u = (s - a) / L if s < m else (s - m) / L
-    v = 1.0 - u
-    bump = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-    return (bump if s < m else 1.0 - bump, sign * 30.0 * u * u * v * v / L,
-            sign * 60.0 * u * v * (v - u) / (L * L))
+    if s < m:
+        return law_blend(a, m, s)
+    up, d1, d2 = law_blend(m, b, s)
+    return 1.0 - up, -d1, -d2
 
 
 @jit

@@ -16,6 +16,9 @@ heading for is
 Integral action on ê∞ (not on e_k, which would wind up over every transient the gait corrects by
 itself) sets the lean δ (control.leaned: θ3 − δ, the trunk back for δ > 0) of step k + 1,
     δ_{k+1} = clip(δ_k − g ê∞_k / S, ±max_lean),   from the second measured step on,
+blended in over step k + 1 from δ_k (a lean stepped at the heel strike was the post-impact
+correction's to make within half a step: with 10 kg at the trunk's top, 82 and 112 physics steps
+of saturated torques at 1.0 μ on steps 3 and 4, against 2 and 1 at 0.55 μ blended; docs/decisions.md),
 S the settled error of a lean held (e∞ = S δ; stability.speed_response), so that each step
 removes the fraction g (simulation.speed_gain) of the settled error whatever the robot.
 A model error that moves the settled speed (a heavier trunk) is integrated away; a start off the
@@ -133,8 +136,8 @@ class Planner:
         self.placement, self.current = placement, ctl
         self.state = start(ctl, x_post)
         self.leans, self.floors, self.rotations, self.lifts = [0.0], [0.0], [0.0], [0.0]
-        self._made: dict[tuple, control.Controller] = {}  # by (δ, s_until): without the
-        #                                                  regulator, two in a whole walk
+        self._made: dict[tuple, control.Controller] = {}  # by (δ, s_until, δ0): without
+        #                                                  the regulator, two in a whole walk
 
     def __call__(self, k: int, t: float, x_pre: np.ndarray) -> control.Controller:
         x_pre = np.asarray(x_pre)
@@ -147,7 +150,7 @@ class Planner:
         if self.recovery is not None:
             recovering = abs(floor) > self.recovery.height
             s_until = self.recovery.s_until if recovering else self.recovery.s_normal
-        key = (self.state.lean, s_until)
+        key = (self.state.lean, s_until, self.leans[-2])  # δ blended in from the last step's
         if key not in self._made:
             self._made[key] = control.leaned(self.ctl, *key)
         self.current, kappa = self._made[key], 0.0

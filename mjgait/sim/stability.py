@@ -9,8 +9,8 @@ ground (after a quarter step), apply the plastic impact and relabel (impact.py).
 solves P(z) = z by Newton's method; DP = R A L, A the whole step map's Jacobian in the full
 state by central differences, L and R the section's chart and its inverse's derivatives. The
 integration is compiled (numba, with the law of control.py).
-With the step-to-step regulator (regulator.py) the map carries its lean and last error too: the
-eigenvalues are the whole step map's. The foot placement (placement.py) acts only outside its
+With the step-to-step regulator (regulator.py) the map carries its leans (the last step's, which
+the step blends from, and its own) and last error too: the eigenvalues are the whole step map's. The foot placement (placement.py) acts only outside its
 deadband, so near the cycle the map is the one without it. The cycle is locally exponentially
 stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
 """
@@ -40,7 +40,7 @@ _HIP = md.POINTS.index("hip")
 @dataclass(frozen=True)
 class Stability:
     fixed_point: np.ndarray  # (10,) post-impact (q, q̇) of the closed loop
-    eigenvalues: np.ndarray  # (9,) complex, by decreasing magnitude; (11,) with the regulator
+    eigenvalues: np.ndarray  # (9,) complex, by decreasing magnitude; (12,) with the regulator
     max_abs: float
     step: float  # finite-difference step used
     residual: float  # ‖P(z*) − z*‖ at the fixed point found
@@ -60,7 +60,8 @@ class Stability:
                "section": "post-impact, reduced z = (q2…q5, q̇1…q̇5)"}
         if self.lean is not None:  # the regulator's
             out |= {"lean": self.lean,
-                    "section": out["section"] + ", the regulator's lean δ and last error e"}
+                    "section": out["section"] + (", the regulator's leans δ_{k−1}, δ_k and last "
+                                                 "error e")}
         return out
 
 
@@ -198,7 +199,8 @@ def _crossing(model, y0, f0, y1, f1, h, floor) -> float:
 def poincare(model: md.Model, ctl: control.Controller, z: np.ndarray, q1_guess: float, T: float,
              hip_fallen: float, reg: regulator.Regulation | None = None):
     """P(z) on the reduced section, with the full next state and the step duration. With the
-    regulator, z carries (δ, e_{k−1}) after the 9 section coordinates and P updates them."""
+    regulator, z carries (δ_{k−1}, δ_k, e_{k−1}) after the 9 section coordinates and P updates
+    them."""
     x = np.concatenate([on_ground(model, z[:9], q1_guess), z[4:9]])
     w, (duration, _) = _full_step(model, ctl, np.concatenate([x, z[9:]]), T, hip_fallen, reg, 0.0)
     return np.concatenate([reduce(w[:10]), w[10:]]), w[:10], duration
@@ -260,9 +262,9 @@ def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
     """Fixed point of P near the post-impact state x0 (10,) by chord-Newton steps with DP(x0),
     the eigenvalues of DP there and the gait sensitivity norm from the same derivatives (x0 is
     the gait's fixed point: they move by O(‖z* − z0‖)). With the regulator `reg` the map is the
-    whole step's: the section, the lean and the last error (11 eigenvalues), started at
+    whole step's: the section, the two leans and the last error (12 eigenvalues), started at
     δ = e = 0."""
-    z = reduce(x0) if reg is None else np.concatenate([reduce(x0), [0.0, 0.0]])
+    z = reduce(x0) if reg is None else np.concatenate([reduce(x0), [0.0, 0.0, 0.0]])
     q1 = float(x0[0])
     D, derivs = jacobian(model, ctl, z, q1, T, hip_fallen, step, reg)
     for _ in range(newton):
@@ -275,16 +277,17 @@ def analyse(model: md.Model, ctl: control.Controller, x0: np.ndarray, T: float,
     eig = eig[np.argsort(-np.abs(eig))]
     return Stability(fixed_point=x_next, eigenvalues=eig, max_abs=float(np.abs(eig[0])),
                      step=step, residual=float(np.linalg.norm(Pz - z)), duration=duration,
-                     lean=None if reg is None else float(z[9]),
+                     lean=None if reg is None else float(z[10]),
                      sensitivity=gait_sensitivity(derivs))
 
 
 def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
-    """The whole step map on w = (post-impact x (10,), and with the regulator δ, e_{k−1}),
+    """The whole step map on w = (post-impact x (10,), and with the regulator δ_{k−1}, δ_k,
+    e_{k−1}: the step blends its lean δ_k in from δ_{k−1}),
     the floor `floor` m over the stance foot's at the touchdown: (next w, (duration [s],
     length [m]: the swing ankle's x over the stance ankle at the touchdown))."""
     x = w[:10]
-    law = ctl if reg is None else control.leaned(ctl, w[10])
+    law = ctl if reg is None else control.leaned(ctl, w[11], lean_from=w[10])
     out = single_step(model, law, x, T, hip_fallen, floor)
     if out is None:
         raise RuntimeError("the analytic closed loop fell within one step")
@@ -293,7 +296,7 @@ def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
     if reg is None:
         return x_next, indicators
     e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), x_pre[:5], duration)
-    return np.concatenate([x_next, [regulator.lean(reg, w[10], e, w[11]), e]]), indicators
+    return np.concatenate([x_next, [w[11], regulator.lean(reg, w[11], e, w[12]), e]]), indicators
 
 
 def gait_sensitivity(derivs: StepDerivatives) -> dict:

@@ -8,40 +8,40 @@ versions:
   blas: Haswell
 figures:
   walk:
-    duration_error_settled: -0.0015239365210369727
-    length_error_settled: -0.0005058328589246485
-    orbit_error_q_settled: 0.0015021215684551162
-    orbit_error_dq_settled: 0.042909688097326995
-    step_error_last5: 0.004331742858462371
-    friction_single_support_of_mu: 0.24274317062339487
-    friction_strike_impulse_of_mu: 0.47110600320380996
-    slip_max: 6.46705727147534e-05
-    clearance_min: 0.01657455386763801
+    duration_error_settled: -0.0008983554698769325
+    length_error_settled: -0.0006369822077191944
+    orbit_error_q_settled: 0.0014124864314805647
+    orbit_error_dq_settled: 0.041282916782489146
+    step_error_last5: 0.0028422966751760767
+    friction_single_support_of_mu: 0.2427064008830285
+    friction_strike_impulse_of_mu: 0.4709716777178461
+    slip_max: 4.501219824781799e-05
+    clearance_min: 0.01656831915744844
     swing_load_max: -0.0
     unloaded_steps: 0
     saturations: 0
     passed: true
     checks:
       step_error_last5:
-        value: 0.004331742858462371
+        value: 0.0028422966751760767
         ok: true
       duration_error_settled:
-        value: -0.0015239365210369727
+        value: -0.0008983554698769325
         ok: true
       length_error_settled:
-        value: -0.0005058328589246485
+        value: -0.0006369822077191944
         ok: true
       orbit_error_q_settled:
-        value: 0.0015021215684551162
+        value: 0.0014124864314805647
         ok: true
       orbit_error_dq_settled:
-        value: 0.042909688097326995
+        value: 0.041282916782489146
         ok: true
       friction_of_mu:
-        value: 0.47110600320380996
+        value: 0.4709716777178461
         ok: true
       slip_per_step:
-        value: 6.46705727147534e-05
+        value: 4.501219824781799e-05
         ok: true
       unloaded_steps:
         value: 0.0
@@ -60,17 +60,17 @@ figures:
       unloaded_steps: true
       swing_load: true
   perturbed:
-    decay_rate: 0.7542572623458085
+    decay_rate: 0.7503978395681851
     torque_peak: 137.2177384070419
     saturations: 0
     passed: true
   push:
-    duration_error_disturbed: -0.10336297372142855
-    impact_error_disturbed: 0.9562637631679671
-    step_error_after: 0.18657011494567427
-    slip_max: 0.0001740757174382157
+    duration_error_disturbed: -0.10335896632834762
+    impact_error_disturbed: 0.9562089951365563
+    step_error_after: 0.21198027735874908
+    slip_max: 0.00017631897382797135
     friction_peak_of_mu: 1.0000000000000002
-    saturations: 25
+    saturations: 13
     unloaded_steps: 5
     passed: true
     survival:
@@ -81,4 +81,4 @@ figures:
       cycle_spread: true
       step_error_growth: true
   analytic:
-    max_abs_eigenvalue: 0.7633976425911009
+    max_abs_eigenvalue: 0.7634346858169203
