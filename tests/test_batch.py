@@ -25,11 +25,12 @@ D = disturb.Disturbance
 # numba, machine). The loop's arithmetic is its own (numba, no BLAS), and the reference a nominal
 # walk reaches is elementwise numpy (up to reach.GRACE past the touchdown), so numpy's kernel does
 # not enter. On an intended change of the loop, print digest(...) for each key and paste it here
-# (last: issue 28's default controller, the regulator and the friction guard on).
+# (last: issue 28's default controller, the regulator and the friction guard on, the lean
+# blended over its step).
 DIGESTS = {
     ("4.1.0", "0.68.1", "x86_64"): {
-        0.0: "6e77472ab2e21adb50a035a7c1adf408dd589ddf22a64ba85a1fe5bc2fd3e0a8",
-        0.1: "35982b5ef6797fe4b520b034b56cf950ec4e22dd4a1d2c8716265a5a7d24bbab"},
+        0.0: "d10e582259ac4027146179b73e28e4e5e50b6ef720d0a22190f378a3f1b8c4d7",
+        0.1: "3aaa7fa80fa5831eacfb8a25bf0504723b39fee3d3c1c936c91789ad6402c04b"},
 }
 
 
