@@ -5,16 +5,15 @@
 at least its GATE value, and 1 naming each that does not (tests/test_stress.py checks that exit on
 a small campaign). Measured on mujoco 4.1.0, numpy 2.4.6, numba 0.68.1 with issue 28's verdict
 (survived: recovered, each boundary confirmed walked three times as long) and the default
-controller since issue 28 (the step-to-step regulator, the friction guard and the foot placement
-on; `mjgait stress RUN --quick`, 161 cases in 47 s; `mjgait stress RUN --quick --axes
-rough,slope_up,slope_down,payload,noise`, 242 cases in 163 s, each with another job beside it;
-2026-12-24), survived / regulated where they differ: push +23.75 / −31.25 N·s, μ 0.375, trunk
-×4.906, step −90 / +20 mm, delay 17 ms, basin 0.525; rough ±10 mm, slope +1.525° / +1.413° and
-−1.9° / −1.45°, payload 8.375 kg, noise 2.0 mrad; and (`--axes model,period,encoder`, 130 cases
-in 26 s, issue 29; passed again with the foot placement) the model off by
-±0.6 / ±0.275, a control period of 2 ms, encoders of 65 536 counts a revolution (9.59e-5 rad a
-count). Each GATE
-is that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
+controller since issue 28 (the step-to-step regulator, its new lean blended over its step, the
+friction guard and the foot placement on; `mjgait stress RUN --quick`, 160 cases in 45 s;
+`mjgait stress RUN --quick --axes rough,slope_up,slope_down,payload,noise`, 212 cases in 143 s,
+each with another job beside it; 2026-12-24), survived / regulated where they differ: push
++23.75 / −31.25 N·s, μ 0.375, trunk ×4.906, step −90 / +20 mm, delay 17 ms, basin 0.525; rough
+±17.5 mm, slope +2.05° / −2.075°, payload 12.75 kg, noise 2.625 mrad; and (`--axes
+model,period,encoder`, 130 cases in 25 s, issue 29) the model off by ±0.594 / ±0.2625, a control
+period of 2 ms, encoders of 65 536 counts a revolution (9.59e-5 rad a count). Each GATE is
+that figure less one resolution of the quick search (stress_axes.AXES' resolution × 4; the
 delay's 2 physics steps), the width of the final bracket: another release's rounding may move a
 boundary by a bracket, a loss of robustness moves it further. `AXIS:regulated` gates the
 regulated boundary.
@@ -35,10 +34,10 @@ BASELINE = Path(__file__).parent / "baseline"
 GATE = {"push_forward": 21.75, "push_backward": -29.25, "mu": 0.415, "trunk_mass": 4.82,
         "trunk_mass:regulated": 4.82, "step_down": -0.082, "step_up": 0.016, "delay": 0.016,
         "delay:regulated": 0.016, "basin": 0.505}  # the default axes
-NAMED = {"rough": 0.006, "slope_up": 1.485, "slope_up:regulated": 1.373, "slope_down": -1.86,
-         "slope_down:regulated": -1.41, "payload": 8.175, "payload:regulated": 8.175,
-         "noise": 0.0016}  # the axes run when named
-HARDWARE = {"model": 0.58, "model:regulated": 0.255, "period": 0.001,
+NAMED = {"rough": 0.0135, "slope_up": 2.01, "slope_up:regulated": 2.01, "slope_down": -2.035,
+         "slope_down:regulated": -2.035, "payload": 12.55, "payload:regulated": 12.55,
+         "noise": 0.002225}  # the axes run when named
+HARDWARE = {"model": 0.574, "model:regulated": 0.2425, "period": 0.001,
             "encoder": 112500}  # the controller's hardware and the model's mismatch (issue 29):
 #                                  an encoder gate is the finest count it must survive on
 
