@@ -16,9 +16,9 @@ heading for is
 Integral action on ê∞ (not on e_k, which would wind up over every transient the gait corrects by
 itself) sets the lean δ (control.leaned: θ3 − δ, the trunk back for δ > 0) of step k + 1,
     δ_{k+1} = clip(δ_k − g ê∞_k / S, ±max_lean),   from the second measured step on,
-blended in over step k + 1 from δ_k (a lean stepped at the heel strike was the post-impact
-correction's to make within half a step: with 10 kg at the trunk's top, 82 and 112 physics steps
-of saturated torques at 1.0 μ on steps 3 and 4, against 2 and 1 at 0.55 μ blended; docs/decisions.md),
+blended in over step k + 1 from δ_k (control.leaned; stepped at the heel strike, a new lean was
+the post-impact correction's to make within half a step, at torques past the motors' limit
+under a payload: docs/decisions.md),
 S the settled error of a lean held (e∞ = S δ; stability.speed_response), so that each step
 removes the fraction g (simulation.speed_gain) of the settled error whatever the robot.
 A model error that moves the settled speed (a heavier trunk) is integrated away; a start off the

@@ -10,9 +10,10 @@ solves P(z) = z by Newton's method; DP = R A L, A the whole step map's Jacobian 
 state by central differences, L and R the section's chart and its inverse's derivatives. The
 integration is compiled (numba, with the law of control.py).
 With the step-to-step regulator (regulator.py) the map carries its leans (the last step's, which
-the step blends from, and its own) and last error too: the eigenvalues are the whole step map's. The foot placement (placement.py) acts only outside its
-deadband, so near the cycle the map is the one without it. The cycle is locally exponentially
-stable iff every |λ(DP)| < 1 (Westervelt et al. 2007, §4.3).
+the step blends from, and its own) and last error too: the eigenvalues are the whole step map's.
+The foot placement (placement.py) acts only outside its deadband, so near the cycle the map is
+the one without it. The cycle is locally exponentially stable iff every |λ(DP)| < 1
+(Westervelt et al. 2007, §4.3).
 """
 
 from __future__ import annotations
