@@ -299,11 +299,15 @@ def law_outputs(law, s, out):
     _gait_outputs(law, s, out)
     end = law.par[S_END]
     d0, dd = law.par[LEAN_FROM], law.par[LEAN] - law.par[LEAN_FROM]
-    b, d1, d2 = law_blend(law.s[0], end, s)
-    for j, sign in ((2, 1.0), (3, -1.0)):
-        out[j] += sign * (d0 + dd * b)
-        out[5 + j] += sign * dd * d1
-        out[10 + j] += sign * dd * d2
+    if dd == 0.0:  # the lean held
+        out[2] += d0
+        out[3] -= d0
+    else:  # a new lean, blended in over the step
+        b, d1, d2 = law_blend(law.s[0], end, s)
+        for j, sign in ((2, 1.0), (3, -1.0)):
+            out[j] += sign * (d0 + dd * b)
+            out[5 + j] += sign * dd * d1
+            out[10 + j] += sign * dd * d2
     phi = law.par[PLACE]
     if phi != 0.0:
         b, d1, d2 = law_blend(law.par[PLACE_FROM], end, s)

@@ -288,7 +288,9 @@ def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
     the floor `floor` m over the stance foot's at the touchdown: (next w, (duration [s],
     length [m]: the swing ankle's x over the stance ankle at the touchdown))."""
     x = w[:10]
-    law = ctl if reg is None else control.leaned(ctl, w[11], lean_from=w[10])
+    if reg is not None:
+        lean_from, lean, e_before = w[10:13]
+    law = ctl if reg is None else control.leaned(ctl, lean, lean_from=lean_from)
     out = single_step(model, law, x, T, hip_fallen, floor)
     if out is None:
         raise RuntimeError("the analytic closed loop fell within one step")
@@ -297,7 +299,7 @@ def _full_step(model, ctl, w, T, hip_fallen, reg, floor):
     if reg is None:
         return x_next, indicators
     e = regulator.error(ctl, reg.rate, regulator.start(ctl, x), x_pre[:5], duration)
-    return np.concatenate([x_next, [w[11], regulator.lean(reg, w[11], e, w[12]), e]]), indicators
+    return np.concatenate([x_next, [lean, regulator.lean(reg, lean, e, e_before), e]]), indicators
 
 
 def gait_sensitivity(derivs: StepDerivatives) -> dict:
